@@ -107,15 +107,15 @@ class ModelSet:
     def qbl(self) -> EPackage:
         return self.packages["qbl"]
 
-    def eclass(self, package: str, name: str):
-        cls = self.packages[package].getEClassifier(name)
+    def eclass(self, package: str, class_name: str):
+        cls = self.packages[package].getEClassifier(class_name)
         if cls is None:
-            raise KeyError(f"{package}!{name}")
+            raise KeyError(f"{package}!{class_name}")
         return cls
 
-    def create(self, package: str, name: str, **features):
-        """Instantiate ``package!name`` and set the given features; lists are extended."""
-        obj = self.eclass(package, name)()
+    def create(self, package: str, class_name: str, /, **features):
+        """Instantiate ``package!class_name`` and set the given features; lists are extended."""
+        obj = self.eclass(package, class_name)()
         for key, value in features.items():
             if isinstance(value, (list, tuple)):
                 getattr(obj, key).extend(value)

@@ -1,0 +1,88 @@
+"""The ``flyaq`` command line.
+
+Exit status: 0 success, 1 "ran and found violations" (check), 2 bad input (one clear line, nothing written).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+from rich.console import Console
+
+from .errors import FlyaqError, ValidationFailed
+
+__all__ = ["main", "cli"]
+
+console = Console(highlight=False)
+err_console = Console(stderr=True, highlight=False)
+
+EXTENSION_OPTION = click.option(
+    "--extension", "extensions", multiple=True, type=click.Path(file_okay=False, path_type=Path),
+    help="Folder of an extension outside any installed package (holds extension.py and its .ecore files).")
+
+
+def _workspace(extensions):
+    from .workspace import Workspace
+
+    return Workspace(extension_dirs=extensions)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="flyaq")
+def cli():
+    """flyaq: turn a high-level drone-swarm mission into collision-free flight plans and MAVLink scripts.
+
+    A mission (MML, XMI) becomes one drone behaviour specification per drone (QBL), then one Python script per
+    drone that flies it over MAVLink.
+    """
+
+
+@cli.command()
+@click.argument("mission", type=click.Path(dir_okay=False, path_type=Path))
+@EXTENSION_OPTION
+def validate(mission, extensions):
+    """Check MISSION.xmi and report every problem at once (exit 2 if any)."""
+    from .validate import summarize, validate_mission
+
+    ws = _workspace(extensions)
+    root = ws.load_mission(mission)
+    problems = validate_mission(ws, root)
+    if problems:
+        raise ValidationFailed(problems)
+    console.print(f"[green]valid[/green]: {summarize(root)}")
+
+
+def main(argv=None):
+    """Entry point: run the CLI, turning every FlyaqError into one line on stderr and exit status 2."""
+    try:
+        cli.main(args=argv, prog_name="flyaq", standalone_mode=False)
+    except ValidationFailed as exc:
+        for line in exc.problems:
+            err_console.print(f"error: {line}", markup=False, soft_wrap=True)
+        err_console.print(f"{len(exc.problems)} problem(s); nothing written.", markup=False)
+        return _exit(2)
+    except FlyaqError as exc:
+        err_console.print(f"error: {exc}", markup=False, soft_wrap=True)
+        return _exit(exc.exit_code)
+    except click.exceptions.Abort:
+        err_console.print("aborted", markup=False)
+        return _exit(130)
+    except click.ClickException as exc:
+        exc.show()
+        return _exit(2)
+    except click.exceptions.Exit as exc:
+        return _exit(exc.exit_code)
+    except KeyboardInterrupt:
+        return _exit(130)
+    return _exit(0)
+
+
+def _exit(code):
+    if __name__ == "__main__" or True:
+        sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,48 @@
+"""The paper's monitoring extension (section 2): PhotoGridTask, RoadTask, TakePhoto, RecordVideo, VisualTarget."""
+
+from ..resources import metamodel_path
+from . import Extension, MavCommand, Sweep, TaskSpec
+
+__all__ = ["extension"]
+
+extension = Extension("monitoring", [metamodel_path("extensions/monitoring")])
+
+# MAVLink command ids (common.xml)
+MAV_CMD_DO_DIGICAM_CONTROL = 203
+MAV_CMD_IMAGE_START_CAPTURE = 2000
+MAV_CMD_VIDEO_START_CAPTURE = 2500
+MAV_CMD_VIDEO_STOP_CAPTURE = 2501
+
+
+@extension.maps_task("PhotoGridTask")
+def photo_grid(task):
+    # PGT: sweep(gridSize) over its polygon at its altitude, a photo at every waypoint (the user may still give
+    # an explicit strategy or action, which wins).
+    return TaskSpec(zone=task.zone, strategy=Sweep(task.gridSize), action=task.action or "TakePhoto",
+                    altitude=task.altitude, heading=task.heading if task.eIsSet("heading") else None)
+
+
+@extension.maps_task("RoadTask")
+def road(task):
+    # RT: along the polyline, a photo every photoDistance metres.
+    return TaskSpec(zone=task.zone, strategy=Sweep(task.photoDistance), action=task.action or "TakePhoto",
+                    altitude=task.altitude, heading=task.heading if task.eIsSet("heading") else None)
+
+
+@extension.translates_action("TakePhoto")
+def take_photo(action, phase):
+    # ArduCopter triggers its camera on DO_DIGICAM_CONTROL (param5 = 1 shoots); MAVLink camera-protocol cameras
+    # take IMAGE_START_CAPTURE (param3 = 1 image, param4 = sequence number 0 = none).
+    return [
+        MavCommand("digicam shoot", MAV_CMD_DO_DIGICAM_CONTROL, (0, 0, 0, 0, 1, 0, 0)),
+        MavCommand("image capture", MAV_CMD_IMAGE_START_CAPTURE, (0, 0, 1, 0, 0, 0, 0)),
+    ]
+
+
+@extension.translates_action("RecordVideo")
+def record_video(action, phase):
+    if phase == "start":
+        return [MavCommand("video start", MAV_CMD_VIDEO_START_CAPTURE, (0, 0, 0, 0, 0, 0, 0))]
+    if phase == "stop":
+        return [MavCommand("video stop", MAV_CMD_VIDEO_STOP_CAPTURE, (0, 0, 0, 0, 0, 0, 0))]
+    return []
