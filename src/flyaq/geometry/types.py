@@ -1,0 +1,108 @@
+"""Plain geometric data shared by Divide, Appr and Cover (FLYAQ section 3.4), in the local metric frame.
+
+Everything is metres: x east, y north, z above take-off. Zones are the four MML zone kinds:
+
+* a point: ``shapely.Point(x, y, z)``;
+* a line: ``shapely.LineString([(x, y, z), ...])``;
+* a polygon: :class:`PolygonZone` (a 2D polygon, possibly with holes, flown at one altitude);
+* a volume: :class:`VolumeZone` (a 2D base extruded from ``bottom`` to ``top``).
+
+Obstacles and no-fly zones are vertical prisms (:class:`Obstacle`). :func:`enlarge` implements the paper's
+"obstacles enlargement" step (Appr, step 1): the Minkowski sum with a ball of radius ``r``, over-approximated so that
+the result always *contains* the exact sum.
+
+Example::
+
+    >>> from shapely import box
+    >>> ob = Obstacle("tower", box(0, 0, 10, 10), 0.0, 30.0)
+    >>> big = enlarge([ob], 2.0)[0]
+    >>> big.top, big.bottom, big.footprint.contains(box(0, 0, 10, 10).buffer(2.0, quad_segs=256))
+    (32.0, -2.0, True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal, Union
+
+import shapely
+from shapely.geometry import LineString, Point, Polygon
+
+__all__ = ["Obstacle", "PolygonZone", "VolumeZone", "Zone", "enlarge", "buffer_containing", "QUAD_SEGS"]
+
+#: Segments per quarter circle used when buffering. Few segments keep visibility graphs small; the radius is
+#: inflated by the chord error so the polygon still contains the true disk sum.
+QUAD_SEGS = 2
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A vertical prism ``footprint x [bottom, top]``; ``kind='nofly'`` zones extend to ``top = math.inf``."""
+
+    name: str
+    footprint: Polygon
+    bottom: float = 0.0
+    top: float = math.inf
+    kind: Literal["obstacle", "nofly"] = "obstacle"
+
+    def __post_init__(self):
+        if self.kind not in ("obstacle", "nofly"):
+            raise ValueError(f"obstacle {self.name!r}: kind must be 'obstacle' or 'nofly', not {self.kind!r}")
+        if not self.top >= self.bottom:
+            raise ValueError(f"obstacle {self.name!r}: top {self.top} below bottom {self.bottom}")
+        if self.kind == "nofly" and self.top != math.inf:
+            # A no-fly zone forbids the whole column above its footprint.
+            object.__setattr__(self, "top", math.inf)
+
+    def blocks(self, z: float) -> bool:
+        """True when altitude ``z`` lies strictly inside the vertical extent (the boundary counts as outside)."""
+        return self.bottom < z < self.top
+
+
+@dataclass(frozen=True)
+class PolygonZone:
+    """A 2D area (holes allowed) to be flown at ``altitude``."""
+
+    area: Polygon
+    altitude: float
+
+
+@dataclass(frozen=True)
+class VolumeZone:
+    """A prism ``base x [bottom, top]``."""
+
+    base: Polygon
+    bottom: float
+    top: float
+
+
+Zone = Union[Point, LineString, PolygonZone, VolumeZone]
+
+
+def buffer_containing(geom, r: float, quad_segs: int = QUAD_SEGS):
+    """``geom`` buffered so the result contains the exact Minkowski sum with a disk of radius ``r``.
+
+    GEOS approximates each round join by chords whose vertices lie on the circle, so chord midpoints sit at
+    ``R cos(pi / (4 quad_segs))`` from the corner; buffering by ``R = r / cos(pi / (4 quad_segs))`` puts every chord
+    outside the true radius-``r`` arc. (A join spanning less than 90 degrees uses shorter chords: even safer.)
+    """
+    if r <= 0:
+        return geom
+    big_r = r / math.cos(math.pi / (4 * quad_segs))
+    return shapely.buffer(geom, big_r, quad_segs=quad_segs)
+
+
+def enlarge(obstacles, r: float, quad_segs: int = QUAD_SEGS) -> list[Obstacle]:
+    """Every obstacle replaced by a prism containing its 3D Minkowski sum with a ball of radius ``r``.
+
+    Horizontally: :func:`buffer_containing`; vertically ``[bottom - r, top + r]`` (a no-fly zone stays infinite).
+    The prism over-approximates the ball sum (a cylinder sum), which is the safe direction.
+    """
+    out = []
+    for ob in obstacles:
+        fp = buffer_containing(ob.footprint, r, quad_segs)
+        if fp.geom_type != "Polygon":  # a buffer of a valid polygon is one polygon; normalise defensively
+            fp = max(getattr(fp, "geoms", [fp]), key=lambda g: g.area)
+        out.append(Obstacle(ob.name, fp, ob.bottom - r, ob.top + r, ob.kind))
+    return out

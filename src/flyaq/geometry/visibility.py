@@ -1,0 +1,200 @@
+"""Reduced visibility graph and exact Euclidean shortest paths among polygonal obstacles in the plane.
+
+The classical visibility-graph algorithm (Lozano-Perez & Wesley 1979; de Berg et al., *Computational Geometry*,
+ch. 15), used by FLYAQ's Appr (paper section 3.4, "Trajectory definition") and by Cover for transits inside a zone:
+a Euclidean shortest path among polygons bends only at convex obstacle vertices (reflex vertices of free space) and
+every edge of it is a *bitangent*, so only those vertices are nodes and only bitangent, unobstructed pairs are edges.
+Obstruction tests are done in bulk with a shapely 2 ``STRtree`` over obstacle boundary edges.
+
+Robustness: nodes sit on the obstacles grown by ``margin`` (mitre joins), edges between them must miss the obstacles
+grown by ``margin / 2``, so every node-to-node edge keeps >= margin/2 from every obstacle. A query end point may lie
+on an obstacle boundary (e.g. a vertex of a free area); its edges must only miss the obstacles *shrunk* by
+``margin / 2``. The result is never inside an obstacle by more than ``margin / 2``.
+
+Example::
+
+    >>> from shapely import box
+    >>> g = VisibilityGraph([box(1, -1, 2, 1)])
+    >>> [(round(length, 4), len(path)) for length, path in g.shortest((0, 0), [(3, 0)])]
+    [(3.8284, 4)]
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+from shapely import STRtree
+from shapely.geometry.polygon import orient
+
+__all__ = ["VisibilityGraph"]
+
+_CHUNK = 200_000
+
+
+def _polys(geom):
+    if geom is None or geom.is_empty:
+        return []
+    if geom.geom_type == "Polygon":
+        return [geom]
+    return [g for g in getattr(geom, "geoms", []) if g.geom_type == "Polygon" and not g.is_empty]
+
+
+def _rings(polys):
+    for p in polys:
+        p = orient(p, 1.0)  # exterior CCW, holes CW: the obstacle interior is always on the left
+        yield np.asarray(p.exterior.coords)[:-1, :2]
+        for h in p.interiors:
+            yield np.asarray(h.coords)[:-1, :2]
+
+
+def _edge_tree(polys):
+    segs = []
+    for ring in _rings(polys):
+        if len(ring) >= 2:
+            segs.append(np.stack([ring, np.roll(ring, -1, axis=0)], axis=1))
+    if not segs:
+        return None
+    return STRtree(shapely.linestrings(np.concatenate(segs)))
+
+
+def _cross(a, b):
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+class VisibilityGraph:
+    """Visibility graph of the free space around ``obstacles`` (2D shapely polygons, may overlap / have holes)."""
+
+    def __init__(self, obstacles, margin: float = 1e-6):
+        self.margin = float(margin)
+        polys = [p for o in obstacles for p in _polys(shapely.make_valid(o))]
+        self.union = shapely.union_all(polys) if polys else shapely.Polygon()
+        m = self.margin
+        plus = shapely.buffer(self.union, m, join_style="mitre", mitre_limit=10.0)
+        self._mid_polys = _polys(shapely.buffer(self.union, m / 2, join_style="mitre", mitre_limit=10.0))
+        self._core_polys = _polys(shapely.buffer(self.union, -m / 2, join_style="mitre", mitre_limit=10.0))
+        self._mid = shapely.union_all(self._mid_polys) if self._mid_polys else shapely.Polygon()
+        self._core = shapely.union_all(self._core_polys) if self._core_polys else shapely.Polygon()
+        shapely.prepare(self._mid)
+        shapely.prepare(self._core)
+        self._mid_tree = _edge_tree(self._mid_polys)
+        self._core_tree = _edge_tree(self._core_polys)
+
+        pts, prv, nxt = [], [], []
+        for ring in _rings(_polys(plus)):
+            p, n = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
+            convex = _cross(ring - p, n - ring) > 0  # left turn = convex vertex of the obstacle
+            pts.append(ring[convex]), prv.append(p[convex]), nxt.append(n[convex])
+        cat = (lambda a: np.concatenate(a) if a else np.zeros((0, 2)))
+        self.nodes, self._prev, self._next = cat(pts), cat(prv), cat(nxt)
+        self._edges = self._build_edges()
+
+    # -- bulk tests ------------------------------------------------------------------------------------------------
+    def _blocked(self, a, b, tree):
+        """Boolean mask: segment a[k] -> b[k] touches an edge of ``tree``."""
+        out = np.zeros(len(a), dtype=bool)
+        if tree is None or len(a) == 0:
+            return out
+        for s in range(0, len(a), _CHUNK):
+            segs = shapely.linestrings(np.stack([a[s:s + _CHUNK], b[s:s + _CHUNK]], axis=1))
+            hit = tree.query(segs, predicate="intersects")[0]
+            out[s + hit] = True
+        return out
+
+    def _tangent(self, idx, other):
+        """Mask: the line from node ``idx`` towards ``other`` does not enter the obstacle at the node."""
+        p = self.nodes[idx]
+        d = other - p
+        s1 = _cross(d, self._prev[idx] - p)
+        s2 = _cross(d, self._next[idx] - p)
+        return s1 * s2 >= 0
+
+    def _build_edges(self):
+        n = len(self.nodes)
+        rows, cols, w = [], [], []
+        if n < 2:
+            return (np.zeros(0, int), np.zeros(0, int), np.zeros(0))
+        iu, ju = np.triu_indices(n, k=1)
+        for s in range(0, len(iu), _CHUNK):
+            i, j = iu[s:s + _CHUNK], ju[s:s + _CHUNK]
+            a, b = self.nodes[i], self.nodes[j]
+            keep = self._tangent(i, b) & self._tangent(j, a)  # bitangents only
+            i, j = i[keep], j[keep]
+            vis = ~self._blocked(self.nodes[i], self.nodes[j], self._mid_tree)
+            i, j = i[vis], j[vis]
+            rows.append(i), cols.append(j), w.append(np.hypot(*(self.nodes[i] - self.nodes[j]).T))
+        return (np.concatenate(rows), np.concatenate(cols), np.concatenate(w))
+
+    @property
+    def n_edges(self) -> int:
+        return len(self._edges[0])
+
+    # -- queries ---------------------------------------------------------------------------------------------------
+    def inside(self, pts) -> np.ndarray:
+        """Mask: points strictly inside an obstacle (deeper than margin/2)."""
+        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+        if self._core.is_empty:
+            return np.zeros(len(pts), dtype=bool)
+        return shapely.contains_xy(self._core, pts[:, 0], pts[:, 1])
+
+    def _near(self, pt):
+        return (not self._mid.is_empty) and bool(shapely.intersects_xy(self._mid, pt[0], pt[1]))
+
+    def segments_clear(self, a, b, near_a=False, near_b=False):
+        """Mask of legal segments a[k] -> b[k] (b may be one point); ends flagged ``near_*`` may touch obstacles."""
+        a = np.asarray(a, dtype=float).reshape(-1, 2)
+        b = np.broadcast_to(np.asarray(b, dtype=float).reshape(-1, 2), a.shape)
+        tree = self._core_tree if (near_a or near_b) else self._mid_tree
+        return ~self._blocked(a, b, tree)
+
+    def _visible_nodes(self, p):
+        n = len(self.nodes)
+        if n == 0:
+            return np.zeros(0, dtype=int)
+        idx = np.flatnonzero(self._tangent(np.arange(n), p))
+        ok = self.segments_clear(self.nodes[idx], p, near_b=self._near(p))
+        return idx[ok]
+
+    def shortest(self, start, goals):
+        """Shortest paths from ``start`` to each of ``goals``: a list of ``(length, (k, 2) array)``.
+
+        Unreachable goals (enclosed, or inside an obstacle) give ``(inf, None)``.
+        """
+        s = np.asarray(start, dtype=float)[:2]
+        goals = [np.asarray(g, dtype=float)[:2] for g in goals]
+        out = [(np.inf, None)] * len(goals)
+        if self.inside(s)[0]:
+            return out
+        n = len(self.nodes)
+        vs = self._visible_nodes(s)
+        r, c, w = self._edges
+        rows = np.concatenate([r, np.full(len(vs), n)])
+        cols = np.concatenate([c, vs])
+        ws = np.concatenate([w, np.hypot(*(self.nodes[vs] - s).T)]) if len(vs) else w
+        ws = np.maximum(ws, 1e-300)  # csgraph treats explicit zeros as missing edges
+        g = coo_matrix((ws, (rows, cols)), shape=(n + 1, n + 1)).tocsr()
+        dist, pred = dijkstra(g, directed=False, indices=n, return_predecessors=True)
+        near_s = self._near(s)
+        for k, gp in enumerate(goals):
+            if self.inside(gp)[0]:
+                continue
+            best, via = np.inf, -1
+            near_g = self._near(gp)
+            if self.segments_clear(s, gp, near_a=near_s, near_b=near_g)[0]:
+                best = float(np.hypot(*(gp - s)))
+            vg = self._visible_nodes(gp)
+            if len(vg):
+                tot = dist[vg] + np.hypot(*(self.nodes[vg] - gp).T)
+                j = int(np.argmin(tot))
+                if tot[j] < best:
+                    best, via = float(tot[j]), int(vg[j])
+            if not np.isfinite(best):
+                continue
+            chain = []
+            while via >= 0 and via != n:
+                chain.append(via)
+                via = pred[via]
+            pts = [s] + [self.nodes[i] for i in reversed(chain)] + [gp]
+            out[k] = (best, np.array(pts))
+        return out
