@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import tempfile
 from importlib import resources as importlib_resources
 from pathlib import Path
@@ -16,6 +17,7 @@ from pathlib import Path
 from lxml import etree
 from pyecore.ecore import EPackage
 from pyecore.resources import ResourceSet, URI
+from pyecore.resources import resource as pyecore_resource
 from pyecore.resources import xmi as pyecore_xmi
 
 from .errors import ModelError
@@ -38,13 +40,60 @@ SAFE_PARSER = etree.XMLParser(
 )
 
 
+# Model files larger than this are refused before parsing (the largest real mission is a few hundred kilobytes).
+MAX_MODEL_BYTES = 64 * 1024 * 1024
+
+
+def _refuse_doctype():
+    return ModelError("a DOCTYPE is not allowed in a model file (entities are never expanded)")
+
+
 def _safe_parse(source, parser=None):
-    """Replacement for the ``parse`` pyecore's XMI reader calls: parse with SAFE_PARSER and refuse any DTD."""
-    tree = etree.parse(source, SAFE_PARSER)
+    """Replacement for the ``parse`` pyecore's XMI reader calls: parse with SAFE_PARSER and refuse any DTD.
+
+    The bytes are read (at most MAX_MODEL_BYTES) and a DOCTYPE is refused before libxml2 sees them, so no entity
+    declaration is ever processed; the check after parsing catches the same in encodings the byte scan cannot read.
+    """
+    data = source.read(MAX_MODEL_BYTES + 1) if hasattr(source, "read") else Path(source).read_bytes()
+    if len(data) > MAX_MODEL_BYTES:
+        raise ModelError(f"model file larger than {MAX_MODEL_BYTES // (1024 * 1024)} MiB")
+    if b"<!DOCTYPE" in data.upper() or b"<!ENTITY" in data.upper():
+        raise _refuse_doctype()
+    tree = etree.ElementTree(etree.fromstring(data, SAFE_PARSER))
     if tree.docinfo.internalDTD is not None or tree.docinfo.doctype:
-        raise ModelError("a DOCTYPE is not allowed in a model file (entities are never expanded)")
+        raise _refuse_doctype()
     return tree
 
+
+class _LocalFileURI(URI):
+    """A URI pyecore may open only if it names a regular local file: no network, no devices, no pipes."""
+
+    def create_instream(self):
+        if self.protocol not in (None, "file"):
+            raise ModelError(f"{self.plain}: only local model files can be referenced")
+        local = self.normalize()
+        if not os.path.isfile(local):
+            raise ModelError(f"{self.plain}: not a regular file")
+        return super().create_instream()
+
+
+class _LocalOnlyConverter:
+    """Routes every URI pyecore resolves on its own (cross-document references, schemaLocation) to _LocalFileURI."""
+
+    @staticmethod
+    def can_handle(uri):
+        return True
+
+    @staticmethod
+    def convert(uri):
+        return _LocalFileURI(uri.plain)
+
+
+# pyecore fetches http(s) references with urllib by default: never follow a model file onto the network.
+pyecore_resource.global_uri_converter[:] = [
+    c for c in pyecore_resource.global_uri_converter if c is not pyecore_resource.HttpURIConverter
+]
+pyecore_resource.global_uri_converter.insert(0, _LocalOnlyConverter)
 
 # pyecore's XMIResource.load calls the module-level name ``parse``; pointing it at the hardened parser makes every
 # XMI and .ecore file loaded in this process safe, including the ones pyecore loads itself for cross references.
@@ -139,7 +188,7 @@ class ModelSet:
         except KeyError as exc:
             raise ModelError(f"{path}: unknown metamodel or class {exc}") from None
         except Exception as exc:
-            raise ModelError(f"{path}: cannot load model: {type(exc).__name__}: {exc}") from None
+            raise ModelError(f"{path}: {_explain_load_error(path, exc)}") from None
         if not res.contents:
             raise ModelError(f"{path}: the model is empty")
         self._check_references(path, res)
@@ -161,9 +210,11 @@ class ModelSet:
                             # touching a proxy resolves it; an unresolvable one raises
                             item.eClass
                         except Exception:
+                            target = getattr(item, "_proxy_path", None)
+                            where = f" ({target})" if target else ""
                             raise ModelError(
                                 f"{path}: {element_path(obj)}: reference '{ref.name}' points to an element that "
-                                f"does not exist"
+                                f"does not exist or cannot be loaded{where}"
                             ) from None
 
     def new_resource(self, path):
@@ -184,6 +235,83 @@ class ModelSet:
             if tmp.exists():
                 tmp.unlink()
         return res
+
+
+_UNKNOWN_TYPE = re.compile(r"Type (\S+) is unknown in .*?, (\S+) line (\d+)")
+_NO_FEATURE = re.compile(r"Feature (\S+) does not exists for type (\S+) \((\S+) line (\d+)\)")
+_BAD_VALUE = re.compile(r"(could not convert string to float|invalid literal for int\(\) with base 10): (.*)$")
+
+
+def _explain_load_error(path, exc) -> str:
+    """One line for a pyecore load failure, naming the line and element where pyecore's own message does not."""
+    msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    if m := _UNKNOWN_TYPE.search(msg):
+        return f"line {m.group(3)}: <{m.group(2)}> has an unknown class '{m.group(1)}'"
+    if m := _NO_FEATURE.search(msg):
+        return f"line {m.group(4)}: <{m.group(3)}> has an attribute '{m.group(1)}' that {m.group(2)} does not define"
+    if m := _BAD_VALUE.search(msg):
+        value = m.group(2).strip().strip("'\"")
+        kind = "number" if "float" in m.group(1) else "integer"
+        where = _find_attribute(path, lambda name, v: v.strip() == value)
+        return f"{where or 'an attribute'}: '{value[:40]}' is not a valid {kind}"
+    if "broken proxy" in msg or "Index in path" in msg:
+        where = _find_dangling_path(path)
+        return f"{where or 'a reference'} points to an element that does not exist"
+    return f"cannot load model: {type(exc).__name__}: {msg}"
+
+
+def _xml_tree(path):
+    try:
+        return etree.parse(str(path), SAFE_PARSER)
+    except Exception:
+        return None
+
+
+def _find_attribute(path, predicate):
+    tree = _xml_tree(path)
+    if tree is None:
+        return None
+    for el in tree.iter(etree.Element):
+        for name, value in el.attrib.items():
+            if predicate(name, value):
+                return f"line {el.sourceline}: <{etree.QName(el).localname}> {etree.QName(name).localname}"
+    return None
+
+
+def _navigate_xml(roots, fragment):
+    """Follow a same-document pyecore/EMF path (``//@swarm/@models.0``) through the XML; None when it dangles."""
+    parts = [p for p in fragment.lstrip("#").split("/") if p]
+    index = 0
+    if parts and parts[0].isdigit():
+        index = int(parts.pop(0))
+    if index >= len(roots):
+        return None
+    node = roots[index]
+    for part in parts:
+        if not part.startswith("@"):
+            return node  # named or annotation segments: leave them to pyecore
+        feat, _, pos = part[1:].partition(".")
+        children = [c for c in node if isinstance(c.tag, str) and etree.QName(c).localname == feat]
+        try:
+            node = children[int(pos) if pos else 0]
+        except (IndexError, ValueError):
+            return None
+    return node
+
+
+def _find_dangling_path(path):
+    tree = _xml_tree(path)
+    if tree is None:
+        return None
+    root = tree.getroot()
+    roots = [c for c in root if isinstance(c.tag, str)] if etree.QName(root).localname == "XMI" else [root]
+    for el in tree.iter(etree.Element):
+        for name, value in el.attrib.items():
+            for token in value.split():
+                if token.startswith(("//", "#//", "/")) and "@" in token and _navigate_xml(roots, token) is None:
+                    return (f"line {el.sourceline}: <{etree.QName(el).localname}> reference "
+                            f"{etree.QName(name).localname}=\"{token}\"")
+    return None
 
 
 def _temp_beside(path: Path) -> Path:
