@@ -1,0 +1,55 @@
+"""Safe identifiers and file names for model names (drones, states), keeping the real names as data.
+
+>>> used = set()
+>>> safe_name("d1", used), safe_name("D1", used), safe_name("__import__('os')", used), safe_name("class", used)
+('d1', 'd1_2', 'import_os', 'class_')
+
+Part of the FLYAQ model-to-text step (the paper's Acceleo generation, section 5): a name chosen in the model never
+becomes code, only a sanitised label derived from it does.
+"""
+
+from __future__ import annotations
+
+import keyword
+import re
+import unicodedata
+
+__all__ = ["safe_name", "comment_label", "RESERVED"]
+
+MAX_LEN = 40
+RESERVED = frozenset(
+    {"flyaq_runtime", "ground", "swarm", "scripts", "con", "prn", "aux", "nul"}
+    | {f"com{i}" for i in range(10)}
+    | {f"lpt{i}" for i in range(10)}
+)
+
+
+def _ascii_word(name: str) -> str:
+    text = unicodedata.normalize("NFKD", str(name)).encode("ascii", "ignore").decode("ascii")
+    return re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_").lower()
+
+
+def safe_name(name: str, used: set, default: str = "drone") -> str:
+    """An identifier-ish lower-case file stem for ``name``, unique within ``used`` (which it updates)."""
+    stem = _ascii_word(name)[:MAX_LEN].strip("_") or default
+    if stem[0].isdigit():
+        stem = f"{default[0]}_{stem}"[:MAX_LEN]
+    if keyword.iskeyword(stem) or keyword.issoftkeyword(stem) or stem in RESERVED:
+        stem = stem + "_"
+    cand, n = stem, 1
+    while cand in used:
+        n += 1
+        cand = f"{stem}_{n}"
+    used.add(cand)
+    return cand
+
+
+def comment_label(name, limit: int = 48) -> str:
+    """A short label for a code comment: letters, digits, ``_ . -`` only (the exact name is in a literal)."""
+    if name is None or name == "":
+        return "-"
+    text = unicodedata.normalize("NFKD", str(name)).encode("ascii", "ignore").decode("ascii")
+    text = re.sub(r"[^A-Za-z0-9_.\-]+", "_", text).strip("_")
+    if len(text) > limit:
+        text = text[: limit - 3] + "..."
+    return text or "_"

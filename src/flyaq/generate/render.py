@@ -1,0 +1,159 @@
+"""Render the view model through the jinja2 templates of one flavour and write the scripts, runtime and swarm.json.
+
+>>> from flyaq.generate import generate_dir        # doctest: +SKIP
+>>> generate_dir('out/mission1', flavor='pymavlink')   # reads out/mission1/mission.qbl.xmi   # doctest: +SKIP
+[PosixPath('out/mission1/scripts/d1.py'), ..., PosixPath('out/mission1/swarm.json')]
+
+The model-to-text step of the FLYAQ paper (section 5: one Python script per drone, there made with Acceleo). Templates
+are rendered with ``StrictUndefined`` and ``autoescape=False``; a ``finalize`` hook refuses to print anything that is
+not code the generator made itself, so a model string can reach the output only through the ``py`` filter, which
+prints it as an ASCII Python literal.
+"""
+
+from __future__ import annotations
+
+import json
+import keyword
+import math
+import re
+from importlib import resources as importlib_resources
+from pathlib import Path
+
+import jinja2
+
+from ..errors import FlyaqError
+from ..resources import ModelSet, atomic_write_text
+from .naming import comment_label
+from .viewmodel import build
+
+__all__ = ["FLAVORS", "Code", "py_literal", "make_environment", "render_script", "generate", "generate_dir",
+           "runtime_source"]
+
+FLAVORS = ("pymavlink", "dronekit")
+
+
+class Code(str):
+    """Text the generator made (rendered fragments, literals, sanitised labels): the only thing templates print."""
+
+
+def _check_literal(value, depth=0):
+    if depth > 50:
+        raise FlyaqError("value nested too deeply for a literal")
+    if value is None or isinstance(value, (bool, int, str)):
+        return
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise FlyaqError(f"non-finite number {value!r} cannot be generated")
+        return
+    if isinstance(value, (list, tuple)):
+        for v in value:
+            _check_literal(v, depth + 1)
+        return
+    if isinstance(value, dict):
+        for k, v in value.items():
+            if not isinstance(k, (str, int)):
+                raise FlyaqError("dictionary keys must be strings")
+            _check_literal(v, depth + 1)
+        return
+    raise FlyaqError(f"{type(value).__name__} cannot be generated as a literal")
+
+
+def py_literal(value) -> Code:
+    """An ASCII-only Python literal for plain data (``ast.literal_eval`` gives ``value`` back)."""
+    _check_literal(value)
+    if isinstance(value, bool) or value is None:
+        return Code(repr(value))
+    return Code(ascii(value))
+
+
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+def _ident(value) -> Code:
+    text = str(value)
+    if not _IDENT.match(text) or keyword.iskeyword(text) or not text.isascii():
+        raise FlyaqError(f"not a generator-made identifier: {ascii(text)[:80]}")
+    return Code(text)
+
+
+def _label(value) -> Code:
+    return Code(comment_label(value))
+
+
+def _indent(code, width=4) -> Code:
+    pad = " " * width
+    return Code("\n".join((pad + line) if line.strip() else "" for line in str(code).splitlines()))
+
+
+def _finalize(value):
+    if isinstance(value, Code):
+        return value
+    raise FlyaqError(f"template printed {type(value).__name__} {ascii(value)[:60]} without the py filter")
+
+
+def make_environment(flavor: str) -> jinja2.Environment:
+    if flavor not in FLAVORS:
+        raise FlyaqError(f"unknown flavour {flavor!r} (one of {', '.join(FLAVORS)})")
+    folder = Path(str(importlib_resources.files("flyaq.generators").joinpath(flavor)))
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(folder)), undefined=jinja2.StrictUndefined, autoescape=False,
+        keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, finalize=_finalize)
+    env.filters["py"] = py_literal
+    env.filters["ident"] = _ident
+    env.filters["label"] = _label
+    env.filters["block"] = _indent
+    return env
+
+
+def _render(env, name, **ctx) -> Code:
+    return Code(env.get_template(name).render(**ctx).rstrip("\n"))
+
+
+def render_script(env, script) -> str:
+    """One drone script: each operation and action through its own template, then states, then the script."""
+    state_codes = []
+    for s in script.states:
+        parts = []
+        for t in s.transitions:
+            op_code = _render(env, t.op.template, op=t.op, t=t, s=s)
+            act_code = _render(env, t.action.template, a=t.action, t=t, s=s) if t.action is not None else None
+            parts.append({"t": t, "op_code": op_code, "act_code": act_code})
+        state_codes.append(_render(env, s.template, s=s, parts=parts))
+    text = env.get_template("script.py.j2").render(script=script, drone=script.drone, states=state_codes,
+                                                   views=script.states)
+    compile(text, script.file_name, "exec")  # a template bug must not produce a broken script
+    return text
+
+
+def runtime_source() -> str:
+    return importlib_resources.files("flyaq.generators").joinpath("runtime/flyaq_runtime.py").read_text("utf-8")
+
+
+def generate(qbl_root, out_dir, *, flavor: str = "pymavlink", swarm: dict | None = None) -> list[Path]:
+    """Write ``out_dir/scripts/<drone>.py`` per behaviour, ``out_dir/scripts/flyaq_runtime.py`` and
+    ``out_dir/swarm.json``; return the written paths (scripts first)."""
+    env = make_environment(flavor)
+    view = build(qbl_root, swarm)
+    out = Path(out_dir)
+    scripts_dir = out / "scripts"
+    rendered = [(scripts_dir / s.file_name, render_script(env, s)) for s in view.scripts]
+    written = []
+    for path, text in rendered:
+        atomic_write_text(path, text)
+        written.append(path)
+    rt = scripts_dir / "flyaq_runtime.py"
+    atomic_write_text(rt, runtime_source())
+    written.append(rt)
+    data = view.swarm.to_json()
+    data["flavor"] = flavor
+    sj = out / "swarm.json"
+    atomic_write_text(sj, json.dumps(data, indent=2, ensure_ascii=True) + "\n")
+    written.append(sj)
+    return written
+
+
+def generate_dir(directory, flavor: str = "pymavlink", swarm: dict | None = None) -> list[Path]:
+    """Read ``directory/mission.qbl.xmi`` and :func:`generate` into ``directory``."""
+    directory = Path(directory)
+    root = ModelSet().load(directory / "mission.qbl.xmi")
+    return generate(root, directory, flavor=flavor, swarm=swarm)

@@ -1,0 +1,235 @@
+"""QBL fixtures built with ModelSet().create, and generation tests over them (structure of the scripts)."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+
+import pytest
+from pyflakes.api import check as pyflakes_check
+from pyflakes.reporter import Reporter
+
+from flyaq.errors import FlyaqError
+from flyaq.generate import build, generate
+from flyaq.resources import ModelSet
+
+
+class Q:
+    """Small builder of QBL elements."""
+
+    def __init__(self):
+        self.ms = ModelSet()
+
+    def __call__(self, cls, **kw):
+        return self.ms.create("qbl", cls, **kw)
+
+    def coord(self, lat, lon, alt=None):
+        kw = {"latitude": lat, "longitude": lon}
+        if alt is not None:
+            kw["altitude"] = alt
+        return self("Coordinate", **kw)
+
+    def t(self, src, op, dst, *, action=None, fluid=False, og=None, ag=None):
+        return self("Transition", source=src, target=dst, operation=op, fluid=fluid,
+                    operationGuard=og if og is not None else self("True"),
+                    actionGuard=ag if ag is not None else self("True"),
+                    **({"action": action} if action is not None else {}))
+
+    def photo(self, name="photo"):
+        return self("Action", name=name, commands=[
+            self("MavCommand", label="DO_DIGICAM_CONTROL", command=203, params=[0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0]),
+            self("MavCommand", label="IMAGE_START_CAPTURE", command=2000, params=[0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0])])
+
+    def not_found(self, target):
+        return self("Not", operand=self("Found", target=target))
+
+
+def build_mission(names=None):
+    """Two drones; d1 flies take-off, approach (fluid, fluid, non-fluid), Hover(done of d2), two photo GoTos and a
+    HeadTo under Not(Found(tg)), the NotifyTrack pair, Notify(d2 + ground), the way home (fluid, non-fluid), Land.
+    ``names`` overrides the model strings (drone, task, state, target, message, action names)."""
+    n = {"d1": "d1", "d2": "d2", "task": "PGT", "target": "tg", "m": "m", "m2": "m_prime", "done1": "done_PGT_d1",
+         "done2": "done_T0_d2", "action": "photo", "state": "v", "mission": "parking", "report": "hotspot"}
+    n.update(names or {})
+    q = Q()
+    d1 = q("Drone", name=n["d1"], home=q.coord(44.0, 11.0))
+    d2 = q("Drone", name=n["d2"], home=q.coord(44.0001, 11.0))
+    done1 = q("Done", name=n["done1"], task=n["task"], drone=d1)
+    done2 = q("Done", name=n["done2"], task="T0", drone=d2)
+    m = q("GroundMessage", name=n["m"], task=n["task"])
+    m2 = q("GroundMessage", name=n["m2"], task=n["task"])
+
+    def S(label, task="", phase="task"):
+        return q("State", name=f"{n['state']}{label}", task=task, phase=phase)
+
+    s0, s1, s2, s3 = S("s0", phase="entering"), S("s1", n["task"]), S("s2", n["task"]), S("s3", n["task"])
+    v1, c1, c2, c3, c4, r1 = (S(x, n["task"]) for x in ("v1", "c1", "c2", "c3", "c4", "r1"))
+    h1, h2, land, sf = S("h1", phase="leaving"), S("h2", phase="leaving"), S("land", phase="leaving"), S("sf")
+    tg = n["target"]
+    report = q("Action", name=n["action"] + "-report", commands=[q("Report", text=n["report"])])
+    tr = [
+        q.t(s0, q("TakeOff", altitude=20.0), s1),
+        q.t(s1, q("GoTo", position=q.coord(44.001, 11.001, 20.0)), s2, fluid=True),
+        q.t(s2, q("GoTo", position=q.coord(44.002, 11.001, 20.0)), s3, fluid=True),
+        q.t(s3, q("GoTo", position=q.coord(44.002, 11.002, 20.0)), v1, fluid=False),
+        q.t(v1, q("Hover", messages=[done2]), c1),
+        q.t(c1, q("GoTo", position=q.coord(44.002, 11.002, 20.0), heading=90.0), c2, action=q.photo(n["action"]),
+            og=q.not_found(tg), ag=q.not_found(tg)),
+        q.t(c2, q("GoTo", position=q.coord(44.0025, 11.002, 20.0)), c3, action=q.photo(n["action"]),
+            og=q.not_found(tg), ag=q.not_found(tg)),
+        q.t(c3, q("HeadTo", angle=90), c4, action=report, og=q.not_found(tg), ag=q.not_found(tg)),
+        q.t(c4, q("Hover", messages=[m]), c1),
+        q.t(c4, q("Hover", messages=[m2]), r1),
+        q.t(r1, q("Notify", drones=[d2], groundStation=True, message=done1), h1, fluid=True),
+        q.t(h1, q("GoTo", position=q.coord(44.0005, 11.0, 20.0)), h2, fluid=True),
+        q.t(h2, q("GoTo", position=q.coord(44.0, 11.0, 20.0)), land),
+        q.t(land, q("Land"), sf),
+    ]
+    dbs1 = q("DroneBehaviourSpecification", drone=d1, states=[s0, s1, s2, s3, v1, c1, c2, c3, c4, r1, h1, h2, land,
+                                                               sf],
+             transitions=tr, initialState=s0, finalState=sf)
+    e0, e1, e2, e3 = (q("State", name=f"e{i}") for i in range(4))
+    dbs2 = q("DroneBehaviourSpecification", drone=d2, states=[e0, e1, e2, e3], initialState=e0, finalState=e3,
+             transitions=[q.t(e0, q("TakeOff", altitude=15.0), e1),
+                          q.t(e1, q("Notify", drones=[d1], message=done2), e2),
+                          q.t(e2, q("Land"), e3)])
+    root = q("BehaviourModel", mission=n["mission"], drones=[d1, d2], messages=[done1, done2, m, m2],
+             behaviours=[dbs1, dbs2])
+    return root
+
+
+def flakes(path):
+    import io
+
+    out, err = io.StringIO(), io.StringIO()
+    n = pyflakes_check(path.read_text(), str(path), Reporter(out, err))
+    return n, out.getvalue() + err.getvalue()
+
+
+def calls(tree, attr):
+    """Calls ``m.<attr>(...)`` in a module's AST."""
+    found = [c for c in ast.walk(tree) if isinstance(c, ast.Call) and isinstance(c.func, ast.Attribute)
+             and c.func.attr == attr]
+    return sorted(found, key=lambda c: (c.lineno, c.col_offset))
+
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("gen")
+    paths = generate(build_mission(), out)
+    return out, paths
+
+
+def test_files_written(generated):
+    out, paths = generated
+    names = sorted(p.name for p in paths)
+    assert names == ["d1.py", "d2.py", "flyaq_runtime.py", "swarm.json"]
+    assert not list(out.rglob("*.tmp"))
+
+
+def test_scripts_compile_and_pass_pyflakes(generated):
+    out, _ = generated
+    for p in (out / "scripts").glob("*.py"):
+        compile(p.read_text(), str(p), "exec")
+        n, text = flakes(p)
+        assert n == 0, text
+
+
+def test_structure_matches_the_qbl_model(generated):
+    out, _ = generated
+    tree = ast.parse((out / "scripts" / "d1.py").read_text())
+    gotos = calls(tree, "goto")
+    assert len(gotos) == 7  # approach 3 + cover 2 + home 2
+    fluid = [next(k.value.value for k in c.keywords if k.arg == "fluid") for c in gotos]
+    assert fluid == [True, True, False, False, False, True, False]
+    assert [ast.literal_eval(c.args[0]) for c in gotos][:3] == [44.001, 44.002, 44.002]
+    actions = calls(tree, "action")
+    photos = [a for a in actions if any(c[0] == "mav" and c[1] == 203 for c in ast.literal_eval(a.args[2]))]
+    assert len(photos) == 2
+    assert [ast.literal_eval(a.args[1]) for a in photos] == ["instant", "instant"]
+    assert len(calls(tree, "takeoff")) == 1 and len(calls(tree, "land")) == 1
+    assert len(calls(tree, "head_to")) == 1
+    (hover,) = calls(tree, "hover")
+    assert ast.literal_eval(hover.args[0]) == ["done_T0_d2"]
+    (choice,) = calls(tree, "hover_any")
+    assert ast.literal_eval(choice.args[0]) == [["m"], ["m_prime"]]
+    (notify,) = calls(tree, "notify")
+    assert ast.literal_eval(notify.args[0]) == ["d2"] and ast.literal_eval(notify.args[1]) == "done_PGT_d1"
+    assert next(k.value.value for k in notify.keywords if k.arg == "ground") is True
+    guards = [ast.literal_eval(c.args[0]) for c in calls(tree, "guard")]
+    assert guards.count(("not", ("found", "tg"))) == 6  # op and action guards of the three cover transitions
+    # one function per state, each registered
+    funcs = [f.name for f in tree.body if isinstance(f, ast.FunctionDef) and f.name.startswith("state_")]
+    assert funcs == [f"state_{i}" for i in range(14)]
+
+
+def test_choice_returns_to_first_cover_state_or_goes_on(generated):
+    out, _ = generated
+    tree = ast.parse((out / "scripts" / "d1.py").read_text())
+    fn = next(f for f in tree.body if isinstance(f, ast.FunctionDef) and f.name == "state_8")
+    returns = [ast.literal_eval(r.value) for r in sorted((r for r in ast.walk(fn) if isinstance(r, ast.Return)),
+                                                         key=lambda r: r.lineno)]
+    assert returns == [5, 9]
+
+
+def test_comments_tie_blocks_to_task_and_state(generated):
+    out, _ = generated
+    text = (out / "scripts" / "d1.py").read_text()
+    assert "# QBL state vc1 | MML task PGT | phase task" in text
+
+
+def test_swarm_json(generated):
+    import json
+
+    out, _ = generated
+    data = json.loads((out / "swarm.json").read_text())
+    assert data["ground_station"]["endpoint"] == "127.0.0.1:7099"
+    assert [(d["id"], d["connect"], d["sysid"], d["endpoint"]) for d in data["drones"]] == [
+        ("d1", "tcp:127.0.0.1:5760", 1, "127.0.0.1:7100"), ("d2", "tcp:127.0.0.1:5770", 2, "127.0.0.1:7101")]
+    for k in ("heartbeat_loss_s", "hover_timeout_s", "acceptance_radius_m"):
+        assert data["timeouts"][k] > 0
+
+
+def test_help_explains_options(generated):
+    out, _ = generated
+    r = subprocess.run([sys.executable, str(out / "scripts" / "d1.py"), "--help"], capture_output=True, text=True,
+                       timeout=60, cwd=out)
+    assert r.returncode == 0, r.stderr
+    assert "--connect" in r.stdout and "--swarm" in r.stdout and "5760" in r.stdout
+
+
+def test_dronekit_flavor(tmp_path):
+    paths = generate(build_mission(), tmp_path, flavor="dronekit")
+    d1 = tmp_path / "scripts" / "d1.py"
+    text = d1.read_text()
+    assert "from dronekit import connect, VehicleMode, LocationGlobalRelative" in text
+    n, out = flakes(d1)
+    assert n == 0, out
+    tree = ast.parse(text)
+    assert len(calls(tree, "simple_goto")) == 7
+    assert len(calls(tree, "simple_takeoff")) == 1
+    assert len(paths) == 4
+
+
+def test_bad_models_are_one_line_errors():
+    q = Q()
+    s0, s1 = q("State", name="a"), q("State", name="b")
+    d = q("Drone", name="x", home=q.coord(0.0, 0.0))
+    dbs = q("DroneBehaviourSpecification", drone=d, states=[s0, s1], initialState=s0, finalState=s1,
+            transitions=[q.t(s0, q("GoTo", position=q.coord(float("nan"), 0.0)), s1)])
+    with pytest.raises(FlyaqError, match="latitude is not finite"):
+        build(q("BehaviourModel", drones=[d], behaviours=[dbs]))
+    dbs2 = q("DroneBehaviourSpecification", drone=d, states=[s0, s1], initialState=s0, finalState=s1)
+    with pytest.raises(FlyaqError, match="no outgoing transition"):
+        build(q("BehaviourModel", drones=[d], behaviours=[dbs2]))
+
+
+def test_generate_dir_roundtrip(tmp_path):
+    from flyaq.generate import generate_dir
+
+    root = build_mission()
+    ModelSet().save(root, tmp_path / "mission.qbl.xmi")
+    paths = generate_dir(tmp_path)
+    assert (tmp_path / "scripts" / "d1.py") in paths and (tmp_path / "swarm.json").exists()
+    assert len(calls(ast.parse((tmp_path / "scripts" / "d1.py").read_text()), "goto")) == 7
