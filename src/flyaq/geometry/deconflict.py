@@ -1,0 +1,3 @@
+"""placeholder"""
+def deconflict(*a, **k):
+    raise NotImplementedError
