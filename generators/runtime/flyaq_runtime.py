@@ -792,6 +792,7 @@ class Mission:
         self.takeoff_alt = None
         self.goto_method = swarm.data.get("goto_method", "mission_item")
         self.mailbox = None
+        self.clock = vehicle.clock if vehicle is not None else VehicleClock()
         if start_mailbox:
             host, port = swarm.endpoint(drone_id)
             self.mailbox = Mailbox(drone_id, host, port, swarm.store_path(drone_id), on_message=self._on_message)
@@ -826,14 +827,19 @@ class Mission:
 
     # -- clocks and checks -------------------------------------------------------------------------------
     def now(self):
-        return self.vehicle.clock.now() if self.vehicle is not None else time.monotonic()
+        """Vehicle-clock seconds."""
+        return self.clock.now()
+
+    def last_heartbeat(self):
+        """Vehicle-clock time of the last HEARTBEAT, or None."""
+        return self.vehicle.last_heartbeat if self.vehicle is not None else None
 
     def check(self):
         """Raise Failsafe when the vehicle's heartbeat has been missing too long."""
-        v = self.vehicle
-        if v is None or v.last_heartbeat is None:
+        last = self.last_heartbeat()
+        if last is None:
             return
-        silent = v.clock.now() - v.last_heartbeat
+        silent = self.now() - last
         if silent > self.t["heartbeat_loss_s"]:
             raise Failsafe("heartbeat", "no HEARTBEAT for %.1f s" % silent)
 
@@ -1002,6 +1008,8 @@ class Mission:
 
     def rtl(self):
         v = self.vehicle
+        if v is None:
+            return
         try:
             v.send_set_mode("RTL")
             v.command(v.mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
@@ -1022,22 +1030,27 @@ class Mission:
                                 {"drone": self.name, "failsafe": kind, "state": self._state_data()}, timeout=0)
         except Exception as exc:
             self.log("failsafe report failed: %s" % exc)
-        if self.vehicle is None:
-            return
         if kind == "heartbeat":
-            self.log("FAILSAFE hold (BRAKE/LOITER) for %.1f s" % self.t["hold_before_rtl_s"])
+            self.log("FAILSAFE hold (LOITER) for %.1f s" % self.t["hold_before_rtl_s"])
             try:
-                self.vehicle.send_set_mode("LOITER")
-                p = self.vehicle.position()
-                if p is not None:
-                    self.vehicle.goto_target(p[0], p[1], p[2], self.goto_method)
-            except Exception:
-                pass
-            end = time.monotonic() + self.vehicle.clock.wall_for(self.t["hold_before_rtl_s"])
+                self.hold()
+            except Exception as exc:
+                self.log("hold failed: %s" % exc)
+            end = time.monotonic() + self.clock.wall_for(self.t["hold_before_rtl_s"])
             while time.monotonic() < end:
                 time.sleep(0.05)
         self.log("FAILSAFE RTL")
         self.rtl()
+
+    def hold(self):
+        """Stop where the drone is: LOITER and a go-to the current position (brake)."""
+        v = self.vehicle
+        if v is None:
+            return
+        v.send_set_mode("LOITER")
+        p = v.position()
+        if p is not None:
+            v.goto_target(p[0], p[1], p[2], self.goto_method)
 
     def run(self, states, initial, final):
         """Run the state machine from ``initial`` until ``final``. Returns the exit status (0 done, 3 failsafe)."""
@@ -1052,6 +1065,9 @@ class Mission:
             return 3
         except (KeyboardInterrupt, Terminated):
             self.failsafe("interrupt", "interrupted (Ctrl-C or SIGTERM)")
+            return 3
+        except Exception as exc:  # any other fault in flight: bring the drone home
+            self.failsafe("error", "%s: %s" % (type(exc).__name__, exc))
             return 3
 
 
@@ -1079,8 +1095,24 @@ def parse_args(argv, drone_id, script, description):
     return p.parse_args(argv)
 
 
-def main(states, initial, final, drone_id, script, drone_name=None, argv=None, description=None):
-    """Entry point of a generated pymavlink script."""
+def _pymavlink_mission(args, swarm, entry, drone_id, drone_name):
+    connect = args.connect or entry.get("connect")
+    sysid = args.sysid if args.sysid is not None else entry.get("sysid")
+    vehicle = Vehicle(connect, drone=drone_id, sysid=sysid)
+    try:
+        vehicle.wait_heartbeat(60.0)
+        vehicle.request_streams()
+        return Mission(drone_id, swarm, vehicle, drone_name=drone_name)
+    except BaseException:
+        vehicle.close()
+        raise
+
+
+def main(states, initial, final, drone_id, script, drone_name=None, argv=None, description=None,
+         make_mission=None):
+    """Entry point of a generated script: parse the command line, connect, run the states, always clean up.
+
+    ``make_mission(args, swarm, entry, drone_id, drone_name)`` builds the Mission (default: pymavlink)."""
     args = parse_args(argv, drone_id, script, description or "flyaq drone script")
     swarm = Swarm.load(args.swarm)
     if args.heartbeat_timeout is not None:
@@ -1090,27 +1122,21 @@ def main(states, initial, final, drone_id, script, drone_name=None, argv=None, d
     entry = swarm.drones.get(drone_id)
     if entry is None:
         raise FlyaqRuntimeError("drone %r is not in %s" % (drone_id, args.swarm))
-    connect = args.connect or entry.get("connect")
-    sysid = args.sysid if args.sysid is not None else entry.get("sysid")
-
     def on_term(signum, frame):
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         raise Terminated()
 
     signal.signal(signal.SIGTERM, on_term)
-    vehicle = None
     mission = None
     try:
-        vehicle = Vehicle(connect, drone=drone_id, sysid=sysid)
-        vehicle.wait_heartbeat(60.0)
-        vehicle.request_streams()
-        mission = Mission(drone_id, swarm, vehicle, drone_name=drone_name)
+        mission = (make_mission or _pymavlink_mission)(args, swarm, entry, drone_id, drone_name)
         return mission.run(states, initial, final)
     except (KeyboardInterrupt, Terminated):
         log(drone_id, "interrupted before the mission started")
         return 3
+    except FlyaqRuntimeError as exc:
+        log(drone_id, "error: %s" % exc)
+        return 2
     finally:
         if mission is not None:
             mission.close()
-        elif vehicle is not None:
-            vehicle.close()
