@@ -54,6 +54,49 @@ def validate(mission, extensions):
     console.print(f"[green]valid[/green]: {summarize(root)}")
 
 
+def _drone_speeds(mission):
+    return {d.name: ((d.model.cruiseSpeed if d.model else 5.0), (d.model.climbRate if d.model else 2.5))
+            for d in mission.swarm.drones}
+
+
+def print_plan_table(result):
+    from rich.table import Table
+
+    from .summary import summarize_qbl
+
+    rows = summarize_qbl(result.qbl, _drone_speeds(result.mission))
+    table = Table(title=f"Plan of mission '{result.mission.name}'")
+    for col in ("drone", "states", "transitions", "movements", "actions", "distance (m)", "est. time (s)",
+                "tasks"):
+        table.add_column(col, justify="right" if col not in ("drone", "tasks") else "left")
+    for r in rows:
+        table.add_row(r.drone, str(r.states), str(r.transitions), str(r.movements), str(r.actions),
+                      f"{r.distance:,.0f}", f"{r.time:,.0f}", ", ".join(r.tasks))
+    console.print(table)
+    return rows
+
+
+@cli.command()
+@click.argument("mission", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Output folder (default: a folder named after the mission, beside it).")
+@click.option("--flavor", type=click.Choice(["pymavlink", "dronekit"]), default="pymavlink", show_default=True,
+              help="Template set for the per-drone scripts.")
+@click.option("--no-scripts", is_flag=True, help="Write the models only.")
+@EXTENSION_OPTION
+def transform(mission, out_dir, flavor, no_scripts, extensions):
+    """Turn MISSION.xmi into one drone behaviour specification per drone (QBL) and per-drone scripts.
+
+    Writes mission.qbl.xmi, divide.xmi, appr.xmi, cover.xmi, trace.xmi (and scripts/, swarm.json) atomically.
+    """
+    from .transform import transform as run_transform
+
+    ws = _workspace(extensions)
+    result = run_transform(ws, mission, out_dir, flavor=flavor, scripts=not no_scripts)
+    print_plan_table(result)
+    console.print(f"wrote {len(result.files)} files into {result.out_dir}")
+
+
 def main(argv=None):
     """Entry point: run the CLI, turning every FlyaqError into one line on stderr and exit status 2."""
     try:
@@ -80,8 +123,7 @@ def main(argv=None):
 
 
 def _exit(code):
-    if __name__ == "__main__" or True:
-        sys.exit(code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,336 @@
+"""The geometric stage before MML2QBL: run Divide, Appr and Cover for the whole mission and record every call.
+
+The paper's rules call Divide, Appr and Cover while they build each drone's behaviour (section 3.3); its ATL
+implementation reads their results from the Divide, Appr and Cover models (Listing 1). This module produces those
+models: it visits the task dependency graph breadth-first, keeps the current position ``cp`` of every drone, calls
+the registered geometric functions in a local metric frame, separates the transit paths of different drones, and
+records each call as a mapping (input -> output) in WGS84.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+from shapely.geometry import LineString, Point, Polygon
+
+from .errors import FlyaqError
+from .geometry import registry
+from .geometry.frames import LocalFrame
+from .geometry.types import Obstacle, PolygonZone, VolumeZone
+from .resources import digest
+from .workspace import class_lineage
+
+__all__ = ["MissionGraph", "Plan", "plan_mission", "record_plan", "mission_graph"]
+
+
+def _is(obj, class_name):
+    return any(c.name == class_name for c in class_lineage(obj.eClass))
+
+
+# -- the task dependency graph (Definition 4) -----------------------------------------------------------------
+@dataclass
+class MissionGraph:
+    """Tasks in breadth-first topological order, with immediate predecessors and successors (``prec``)."""
+
+    order: list
+    prec: dict
+    succ: dict
+
+    def drones_of(self, task):
+        return list(task.drones) if _is(task, "Task") else []
+
+
+def mission_graph(mission) -> MissionGraph:
+    tasks = list(mission.graph.tasks)
+    prec = {id(t): [] for t in tasks}
+    succ = {id(t): [] for t in tasks}
+
+    def edge(a, b):
+        if b not in succ[id(a)]:
+            succ[id(a)].append(b)
+        if a not in prec[id(b)]:
+            prec[id(b)].append(a)
+
+    for dep in mission.graph.dependencies:
+        if _is(dep, "Sequencing"):
+            edge(dep.source, dep.target)
+        elif _is(dep, "Fork"):
+            for t in dep.targets:
+                edge(dep.source, t)
+        elif _is(dep, "Join"):
+            for s in dep.sources:
+                edge(s, dep.target)
+    # Kahn's algorithm with a FIFO queue: a breadth-first visit that respects the partial order
+    indeg = {id(t): len(prec[id(t)]) for t in tasks}
+    queue = deque(t for t in tasks if indeg[id(t)] == 0)
+    order = []
+    while queue:
+        t = queue.popleft()
+        order.append(t)
+        for s in succ[id(t)]:
+            indeg[id(s)] -= 1
+            if indeg[id(s)] == 0:
+                queue.append(s)
+    if len(order) != len(tasks):
+        raise FlyaqError("the task dependency graph has a cycle")
+    return MissionGraph(order, prec, succ)
+
+
+# -- the plan, in local metres -------------------------------------------------------------------------------
+@dataclass
+class TaskLeg:
+    task: object
+    approach: np.ndarray  # (k, 3), from the drone's position to the entry point
+    cover: np.ndarray  # (m, 4): x, y, z, heading
+    part: object = None
+    open_edges: list = field(default_factory=list)
+    grid: float = 0.0
+
+
+@dataclass
+class DronePlan:
+    drone: object
+    home: np.ndarray
+    clearance: float
+    legs: list = field(default_factory=list)
+    leave: np.ndarray | None = None
+
+
+@dataclass
+class Plan:
+    frame: LocalFrame
+    obstacles: list
+    graph: MissionGraph
+    drones: dict  # name -> DronePlan
+    divisions: list  # (task, drone names, start positions, DivideResult)
+    context_digest: str
+    algorithms: dict
+
+
+def _lonlat_all(mission):
+    pts = []
+    for d in mission.swarm.drones:
+        pts.append((d.home.longitude, d.home.latitude))
+    for obj in mission.eAllContents():
+        if obj.eClass.name == "Coordinate":
+            pts.append((obj.longitude, obj.latitude))
+    return pts
+
+
+def _ring(frame, coords):
+    xs, ys = frame.to_local(np.array([c.longitude for c in coords]), np.array([c.latitude for c in coords]))
+    return list(zip(np.asarray(xs, float), np.asarray(ys, float)))
+
+
+def _polygon(frame, poly):
+    ring = _ring(frame, poly.vertices)
+    if len(ring) > 1 and ring[0] == ring[-1]:
+        ring = ring[:-1]
+    return Polygon(ring)
+
+
+def local_zone(frame, geometry, altitude=None):
+    """An MML geometry as a local zone (shapely / PolygonZone / VolumeZone); ``altitude`` overrides z."""
+    if _is(geometry, "Point"):
+        c = geometry.coordinate
+        (x, y), = _ring(frame, [c])
+        return Point(x, y, altitude if altitude is not None else c.altitude)
+    if _is(geometry, "Line"):
+        xy = _ring(frame, geometry.coordinates)
+        zs = [altitude if altitude is not None else c.altitude for c in geometry.coordinates]
+        return LineString([(x, y, z) for (x, y), z in zip(xy, zs)])
+    if _is(geometry, "Volume"):
+        base = geometry.base
+        bottom = base.vertices[0].altitude if altitude is None else altitude
+        return VolumeZone(_polygon(frame, base), bottom, bottom + geometry.height)
+    if _is(geometry, "Polygon"):
+        alt = altitude if altitude is not None else geometry.vertices[0].altitude
+        return PolygonZone(_polygon(frame, geometry), alt)
+    raise FlyaqError(f"unsupported zone {geometry.eClass.name}")
+
+
+def local_obstacles(frame, mission) -> list:
+    out = []
+    ctx = mission.context
+    if ctx is None:
+        return out
+    for nf in ctx.noFlyZones:
+        out.append(Obstacle(nf.name, _polygon(frame, nf.base), -math.inf, math.inf, "nofly"))
+    for ob in ctx.obstacles:
+        bottom = ob.volume.base.vertices[0].altitude
+        out.append(Obstacle(ob.name, _polygon(frame, ob.volume.base), bottom, bottom + ob.volume.height, "obstacle"))
+    return out
+
+
+def _safety(mission):
+    s = mission.safety
+    if s is None:
+        return 2.0, 5.0, 120.0
+    return s.safetyMargin, s.minSeparation, s.ceiling
+
+
+def plan_mission(ws, mission, *, algorithms=None) -> Plan:
+    """Run Divide, Appr and Cover over the mission (breadth-first), then separate transits of different drones."""
+    algorithms = {"divide": "default", "appr": "default", "cover": "default", **(algorithms or {})}
+    divide = registry.get("divide", algorithms["divide"])
+    cover = registry.get("cover", algorithms["cover"])
+    planner_cls = registry.get("appr", algorithms["appr"])
+    deconflict = registry.get("deconflict", algorithms.get("deconflict", "default"))
+
+    frame = LocalFrame.around(_lonlat_all(mission))
+    obstacles = local_obstacles(frame, mission)
+    margin, min_sep, ceiling = _safety(mission)
+    graph = mission_graph(mission)
+    planners = {}
+
+    def planner_for(clearance):
+        # one visibility structure per clearance value, reused by every query of the mission
+        if clearance not in planners:
+            planners[clearance] = planner_cls(obstacles, clearance, ceiling)
+        return planners[clearance]
+
+    drones = {}
+    for d in mission.swarm.drones:
+        hx, hy = frame.to_local(d.home.longitude, d.home.latitude)
+        clearance = (d.model.maxSideLength if d.model is not None else 0.5) + margin
+        drones[d.name] = DronePlan(d, np.array([float(hx), float(hy), 0.0]), clearance)
+    cp = {name: dp.home.copy() for name, dp in drones.items()}
+
+    divisions = []
+    for task in graph.order:
+        if not _is(task, "Task"):
+            continue
+        spec = ws.task_spec(task)
+        task_drones = list(task.drones)
+        zone = local_zone(frame, spec.zone, spec.altitude)
+        starts = np.array([cp[d.name] for d in task_drones])
+        clearance = max(drones[d.name].clearance for d in task_drones)
+        try:
+            result = divide(zone, starts, obstacles, clearance=clearance)
+        except FlyaqError:
+            raise
+        except Exception as exc:
+            raise FlyaqError(f"task '{task.name}': Divide failed: {exc}") from None
+        divisions.append((task, [d.name for d in task_drones], starts.copy(), result))
+        grid = spec.strategy.grid_size
+        for i, d in enumerate(task_drones):
+            dp = drones[d.name]
+            part, edges = result.parts[i], result.open_edges[i]
+            try:
+                approach = planner_for(dp.clearance).approach(cp[d.name], part, edges)
+            except Exception as exc:
+                raise FlyaqError(f"drone '{d.name}', task '{task.name}': no approach path: {exc}") from None
+            try:
+                points = cover(approach[-1], part, grid, heading=spec.heading)
+            except Exception as exc:
+                raise FlyaqError(f"drone '{d.name}', task '{task.name}': Cover failed: {exc}") from None
+            dp.legs.append(TaskLeg(task, approach, np.asarray(points, float), part, edges, grid))
+            cp[d.name] = np.asarray(points[-1, :3], float)
+    for name, dp in drones.items():
+        try:
+            dp.leave = planner_for(dp.clearance).path(cp[name], dp.home)
+        except Exception as exc:
+            raise FlyaqError(f"drone '{name}': no path back home: {exc}") from None
+
+    # the paper's trade-off: transits of different drones that come too close fly at distinct altitudes there
+    transits, fixed = {}, {}
+    for name, dp in drones.items():
+        for j, leg in enumerate(dp.legs):
+            transits[(name, j)] = leg.approach
+            fixed[(name, j)] = leg.cover[:, :3]
+        transits[(name, "home")] = dp.leave
+    try:
+        separated = deconflict(transits, fixed, min_sep, planner_for(max(dp.clearance for dp in drones.values())))
+    except Exception as exc:
+        raise FlyaqError(f"cannot separate the drones' paths: {exc}") from None
+    for (name, j), path in separated.items():
+        if j == "home":
+            drones[name].leave = path
+        else:
+            drones[name].legs[j].approach = path
+    cdigest = digest(sorted((o.name, o.footprint.wkt, o.bottom, o.top) for o in obstacles), margin, ceiling)
+    return Plan(frame, obstacles, graph, drones, divisions, cdigest, algorithms)
+
+
+# -- recording the calls as Divide / Appr / Cover models ------------------------------------------------------
+def _coord(ms, pkg, frame, x, y, z):
+    lon, lat = frame.to_wgs84(x, y)
+    return ms.create(pkg, "Coordinate", longitude=float(lon), latitude=float(lat), altitude=float(z))
+
+
+def _part(ms, frame, name, zone, edges):
+    part = ms.create("divide", "Part", drone=name)
+    kind_enum = ms.eclass("divide", "ZoneKind")
+    if isinstance(zone, Point):
+        part.kind = kind_enum.getEEnumLiteral("point")
+        part.boundary.append(_coord(ms, "divide", frame, zone.x, zone.y, zone.z))
+    elif isinstance(zone, LineString):
+        part.kind = kind_enum.getEEnumLiteral("line")
+        for x, y, z in zone.coords:
+            part.boundary.append(_coord(ms, "divide", frame, x, y, z))
+        part.area = 0.0
+    else:
+        poly, z = (zone.area, zone.altitude) if isinstance(zone, PolygonZone) else (zone.base, zone.bottom)
+        part.kind = kind_enum.getEEnumLiteral("polygon" if isinstance(zone, PolygonZone) else "volume")
+        for x, y in list(poly.exterior.coords)[:-1]:
+            part.boundary.append(_coord(ms, "divide", frame, x, y, z))
+        for hole in poly.interiors:
+            ring = ms.create("divide", "Ring")
+            for x, y in list(hole.coords)[:-1]:
+                ring.coordinates.append(_coord(ms, "divide", frame, x, y, z))
+            part.holes.append(ring)
+        part.area = float(poly.area)
+        if isinstance(zone, VolumeZone):
+            part.height = float(zone.top - zone.bottom)
+    for e in edges or []:
+        (x0, y0, *_), (x1, y1, *_) = e.coords[0], e.coords[-1]
+        zz = getattr(zone, "altitude", getattr(zone, "bottom", 0.0)) if not isinstance(zone, (Point, LineString)) else 0
+        part.openEdges.append(ms.create("divide", "Edge", start=_coord(ms, "divide", frame, x0, y0, zz),
+                                        end=_coord(ms, "divide", frame, x1, y1, zz)))
+    return part
+
+
+def record_plan(ms, plan: Plan):
+    """The Divide, Appr and Cover models of a plan (every call as an input -> output mapping, in WGS84)."""
+    frame = plan.frame
+    div = ms.create("divide", "DivideModel")
+    for task, names, starts, result in plan.divisions:
+        m = ms.create("divide", "Mapping", algorithm=plan.algorithms["divide"])
+        m.input = ms.create("divide", "Input", task=task.name, drones=names, context=plan.context_digest,
+                            positions=[_coord(ms, "divide", frame, *s) for s in starts])
+        m.output = ms.create("divide", "Output",
+                             parts=[_part(ms, frame, n, z, e)
+                                    for n, z, e in zip(names, result.parts, result.open_edges)])
+        div.mappings.append(m)
+    appr = ms.create("appr", "ApprModel")
+    cov = ms.create("cover", "CoverModel")
+
+    def appr_mapping(name, task_name, path):
+        m = ms.create("appr", "Mapping", algorithm=plan.algorithms["appr"])
+        m.input = ms.create("appr", "Input", drone=name, task=task_name, context=plan.context_digest,
+                            start=_coord(ms, "appr", frame, *path[0]))
+        length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))) if len(path) > 1 else 0.0
+        m.output = ms.create("appr", "Output", length=length,
+                             path=[_coord(ms, "appr", frame, *p) for p in path])
+        appr.mappings.append(m)
+
+    for name, dp in plan.drones.items():
+        for leg in dp.legs:
+            appr_mapping(name, leg.task.name, leg.approach)
+            m = ms.create("cover", "Mapping", algorithm=plan.algorithms["cover"])
+            m.input = ms.create("cover", "Input", drone=name, task=leg.task.name,
+                                resolution=float(leg.grid),
+                                start=_coord(ms, "cover", frame, *leg.approach[-1]))
+            out = ms.create("cover", "Output")
+            lons, lats = frame.to_wgs84(leg.cover[:, 0], leg.cover[:, 1])
+            for lon, lat, z, h in zip(np.atleast_1d(lons), np.atleast_1d(lats), leg.cover[:, 2], leg.cover[:, 3]):
+                c = ms.create("cover", "Coordinate", longitude=float(lon), latitude=float(lat), altitude=float(z))
+                out.points.append(ms.create("cover", "EnrichedPoint", coordinate=c, heading=float(h)))
+            m.output = out
+            cov.mappings.append(m)
+        appr_mapping(name, "", dp.leave)
+    return div, appr, cov
+

@@ -1,0 +1,151 @@
+"""``flyaq transform``: mission -> Divide/Appr/Cover models -> MML2QBL -> minimised QBL, written atomically."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import FlyaqError, ValidationFailed
+from .planning import plan_mission, record_plan
+from .workspace import class_lineage
+
+__all__ = ["TransformResult", "transform", "complete_graph", "default_output_dir", "OUTPUT_FILES"]
+
+OUTPUT_FILES = ("mission.xmi", "mission.qbl.xmi", "divide.xmi", "appr.xmi", "cover.xmi", "trace.xmi")
+
+
+@dataclass
+class TransformResult:
+    mission: object
+    qbl: object
+    plan: object
+    out_dir: Path
+    files: list
+
+
+def _is(obj, name):
+    return any(c.name == name for c in class_lineage(obj.eClass))
+
+
+def complete_graph(ws, mission) -> list[str]:
+    """Generate the initial and final tasks where the user gave none (Definition 4): the initial task forks to
+    every task without a predecessor, every task without a successor joins into the final task."""
+    mk = ws.models.create
+    tasks = list(mission.graph.tasks)
+    has_pred, has_succ = set(), set()
+    for dep in mission.graph.dependencies:
+        if _is(dep, "Sequencing"):
+            has_succ.add(id(dep.source)); has_pred.add(id(dep.target))
+        elif _is(dep, "Fork"):
+            has_succ.add(id(dep.source)); has_pred.update(id(t) for t in dep.targets)
+        elif _is(dep, "Join"):
+            has_succ.update(id(s) for s in dep.sources); has_pred.add(id(dep.target))
+    added = []
+    if not any(_is(t, "InitialTask") for t in tasks):
+        roots = [t for t in tasks if id(t) not in has_pred]
+        init = mk("mml", "InitialTask", name=_fresh_name(tasks, "initial"))
+        mission.graph.tasks.insert(0, init)
+        if len(roots) == 1:
+            mission.graph.dependencies.append(mk("mml", "Sequencing", source=init, target=roots[0]))
+        elif roots:
+            mission.graph.dependencies.append(mk("mml", "Fork", source=init, targets=roots))
+        added.append(init.name)
+    if not any(_is(t, "FinalTask") for t in tasks):
+        leaves = [t for t in tasks if id(t) not in has_succ]
+        final = mk("mml", "FinalTask", name=_fresh_name(tasks, "final"))
+        mission.graph.tasks.append(final)
+        if len(leaves) == 1:
+            mission.graph.dependencies.append(mk("mml", "Sequencing", source=leaves[0], target=final))
+        elif leaves:
+            mission.graph.dependencies.append(mk("mml", "Join", sources=leaves, target=final))
+        added.append(final.name)
+    return added
+
+
+def _fresh_name(tasks, base):
+    names = {t.name for t in tasks}
+    name, k = base, 1
+    while name in names:
+        k += 1
+        name = f"{base}{k}"
+    return name
+
+
+def default_output_dir(mission_path: Path, mission) -> Path:
+    """A folder named after the mission, beside the mission file."""
+    safe = re.sub(r"[^A-Za-z0-9._-]+", "_", mission.name or mission_path.stem).strip("._") or "mission"
+    return mission_path.parent / f"{safe}-plan"
+
+
+def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavlink", scripts=True):
+    """Validate, plan, transform and write every output model (and the scripts) into ``out_dir``."""
+    from flyaq.transformations.minimise import minimise
+    from flyaq.transformations.mml2qbl import mml2qbl
+
+    from .validate import validate_mission
+
+    mission_path = Path(mission_path)
+    mission = ws.load_mission(mission_path)
+    problems = validate_mission(ws, mission)
+    if problems:
+        raise ValidationFailed(problems)
+    out_dir = Path(out_dir) if out_dir is not None else default_output_dir(mission_path, mission)
+    targets = [(out_dir / f).resolve() for f in OUTPUT_FILES]
+    if mission_path.resolve() in targets:
+        raise FlyaqError(f"{out_dir}: would overwrite the input mission {mission_path}; choose another -o folder")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise FlyaqError(f"{out_dir}: exists and is not a folder")
+
+    complete_graph(ws, mission)
+    plan = plan_mission(ws, mission, algorithms=algorithms)
+    ms = ws.models
+    div, appr, cov = record_plan(ms, plan)
+    ctx = mml2qbl.run(ms, [mission], workspace=ws, graph=plan.graph, divide=div, appr=appr, cover=cov)
+    qbl = ctx.resolve(mission)
+    _check_contained(ctx, qbl)
+    for dbs in qbl.behaviours:
+        minimise(dbs)
+
+    # write everything into a fresh temporary folder beside the output, then rename each file into place
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        ms.save(mission, tmp / "mission.xmi")
+        ms.save(qbl, tmp / "mission.qbl.xmi")
+        ms.save(div, tmp / "divide.xmi")
+        ms.save(appr, tmp / "appr.xmi")
+        ms.save(cov, tmp / "cover.xmi")
+        trace = ctx.trace.to_model(ms, "mml2qbl", "mission.xmi", "mission.qbl.xmi")
+        ms.save(trace, tmp / "trace.xmi")
+        written = list(OUTPUT_FILES)
+        if scripts:
+            written += _generate(tmp, flavor)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        for name in written:
+            src, dst = tmp / name, out_dir / name
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(src, dst)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return TransformResult(mission, qbl, plan, out_dir, [out_dir / n for n in written])
+
+
+def _generate(tmp: Path, flavor: str) -> list[str]:
+    try:
+        from .generate import generate_dir
+    except ImportError:
+        return []
+    paths = generate_dir(tmp, flavor=flavor)
+    return [str(Path(p).resolve().relative_to(tmp.resolve())) for p in paths]
+
+
+def _check_contained(ctx, root):
+    inside = {id(root), *(id(o) for o in root.eAllContents())}
+    orphans = [o for o in ctx.created if id(o) not in inside]
+    if orphans:
+        raise FlyaqError(f"internal error: {len(orphans)} QBL element(s) were created but not placed in the model "
+                         f"(first: {orphans[0].eClass.name})")

@@ -1,0 +1,398 @@
+"""MML2QBL: the paper's rules (section 3.3, Listing 1) from a mission to one drone behaviour specification per drone.
+
+Read it beside the paper. Inputs, as in Listing 1's ``create OUT : QBL from IN : MML, IN_APPR : APPR,
+IN_COVER : COVER, IN_DIVIDE : DIVIDE``: the mission, and the Divide, Appr and Cover models that
+:mod:`flyaq.planning` recorded. Every rule is named after the paper's concept:
+
+* ``Mission2BehaviourModel`` and ``DroneTasks`` (matched rules);
+* ``MissionEntering`` / ``MissionEntering_TAKEOFF`` (ME rule), ``MissionTasks`` / ``MissionTask`` (MTE rule),
+  ``MissionLeaving`` / ``MissionLeaving_LAND`` (ML rule) (called rules);
+* ``Approach`` (the notation s -p-> v: fluid GoTos, the last one non-fluid), ``CoverPoint`` (s -p,a,tg-> s'),
+  ``NotifyTrack`` and ``NotifyDone`` (called rules);
+* ``Done`` (done_j^i) and ``GroundMessage`` (track's m and m') (unique lazy rules: one message per source tuple).
+
+Positions cp of the drones are tracked while transitions are made, and every Appr / Cover / Divide lookup checks
+that the recorded call started where the drone is (``same_coordinates``), as the helpers of Listing 1 do.
+"""
+
+from __future__ import annotations
+
+from flyaq.engine import Transformation
+from flyaq.extensions import Search, Track
+from flyaq.workspace import class_lineage, is_null_action
+
+__all__ = ["mml2qbl", "TOLERANCE_DEG"]
+
+mml2qbl = Transformation("mml2qbl", target_package="qbl")
+
+TOLERANCE_DEG = 1e-7  # ~1 cm: recorded coordinates are compared with this tolerance
+
+
+def _is(obj, class_name):
+    return any(c.name == class_name for c in class_lineage(obj.eClass))
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Helpers (Listing 1, lines 4-12): look the auxiliary functions' results up in the Divide, Appr and Cover models.
+# ---------------------------------------------------------------------------------------------------------------
+def same_coordinates(a, b) -> bool:
+    return (abs(a.longitude - b[0]) <= TOLERANCE_DEG and abs(a.latitude - b[1]) <= TOLERANCE_DEG
+            and abs((a.altitude or 0.0) - b[2]) <= 1e-3)
+
+
+@mml2qbl.helper
+def divide(ctx, task, drone):
+    """The sub-zone Divide assigned to ``drone`` in ``task``."""
+    for m in ctx.inputs["divide"].mappings:
+        if m.input.task == task.name:
+            for part in m.output.parts:
+                if part.drone == drone.name:
+                    return part
+    raise LookupError(f"no Divide record for task '{task.name}' and drone '{drone.name}'")
+
+
+@mml2qbl.helper
+def appr(ctx, drone, task_name, start):
+    """The approach path of ``drone`` towards ``task_name`` ('' = home) starting at ``start`` (lon, lat, alt)."""
+    for m in ctx.inputs["appr"].mappings:
+        if m.input.drone == drone.name and m.input.task == task_name and same_coordinates(m.input.start, start):
+            return [(c.longitude, c.latitude, c.altitude) for c in m.output.path]
+    raise LookupError(f"no Appr record for drone '{drone.name}' towards '{task_name or 'home'}' from {start}")
+
+
+@mml2qbl.helper
+def cover(ctx, drone, task, start):
+    """The enriched points (lon, lat, alt, heading) of ``drone`` in ``task``, the visit starting at ``start``."""
+    for m in ctx.inputs["cover"].mappings:
+        if m.input.drone == drone.name and m.input.task == task.name and same_coordinates(m.input.start, start):
+            return [(p.coordinate.longitude, p.coordinate.latitude, p.coordinate.altitude, p.heading)
+                    for p in m.output.points]
+    raise LookupError(f"no Cover record for drone '{drone.name}' in task '{task.name}' from {start}")
+
+
+@mml2qbl.helper
+def S(ctx, drone):
+    """S(d): the tasks of ``drone``, ordered by the dependency graph (breadth-first)."""
+    return [t for t in ctx.inputs["graph"].order if _is(t, "Task") and drone in t.drones]
+
+
+@mml2qbl.helper
+def prec(ctx, task):
+    """prec(t): the tasks immediately preceding ``task``."""
+    return ctx.inputs["graph"].prec[id(task)]
+
+
+@mml2qbl.helper
+def succ(ctx, task):
+    return ctx.inputs["graph"].succ[id(task)]
+
+
+@mml2qbl.helper
+def drones_of(ctx, task):
+    """S(t): the drones involved in ``task`` (none for the initial and final tasks)."""
+    return list(task.drones) if _is(task, "Task") else []
+
+
+@mml2qbl.helper
+def enabler(ctx, task):
+    """enabler(t_h) = {done_j^k | t_k in prec(t_h), d_j in S(t_k)}."""
+    return [ctx.call("Done", tk, dj) for tk in ctx.prec(task) for dj in ctx.drones_of(tk)]
+
+
+@mml2qbl.helper(cached=True)
+def spec(ctx, task):
+    """The task in generic concepts (zone, strategy, action), through its extension's mapping."""
+    return ctx.inputs["workspace"].task_spec(task)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Building blocks of a drone behaviour specification.
+# ---------------------------------------------------------------------------------------------------------------
+class DBSBuilder:
+    """States and transitions of one DBS; ``cp`` is the drone's current position (lon, lat, alt)."""
+
+    def __init__(self, ctx, dbs, home):
+        self.ctx, self.dbs = ctx, dbs
+        self.count = 0
+        self.cp = home
+        self.home = home
+
+    def state(self, task=None, phase="task", name=None):
+        s = self.ctx.create("State")
+        s.name = name or f"s{self.count}"
+        if name is None:
+            self.count += 1
+        s.task = task.name if task is not None else ""
+        s.phase = s.eClass.getEStructuralFeature("phase").eType.getEEnumLiteral(phase)
+        self.dbs.states.append(s)
+        return s
+
+    def transition(self, source, op, target, *, action=None, fluid=False, op_guard=None, act_guard=None):
+        t = self.ctx.create("Transition")
+        t.source, t.target, t.operation, t.fluid = source, target, op, fluid
+        t.action = action
+        t.operationGuard = op_guard or self.ctx.create("True")
+        t.actionGuard = act_guard or self.ctx.create("True")
+        self.dbs.transitions.append(t)
+        return t
+
+    def coordinate(self, lon, lat, alt):
+        c = self.ctx.create("Coordinate")
+        c.longitude, c.latitude, c.altitude = float(lon), float(lat), float(alt)
+        return c
+
+    def goto(self, point, heading=None):
+        op = self.ctx.create("GoTo")
+        op.position = self.coordinate(*point[:3])
+        if heading is not None:
+            op.heading = float(heading)
+        self.cp = tuple(point[:3])
+        return op
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Matched rules.
+# ---------------------------------------------------------------------------------------------------------------
+@mml2qbl.matched_rule("Mission", to={"m": "BehaviourModel"})
+def Mission2BehaviourModel(ctx, s, m):
+    m.mission = s.name
+    m.drones.extend(ctx.resolve(d) for d in s.swarm.drones)
+    m.behaviours.extend(ctx.resolve_temp(d, "dbs") for d in s.swarm.drones)
+    ctx.inputs["messages_root"] = m
+
+
+@mml2qbl.matched_rule("Drone", to={"d": "Drone", "dbs": "DroneBehaviourSpecification"})
+def DroneTasks(ctx, s, d, dbs):
+    # Listing 1, lines 14-24
+    d.name = s.name
+    d.home = ctx.create("Coordinate")
+    d.home.longitude, d.home.latitude, d.home.altitude = s.home.longitude, s.home.latitude, 0.0
+    dbs.drone = d
+    b = DBSBuilder(ctx, dbs, (s.home.longitude, s.home.latitude, 0.0))
+    dbs.initialState = b.state(phase="entering", name="s0")
+    dbs.finalState = b.state(phase="leaving", name="sf")
+    b.count = 1
+    s1 = ctx.call("MissionEntering", s, b)
+    last = ctx.call("MissionTasks", s, b, s1)
+    ctx.call("MissionLeaving", s, b, last)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# ME rule: take off to the altitude of the first approach point.
+# ---------------------------------------------------------------------------------------------------------------
+@mml2qbl.called_rule()
+def MissionEntering(ctx, drone, b):
+    tasks = ctx.S(drone)
+    if tasks:
+        p = ctx.appr(drone, tasks[0].name, b.home)
+    else:
+        p = ctx.appr(drone, "", b.home)
+    airborne = [pt for pt in p if pt[2] > 0.0]
+    altitude = airborne[0][2] if airborne else 0.0
+    s1 = b.state(phase="entering")
+    ctx.call("MissionEntering_TAKEOFF", b, b.dbs.initialState, s1, altitude)
+    return s1
+
+
+@mml2qbl.called_rule(to={"op": "TakeOff"})
+def MissionEntering_TAKEOFF(ctx, b, s0, s1, altitude, op):
+    op.altitude = float(altitude)
+    b.transition(s0, op, s1, fluid=False)
+    b.cp = (b.cp[0], b.cp[1], float(altitude))
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# MTE rule: for every task S(d_i)_j, approach it, wait for its enablers, cover it, notify.
+# ---------------------------------------------------------------------------------------------------------------
+@mml2qbl.called_rule()
+def MissionTasks(ctx, drone, b, s):
+    for j, task in enumerate(ctx.S(drone), start=1):
+        s = ctx.call("MissionTask", drone, b, task, s)
+    return s
+
+
+@mml2qbl.called_rule()
+def MissionTask(ctx, drone, b, task, s_j):
+    spec = ctx.spec(task)
+    # s_j -q-> v_j, q = Appr(cp_i, l_i, C); the recorded path starts at the drone's position
+    q = ctx.appr(drone, task.name, b.cp)
+    v = ctx.call("Approach", b, s_j, q, task, "entering")
+    # (v_j, Hover(enabler(t_j)), v_j^1, ⊥, f, t, t)
+    v1 = b.state(task)
+    hover = ctx.create("Hover")
+    hover.messages.extend(ctx.enabler(task))
+    b.transition(v, hover, v1, fluid=False)
+    if spec.heading is not None:
+        # a task with a fixed heading turns once, before its first point of interest
+        head = ctx.create("HeadTo")
+        head.angle = int(round(spec.heading)) % 360
+        nxt = b.state(task)
+        b.transition(v1, head, nxt, fluid=False)
+        v1 = nxt
+    # v_j^k -p_k,a,tg-> v_j^{k+1} for every enriched point of Cover(cp_i, l_i, d)
+    points = ctx.cover(drone, task, b.cp)
+    first_cover_state = v1
+    cur = v1
+    action = None if is_null_action(spec.action) else spec.action
+    continuous = action is not None and _continuous(action)
+    for k, point in enumerate(points):
+        if action is None:
+            phase = None
+        elif not continuous:
+            phase = "instant"
+        elif k == 0:
+            phase = "start"
+        elif k == len(points) - 1:
+            phase = "stop"
+        else:
+            phase = None
+        nxt = b.state(task)
+        ctx.call("CoverPoint", b, cur, point, action, phase, spec, nxt)
+        cur = nxt
+    if continuous and len(points) == 1:
+        # one point of interest: the continuous action starts and stops there
+        nxt = b.state(task)
+        ctx.call("CoverPoint", b, cur, None, action, "stop", spec, nxt)
+        cur = nxt
+    # NotifyTrack(v_j^1, m', v_j^{n+1}, m, r_j, t_j)
+    r = ctx.call("NotifyTrack", b, task, spec, cur, first_cover_state)
+    # (r_j, Notify(S(t'), done_j^i), s_{j+1}, ⊥, t, t, t)
+    return ctx.call("NotifyDone", drone, b, task, r)
+
+
+def _continuous(action):
+    kind = action.kind
+    return kind is not None and getattr(kind, "name", str(kind)) == "continuous"
+
+
+@mml2qbl.called_rule()
+def Approach(ctx, b, s, path, task, phase):
+    """s -p-> v: GoTo every point of ``path`` after the current position; fluid except the last."""
+    points = list(path)
+    if points and _near(points[0], b.cp):
+        points = points[1:]
+    if not points:
+        return s
+    cur = s
+    for k, p in enumerate(points):
+        nxt = b.state(task, phase=phase)
+        b.transition(cur, b.goto(p), nxt, fluid=k < len(points) - 1)
+        cur = nxt
+    return cur
+
+
+def _near(p, q):
+    return abs(p[0] - q[0]) <= TOLERANCE_DEG and abs(p[1] - q[1]) <= TOLERANCE_DEG and abs(p[2] - q[2]) <= 1e-3
+
+
+@mml2qbl.called_rule()
+def CoverPoint(ctx, b, s, point, action, phase, spec, s_next):
+    """(s, GoTo(c), s', a, a = ⊥, ¬found(tg), ¬found(tg)) for the enriched point p = (c, α)."""
+    if point is None:
+        op = ctx.create("NoOp")
+    else:
+        op = b.goto(point, heading=point[3])
+    qbl_action = ctx.call("Action2Action", action, phase) if phase is not None else None
+    b.transition(s, op, s_next, action=qbl_action, fluid=qbl_action is None,
+                 op_guard=_not_found(ctx, spec), act_guard=_not_found(ctx, spec))
+
+
+def _not_found(ctx, spec):
+    if not isinstance(spec.strategy, Search):
+        return ctx.create("True")
+    target = spec.strategy.target
+    neg = ctx.create("Not")
+    found = ctx.create("Found")
+    found.target = getattr(target, "name", "") or "" if target is not None else ""
+    neg.operand = found
+    return neg
+
+
+@mml2qbl.called_rule(to={"a": "Action"})
+def Action2Action(ctx, action, phase, a):
+    """An MML action at one point of interest, through its extension's translation into low-level commands."""
+    a.name = action.eClass.name
+    a.phase = a.eClass.getEStructuralFeature("phase").eType.getEEnumLiteral(phase)
+    for cmd in ctx.inputs["workspace"].translate_action(action, phase):
+        if hasattr(cmd, "command"):
+            c = ctx.create("MavCommand")
+            c.label, c.command = cmd.label, int(cmd.command)
+            c.params.extend(float(x) for x in cmd.params)
+        else:
+            c = ctx.create("Report")
+            c.text = cmd.text
+        a.commands.append(c)
+
+
+@mml2qbl.called_rule()
+def NotifyTrack(ctx, b, task, spec, s, first_cover_state):
+    """Track: Hover({m}) back to the first cover state, Hover({m'}) onward; otherwise Hover(∅)."""
+    r = b.state(task)
+    if isinstance(spec.strategy, Track):
+        again = ctx.create("Hover")
+        again.messages.append(ctx.call("GroundMessage", task, spec.strategy.restart_message))
+        b.transition(s, again, first_cover_state, fluid=False)
+        end = ctx.create("Hover")
+        end.messages.append(ctx.call("GroundMessage", task, spec.strategy.end_message))
+        b.transition(s, end, r, fluid=False)
+    else:
+        b.transition(s, ctx.create("Hover"), r, fluid=False)
+    return r
+
+
+@mml2qbl.called_rule(to={"op": "Notify"})
+def NotifyDone(ctx, drone, b, task, r, op):
+    """(r_j, Notify(S(t'), done_j^i), s_{j+1}, ⊥, t, t, t): the drones of the successor tasks and the ground station."""
+    for t2 in ctx.succ(task):
+        for d in ctx.drones_of(t2):
+            q = ctx.resolve(d)
+            if q not in op.drones:
+                op.drones.append(q)
+    op.groundStation = True
+    op.message = ctx.call("Done", task, drone)
+    nxt = b.state(task)
+    b.transition(r, op, nxt, fluid=True)
+    return nxt
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# ML rule: back home, land.
+# ---------------------------------------------------------------------------------------------------------------
+@mml2qbl.called_rule()
+def MissionLeaving(ctx, drone, b, s_k):
+    """s_k -p-> land, (land, Land, s_f), p = Appr(cp_i, home_i, C)."""
+    p = ctx.appr(drone, "", b.cp)
+    # the way home ends on the ground at home: the drone stops above it and Land descends
+    points = [pt for pt in p if pt[2] > 0.0 and not _near(pt, b.cp)]
+    land_state = b.state(phase="leaving", name="land")
+    if not points:
+        b.transition(s_k, ctx.create("NoOp"), land_state, fluid=False)
+    for k, pt in enumerate(points):
+        last = k == len(points) - 1
+        nxt = land_state if last else b.state(phase="leaving")
+        b.transition(s_k, b.goto(pt), nxt, fluid=not last)
+        s_k = nxt
+    ctx.call("MissionLeaving_LAND", b, land_state)
+
+
+@mml2qbl.called_rule(to={"op": "Land"})
+def MissionLeaving_LAND(ctx, b, land_state, op):
+    b.transition(land_state, op, b.dbs.finalState, fluid=False)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Messages (unique lazy: one per source tuple).
+# ---------------------------------------------------------------------------------------------------------------
+@mml2qbl.unique_lazy_rule(to={"msg": "Done"})
+def Done(ctx, task, drone, msg):
+    msg.name = f"done({task.name},{drone.name})"
+    msg.task = task.name
+    msg.drone = ctx.resolve(drone)
+    ctx.inputs["messages_root"].messages.append(msg)
+
+
+@mml2qbl.unique_lazy_rule(to={"msg": "GroundMessage"})
+def GroundMessage(ctx, task, name, msg):
+    msg.name = name
+    msg.task = task.name
+    ctx.inputs["messages_root"].messages.append(msg)
