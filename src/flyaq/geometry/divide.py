@@ -1,0 +1,323 @@
+"""Divide: split a task zone among n drones (FLYAQ paper section 3.4, "Divide").
+
+* point: no division (exactly one drone);
+* line: n consecutive sub-polylines of equal 3D length (z interpolated);
+* polygon: the *free area* (zone minus every obstacle / no-fly footprint enlarged by ``clearance`` whose enlarged
+  vertical extent reaches the zone altitude; no-fly zones always) is partitioned into n connected parts of equal
+  area, in the spirit of Bast & Hert ("The area partitioning problem", CCCG 2000) - the paper's reference [4] - by
+  recursive binary splitting ``k : n-k`` with straight cuts. For each candidate direction (the minimum-width
+  direction, its normal, and every 15 degrees) the cut offset giving the exact area ratio is found by root finding on
+  the closed-form, piecewise-quadratic "area left of the line" function (vectorised over all edges, no clipping);
+  candidates are ranked by cut length (short cuts give compact parts, no slivers) and the first whose two sides are
+  each one connected polygon wins. Everything later flown in a part is therefore outside the enlarged obstacles;
+* volume: the base divided like a polygon, obstacles overlapping the volume's height range treated as of infinite
+  height (as in the paper); every part extruded to the same bottom / top.
+
+Open edges of a part (boundary edges not shared with another part) are Appr's entry points. The assignment is the
+optimal *bottleneck* assignment (minimise the longest start-to-part distance, then the total; scipy
+``linear_sum_assignment``), better than the paper's nearest-centroid rule.
+
+Example::
+
+    >>> import numpy as np
+    >>> from shapely import box
+    >>> from flyaq.geometry.types import PolygonZone
+    >>> r = divide(PolygonZone(box(0, 0, 100, 50), 20.0), np.array([[0, 0, 0], [100, 0, 0]]), [], clearance=2.0)
+    >>> [round(p.area.area) for p in r.parts], [round(p.area.centroid.x) for p in r.parts]
+    ([2500, 2500], [25, 75])
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from scipy.optimize import brentq, linear_sum_assignment
+from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry.polygon import orient
+
+from ..errors import FlyaqError
+from .minwidth import min_width
+from .registry import register
+from .types import PolygonZone, VolumeZone, enlarge
+
+__all__ = ["DivideResult", "divide", "partition", "free_area", "bottleneck_assignment", "open_edges"]
+
+
+@dataclass(frozen=True)
+class DivideResult:
+    """``parts[i]`` (a zone of the input's kind) is assigned to drone ``i``; ``open_edges[i]`` are its entry edges.
+
+    ``assignment[k]`` is the drone given the k-th piece of the partition in its natural (spatial) order.
+    ``free_area`` is the partitioned 2D free area (None for points and lines).
+    """
+
+    parts: list
+    open_edges: list
+    free_area: Polygon | None
+    assignment: list
+
+
+# -- free area ------------------------------------------------------------------------------------------------------
+
+def _polys(g):
+    if g.is_empty:
+        return []
+    if g.geom_type == "Polygon":
+        return [g]
+    return [p for p in getattr(g, "geoms", []) if p.geom_type == "Polygon" and not p.is_empty]
+
+
+def free_area(area: Polygon, obstacles, clearance: float, zlo: float, zhi: float | None = None) -> Polygon:
+    """``area`` minus the enlarged footprints of obstacles whose enlarged extent reaches ``[zlo, zhi]``.
+
+    Raises FlyaqError when nothing is left or when obstacles cut the area into several pieces (the paper assumes
+    they do not).
+    """
+    zhi = zlo if zhi is None else zhi
+    area = shapely.make_valid(area)
+    big = enlarge(obstacles, clearance)
+    cut = [o.footprint for o in big if o.kind == "nofly" or (o.bottom <= zhi and o.top >= zlo)]
+    free = shapely.difference(area, shapely.union_all(cut)) if cut else area
+    total = max(area.area, 1e-300)
+    pieces = [p for p in _polys(free) if p.area > 1e-9 * total]
+    if not pieces:
+        raise FlyaqError("zone: nothing is left once obstacles and no-fly zones (enlarged by the clearance) are removed")
+    if len(pieces) > 1:
+        raise FlyaqError(f"zone: obstacles or no-fly zones cut the free area into {len(pieces)} disconnected pieces")
+    return orient(pieces[0], 1.0)
+
+
+# -- equal-area partition -------------------------------------------------------------------------------------------
+
+def _edges(poly):
+    segs = []
+    for ring in [poly.exterior, *poly.interiors]:
+        c = np.asarray(ring.coords)[:, :2]
+        segs.append(np.stack([c[:-1], c[1:]], axis=1))
+    return np.concatenate(segs)
+
+
+class _Sweep:
+    """Closed-form area of ``poly ∩ {p . u <= t}`` and the cross-section at ``t`` (edges of an oriented polygon)."""
+
+    def __init__(self, edges, theta):
+        u = np.array([math.cos(theta), math.sin(theta)])
+        v = np.array([-u[1], u[0]])
+        self.u, self.v = u, v
+        x = edges @ u  # (m, 2)
+        y = edges @ v
+        dx = x[:, 1] - x[:, 0]
+        keep = dx != 0  # edges parallel to the cut contribute no area
+        x, y, dx = x[keep], y[keep], dx[keep]
+        fwd = dx > 0
+        self.lo = np.where(fwd, x[:, 0], x[:, 1])
+        self.hi = np.where(fwd, x[:, 1], x[:, 0])
+        self.ylo = np.where(fwd, y[:, 0], y[:, 1])
+        self.slope = (y[:, 1] - y[:, 0]) / dx
+        self.sgn = np.where(fwd, 1.0, -1.0)
+        self.xmin, self.xmax = float(self.lo.min()), float(self.hi.max())
+        self.ymin, self.ymax = float(y.min()), float(y.max())
+
+    def area_left(self, t):
+        # Green: area = -∮ y dx; the cut line x = t itself has dx = 0 and contributes nothing.
+        c = np.clip(t, self.lo, self.hi)
+        yc = self.ylo + (c - self.lo) * self.slope
+        return -float(np.sum(self.sgn * (c - self.lo) * (self.ylo + yc) * 0.5))
+
+    def section(self, t):
+        """(number of intervals, total length) of the cut line x = t inside the polygon."""
+        m = (self.lo < t) & (t <= self.hi)
+        ys = np.sort(self.ylo[m] + (t - self.lo[m]) * self.slope[m])
+        if len(ys) < 2:
+            return 0, 0.0
+        return len(ys) // 2, float(np.sum(ys[1::2] - ys[0::2]))
+
+    def half_plane(self, t, left=True):
+        pad = 1.0 + (self.xmax - self.xmin) + (self.ymax - self.ymin)
+        x0, x1 = (self.xmin - pad, t) if left else (t, self.xmax + pad)
+        y0, y1 = self.ymin - pad, self.ymax + pad
+        q = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+        return Polygon(q[:, :1] * self.u + q[:, 1:] * self.v)
+
+    def line(self, t):
+        pad = 1.0 + (self.ymax - self.ymin)
+        ends = np.array([[t, self.ymin - pad], [t, self.ymax + pad]])
+        return LineString(ends[:, :1] * self.u + ends[:, 1:] * self.v)
+
+
+def _one(g, total):
+    ps = [p for p in _polys(g) if p.area > 1e-9 * total]
+    return orient(ps[0], 1.0) if len(ps) == 1 else None
+
+
+def _cut(poly, frac):
+    """Best straight cut of ``poly`` into (left with ``frac`` of the area, right), both connected, + cut segment."""
+    area = poly.area
+    edges = _edges(poly)
+    _, lane = min_width(poly)
+    base = math.radians(lane)
+    thetas = [base, base + math.pi / 2] + [base + k * math.pi / 12 for k in range(1, 12) if k != 6]
+    cands = []
+    for th in thetas:
+        for f in {frac, 1.0 - frac}:
+            sw = _Sweep(edges, th)
+            target = f * area
+            span = sw.xmax - sw.xmin
+            t = brentq(lambda s: sw.area_left(s) - target, sw.xmin, sw.xmax, xtol=1e-13 * span + 1e-12,
+                       rtol=4 * np.finfo(float).eps, maxiter=200)
+            nint, length = sw.section(t)
+            cands.append((nint > 1, length, len(cands), sw, t, f))
+    cands.sort(key=lambda c: (c[0], c[1], c[2]))
+    for _, _, _, sw, t, f in cands:
+        a = _one(shapely.intersection(poly, sw.half_plane(t, True)), area)
+        b = _one(shapely.intersection(poly, sw.half_plane(t, False)), area) if a is not None else None
+        if a is not None and b is not None:
+            seg = shapely.intersection(sw.line(t), poly)
+            return (a, b, seg) if f == frac else (b, a, seg)
+    raise FlyaqError(f"zone: no straight cut splits the free area {frac:.3f} : {1 - frac:.3f} into connected parts")
+
+
+def partition(poly: Polygon, n: int):
+    """Partition ``poly`` into ``n`` connected polygons of equal area; returns ``(parts, cut_segments)``."""
+    if n < 1:
+        raise ValueError("n must be >= 1")
+    cuts = []
+
+    def rec(p, k):
+        if k == 1:
+            return [p]
+        k1 = k // 2
+        a, b, seg = _cut(p, k1 / k)
+        cuts.append(seg)
+        return rec(a, k1) + rec(b, k - k1)
+
+    return rec(orient(poly, 1.0), n), cuts
+
+
+def open_edges(part: Polygon, cuts, tol: float) -> list[LineString]:
+    """Maximal chains of ``part``'s boundary edges that do not lie on a cut (i.e. are not shared with another part)."""
+    cut = shapely.union_all(cuts) if cuts else None
+    if cut is not None:
+        shapely.prepare(cut)
+    out = []
+    for ring in [part.exterior, *part.interiors]:
+        c = np.asarray(ring.coords)[:, :2]
+        if cut is None:
+            out.append(LineString(c))
+            continue
+        a, b = c[:-1], c[1:]
+        d = lambda q: shapely.distance(cut, shapely.points(q))  # noqa: E731
+        shared = (d(a) < tol) & (d(b) < tol) & (d((a + b) / 2) < tol)
+        if not shared.any():
+            out.append(LineString(c))
+            continue
+        k0 = int(np.argmax(shared))  # start the walk on a shared edge so runs do not wrap
+        idx = np.roll(np.arange(len(a)), -k0)
+        run = []
+        for k in idx:
+            if shared[k]:
+                if run:
+                    out.append(LineString(np.vstack([a[run], b[run[-1]]])))
+                run = []
+            else:
+                run.append(k)
+        if run:
+            out.append(LineString(np.vstack([a[run], b[run[-1]]])))
+    return out
+
+
+# -- assignment -----------------------------------------------------------------------------------------------------
+
+def bottleneck_assignment(cost: np.ndarray) -> np.ndarray:
+    """``perm`` with ``perm[i]`` the column given to row ``i``: minimises the largest cost, then the sum."""
+    cost = np.asarray(cost, dtype=float)
+    vals = np.unique(cost)
+    lo, hi = 0, len(vals) - 1
+    while lo < hi:  # smallest threshold admitting a perfect matching
+        mid = (lo + hi) // 2
+        r, c = linear_sum_assignment(cost > vals[mid])
+        if (cost[r, c] > vals[mid]).any():
+            lo = mid + 1
+        else:
+            hi = mid
+    big = cost.sum() + 1.0 + abs(cost).max() * len(cost)
+    r, c = linear_sum_assignment(np.where(cost <= vals[lo], cost, big))
+    perm = np.empty(len(r), dtype=int)
+    perm[r] = c
+    return perm
+
+
+def _poly_dist(starts, polys, z):
+    d = np.empty((len(starts), len(polys)))
+    for j, p in enumerate(polys):
+        d[:, j] = shapely.distance(p, shapely.points(starts[:, :2]))
+    return np.hypot(d, starts[:, 2:3] - z)
+
+
+# -- the Divide function --------------------------------------------------------------------------------------------
+
+@register("divide", "default")
+@register("divide", "bottleneck-equal-area-cuts")
+def divide(zone, starts, obstacles, *, clearance: float) -> DivideResult:
+    """Divide ``zone`` among the drones at ``starts`` ((n, 3) array); see the module docstring."""
+    starts = np.asarray(starts, dtype=float).reshape(-1, 3)
+    n = len(starts)
+    if n < 1:
+        raise ValueError("divide needs at least one drone")
+    if isinstance(zone, Point):
+        if n != 1:
+            raise ValueError(f"a point zone is flown by exactly one drone, not {n}")
+        return DivideResult([zone], [[]], None, [0])
+    if isinstance(zone, LineString):
+        pieces = _split_line(zone, n)
+        ends = [np.asarray(p.coords)[[0, -1]] for p in pieces]
+        cost = np.array([[np.min(np.linalg.norm(e - s, axis=1)) for e in ends] for s in starts])
+        perm = bottleneck_assignment(cost)
+        return DivideResult([pieces[perm[i]] for i in range(n)], [[] for _ in range(n)], None,
+                            _inverse(perm).tolist())
+    if isinstance(zone, PolygonZone):
+        free = free_area(zone.area, obstacles, clearance, zone.altitude)
+        make, z = (lambda p: PolygonZone(p, zone.altitude)), zone.altitude
+    elif isinstance(zone, VolumeZone):
+        free = free_area(zone.base, obstacles, clearance, zone.bottom, zone.top)
+        make, z = (lambda p: VolumeZone(p, zone.bottom, zone.top)), zone.bottom
+    else:
+        raise TypeError(f"not a zone: {type(zone).__name__}")
+    polys, cuts = partition(free, n)
+    tol = 1e-7 * max(1.0, math.sqrt(free.area))
+    perm = bottleneck_assignment(_poly_dist(starts, polys, z))
+    parts = [polys[perm[i]] for i in range(n)]
+    return DivideResult([make(p) for p in parts], [open_edges(p, cuts, tol) for p in parts], free,
+                        _inverse(perm).tolist())
+
+
+def _inverse(perm):
+    inv = np.empty_like(perm)
+    inv[perm] = np.arange(len(perm))
+    return inv
+
+
+def _split_line(line: LineString, n: int) -> list[LineString]:
+    c = np.asarray(line.coords, dtype=float)
+    if c.shape[1] < 3:
+        c = np.column_stack([c, np.zeros(len(c))])
+    seg = np.linalg.norm(np.diff(c, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    total = cum[-1]
+    if total <= 0:
+        raise ValueError("cannot divide a line of zero length")
+    marks = total * np.arange(n + 1) / n
+
+    def at(s):
+        k = min(int(np.searchsorted(cum, s, side="right")) - 1, len(seg) - 1)
+        f = 0.0 if seg[k] == 0 else (s - cum[k]) / seg[k]
+        return c[k] + f * (c[k + 1] - c[k])
+
+    out = []
+    for a, b in zip(marks[:-1], marks[1:]):
+        inner = c[(cum > a) & (cum < b)]
+        out.append(LineString(np.vstack([at(a), inner, at(b)])))
+    return out
