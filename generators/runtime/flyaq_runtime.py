@@ -664,7 +664,16 @@ class Vehicle:
             pass
 
     def _read(self):
+        next_hb = 0.0
         while not self._stop.is_set():
+            if time.monotonic() >= next_hb:  # a ground-control heartbeat, as a GCS sends
+                next_hb = time.monotonic() + 1.0
+                try:
+                    with self.send_lock:
+                        self.conn.mav.heartbeat_send(self.mavlink.MAV_TYPE_GCS, self.mavlink.MAV_AUTOPILOT_INVALID,
+                                                     0, 0, 0)
+                except Exception:
+                    pass
             try:
                 msg = self.conn.recv_match(blocking=True, timeout=0.2)
             except Exception:
