@@ -196,7 +196,7 @@ def free_base():
 class Rig:
     """Generated scripts, a FakeCopter for d1, the ground station and d2's mailbox in this process."""
 
-    def __init__(self, tmp_path, flavor="pymavlink", timeouts=None, **fake):
+    def __init__(self, tmp_path, flavor="pymavlink", timeouts=None, connect=None, **fake):
         base = free_base()
         t = {"heartbeat_loss_s": 5.0, "hover_timeout_s": 600.0, "notify_timeout_s": 10.0}
         t.update(timeouts or {})
@@ -207,9 +207,10 @@ class Rig:
         host, port = self.swarm.endpoint("d2")
         self.d2 = rt.Mailbox("d2", host, port, self.swarm.store_path("d2")).start()
         self.d2_out = rt.Messenger("d2", self.swarm)
-        self.copter = FakeCopter(**fake)
+        self.copter = None if connect else FakeCopter(**fake)
+        connect = connect or f"tcp:127.0.0.1:{self.copter.port}"
         self.proc = subprocess.Popen(
-            [sys.executable, str(tmp_path / "scripts" / "d1.py"), "--connect", f"tcp:127.0.0.1:{self.copter.port}"],
+            [sys.executable, str(tmp_path / "scripts" / "d1.py"), "--connect", connect],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.stderr = []
         threading.Thread(target=lambda: self.stderr.extend(self.proc.stderr), daemon=True).start()
@@ -243,7 +244,8 @@ class Rig:
         self.d2_out.close()
         self.d2.stop()
         self.gs.stop()
-        self.copter.close()
+        if self.copter is not None:
+            self.copter.close()
 
 
 @pytest.fixture
