@@ -152,8 +152,11 @@ class VisibilityGraph:
         n = len(self.nodes)
         if n == 0:
             return np.zeros(0, dtype=int)
-        idx = np.flatnonzero(self._tangent(np.arange(n), p))
-        ok = self.segments_clear(self.nodes[idx], p, near_b=self._near(p))
+        near = self._near(p)
+        # An end point on an obstacle boundary lies inside the margin-grown obstacle, so a path leaving it along
+        # the boundary is not a bitangent of the grown polygon: skip the tangency filter for such points.
+        idx = np.arange(n) if near else np.flatnonzero(self._tangent(np.arange(n), p))
+        ok = self.segments_clear(self.nodes[idx], p, near_b=near)
         return idx[ok]
 
     def shortest(self, start, goals):

@@ -1,0 +1,334 @@
+"""Cover: the coverage path of one drone over its zone (FLYAQ paper section 3.4, "Cover").
+
+* point: the point itself; line: a point every ``d`` metres along the (3D) polyline, both ends included, flown from
+  the end nearer the start;
+* polygon (holes allowed): boustrophedon cellular decomposition (Choset, "Coverage of known spaces: the
+  boustrophedon cellular decomposition", Autonomous Robots 2000; the paper's [24] builds on it): the free area is cut
+  along the lane direction through every critical (lane-direction extremal, reflex) vertex, so every cell meets each
+  lane in one interval. Each cell is swept in its own minimum-width direction when it is monotone in it (fewest
+  lanes, Huang 2001), else in the decomposition direction. Lanes are ``<= d`` apart and ``<= d/2`` from the cell's
+  boundary, waypoints ``<= d`` apart along each lane with the lane ends included. A waypoint is the centre of its
+  ``d x d`` column box; where a box meets the boundary the waypoint moves to the centre of the part of the box inside
+  the zone (or the nearest point of it), so the ``d x d`` squares (aligned with the lane) cover the zone.
+  Cells are visited greedily, each entered at the lane corner nearest the current position (the first cell nearest
+  ``start``); any transit leaving the zone is replaced by the shortest path *inside* the zone
+  (:class:`~flyaq.geometry.visibility.VisibilityGraph` on the zone's complement, in a growing window), so no transit
+  crosses a hole;
+* volume: ``ceil(h / d)`` horizontal layers centred in equal slabs (the paper's h/d planes), each covered like the
+  base polygon, consecutive layers flown in opposite order so each starts where the previous ended.
+
+Output: ``(m, 4)`` array of x, y, z, heading (degrees clockwise from North, 0..360): the lane direction on lanes,
+the direction of travel on transits, or the constant ``heading`` when given. Vectorised with shapely 2 array
+functions: no per-waypoint Python loop.
+
+Example::
+
+    >>> from shapely import box
+    >>> from flyaq.geometry.types import PolygonZone
+    >>> w = cover([0, 0, 0], PolygonZone(box(0, 0, 40, 20), 30.0), 10.0)
+    >>> w.shape, sorted(set(w[:, 1].round(6)))
+    ((8, 4), [5.0, 15.0])
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry.polygon import orient
+
+from .minwidth import min_width
+from .registry import register
+from .types import PolygonZone, VolumeZone
+from .visibility import VisibilityGraph
+
+__all__ = ["cover", "cover_polygon", "decompose", "compass_heading"]
+
+
+def compass_heading(dx, dy):
+    """Degrees clockwise from North of the direction (dx east, dy north), in [0, 360)."""
+    return np.mod(90.0 - np.degrees(np.arctan2(dy, dx)), 360.0)
+
+
+def _rot(geom, ang):
+    """Rotate by -ang (radians) about the origin so direction ``ang`` becomes +x."""
+    c, s = math.cos(ang), math.sin(ang)
+    m = np.array([[c, -s], [s, c]])
+    return shapely.transform(geom, lambda xy: xy @ m)
+
+
+def _unrot(xy, ang):
+    c, s = math.cos(ang), math.sin(ang)
+    return xy @ np.array([[c, s], [-s, c]])
+
+
+def _polys(g):
+    return [p for p in shapely.get_parts(g) if p.geom_type == "Polygon" and not p.is_empty] if not g.is_empty else []
+
+
+# -- boustrophedon decomposition ------------------------------------------------------------------------------------
+
+def decompose(poly: Polygon, lane_angle_deg: float) -> list[Polygon]:
+    """Boustrophedon cells of ``poly`` for lanes at ``lane_angle_deg``: cuts along the lanes through every vertex
+    where the polygon is locally on both sides of the lane line (reflex extremal vertices)."""
+    ang = math.radians(lane_angle_deg)
+    pr = _rot(orient(poly, 1.0), ang)
+    area = pr.area
+    minx, miny, maxx, maxy = pr.bounds
+    pad = 1.0 + (maxx - minx)
+    ext = 1e-9 * (1.0 + pad)
+    cuts = []
+    for ring in [pr.exterior, *pr.interiors]:
+        c = np.asarray(ring.coords)[:-1, :2]
+        prv, nxt = np.roll(c, 1, axis=0), np.roll(c, -1, axis=0)
+        up_p, up_n = prv[:, 1] > c[:, 1], nxt[:, 1] > c[:, 1]
+        dn_p, dn_n = prv[:, 1] < c[:, 1], nxt[:, 1] < c[:, 1]
+        cross = (c[:, 0] - prv[:, 0]) * (nxt[:, 1] - c[:, 1]) - (c[:, 1] - prv[:, 1]) * (nxt[:, 0] - c[:, 0])
+        crit = ((up_p & up_n) | (dn_p & dn_n)) & (cross < 0)  # extremal and reflex (free space on both sides)
+        for v in c[crit]:
+            chord = shapely.intersection(LineString([(minx - pad, v[1]), (maxx + pad, v[1])]), pr)
+            for seg in shapely.get_parts(chord):
+                if seg.geom_type != "LineString" or seg.length <= ext:
+                    continue
+                if seg.distance(Point(v)) > ext * 10:
+                    continue
+                a, b = np.asarray(seg.coords)[[0, -1], :2]
+                u = (b - a) / seg.length
+                cuts.append(LineString([a - ext * u, b + ext * u]))  # overshoot: robust noding
+    if not cuts:
+        return [orient(poly, 1.0)]
+    lines = shapely.union_all([pr.exterior, *pr.interiors, *cuts])
+    faces = _polys(shapely.polygonize(shapely.get_parts(lines)))
+    shapely.prepare(pr)
+    faces = [f for f in faces if f.area > 1e-10 * area and pr.contains(f.representative_point())]
+    return [orient(_rot(f, -ang), 1.0) for f in faces]
+
+
+def _monotone(cell: Polygon, ang: float) -> bool:
+    """Each lane line at angle ``ang`` meets the (hole-free) cell in one interval."""
+    if len(cell.interiors):
+        return False
+    y = np.asarray(_rot(cell, ang).exterior.coords)[:-1, 1]
+    dy = np.diff(np.concatenate([y, y[:1]]))
+    s = np.sign(dy[np.abs(dy) > 1e-9 * (1.0 + np.ptp(y))])
+    return len(s) == 0 or np.count_nonzero(s != np.roll(s, 1)) <= 2
+
+
+# -- lanes of one cell ----------------------------------------------------------------------------------------------
+
+def _cell_lanes(cell_r: Polygon, d: float):
+    """Waypoints of a cell in its lane frame: list of (n_k, 2) arrays, one per lane, sorted along +x."""
+    minx, miny, maxx, maxy = cell_r.bounds
+    nl = max(1, math.ceil((maxy - miny) / d - 1e-9))
+    s = (maxy - miny) / nl
+    y0 = miny + np.arange(nl) * s
+    y1 = np.append(y0[1:], maxy)
+    shapely.prepare(cell_r)
+    bands = shapely.intersection(cell_r, shapely.box(minx - 1.0, y0, maxx + 1.0, y1))
+    parts, band = shapely.get_parts(bands, return_index=True)
+    ok = (shapely.get_type_id(parts) == 3) & (shapely.area(parts) > 1e-12 * max(cell_r.area, 1e-300))
+    parts, band = parts[ok], band[ok]
+    if len(parts) == 0:
+        return []
+    b = shapely.bounds(parts)
+    width = b[:, 2] - b[:, 0]
+    nc = np.maximum(1, np.ceil(width / d - 1e-9)).astype(int)
+    w = width / nc
+    piece = np.repeat(np.arange(len(parts)), nc)
+    j = np.arange(nc.sum()) - np.repeat(np.cumsum(nc) - nc, nc)
+    bx0 = b[piece, 0] + j * w[piece]
+    bx1 = np.where(j == nc[piece] - 1, b[piece, 2], bx0 + w[piece])
+    by0, by1 = y0[band[piece]], y1[band[piece]]
+    boxes = shapely.box(bx0, by0, bx1, by1)
+    inner = shapely.contains(cell_r, boxes)
+    px, py, pk = (bx0 + bx1) / 2, (y0[band[piece]] + y1[band[piece]]) / 2, piece
+    xs, ys, ks = [px[inner]], [py[inner]], [pk[inner]]
+    edge = np.flatnonzero(~inner)
+    if len(edge):
+        # boundary boxes: centre of the part of the box inside the cell (covers that part), else its nearest point
+        bits, src = shapely.get_parts(shapely.intersection(boxes[edge], cell_r), return_index=True)
+        good = (shapely.get_type_id(bits) == 3) & (shapely.area(bits) > 0)
+        bits, src = bits[good], src[good]
+        bb = shapely.bounds(bits)
+        c = shapely.points((bb[:, 0] + bb[:, 2]) / 2, (bb[:, 1] + bb[:, 3]) / 2)
+        fine = shapely.intersects(bits, c)
+        cx, cy = shapely.get_x(c), shapely.get_y(c)
+        if (~fine).any():
+            near = shapely.get_coordinates(shapely.shortest_line(bits[~fine], c[~fine])).reshape(-1, 2, 2)[:, 0]
+            cx[~fine], cy[~fine] = near[:, 0], near[:, 1]
+        xs.append(cx), ys.append(cy), ks.append(pk[edge][src])
+    x, y, k = np.concatenate(xs), np.concatenate(ys), np.concatenate(ks)
+    order = np.lexsort((x, k))
+    x, y, k = x[order], y[order], k[order]
+    splits = np.flatnonzero(np.diff(k)) + 1
+    return [np.column_stack([xx, yy]) for xx, yy in zip(np.split(x, splits), np.split(y, splits))]
+
+
+def _sweep(lanes, first_rev: bool, flip: bool):
+    """Boustrophedon order: lanes bottom-up (or top-down if ``flip``), alternating direction."""
+    seq = lanes[::-1] if flip else lanes
+    out, dirs = [], []
+    for i, ln in enumerate(seq):
+        rev = (i % 2 == 1) != first_rev
+        out.append(ln[::-1] if rev else ln)
+        dirs.append(np.full(len(ln), -1.0 if rev else 1.0))
+    return np.concatenate(out), np.concatenate(dirs)
+
+
+# -- transits inside the zone ---------------------------------------------------------------------------------------
+
+def _route(zone: Polygon, p, q):
+    """Shortest path from p to q inside ``zone`` (within a growing window around the segment)."""
+    length = float(np.hypot(*(q - p)))
+    zb = zone.bounds
+    for f in (0.5, 2.0, None):
+        if f is None:
+            win = shapely.box(zb[0] - 1, zb[1] - 1, zb[2] + 1, zb[3] + 1)
+        else:
+            r = f * length + 1.0
+            win = shapely.box(min(p[0], q[0]) - r, min(p[1], q[1]) - r, max(p[0], q[0]) + r, max(p[1], q[1]) + r)
+        free = shapely.intersection(zone, win)
+        wb = win.bounds
+        frame = shapely.box(wb[0] - 1, wb[1] - 1, wb[2] + 1, wb[3] + 1)
+        g = VisibilityGraph([shapely.difference(frame, free)], margin=1e-7 * (1.0 + length))
+        res, path = g.shortest(p, [q])[0]
+        if path is not None:
+            return path
+    return np.array([p, q])
+
+
+def _fix_transits(zone: Polygon, xy: np.ndarray, head: np.ndarray):
+    """Replace every segment not covered by the zone by a shortest path inside it; returns xy, heading, is_waypoint."""
+    if len(xy) < 2:
+        return xy, head, np.ones(len(xy), bool)
+    shapely.prepare(zone)
+    segs = shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1))
+    bad = np.flatnonzero(~shapely.covers(zone, segs) & (np.hypot(*(xy[1:] - xy[:-1]).T) > 0))
+    if len(bad) == 0:
+        return xy, head, np.ones(len(xy), bool)
+    chunks_xy, chunks_h, chunks_w = [], [], []
+    last = 0
+    for k in bad:
+        chunks_xy.append(xy[last:k + 1]), chunks_h.append(head[last:k + 1])
+        chunks_w.append(np.ones(k + 1 - last, bool))
+        mid = _route(zone, xy[k], xy[k + 1])[1:-1]
+        if len(mid):
+            chunks_xy.append(mid), chunks_h.append(np.full(len(mid), np.nan)), chunks_w.append(np.zeros(len(mid), bool))
+        last = k + 1
+    chunks_xy.append(xy[last:]), chunks_h.append(head[last:]), chunks_w.append(np.ones(len(xy) - last, bool))
+    return np.concatenate(chunks_xy), np.concatenate(chunks_h), np.concatenate(chunks_w)
+
+
+# -- polygon cover --------------------------------------------------------------------------------------------------
+
+def cover_polygon(start, poly: Polygon, d: float):
+    """2D coverage of ``poly``: ``(xy (m,2), heading (m,))`` with NaN headings on inserted transit points."""
+    poly = orient(shapely.make_valid(poly) if not poly.is_valid else poly, 1.0)
+    if poly.geom_type != "Polygon":
+        poly = max(_polys(poly), key=lambda p: p.area)
+    _, base = min_width(poly)
+    cells = decompose(poly, base)
+    plans = []
+    for cell in cells:
+        _, a = min_width(cell)
+        ang = math.radians(a)
+        if not _monotone(cell, ang):
+            ang = math.radians(base)
+        lanes = _cell_lanes(_rot(cell, ang), d)
+        if lanes:
+            plans.append((ang, lanes))
+    pos = np.asarray(start, dtype=float)[:2]
+    todo = list(range(len(plans)))
+    out_xy, out_h = [], []
+    while todo:
+        best = None
+        for ci in todo:
+            ang, lanes = plans[ci]
+            corners = np.array([lanes[0][0], lanes[0][-1], lanes[-1][0], lanes[-1][-1]])
+            dist = np.hypot(*(_unrot(corners, ang) - pos).T)
+            k = int(np.argmin(dist))
+            if best is None or dist[k] < best[0]:
+                best = (dist[k], ci, k)
+        _, ci, k = best
+        todo.remove(ci)
+        ang, lanes = plans[ci]
+        pts, dirs = _sweep(lanes, first_rev=k in (1, 3), flip=k in (2, 3))
+        xy = _unrot(pts, ang)
+        out_xy.append(xy)
+        lane_dir = math.degrees(ang)
+        out_h.append(np.where(dirs > 0, compass_heading(math.cos(ang), math.sin(ang)),
+                              compass_heading(-math.cos(ang), -math.sin(ang))) + 0 * lane_dir)
+        pos = xy[-1]
+    if not out_xy:
+        c = poly.representative_point()
+        return np.array([[c.x, c.y]]), np.array([0.0])
+    xy, head, _ = _fix_transits(poly, np.concatenate(out_xy), np.concatenate(out_h))
+    return xy, head
+
+
+def _fill_heading(xyz, head, fixed):
+    if fixed is not None:
+        return np.full(len(xyz), float(fixed) % 360.0)
+    h = head.copy()
+    nan = np.isnan(h)
+    if nan.any():
+        dxy = np.diff(xyz[:, :2], axis=0)
+        travel = compass_heading(dxy[:, 0], dxy[:, 1])
+        travel = np.append(travel, travel[-1] if len(travel) else 0.0)
+        h[nan] = travel[nan]
+    return h
+
+
+@register("cover", "default")
+@register("cover", "boustrophedon")
+def cover(start, zone, d: float, *, heading: float | None = None) -> np.ndarray:
+    """Coverage waypoints ``(m, 4)``: x, y, z, heading_deg (see module docstring)."""
+    if not d > 0:
+        raise ValueError(f"grid size d must be positive, not {d}")
+    start = np.asarray(start, dtype=float).reshape(3)
+    if isinstance(zone, Point):
+        c = np.asarray(zone.coords)[0]
+        return np.array([[c[0], c[1], c[2] if len(c) > 2 else 0.0, 0.0 if heading is None else heading % 360.0]])
+    if isinstance(zone, LineString):
+        return _cover_line(start, zone, d, heading)
+    if isinstance(zone, PolygonZone):
+        xy, h = cover_polygon(start, zone.area, d)
+        xyz = np.column_stack([xy, np.full(len(xy), float(zone.altitude))])
+        return np.column_stack([xyz, _fill_heading(xyz, h, heading)])
+    if isinstance(zone, VolumeZone):
+        hgt = zone.top - zone.bottom
+        n = max(1, math.ceil(hgt / d - 1e-9))
+        zs = zone.bottom + (np.arange(n) + 0.5) * hgt / n
+        xy, h = cover_polygon(start, zone.base, d)
+        rows = []
+        for i, z in enumerate(zs):
+            # odd layers fly the same path backwards: each layer starts where the previous one ended
+            lx, lh = (xy, h) if i % 2 == 0 else (xy[::-1], np.mod(h[::-1] + 180.0, 360.0))
+            xyz = np.column_stack([lx, np.full(len(lx), z)])
+            rows.append(np.column_stack([xyz, _fill_heading(xyz, lh, heading)]))
+        return np.concatenate(rows)
+    raise TypeError(f"not a zone: {type(zone).__name__}")
+
+
+def _cover_line(start, line, d, heading):
+    c = np.asarray(line.coords, dtype=float)
+    if c.shape[1] < 3:
+        c = np.column_stack([c, np.zeros(len(c))])
+    if np.linalg.norm(c[-1] - start) < np.linalg.norm(c[0] - start):
+        c = c[::-1]
+    seg = np.linalg.norm(np.diff(c, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    total = cum[-1]
+    s = np.arange(0.0, total, d)
+    s = np.append(s[s < total - 1e-9 * max(1.0, total)], total)
+    k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
+    f = np.where(seg[k] > 0, (s - cum[k]) / np.where(seg[k] > 0, seg[k], 1.0), 0.0)
+    pts = c[k] + f[:, None] * (c[k + 1] - c[k])
+    if heading is not None:
+        h = np.full(len(pts), heading % 360.0)
+    else:
+        dirs = (c[k + 1] - c[k])[:, :2]
+        h = compass_heading(dirs[:, 0], dirs[:, 1])
+    return np.column_stack([pts, h])
