@@ -108,6 +108,7 @@ def metamodel_path(name: str) -> Path:
 
 def _describe_xml_error(path, exc) -> str:
     msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    msg = re.sub(r"\s*\(<string>, line \d+\)$", "", msg)
     return f"{path}: not a well-formed model file: {msg}"
 
 
@@ -239,6 +240,9 @@ class ModelSet:
 
 _UNKNOWN_TYPE = re.compile(r"Type (\S+) is unknown in .*?, (\S+) line (\d+)")
 _NO_FEATURE = re.compile(r"Feature (\S+) does not exists for type (\S+) \((\S+) line (\d+)\)")
+_BAD_TYPE = re.compile(r'Expected type <EClass name="([^"]+)">, but got type (\S+) .*for feature <\w+ (\w+):.* of '
+                       r'<EClass name="([^"]+)">')
+_ABSTRACT = re.compile(r"Can't instantiate abstract EClass (\S+)")
 _BAD_VALUE = re.compile(r"(could not convert string to float|invalid literal for int\(\) with base 10): (.*)$")
 
 
@@ -249,6 +253,11 @@ def _explain_load_error(path, exc) -> str:
         return f"line {m.group(3)}: <{m.group(2)}> has an unknown class '{m.group(1)}'"
     if m := _NO_FEATURE.search(msg):
         return f"line {m.group(4)}: <{m.group(3)}> has an attribute '{m.group(1)}' that {m.group(2)} does not define"
+    if m := _BAD_TYPE.search(msg):
+        return f"'{m.group(3)}' of a {m.group(4)} must hold a {m.group(1)}, not a {m.group(2)}"
+    if m := _ABSTRACT.search(msg):
+        where = _find_attribute(path, lambda name, v: name.endswith("type") and v.split(":")[-1] == m.group(1))
+        return f"{where + ': ' if where else ''}class '{m.group(1)}' is abstract and cannot be used in a model"
     if m := _BAD_VALUE.search(msg):
         value = m.group(2).strip().strip("'\"")
         kind = "number" if "float" in m.group(1) else "integer"

@@ -1,0 +1,532 @@
+"""Mission validation: every rule an MML mission must satisfy before flight plans are generated.
+
+All problems are reported at once, one line each, naming the element by its path from the mission
+(:func:`flyaq.paths.element_path`). The rules come from the FLYAQ paper (section 3.1, Definitions 1-5; section 3.3:
+a drone's tasks are totally ordered; section 3.4: Divide's assumption that no no-fly zone cuts a task area apart)
+and from the metamodel itself (multiplicities and types, which pyecore does not enforce).
+
+>>> from flyaq.workspace import Workspace
+>>> ws = Workspace()
+>>> mission = ws.load_mission("examples/public_event/mission.xmi")      # doctest: +SKIP
+>>> validate_mission(ws, mission)                                         # doctest: +SKIP
+[]
+>>> summarize(mission)                                                    # doctest: +SKIP
+"mission 'public_event': 3 drones, 2 tasks, 2 no-fly zones, 1 obstacle"
+
+Geometry is checked in a local metric frame: an azimuthal equidistant projection centred on the mission.
+"""
+
+from __future__ import annotations
+
+import math
+from itertools import combinations
+
+import networkx as nx
+from pyproj import CRS, Transformer
+from shapely.geometry import LinearRing, LineString, Point, Polygon
+from shapely.ops import unary_union
+
+from .paths import element_label, element_path
+from .workspace import class_lineage, is_null_action
+
+__all__ = ["validate_mission", "summarize"]
+
+ZONE_KINDS = ("Point", "Line", "Polygon", "Volume")
+# sweep covers any zone; search and track visit a grid, so they need a zone with extent
+STRATEGY_ZONES = {
+    "Sweep": {"Point", "Line", "Polygon", "Volume"},
+    "Search": {"Line", "Polygon", "Volume"},
+    "Track": {"Line", "Polygon", "Volume"},
+}
+SAFETY_DEFAULTS = {"safetyMargin": 2.0, "minSeparation": 5.0, "ceiling": 120.0}
+MODEL_NUMBERS = ("maxSideLength", "cruiseSpeed", "climbRate", "endurance")
+_DISTINCT_M = 1e-3  # vertices closer than a millimetre are the same vertex
+_SLIVER_M2 = 0.5  # free parts smaller than this (m²) after removing no-fly zones are not separate parts
+
+
+def _names(eclass) -> set[str]:
+    return {c.name for c in class_lineage(eclass)}
+
+
+def _is(obj, class_name: str) -> bool:
+    return obj is not None and hasattr(obj, "eClass") and class_name in _names(obj.eClass)
+
+
+def _finite(value) -> float | None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    return float(value) if math.isfinite(value) else None
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.1f}" if abs(x) >= 0.1 or x == 0 else f"{x:.3g}"
+
+
+def _quoted(objs) -> str:
+    return ", ".join(f"'{getattr(o, 'name', None) or element_label(o)}'" for o in objs)
+
+
+class _Validator:
+    def __init__(self, ws, mission):
+        self.ws = ws
+        self.mission = mission
+        self.problems: list[str] = []
+        self.objects = [mission, *mission.eAllContents()]
+        safety = mission.safety
+        self.safety = {}
+        for key, default in SAFETY_DEFAULTS.items():
+            value = _finite(getattr(safety, key)) if safety is not None else default
+            self.safety[key] = value if value is not None and value > 0 else default
+        self._frame = None
+
+    def report(self, obj, text: str):
+        self.problems.append(f"{element_path(obj)}: {text}")
+
+    # -- the metamodel: multiplicities, types, finite numbers ---------------------------------------------------
+    def check_structure(self):
+        for obj in self.objects:
+            if obj.eClass.abstract:
+                self.report(obj, f"is an instance of the abstract class {obj.eClass.name}")
+            for feat in obj.eClass.eAllStructuralFeatures():
+                if feat.derived or feat.transient:
+                    continue
+                if feat.name == "drones" and feat.eContainingClass.name == "Task":
+                    continue  # reported by check_tasks with a clearer message
+                try:
+                    value = obj.eGet(feat)
+                except Exception as exc:
+                    self.report(obj, f"'{feat.name}' cannot be read: {exc}")
+                    continue
+                values = list(value) if feat.many else ([] if value is None else [value])
+                lower, upper = feat.lowerBound, feat.upperBound
+                if feat.many:
+                    if len(values) < lower:
+                        self.report(obj, f"'{feat.name}' needs at least {lower} value(s), has {len(values)}")
+                    if upper >= 0 and len(values) > upper:
+                        self.report(obj, f"'{feat.name}' allows at most {upper} value(s), has {len(values)}")
+                elif lower >= 1 and (value is None or (getattr(feat, "is_attribute", False) and not obj.eIsSet(feat))):
+                    self.report(obj, f"required '{feat.name}' is not set")
+                for item in values:
+                    self._check_type(obj, feat, item)
+
+    def _check_type(self, obj, feat, item):
+        etype = feat.eType
+        if not getattr(feat, "is_attribute", False):  # a reference
+            if not hasattr(item, "eClass") or etype.name not in _names(item.eClass):
+                got = item.eClass.name if hasattr(item, "eClass") else type(item).__name__
+                self.report(obj, f"'{feat.name}' must hold a {etype.name}, holds a {got}")
+            return
+        if etype.eClass.name == "EEnum":
+            if item not in list(etype.eLiterals) and getattr(item, "eEnum", None) is not etype:
+                self.report(obj, f"'{feat.name}' = {item!r} is not a literal of {etype.name}")
+            return
+        py = getattr(etype, "eType", None)
+        if py is float:
+            if isinstance(item, bool) or not isinstance(item, (int, float)):
+                self.report(obj, f"'{feat.name}' must be a number, is {item!r}")
+            elif not math.isfinite(item):
+                self.report(obj, f"'{feat.name}' must be a finite number, is {item}")
+        elif isinstance(py, type) and not isinstance(item, py):
+            self.report(obj, f"'{feat.name}' must be a {etype.name}, is {item!r}")
+
+    # -- names ---------------------------------------------------------------------------------------------------
+    def check_names(self):
+        for obj in self.objects:
+            if obj.eClass.findEStructuralFeature("name") is not None:
+                name = obj.name
+                if isinstance(name, str) and not name.strip():
+                    self.report(obj, "has an empty name")
+        swarm, ctx, graph = self.mission.swarm, self.mission.context, self.mission.graph
+        groups = [
+            ("drone", list(swarm.drones) if swarm else []),
+            ("drone model", list(swarm.models) if swarm else []),
+            ("task", list(graph.tasks) if graph else []),
+            ("no-fly zone", list(ctx.noFlyZones) if ctx else []),
+            ("obstacle", list(ctx.obstacles) if ctx else []),
+        ]
+        for kind, objs in groups:
+            by_name: dict[str, list] = {}
+            for obj in objs:
+                if obj.name:
+                    by_name.setdefault(obj.name, []).append(obj)
+            for name, same in by_name.items():
+                if len(same) > 1:
+                    self.report(same[1], f"duplicate {kind} name '{name}': {len(same)} {kind}s are named so; "
+                                         f"names must be unique")
+
+    # -- coordinates and geometry --------------------------------------------------------------------------------
+    def _coord_ok(self, c) -> bool:
+        lon, lat = _finite(c.longitude), _finite(c.latitude)
+        return lon is not None and lat is not None and -180 <= lon <= 180 and -90 <= lat <= 90 \
+            and _finite(c.altitude) is not None
+
+    def frame(self):
+        """Transformer WGS84 -> local metres (aeqd centred on the mission's coordinates)."""
+        if self._frame is None:
+            coords = [o for o in self.objects if _is(o, "Coordinate") and self._coord_ok(o)]
+            if not coords:
+                return None
+            lon0 = sum(c.longitude for c in coords) / len(coords)
+            lat0 = sum(c.latitude for c in coords) / len(coords)
+            aeqd = CRS.from_proj4(f"+proj=aeqd +lat_0={lat0} +lon_0={lon0} +datum=WGS84 +units=m")
+            self._frame = Transformer.from_crs(CRS.from_epsg(4326), aeqd, always_xy=True)
+        return self._frame
+
+    def xy(self, c):
+        return self.frame().transform(c.longitude, c.latitude)
+
+    def check_coordinates(self):
+        for c in (o for o in self.objects if _is(o, "Coordinate")):
+            lon, lat = _finite(c.longitude), _finite(c.latitude)
+            if lon is not None and not -180 <= lon <= 180:
+                self.report(c, f"longitude {lon} is out of range [-180, 180]")
+            if lat is not None and not -90 <= lat <= 90:
+                self.report(c, f"latitude {lat} is out of range [-90, 90]")
+        for vol in (o for o in self.objects if _is(o, "Volume")):
+            h = _finite(vol.height)
+            if h is not None and h <= 0:
+                self.report(vol, f"height must be positive, is {_fmt(h)} m")
+        self.shapes = {}
+        for poly in (o for o in self.objects if _is(o, "Polygon")):
+            shape = self._polygon(poly)
+            if shape is not None:
+                self.shapes[id(poly)] = shape
+        for line in (o for o in self.objects if _is(o, "Line")):
+            coords = list(line.coordinates)
+            if len(coords) >= 2 and all(self._coord_ok(c) for c in coords):
+                pts = _dedupe([self.xy(c) for c in coords])
+                if len(pts) < 2:
+                    self.report(line, "all points of the line are the same; a line needs two distinct points")
+
+    def _polygon(self, poly):
+        vertices = list(poly.vertices)
+        if not vertices or not all(self._coord_ok(c) for c in vertices):
+            return None
+        alts = sorted({round(c.altitude, 3) for c in vertices})
+        if len(alts) > 1:
+            self.report(poly, f"vertices lie at different altitudes ({_fmt(alts[0])} to {_fmt(alts[-1])} m); "
+                              f"a polygon lies at one altitude")
+        pts = _dedupe([self.xy(c) for c in vertices])
+        if len(pts) > 1 and math.dist(pts[0], pts[-1]) < _DISTINCT_M:
+            pts = pts[:-1]
+        distinct = {(round(x / _DISTINCT_M), round(y / _DISTINCT_M)) for x, y in pts}
+        if len(distinct) < 3:
+            self.report(poly, f"has {len(distinct)} distinct vertices; a polygon needs at least 3")
+            return None
+        ring = LinearRing(pts)
+        if not ring.is_simple:
+            self.report(poly, "is self-intersecting; a polygon must be simple (edges meet only at their ends)")
+            return None
+        shape = Polygon(ring)
+        if shape.area < 0.005 * shape.length:  # thinner than about a centimetre: a line, not an area
+            self.report(poly, "has no area (its vertices are collinear)")
+            return None
+        return shape
+
+    def footprint(self, zone):
+        """The zone's horizontal shape in local metres, or None when its geometry is broken."""
+        if _is(zone, "Point"):
+            c = zone.coordinate
+            return Point(self.xy(c)) if c is not None and self._coord_ok(c) else None
+        if _is(zone, "Line"):
+            coords = list(zone.coordinates)
+            if len(coords) < 2 or not all(self._coord_ok(c) for c in coords):
+                return None
+            pts = _dedupe([self.xy(c) for c in coords])
+            return LineString(pts) if len(pts) >= 2 else None
+        if _is(zone, "Polygon"):
+            return self.shapes.get(id(zone))
+        if _is(zone, "Volume"):
+            return self.shapes.get(id(zone.base)) if zone.base is not None else None
+        return None
+
+    # -- numbers of the mission and its drone models -------------------------------------------------------------
+    def check_numbers(self):
+        safety = self.mission.safety
+        if safety is not None:
+            for key in SAFETY_DEFAULTS:
+                v = _finite(getattr(safety, key))
+                if v is not None and v <= 0:
+                    self.report(safety, f"'{key}' must be positive, is {_fmt(v)}")
+        swarm = self.mission.swarm
+        if swarm is None:
+            return
+        action_classes = {cls.name for pkg in self.ws.models.packages.values() for cls in pkg.eClassifiers
+                          if hasattr(cls, "eAllSuperTypes") and "Action" in _names(cls)}
+        for model in swarm.models:
+            for key in MODEL_NUMBERS:
+                v = _finite(getattr(model, key))
+                if v is not None and v <= 0:
+                    self.report(model, f"'{key}' must be positive, is {_fmt(v)}")
+            for cap in model.capabilities:
+                if cap not in action_classes:
+                    self.report(model, f"capability '{cap}' names no known Action class")
+        for drone in swarm.drones:
+            if drone.model is not None and drone.model not in swarm.models:
+                self.report(drone, f"model '{drone.model.name}' is not one of the swarm's drone models")
+
+    # -- the task dependency graph -------------------------------------------------------------------------------
+    def check_graph(self):
+        graph = self.mission.graph
+        self.dag = None
+        if graph is None:
+            return
+        nodes = list(graph.tasks)
+        tasks = [t for t in nodes if _is(t, "Task")]
+        if not tasks:
+            self.report(graph, "the mission has no task to perform")
+        g = nx.DiGraph()
+        g.add_nodes_from(nodes)
+        for dep in graph.dependencies:
+            edges = []
+            for feat_src, feat_tgt in (("source", "target"), ("source", "targets"), ("sources", "target")):
+                if dep.eClass.findEStructuralFeature(feat_src) and dep.eClass.findEStructuralFeature(feat_tgt):
+                    src, tgt = dep.eGet(feat_src), dep.eGet(feat_tgt)
+                    srcs = list(src) if feat_src == "sources" else [src]
+                    tgts = list(tgt) if feat_tgt == "targets" else [tgt]
+                    edges = [(s, t) for s in srcs for t in tgts if s is not None and t is not None]
+                    break
+            for s, t in edges:
+                for end in (s, t):
+                    if end not in nodes:
+                        self.report(dep, f"refers to {element_label(end)}, which is not a task of this graph")
+                if s in nodes and t in nodes:
+                    g.add_edge(s, t)
+        initials = [n for n in nodes if _is(n, "InitialTask")]
+        finals = [n for n in nodes if _is(n, "FinalTask")]
+        for kind, found in (("initial", initials), ("final", finals)):
+            if len(found) > 1:
+                self.report(graph, f"has {len(found)} {kind} tasks ({_quoted(found)}); at most one is allowed")
+        for n in initials:
+            for p in g.predecessors(n):
+                self.report(n, f"the initial task cannot follow task '{p.name}'")
+        for n in finals:
+            for s in g.successors(n):
+                self.report(n, f"the final task cannot precede task '{s.name}'")
+        acyclic = True
+        for scc in nx.strongly_connected_components(g):
+            if len(scc) > 1 or any(g.has_edge(n, n) for n in scc):
+                acyclic = False
+                cycle = nx.find_cycle(g.subgraph(scc))
+                names = " -> ".join(f"'{u.name}'" for u, _ in cycle) + f" -> '{cycle[0][0].name}'"
+                self.report(cycle[0][0], f"the dependencies form a cycle: {names}")
+        if len(initials) == 1:
+            reach = nx.descendants(g, initials[0])
+            for n in nodes:
+                if n is not initials[0] and n not in reach:
+                    self.report(n, f"is not reachable from the initial task '{initials[0].name}'")
+        if len(finals) == 1:
+            reach = nx.ancestors(g, finals[0])
+            for n in nodes:
+                if n is not finals[0] and n not in reach and not _is(n, "InitialTask"):
+                    self.report(n, f"does not lead to the final task '{finals[0].name}'")
+        if acyclic:
+            self.dag = g
+
+    def check_parallel_flows(self):
+        """Section 3.1: a drone cannot be in tasks of different parallel flows (its tasks are totally ordered)."""
+        if self.dag is None or self.mission.swarm is None:
+            return
+        tasks = [t for t in self.dag.nodes if _is(t, "Task")]
+        below = {t: nx.descendants(self.dag, t) for t in tasks}
+        for drone in self.mission.swarm.drones:
+            mine = [t for t in tasks if drone in t.drones]
+            for a, b in combinations(mine, 2):
+                if b not in below[a] and a not in below[b]:
+                    self.report(drone, f"is in tasks '{a.name}' and '{b.name}' of parallel flows (neither precedes "
+                                       f"the other); a drone's tasks must be totally ordered")
+
+    # -- tasks: mapping, zone, strategy, drones, capabilities, altitude ------------------------------------------
+    def check_tasks(self):
+        graph = self.mission.graph
+        if graph is None:
+            return
+        swarm_drones = list(self.mission.swarm.drones) if self.mission.swarm else []
+        self.task_zones = []
+        for task in (t for t in graph.tasks if _is(t, "Task")):
+            drones = list(task.drones)
+            if not drones:
+                self.report(task, "has no drone; every task needs at least one")
+            for d in drones:
+                if d not in swarm_drones:
+                    self.report(task, f"drone '{d.name}' is not in the mission's swarm")
+            if not self.ws.has_task_mapping(task.eClass):
+                self.report(task, f"no extension maps {task.eClass.name} to a zone, strategy and action "
+                                  f"(load its extension with --extension DIR)")
+                continue
+            try:
+                spec = self.ws.task_spec(task)
+            except Exception as exc:
+                self.report(task, f"its {task.eClass.name} mapping failed: {exc}")
+                continue
+            self._check_spec(task, spec, drones)
+
+    def _check_spec(self, task, spec, drones):
+        zone = spec.zone
+        zone_kind = next((k for k in ZONE_KINDS if _is(zone, k)), None)
+        strategy = type(spec.strategy).__name__
+        if zone is None:
+            self.report(task, "has no zone")
+        elif zone_kind is None:
+            label = zone.eClass.name if hasattr(zone, "eClass") else type(zone).__name__
+            self.report(task, f"its zone is a {label}; zones are points, lines, polygons or volumes")
+        elif strategy in STRATEGY_ZONES and zone_kind not in STRATEGY_ZONES[strategy]:
+            self.report(task, f"a {strategy.lower()} strategy cannot handle a {zone_kind} zone (it needs a line, "
+                              f"polygon or volume)")
+        elif strategy not in STRATEGY_ZONES:
+            self.report(task, f"unknown strategy {strategy}")
+        grid = _finite(getattr(spec.strategy, "grid_size", None))
+        if grid is None or grid <= 0:
+            self.report(task, f"grid size must be a positive number of metres, is {getattr(spec.strategy, 'grid_size', None)}")
+        if zone_kind == "Point" and len(drones) > 1:
+            self.report(task, f"a point task needs exactly one drone, has {len(drones)} ({_quoted(drones)})")
+        # capabilities: the action class or one of its superclasses is listed by the drone's model
+        action = spec.action
+        if action is not None and not is_null_action(action):
+            needed = _names(action.eClass)
+            for d in drones:
+                model = d.model
+                if model is not None and not needed & set(model.capabilities):
+                    caps = ", ".join(model.capabilities) or "none"
+                    self.report(task, f"drone '{d.name}' (model '{model.name}') cannot perform "
+                                      f"{action.eClass.name}; its capabilities: {caps}")
+        if zone_kind is None or self.frame() is None:
+            return
+        low, high = self._altitudes(zone, zone_kind, spec.altitude)
+        if low is None:
+            return
+        ceiling = self.safety["ceiling"]
+        if zone_kind != "Volume" and low <= 0:
+            self.report(task, f"flies at {_fmt(low)} m, not above the take-off level")
+        if zone_kind == "Volume" and high <= 0:
+            self.report(task, f"its volume tops out at {_fmt(high)} m, not above the take-off level")
+        if high > ceiling:
+            what = "its volume reaches" if zone_kind == "Volume" else "flies at"
+            self.report(task, f"{what} {_fmt(high)} m, above the ceiling of {_fmt(ceiling)} m")
+        shape = self.footprint(zone)
+        if shape is not None:
+            self._check_blockers(task, shape, zone_kind, low, high)
+
+    def _altitudes(self, zone, kind, override):
+        override = _finite(override)
+        if kind == "Volume":
+            base = zone.base
+            h = _finite(zone.height)
+            if base is None or h is None or not base.vertices:
+                return None, None
+            alt = override if override is not None else _finite(base.vertices[0].altitude)
+            return (alt, alt + h) if alt is not None else (None, None)
+        if override is not None:
+            return override, override
+        coords = {"Point": lambda z: [z.coordinate] if z.coordinate is not None else [],
+                  "Line": lambda z: list(z.coordinates), "Polygon": lambda z: list(z.vertices)}[kind](zone)
+        alts = [a for a in (_finite(c.altitude) for c in coords) if a is not None]
+        return (min(alts), max(alts)) if alts else (None, None)
+
+    def _blockers(self, low, high):
+        """No-fly zones (any altitude) and obstacles whose vertical extent meets [low, high]."""
+        ctx = self.mission.context
+        if ctx is None:
+            return []
+        found = []
+        for nfz in ctx.noFlyZones:
+            shape = self.shapes.get(id(nfz.base)) if nfz.base is not None else None
+            if shape is not None:
+                found.append((nfz, shape, "no-fly zone"))
+        for ob in ctx.obstacles:
+            vol = ob.volume
+            if vol is None or vol.base is None or id(vol.base) not in self.shapes or not vol.base.vertices:
+                continue
+            b, h = _finite(vol.base.vertices[0].altitude), _finite(vol.height)
+            if b is not None and h is not None and b <= high and b + h >= low:
+                found.append((ob, self.shapes[id(vol.base)], "obstacle"))
+        return found
+
+    def _check_blockers(self, task, shape, kind, low, high):
+        hits = [(o, s, k) for o, s, k in self._blockers(low, high) if s.intersects(shape)]
+        if not hits:
+            return
+        union = unary_union([s for _, s, _ in hits])
+        names = ", ".join(f"{k} '{o.name}'" for o, _, k in hits)
+        if union.covers(shape):
+            self.report(task, f"its zone lies wholly inside {names}")
+            return
+        free = shape.difference(union)
+        parts = [g for g in getattr(free, "geoms", [free]) if not g.is_empty]
+        if kind in ("Polygon", "Volume"):
+            parts = [g for g in parts if g.area >= _SLIVER_M2]
+        elif kind == "Line":
+            parts = [g for g in parts if g.length >= 0.01]
+        if len(parts) > 1:
+            self.report(task, f"{names} cut its zone into {len(parts)} separate parts (no no-fly zone or obstacle "
+                              f"may split a task area)")
+
+    # -- homes ---------------------------------------------------------------------------------------------------
+    def check_homes(self):
+        swarm = self.mission.swarm
+        if swarm is None or self.frame() is None:
+            return
+        homes = []
+        blockers = self._blockers(-math.inf, math.inf)
+        margin = self.safety["safetyMargin"]
+        for drone in swarm.drones:
+            home = drone.home
+            if home is None or not self._coord_ok(home):
+                continue
+            x, y = self.xy(home)
+            pt = Point(x, y)
+            homes.append((drone, (x, y, home.altitude)))
+            side = _finite(drone.model.maxSideLength) if drone.model is not None else None
+            r = (side if side is not None and side > 0 else 0.0) + margin
+            for obj, shape, kind in blockers:
+                if shape.covers(pt):
+                    self.report(drone, f"home lies inside {kind} '{obj.name}'")
+                elif shape.distance(pt) < r:
+                    self.report(drone, f"home is {_fmt(shape.distance(pt))} m from {kind} '{obj.name}', closer "
+                                       f"than the drone's safety distance {_fmt(r)} m")
+        sep = self.safety["minSeparation"]
+        for (a, pa), (b, pb) in combinations(homes, 2):
+            d = math.dist(pa, pb)
+            if d < sep:
+                self.report(b, f"home is {_fmt(d)} m from the home of drone '{a.name}', less than minSeparation "
+                               f"{_fmt(sep)} m")
+
+    def run(self) -> list[str]:
+        self.check_structure()
+        self.check_names()
+        self.check_coordinates()
+        self.check_numbers()
+        self.check_graph()
+        self.check_parallel_flows()
+        self.check_tasks()
+        self.check_homes()
+        return self.problems
+
+
+def _dedupe(points):
+    """Drop consecutive repeated points (closer than a millimetre)."""
+    out = []
+    for p in points:
+        if not out or math.dist(out[-1], p) >= _DISTINCT_M:
+            out.append(p)
+    return out
+
+
+def validate_mission(ws, mission) -> list[str]:
+    """Every problem of ``mission`` (loaded in workspace ``ws``), one line each; empty when the mission is valid."""
+    return _Validator(ws, mission).run()
+
+
+def _count(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def summarize(mission) -> str:
+    """One line: the mission's name and how many drones, tasks, no-fly zones and obstacles it has."""
+    swarm, ctx, graph = mission.swarm, mission.context, mission.graph
+    drones = len(swarm.drones) if swarm else 0
+    tasks = sum(1 for t in graph.tasks if _is(t, "Task")) if graph else 0
+    nfz = len(ctx.noFlyZones) if ctx else 0
+    obs = len(ctx.obstacles) if ctx else 0
+    return (f"mission '{mission.name}': {_count(drones, 'drone')}, {_count(tasks, 'task')}, "
+            f"{_count(nfz, 'no-fly zone')}, {_count(obs, 'obstacle')}")
