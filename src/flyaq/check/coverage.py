@@ -1,0 +1,226 @@
+"""Rule 2: every task is covered — the recorded Cover points are flown, and polygon, volume and line tasks are
+covered at their grid size, recomputed from the mission alone.
+
+Paper, sections 3.1 (sweep(d): a zone fully covered with respect to a grid of cell size d) and 3.4 (Divide makes
+holes for obstacles and no-fly zones, which are enlarged by r). For a polygon or volume task the free area is the
+zone minus every no-fly footprint and every obstacle footprint enlarged by r whose enlarged altitude range reaches
+the task's altitude; the d x d cells centred on the task's GoTo targets (oriented along the plan's own lanes) must
+cover at least 99.5 % of it. A line task needs consecutive targets along the line at most d (+1 %) apart and both
+ends visited; a point task its point.
+
+>>> # violations, stats = check_coverage(plan)   # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+from scipy.spatial import cKDTree
+from shapely.geometry import LineString
+from shapely.ops import unary_union
+
+from .violations import Violation
+
+__all__ = ["check_coverage", "free_area", "lane_angle", "COVER_TOL", "AREA_FRACTION"]
+
+COVER_TOL = 0.5  # m: a recorded cover point must be a GoTo target this close
+AREA_FRACTION = 0.995
+LINE_SLACK = 1.01
+ENDPOINT_TOL = 0.5
+LINE_TOL = 1.0  # m: targets this close to the line count as visiting it
+
+
+def _names(obj):
+    out, queue = [], [obj.eClass]
+    while queue:
+        c = queue.pop(0)
+        out.append(c.name)
+        queue.extend(c.eSuperTypes)
+    return out
+
+
+def free_area(plan, zone_poly, zlo, zhi, r):
+    """The zone minus the footprints (enlarged by r) of no-fly zones and of obstacles whose enlarged altitude range
+    [bottom - r, top + r] meets [zlo, zhi]."""
+    cut = []
+    for z in plan.zones:
+        lo, hi = z.z_range(r)
+        if hi >= zlo and lo <= zhi:
+            cut.append(z.footprint.buffer(r, quad_segs=32))
+    if not cut:
+        return zone_poly
+    return zone_poly.difference(unary_union(cut))
+
+
+def lane_angle(points_xy) -> float:
+    """Direction (radians) of the plan's grid: the circular mean of 4 x the headings of consecutive steps."""
+    p = np.asarray(points_xy, dtype=float)
+    if len(p) < 2:
+        return 0.0
+    d = np.diff(p, axis=0)
+    L = np.linalg.norm(d, axis=1)
+    ok = L > 1e-6
+    if not np.any(ok):
+        return 0.0
+    th = np.arctan2(d[ok, 1], d[ok, 0])
+    c, s = np.sum(L[ok] * np.cos(4 * th)), np.sum(L[ok] * np.sin(4 * th))
+    return math.atan2(s, c) / 4.0
+
+
+def _zone_polygon(plan, zone, what):
+    from .plan import _footprint  # the same footprint reading as obstacles
+
+    if "Volume" in _names(zone):
+        base = zone.base
+        alt = float(base.vertices[0].altitude or 0.0)
+        return _footprint(plan.frame, base, what), alt, float(zone.height)
+    return _footprint(plan.frame, zone, what), float(zone.vertices[0].altitude or 0.0), 0.0
+
+
+def check_coverage(plan):
+    out = []
+    stats = {"tasks": {}, "cover_points": 0}
+    seg = plan.segments
+    goto = np.array([k == "goto" for k in seg.kind], dtype=bool)
+    # -- (a) recorded cover points --------------------------------------------------------------------------
+    if plan.cover is not None:
+        groups = {}
+        for m in plan.cover.mappings:
+            groups.setdefault((m.input.drone, m.input.task), []).append(m)
+        trees = {}
+        for (drone, task), maps in groups.items():
+            di = plan.drone_index(drone)
+            if di is None:
+                out.append(Violation("cover-point", drone, None, None,
+                                     f"cover.xmi records points for drone {drone}, which the mission does not have"))
+                continue
+            if di not in trees:
+                sel = goto & (seg.drone == di)
+                trees[di] = (cKDTree(seg.p1[sel]) if np.any(sel) else None, np.nonzero(sel)[0])
+            tree, _ = trees[di]
+            best = None
+            for m in maps:
+                pts = [(p.coordinate.longitude, p.coordinate.latitude, p.coordinate.altitude or 0.0)
+                       for p in m.output.points if p.coordinate is not None]
+                if not pts:
+                    missing = []
+                else:
+                    xyz = plan.frame.xyz(pts)
+                    if tree is None:
+                        dist = np.full(len(xyz), np.inf)
+                    else:
+                        dist, _ = tree.query(xyz, k=1)
+                    missing = [(pts[k], dist[k]) for k in np.nonzero(dist > COVER_TOL)[0]]
+                stats["cover_points"] += len(pts)
+                if best is None or len(missing) < len(best):
+                    best = missing
+                if not missing:
+                    break
+            for p, dist in best[:20]:
+                far = "no GoTo at all" if not np.isfinite(dist) else f"nearest GoTo {dist:.2f} m away"
+                out.append(Violation("cover-point", drone, None, tuple(p),
+                                     f"cover point of task {task} is never flown to ({far})"))
+            if len(best) > 20:
+                out.append(Violation("cover-point", drone, None, None,
+                                     f"... and {len(best) - 20} more cover points of task {task} never flown to"))
+    # -- (b) the task zones at their grid size ----------------------------------------------------------------
+    for name, info in plan.tasks.items():
+        task = info.task
+        spec = plan.task_spec(task)
+        zone = spec.zone
+        if zone is None or spec.strategy is None:
+            continue
+        d = float(spec.strategy.grid_size)
+        kinds = _names(zone)
+        sel = goto & np.array([t == name for t in seg.src_task], dtype=bool)
+        targets = seg.p1[sel]
+        if "Polygon" in kinds or "Volume" in kinds:
+            poly, alt, height = _zone_polygon(plan, zone, f"task '{name}' zone")
+            if spec.altitude is not None:
+                alt = float(spec.altitude)
+            rs = [plan.drones[plan.drone_index(n)].r for n in info.drones if plan.drone_index(n) is not None]
+            r = max(rs) if rs else 0.0
+            free = free_area(plan, poly, alt, alt + height, r)
+            need = free.area
+            if need <= 1e-9:
+                stats["tasks"][name] = 1.0
+                continue
+            if len(targets) == 0:
+                frac = 0.0
+            else:
+                ang = lane_angle(_order_by_drone(seg, sel))
+                cells = _cells(targets[:, :2], d, ang)
+                frac = shapely.intersection(cells, free).area / need
+            stats["tasks"][name] = frac
+            if frac < AREA_FRACTION:
+                holes = free.difference(cells) if len(targets) else free
+                c = holes.representative_point() if not holes.is_empty else free.representative_point()
+                lon, lat = plan.frame.lonlat(c.x, c.y)
+                out.append(Violation("coverage", ",".join(info.drones), None, (lon, lat, alt),
+                                     f"task {name}: the {d:g} m cells of its waypoints cover {100 * frac:.2f} % "
+                                     f"of the {need:.0f} m2 free area (need {100 * AREA_FRACTION:g} %); "
+                                     f"{(1 - frac) * need:.0f} m2 uncovered, e.g. here"))
+        elif "Line" in kinds:
+            coords = [(c.longitude, c.latitude, c.altitude or 0.0) for c in zone.coordinates]
+            xyz = plan.frame.xyz(coords)
+            line = LineString(xyz[:, :2])
+            frac, faults = _line_faults(line, targets, d)
+            stats["tasks"][name] = frac
+            for where, msg in faults:
+                lon, lat = plan.frame.lonlat(*where)
+                alt = spec.altitude if spec.altitude is not None else xyz[0, 2]
+                out.append(Violation("coverage", ",".join(info.drones), None, (lon, lat, float(alt)),
+                                     f"task {name}: {msg}"))
+        elif "Point" in kinds:
+            c = zone.coordinate
+            p = plan.frame.xyz([(c.longitude, c.latitude, c.altitude or 0.0)])[0]
+            ok = len(targets) and np.min(np.linalg.norm(targets[:, :2] - p[:2], axis=1)) <= COVER_TOL
+            stats["tasks"][name] = 1.0 if ok else 0.0
+            if not ok:
+                out.append(Violation("coverage", ",".join(info.drones), None,
+                                     (c.longitude, c.latitude, float(c.altitude or 0.0)),
+                                     f"task {name}: its point is never flown to"))
+    return out, stats
+
+
+def _order_by_drone(seg, sel):
+    """The selected GoTo targets in flight order, drone after drone (steps between drones are few)."""
+    idx = np.nonzero(sel)[0]
+    idx = idx[np.argsort(seg.drone[idx], kind="stable")]
+    return seg.p1[idx, :2]
+
+
+def _cells(xy, d, ang):
+    """Union of d x d squares centred on xy, rotated by ang (radians)."""
+    h = d / 2.0
+    c, s = math.cos(ang), math.sin(ang)
+    corners = np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
+    rot = corners @ np.array([[c, s], [-s, c]])
+    rings = xy[:, None, :] + rot[None, :, :]
+    squares = shapely.polygons(rings)
+    return shapely.union_all(squares)
+
+
+def _line_faults(line, targets, d):
+    faults = []
+    L = line.length
+    if len(targets) == 0:
+        return 0.0, [((line.coords[0][0], line.coords[0][1]), "no waypoint on the line")]
+    pts = shapely.points(targets[:, :2])
+    near = shapely.distance(pts, line) <= LINE_TOL
+    if not np.any(near):
+        return 0.0, [((line.coords[0][0], line.coords[0][1]), "no waypoint on the line")]
+    s = np.sort(line.project(pts[near]))
+    if s[0] > ENDPOINT_TOL:
+        faults.append((line.coords[0][:2], f"the start of the line is not visited (first waypoint {s[0]:.1f} m in)"))
+    if s[-1] < L - ENDPOINT_TOL:
+        faults.append((line.coords[-1][:2], f"the end of the line is not visited (last waypoint {L - s[-1]:.1f} m "
+                                            f"before it)"))
+    gaps = np.diff(s)
+    for k in np.nonzero(gaps > d * LINE_SLACK)[0]:
+        p = line.interpolate((s[k] + s[k + 1]) / 2.0)
+        faults.append(((p.x, p.y), f"consecutive waypoints {gaps[k]:.1f} m apart along the line (grid {d:g} m)"))
+    covered = min(s[-1], L) - max(s[0], 0.0) - float(np.sum(np.maximum(gaps - d * LINE_SLACK, 0.0)))
+    return max(0.0, covered) / L if L > 0 else 1.0, faults
