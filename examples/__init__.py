@@ -1,0 +1,1 @@
+"""The bundled example missions (package data for `flyaq demo`)."""
