@@ -1,0 +1,93 @@
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings, strategies as st
+from shapely import box
+from shapely.geometry import LineString, Point, Polygon
+
+from flyaq.geometry.cover import compass_heading, cover, decompose
+from flyaq.geometry.minwidth import min_width
+from flyaq.geometry.types import PolygonZone, VolumeZone
+from test_geometry_helpers import segments, square_coverage, zone_with_holes
+
+
+def test_point_and_line():
+    w = cover([0, 0, 0], Point(3, 4, 5), 10.0, heading=90.0)
+    assert w.tolist() == [[3, 4, 5, 90.0]]
+    line = LineString([(0, 0, 10), (25, 0, 10)])
+    w = cover([30, 0, 0], line, 10.0)
+    assert w[:, 0].tolist() == [25, 15, 5, 0]  # flown from the nearer end, both ends included
+    assert np.allclose(w[:, 3], 270.0)  # heading west
+
+
+def test_compass_heading():
+    assert compass_heading(0.0, 1.0) == 0.0 and compass_heading(1.0, 0.0) == 90.0
+    assert compass_heading(0.0, -1.0) == 180.0 and compass_heading(-1.0, 0.0) == 270.0
+
+
+def test_rectangle_lanes_min_width_and_length():
+    z = PolygonZone(box(0, 0, 200, 60), 30.0)
+    w = cover([0, 0, 0], z, 10.0)
+    assert len(np.unique(w[:, 1].round(6))) == 6  # lanes parallel to the long side: ceil(60 / 10)
+    assert set(np.unique(w[:, 1].round(6))) == {5, 15, 25, 35, 45, 55}
+    assert np.allclose(w[:, 2], 30.0)
+    length = np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1).sum()
+    assert length <= 1.10 * z.area.area / 10.0
+    assert square_coverage(w, z.area, 10.0) > 0.9999
+    assert w[0, :2] == pytest.approx((5, 5))  # entered at the corner nearest the start
+
+
+def test_rotated_rectangle_uses_min_width_direction():
+    r = shapely.affinity.rotate(box(0, 0, 300, 40), 30, origin=(0, 0))
+    w = cover([0, 0, 0], PolygonZone(r, 10.0), 10.0)
+    lanes = np.unique(np.round(w[:, 3] % 180, 6))
+    assert lanes.tolist() == [60.0]  # heading 60 / 240 degrees from North = along the 30 degree long side
+    assert len(w) == 4 * 30
+
+
+def test_decompose_hole_makes_cells():
+    p = Polygon(box(0, 0, 100, 100).exterior.coords, [Point(50, 50).buffer(10, quad_segs=4).exterior.coords])
+    cells = decompose(p, 0.0)
+    assert len(cells) >= 3
+    assert sum(c.area for c in cells) == pytest.approx(p.area, rel=1e-9)
+
+
+def test_transits_go_around_holes():
+    hole = box(20, 5, 80, 95)
+    p = Polygon(box(0, 0, 100, 100).exterior.coords, [hole.exterior.coords])
+    w = cover([0, 0, 0], PolygonZone(p, 10.0), 10.0)
+    assert shapely.covers(p.buffer(1e-6), segments(w)).all()
+    assert square_coverage(w, p, 10.0) >= 0.995
+
+
+def test_volume_layers_alternate():
+    v = VolumeZone(box(0, 0, 40, 40), 10.0, 40.0)
+    w = cover([0, 0, 0], v, 10.0)
+    zs = np.unique(w[:, 2])
+    assert zs.tolist() == [15.0, 25.0, 35.0]
+    first = w[w[:, 2] == 15.0]
+    second = w[w[:, 2] == 25.0]
+    assert first[-1, :2] == pytest.approx(second[0, :2])  # vertical hop between layers
+    assert np.allclose(first[::-1, :2], second[:, :2])
+
+
+def test_fixed_heading():
+    w = cover([0, 0, 0], PolygonZone(box(0, 0, 30, 30), 5.0), 10.0, heading=370.0)
+    assert np.allclose(w[:, 3], 10.0)
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(6.0, 20.0), st.integers(0, 3))
+def test_cover_inside_and_covers(seed, d, n_holes):
+    rng = np.random.default_rng(seed)
+    area = zone_with_holes(rng, n_holes=n_holes)
+    start = rng.uniform(-300, 300, 3)
+    w = cover(start, PolygonZone(area, 25.0), d)
+    assert w.shape[1] == 4 and np.all((w[:, 3] >= 0) & (w[:, 3] < 360))
+    assert np.allclose(w[:, 2], 25.0)
+    tol = area.buffer(1e-6)
+    assert shapely.covers(tol, shapely.points(w[:, :2])).all()
+    assert shapely.covers(tol, segments(w)).all()  # no transit crosses a hole or leaves the zone
+    assert square_coverage(w, area, d) >= 0.995
