@@ -67,7 +67,8 @@ def summary_line(res: CheckResult) -> str:
     clr = res.stats.get("obstacles", {}).get("min_clearance")
     cov = res.stats.get("coverage", {}).get("tasks", {})
     parts = [f"{res.drones} drones", f"{res.segments} segments checked",
-             f"min separation {sep:.2f} m" if sep is not None else "no drones ever near each other",
+             f"min separation {sep:.2f} m" if sep is not None else
+             f"min separation > {res.stats.get('separation', {}).get('required', 0):g} m",
              f"min obstacle clearance beyond r {clr:.2f} m" if clr is not None else "no obstacle nearby"]
     if cov:
         parts.append("coverage " + ", ".join(f"{t} {100 * f:.1f} %" for t, f in sorted(cov.items())))

@@ -54,19 +54,21 @@ def free_area(plan, zone_poly, zlo, zhi, r):
     return zone_poly.difference(unary_union(cut))
 
 
-def lane_angle(points_xy) -> float:
-    """Direction (radians) of the plan's grid: the circular mean of 4 x the headings of consecutive steps."""
+def lane_angle(points_xy, d=None) -> float:
+    """Direction (radians) of the plan's grid: the circular mean of 4 x the headings of consecutive steps (only the
+    steps about one grid cell long when ``d`` is given and there are such steps)."""
     p = np.asarray(points_xy, dtype=float)
     if len(p) < 2:
         return 0.0
-    d = np.diff(p, axis=0)
-    L = np.linalg.norm(d, axis=1)
+    step = np.diff(p, axis=0)
+    L = np.linalg.norm(step, axis=1)
     ok = L > 1e-6
+    if d is not None and np.any(ok & (L > 0.5 * d) & (L < 1.5 * d)):
+        ok &= (L > 0.5 * d) & (L < 1.5 * d)
     if not np.any(ok):
         return 0.0
-    th = np.arctan2(d[ok, 1], d[ok, 0])
-    c, s = np.sum(L[ok] * np.cos(4 * th)), np.sum(L[ok] * np.sin(4 * th))
-    return math.atan2(s, c) / 4.0
+    th = np.arctan2(step[ok, 1], step[ok, 0])
+    return math.atan2(np.sum(np.sin(4 * th)), np.sum(np.cos(4 * th))) / 4.0
 
 
 def _zone_polygon(plan, zone, what):
@@ -134,7 +136,8 @@ def check_coverage(plan):
             continue
         d = float(spec.strategy.grid_size)
         kinds = _names(zone)
-        sel = goto & np.array([t == name for t in seg.src_task], dtype=bool)
+        # the task's waypoints: GoTos from or to one of its states (the last approach GoTo reaches the first point)
+        sel = goto & np.array([a == name or b == name for a, b in zip(seg.src_task, seg.dst_task)], dtype=bool)
         targets = seg.p1[sel]
         if "Polygon" in kinds or "Volume" in kinds:
             poly, alt, height = _zone_polygon(plan, zone, f"task '{name}' zone")
@@ -150,7 +153,7 @@ def check_coverage(plan):
             if len(targets) == 0:
                 frac = 0.0
             else:
-                ang = lane_angle(_order_by_drone(seg, sel))
+                ang = lane_angle(_order_by_drone(seg, sel), d)
                 cells = _cells(targets[:, :2], d, ang)
                 frac = shapely.intersection(cells, free).area / need
             stats["tasks"][name] = frac

@@ -103,6 +103,7 @@ class Segments:
     state: list  # source state name
     target: list  # target state name
     src_task: list  # State.task of the source state ('' for none)
+    dst_task: list  # State.task of the target state
     src_phase: list  # 'entering', 'task', 'leaving'
     exec_task: list  # the task whose execution the segment belongs to, or None
     action: list  # name of the transition's action, or None
@@ -273,7 +274,7 @@ def build_plan(ws, mission, qbl, cover=None, folder=None) -> Plan:
 
 class _Acc:
     def __init__(self):
-        self.cols = {k: [] for k in ("drone", "g0", "g1", "kind", "state", "target", "src_task", "src_phase",
+        self.cols = {k: [] for k in ("drone", "g0", "g1", "kind", "state", "target", "src_task", "dst_task", "src_phase",
                                      "exec_task", "action")}
 
     def add(self, **kw):
@@ -285,7 +286,7 @@ class _Acc:
         g0 = np.asarray(c["g0"], dtype=float).reshape(-1, 3)
         g1 = np.asarray(c["g1"], dtype=float).reshape(-1, 3)
         return Segments(np.asarray(c["drone"], dtype=int), frame.xyz(g0), frame.xyz(g1), g0, g1, c["kind"],
-                        c["state"], c["target"], c["src_task"], c["src_phase"], c["exec_task"], c["action"])
+                        c["state"], c["target"], c["src_task"], c["dst_task"], c["src_phase"], c["exec_task"], c["action"])
 
 
 def _phase(state) -> str:
@@ -369,7 +370,7 @@ def _walk(dbs, index, drone, tasks, acc) -> StateWalk:
                     nctx = (received, entered, notified | {op.message.task})
             if kind is not None:
                 acc.add(drone=index, g0=pos, g1=new, kind=kind, state=s.name, target=tr.target.name,
-                        src_task=task, src_phase=phase, exec_task=ex,
+                        src_task=task, dst_task=tr.target.task or "", src_phase=phase, exec_task=ex,
                         action=(tr.action.name if tr.action is not None else None))
             if tr.target is final:
                 w.final_entries.append((s.name, name, new))

@@ -71,7 +71,7 @@ def check_separation(plan):
     seg = plan.segments
     n = len(seg)
     sep = plan.min_separation
-    stats = {"min_separation": None, "pairs": 0}
+    stats = {"min_separation": None, "pairs": 0, "required": sep}
     if n == 0 or len(plan.drones) < 2:
         return [], stats
     lo = np.minimum(seg.p0, seg.p1)

@@ -1,0 +1,420 @@
+"""flyaq check: hand-built plans, one fault each, and the real public-event plan."""
+
+from __future__ import annotations
+
+import math
+import shutil
+
+import pytest
+from pyproj import CRS, Transformer
+
+from flyaq.check import check_plan, format_violation, run_check
+from flyaq.check.separation import segment_distance
+from flyaq.workspace import Workspace
+
+LON0, LAT0 = 13.4, 42.35
+_TO_WGS = Transformer.from_crs(CRS.from_proj4(f"+proj=aeqd +lat_0={LAT0} +lon_0={LON0} +datum=WGS84 +units=m"),
+                               CRS.from_epsg(4326), always_xy=True)
+
+
+def wgs(x, y):
+    return _TO_WGS.transform(x, y)
+
+
+class Scenario:
+    """A mission (metres around LON0, LAT0) and a QBL plan written by hand, saved as a transform output folder."""
+
+    def __init__(self, ws, *, margin=2.0, sep=5.0, ceiling=120.0, side=0.5):
+        self.ws, self.mk = ws, ws.models.create
+        mk = self.mk
+        self.mission = mk("mml", "Mission", name="m")
+        self.mission.safety = mk("mml", "SafetyParameters", safetyMargin=margin, minSeparation=sep, ceiling=ceiling)
+        self.model = mk("mml", "DroneModel", name="quad", maxSideLength=side)
+        self.mission.swarm = mk("mml", "Swarm", models=[self.model])
+        self.mission.context = mk("mml", "Context")
+        self.start = mk("mml", "InitialTask", name="start")
+        self.end = mk("mml", "FinalTask", name="end")
+        self.mission.graph = mk("mml", "TaskDependencyGraph", tasks=[self.start])
+        self.qbl = mk("qbl", "BehaviourModel", mission="m")
+        self.cover = mk("cover", "CoverModel")
+        self.drones, self.qdrones, self.tasks, self.msgs, self.dbs = {}, {}, {}, {}, {}
+
+    # -- mission ----------------------------------------------------------------------------------------------
+    def coord(self, pkg, x, y, z=0.0):
+        lon, lat = wgs(x, y)
+        return self.mk(pkg, "Coordinate", longitude=lon, latitude=lat, altitude=float(z))
+
+    def rect(self, x0, y0, x1, y1, z=0.0):
+        return self.mk("mml", "Polygon", vertices=[self.coord("mml", x, y, z)
+                                                   for x, y in [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]])
+
+    def drone(self, name, x, y):
+        d = self.mk("mml", "Drone", name=name, home=self.coord("mml", x, y), model=self.model)
+        self.mission.swarm.drones.append(d)
+        self.drones[name] = d
+        q = self.mk("qbl", "Drone", name=name, home=self.coord("qbl", x, y))
+        self.qbl.drones.append(q)
+        self.qdrones[name] = q
+        return d
+
+    def nofly(self, name, *r):
+        self.mission.context.noFlyZones.append(self.mk("mml", "NoFlyZone", name=name, base=self.rect(*r)))
+
+    def obstacle(self, name, x0, y0, x1, y1, bottom, height):
+        vol = self.mk("mml", "Volume", base=self.rect(x0, y0, x1, y1, bottom), height=float(height))
+        self.mission.context.obstacles.append(self.mk("mml", "Obstacle", name=name, volume=vol))
+
+    def task(self, name, drones, zone, grid=10.0):
+        t = self.mk("mml", "BasicTask", name=name, zone=zone, strategy=self.mk("mml", "Sweep", gridSize=grid),
+                    drones=[self.drones[d] for d in drones])
+        self.mission.graph.tasks.append(t)
+        self.tasks[name] = t
+        return t
+
+    def seq(self, a, b):
+        self.mission.graph.dependencies.append(self.mk("mml", "Sequencing", source=a, target=b))
+
+    def fork(self, a, targets):
+        self.mission.graph.dependencies.append(self.mk("mml", "Fork", source=a, targets=targets))
+
+    def join(self, sources, b):
+        self.mission.graph.dependencies.append(self.mk("mml", "Join", sources=sources, target=b))
+
+    def done(self, task, drone):
+        key = (task, drone)
+        if key not in self.msgs:
+            self.msgs[key] = self.mk("qbl", "Done", name=f"done({task},{drone})", task=task,
+                                     drone=self.qdrones[drone])
+            self.qbl.messages.append(self.msgs[key])
+        return self.msgs[key]
+
+    # -- plan -------------------------------------------------------------------------------------------------
+    def fly(self, drone, steps):
+        """A linear DBS. steps: ('takeoff', z) | ('goto', x, y, z, task, phase[, photo]) | ('hover', [msgs], task)
+        | ('notify', task, [drones]) | ('land',); each step's task/phase label the state it reaches."""
+        mk = self.mk
+        dbs = mk("qbl", "DroneBehaviourSpecification", drone=self.qdrones[drone])
+        ph = mk("qbl", "State").eClass.findEStructuralFeature("phase").eType
+
+        def state(name, task="", phase="entering"):
+            s = mk("qbl", "State", name=name, task=task, phase=ph.getEEnumLiteral(phase))
+            dbs.states.append(s)
+            return s
+
+        s0 = state("s0")
+        dbs.initialState = s0
+        cur, k = s0, 1
+        for st in steps:
+            op, task, phase, action = st[0], "", "entering", None
+            if op == "takeoff":
+                o = mk("qbl", "TakeOff", altitude=float(st[1]))
+            elif op == "goto":
+                o = mk("qbl", "GoTo", position=self.coord("qbl", *st[1:4]))
+                task, phase = st[4], st[5]
+                if len(st) > 6 and st[6]:
+                    action = mk("qbl", "Action", name="TakePhoto")
+            elif op == "hover":
+                o = mk("qbl", "Hover", messages=list(st[1]))
+                task, phase = st[2], "task"
+            elif op == "notify":
+                o = mk("qbl", "Notify", drones=[self.qdrones[d] for d in st[2]], groundStation=True,
+                       message=self.done(st[1], drone))
+                task, phase = st[1], "task"
+            elif op == "land":
+                o = mk("qbl", "Land")
+                phase = "leaving"
+            else:
+                raise ValueError(op)
+            nxt = state("sf" if op == "land" else f"s{k}", task, phase)
+            k += 1
+            dbs.transitions.append(mk("qbl", "Transition", source=cur, target=nxt, operation=o, action=action,
+                                      operationGuard=mk("qbl", "True"), actionGuard=mk("qbl", "True")))
+            cur = nxt
+        dbs.finalState = cur
+        self.qbl.behaviours.append(dbs)
+        self.dbs[drone] = dbs
+        return dbs
+
+    def record_cover(self, drone, task, start, points, grid=10.0):
+        mk = self.mk
+        m = mk("cover", "Mapping", algorithm="test",
+               input=mk("cover", "Input", drone=drone, task=task, start=self.coord("cover", *start), resolution=grid),
+               output=mk("cover", "Output", points=[mk("cover", "EnrichedPoint", coordinate=self.coord("cover", *p),
+                                                       heading=0.0) for p in points]))
+        self.cover.mappings.append(m)
+
+    def standard(self, drone, home, task, cover, z=20.0, *, wait=None, enabler=(), notify=(), photo=True):
+        """Take off, approach (via ``wait`` if given), Hover(enabler) (at ``wait`` or the first point), cover, Hover,
+        Notify, fly home, land."""
+        steps = [("takeoff", z)]
+        hover = ("hover", [self.done(*m) for m in enabler], task)
+        if wait is not None:  # wait there, then fly to the first point as part of the task
+            steps += [("goto", *wait, z, task, "entering"), hover, ("goto", *cover[0], z, task, "task", photo)]
+        else:
+            steps += [("goto", *cover[0], z, task, "entering"), hover]
+        steps += [("goto", x, y, z, task, "task", photo) for x, y in cover[1:]]
+        steps += [("hover", [], task), ("notify", task, list(notify)), ("goto", *home, z, "", "leaving"), ("land",)]
+        self.record_cover(drone, task, (*cover[0], z), [(x, y, z) for x, y in cover], grid=10.0)
+        return self.fly(drone, steps)
+
+    def finish(self):
+        if self.end not in self.mission.graph.tasks:
+            self.mission.graph.tasks.append(self.end)
+
+    def save(self, folder):
+        self.finish()
+        folder.mkdir(parents=True, exist_ok=True)
+        ms = self.ws.models
+        ms.save(self.mission, folder / "mission.xmi")
+        ms.save(self.qbl, folder / "mission.qbl.xmi")
+        ms.save(self.cover, folder / "cover.xmi")
+        return folder
+
+
+LAWN_A = [(35, 5), (45, 5), (45, 15), (35, 15)]  # covers rect(30, 0, 50, 20) at 10 m
+LAWN_B = [(35, 45), (45, 45), (45, 55), (35, 55)]  # covers rect(30, 40, 50, 60)
+
+
+def two_tasks(ws, *, sequential=False, **kw):
+    """d1 covers A, d2 covers B, in parallel (fork/join) or A before B."""
+    sc = Scenario(ws, **kw)
+    sc.drone("d1", 0, 0)
+    sc.drone("d2", 0, 60)
+    a = sc.task("A", ["d1"], sc.rect(30, 0, 50, 20, 20))
+    b = sc.task("B", ["d2"], sc.rect(30, 40, 50, 60, 20))
+    if sequential:
+        sc.seq(sc.start, a), sc.seq(a, b), sc.seq(b, sc.end)
+    else:
+        sc.fork(sc.start, [a, b]), sc.join([a, b], sc.end)
+    return sc
+
+
+def check(ws, sc, tmp_path, name="plan"):
+    folder = sc.save(tmp_path / name)
+    return check_plan(Workspace(), folder)
+
+
+def kinds(vs):
+    return sorted({v.kind for v in vs})
+
+
+@pytest.fixture()
+def ws():
+    return Workspace()
+
+
+# ---- the clean plan and the CLI glue ---------------------------------------------------------------------------
+def test_clean_parallel_plan_is_safe(ws, tmp_path, capsys):
+    sc = two_tasks(ws)
+    sc.standard("d1", (0, 0), "A", LAWN_A)
+    sc.standard("d2", (0, 60), "B", LAWN_B)
+    folder = sc.save(tmp_path / "p")
+    assert check_plan(Workspace(), folder) == []
+    assert run_check(Workspace(), folder) == 0
+    out = capsys.readouterr().out
+    assert "plan is safe: 2 drones" in out and "segments checked" in out and "min separation" in out
+
+
+# ---- rule 1: obstacles, no-fly zones, ceiling ------------------------------------------------------------------
+def test_goto_into_no_fly_zone(ws, tmp_path, capsys):
+    sc = two_tasks(ws)
+    sc.nofly("NF1", 10, -30, 20, -20)
+    sc.standard("d1", (0, 0), "A", LAWN_A, wait=(15, -25))  # the approach goes into NF1
+    sc.standard("d2", (0, 60), "B", LAWN_B)
+    vs = check(ws, sc, tmp_path)
+    assert kinds(vs) == ["no-fly"]
+    assert all(v.drone == "d1" and "NF1" in v.message for v in vs)
+    assert "enters no-fly zone 'NF1'" in format_violation(vs[0])
+    assert run_check(Workspace(), tmp_path / "plan") == 1
+    assert "NF1" in capsys.readouterr().out
+
+
+def _corner_case(ws, tmp_path, offset):
+    """A straight transit passing the corner (70, 30) of a tall obstacle at ``offset`` m, diagonally."""
+    sc = two_tasks(ws)
+    sc.obstacle("tower", 60, 20, 70, 30, 0, 50)
+    # line x + y = 100 + offset*sqrt(2): its distance to the corner (70, 30) is offset; it misses the footprint
+    c = 100 + offset * math.sqrt(2)
+    sc.fly("d1", [("takeoff", 20), ("goto", c - 20, 20, 20, "", "entering"), ("goto", c - 40, 40, 20, "", "entering"),
+                  ("goto", 0, 0, 20, "", "leaving"), ("land",)])
+    sc.standard("d2", (0, 60), "B", LAWN_B)
+    sc.tasks["A"].drones.clear()
+    sc.tasks["A"].drones.append(sc.drones["d2"])  # keep A's coverage out of this test: only obstacles matter
+    vs = [v for v in check(ws, sc, tmp_path, f"c{offset}") if v.kind in ("obstacle", "no-fly")]
+    return vs
+
+
+def test_segment_clipping_enlarged_corner(ws, tmp_path):
+    # r = 0.5 + 2 = 2.5: 1.5 m from the corner is inside the Minkowski sum, outside the raw footprint
+    vs = _corner_case(ws, tmp_path, 1.5)
+    assert len(vs) == 1 and vs[0].kind == "obstacle" and "tower" in vs[0].message and "1.50 m" in vs[0].message
+    # 3 m from the corner is outside the true (rounded) sum, though inside a square-cornered (mitred) one
+    assert _corner_case(ws, tmp_path, 3.0) == []
+
+
+def test_low_obstacle_overflown_but_not_skimmed(ws, tmp_path):
+    def run(z, name):
+        sc = two_tasks(ws)
+        sc.obstacle("kiosk", 15, -5, 20, 25, 0, 10)  # across d1's way to A
+        sc.standard("d1", (0, 0), "A", LAWN_A, z=z)
+        sc.standard("d2", (0, 60), "B", LAWN_B)
+        return [v for v in check(ws, sc, tmp_path, name) if v.kind == "obstacle"]
+
+    assert run(20.0, "high") == []  # 20 m > top 10 + r 2.5
+    low = run(12.0, "low")  # 12 m < 12.5: inside the enlarged z-range, right over the footprint
+    assert low and all("kiosk" in v.message and v.drone == "d1" for v in low)
+
+
+def test_ceiling_breach(ws, tmp_path):
+    sc = two_tasks(ws, ceiling=50.0)
+    sc.standard("d1", (0, 0), "A", LAWN_A, wait=(10, 0))
+    sc.dbs["d1"].transitions[1].operation.position.altitude = 55.0
+    sc.standard("d2", (0, 60), "B", LAWN_B)
+    vs = check(ws, sc, tmp_path)
+    assert kinds(vs) == ["ceiling"] and "55.00 m" in vs[0].message and vs[0].drone == "d1"
+
+
+# ---- rule 3: separation --------------------------------------------------------------------------------------
+def _overlap(ws, sequential):
+    """d2's lane x = 47 passes 2 m from d1's lane y = 5 (ends at x = 45): too close unless A precedes B."""
+    sc = two_tasks(ws, sequential=sequential)
+    sc.standard("d1", (0, 0), "A", LAWN_A, notify=["d2"] if sequential else [])
+    b_lawn = [(47, 3), (47, 13), (57, 13), (57, 3)]
+    dbs = sc.standard("d2", (0, 60), "B", b_lawn, wait=(60, 30), enabler=[("A", "d1")] if sequential else [])
+    # d2 flies home round A (leaving segments count as concurrent with every task)
+    leave = [t for t in dbs.transitions if t.operation.eClass.name == "GoTo"][-1]
+    leave.operation.position = sc.coord("qbl", 60, 30, 20.0)
+    mk = sc.mk
+    mid = mk("qbl", "State", name="s99", task="", phase=leave.target.phase)
+    dbs.states.append(mid)
+    dbs.transitions.append(mk("qbl", "Transition", source=mid, target=leave.target,
+                              operation=mk("qbl", "GoTo", position=sc.coord("qbl", 0, 60, 20.0)),
+                              operationGuard=mk("qbl", "True"), actionGuard=mk("qbl", "True")))
+    leave.target = mid
+    return sc
+
+
+def test_separation_parallel_tasks_too_close(ws, tmp_path):
+    vs = [v for v in check(ws, _overlap(ws, False), tmp_path) if v.kind == "separation"]
+    assert vs and "2.00 m" in " ".join(v.message for v in vs)
+    assert {v.drone for v in vs} <= {"d1", "d2"} and "may run together" in " ".join(v.message for v in vs)
+
+
+def test_separation_sequential_tasks_never_meet(ws, tmp_path):
+    vs = check(ws, _overlap(ws, True), tmp_path)
+    assert [v for v in vs if v.kind in ("separation", "message", "deadlock", "order")] == []
+
+
+def test_segment_distance_exact():
+    import numpy as np
+
+    rng = np.random.default_rng(1)
+    p0, p1, q0, q1 = (rng.normal(size=(200, 3)) * 10 for _ in range(4))
+    got = segment_distance(p0, p1, q0, q1)
+    s = np.linspace(0, 1, 201)
+    for k in range(0, 200, 20):  # brute force on a fine grid: never below the exact distance, close to it
+        P = p0[k] + s[:, None] * (p1[k] - p0[k])
+        Q = q0[k] + s[:, None] * (q1[k] - q0[k])
+        brute = np.min(np.linalg.norm(P[:, None, :] - Q[None, :, :], axis=2))
+        assert got[k] <= brute + 1e-9 and brute - got[k] < 0.2
+    # parallel, crossing and degenerate cases
+    z = np.zeros(3)
+    assert segment_distance([z], [[10, 0, 0]], [[2, 3, 0]], [[8, 3, 0]])[0] == pytest.approx(3.0)
+    assert segment_distance([z], [[10, 0, 0]], [[5, -5, 1]], [[5, 5, 1]])[0] == pytest.approx(1.0)
+    assert segment_distance([z], [z], [[3, 4, 0]], [[3, 4, 0]])[0] == pytest.approx(5.0)
+
+
+# ---- rule 5: messages ------------------------------------------------------------------------------------------
+def test_missing_notify_leaves_hover_unsatisfied(ws, tmp_path):
+    sc = _overlap(ws, True)
+    # d1 completes A but its Notify no longer addresses d2
+    notify = next(t for t in sc.dbs["d1"].transitions if t.operation.eClass.name == "Notify")
+    notify.operation.drones.clear()
+    vs = check(ws, sc, tmp_path)
+    msg = [v for v in vs if v.kind == "message"]
+    assert len(msg) == 1 and msg[0].drone == "d2" and "done(A,d1)" in msg[0].message
+    dl = [v for v in vs if v.kind == "deadlock"]
+    assert len(dl) == 1 and dl[0].drone == "d2" and "no drone sends it" in dl[0].message
+
+
+def test_two_drone_deadlock_cycle(ws, tmp_path):
+    sc = two_tasks(ws)
+    # each waits for the other's completion before starting: a cycle no execution can break
+    sc.standard("d1", (0, 0), "A", LAWN_A, enabler=[("B", "d2")], notify=["d2"])
+    sc.standard("d2", (0, 60), "B", LAWN_B, enabler=[("A", "d1")], notify=["d1"])
+    vs = check(ws, sc, tmp_path)
+    dl = [v for v in vs if v.kind == "deadlock"]
+    assert len(dl) == 1 and dl[0].drone == "d1,d2"
+    assert "d1 -> d2 -> d1" in dl[0].message and dl[0].state == "s2,s2"
+    assert not [v for v in vs if v.kind == "message"]  # both messages do have a sender
+
+
+def test_track_loop_ends_on_ground_end_message(ws, tmp_path):
+    sc = two_tasks(ws)
+    mk = sc.mk
+    a = sc.tasks["A"]
+    a.strategy = mk("mml", "Track", gridSize=10.0, restartMessage=mk("mml", "Message", name="again"),
+                    endMessage=mk("mml", "Message", name="stop"))
+    dbs = sc.standard("d1", (0, 0), "A", LAWN_A)
+    sc.standard("d2", (0, 60), "B", LAWN_B)
+    # replace the Hover(∅) after the sweep by Hover({again}) back to the first cover state and Hover({stop}) on
+    hov = [t for t in dbs.transitions if t.operation.eClass.name == "Hover"][-1]
+    first = [t for t in dbs.transitions if t.operation.eClass.name == "Hover"][0].target
+    again = mk("qbl", "GroundMessage", name="again", task="A")
+    stop = mk("qbl", "GroundMessage", name="stop", task="A")
+    sc.qbl.messages.extend([again, stop])
+    hov.operation.messages.append(stop)
+    dbs.transitions.append(mk("qbl", "Transition", source=hov.source, target=first,
+                              operation=mk("qbl", "Hover", messages=[again]),
+                              operationGuard=mk("qbl", "True"), actionGuard=mk("qbl", "True")))
+    assert check(ws, sc, tmp_path) == []
+
+
+# ---- rule 4: landing -------------------------------------------------------------------------------------------
+def test_drone_not_landing_at_home(ws, tmp_path):
+    sc = two_tasks(ws)
+    sc.standard("d1", (5, 3), "A", LAWN_A)  # flies back to (5, 3), home is (0, 0)
+    sc.standard("d2", (0, 60), "B", LAWN_B)
+    vs = check(ws, sc, tmp_path)
+    assert kinds(vs) == ["landing"] and vs[0].drone == "d1" and "5.8 m from its home" in vs[0].message
+
+
+def test_final_state_unreachable(ws, tmp_path):
+    sc = two_tasks(ws)
+    dbs = sc.standard("d1", (0, 0), "A", LAWN_A)
+    sc.standard("d2", (0, 60), "B", LAWN_B)
+    dbs.transitions.remove(dbs.transitions[-1])  # no Land
+    vs = check(ws, sc, tmp_path)
+    got = [v for v in vs if v.kind == "landing"]
+    assert any("cannot be reached" in v.message for v in got) and any("no outgoing transition" in v.message
+                                                                        for v in got)
+
+
+# ---- rule 2: coverage ------------------------------------------------------------------------------------------
+def test_cover_point_skipped(ws, tmp_path):
+    sc = two_tasks(ws)
+    dbs = sc.standard("d1", (0, 0), "A", LAWN_A)
+    sc.standard("d2", (0, 60), "B", LAWN_B)
+    # the GoTo to (45, 15) now stops 2 m short: the recorded cover point is never flown to
+    goto = [t for t in dbs.transitions if t.operation.eClass.name == "GoTo"][3]
+    goto.operation.position.latitude = wgs(45, 13)[1]
+    vs = check(ws, sc, tmp_path)
+    cp = [v for v in vs if v.kind == "cover-point"]
+    assert len(cp) == 1 and cp[0].drone == "d1" and "2.00 m away" in cp[0].message
+    cov = [v for v in vs if v.kind == "coverage"]
+    assert len(cov) == 1 and "task A" in cov[0].message  # the 10 m cells no longer cover the whole zone
+
+
+def test_area_coverage_excludes_enlarged_obstacles(ws, tmp_path):
+    sc = two_tasks(ws)
+    sc.obstacle("pole", 30, 0, 40, 10, 0, 40)  # fills A's first cell (plus r around it)
+    sc.standard("d1", (0, 0), "A", LAWN_A[1:] + [(45, 0)], wait=(45, -10))  # skips the cell at (35, 5)
+    sc.standard("d2", (0, 60), "B", LAWN_B)
+    vs = check(ws, sc, tmp_path)
+    assert [v for v in vs if v.kind == "coverage"] == []
+    # without the obstacle the same waypoints leave a quarter of A uncovered
+    sc2 = two_tasks(ws)
+    sc2.standard("d1", (0, 0), "A", LAWN_A[1:] + [(45, 0)], wait=(45, -10))
+    sc2.standard("d2", (0, 60), "B", LAWN_B)
+    cov = [v for v in check(ws, sc2, tmp_path, "p2") if v.kind == "coverage"]
+    assert len(cov) == 1 and "75.00 %" in cov[0].message
