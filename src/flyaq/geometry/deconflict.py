@@ -121,6 +121,7 @@ def deconflict(paths: dict, others: dict, min_separation: float, planner) -> dic
                               f"(their start/goal columns or fixed paths are too close)")
         replan |= involved
         order = sorted(replan)
+        _check_columns(cur, order, names, sep, Unreachable)
         fixed = dict(others)
         fixed.update({f"drone:{n}": cur[n] for n in names if n not in replan})
         allz = [p[:, 2].max() for p in cur.values()] + [p[:, 2].max() for p in others.values()]
@@ -155,6 +156,22 @@ def deconflict(paths: dict, others: dict, min_separation: float, planner) -> dic
         cur.update(new)
         bad = _conflicts(cur, others, sep, names)
     raise Unreachable("deconfliction did not converge for drones " + ", ".join(map(repr, sorted(replan))))
+
+
+def _check_columns(cur, order, names, sep, exc):
+    """A re-planned drone's vertical columns cross every altitude below its layer: any endpoint of another drone
+    horizontally closer than ``sep`` to them makes the separation impossible."""
+    for n in order:
+        ends_n = np.array([cur[n][0, :2], cur[n][-1, :2]])
+        for m in names:
+            if m == n:
+                continue
+            ends_m = np.array([cur[m][0, :2], cur[m][-1, :2]])
+            gap = np.linalg.norm(ends_n[:, None] - ends_m[None], axis=2).min()
+            if gap < sep:
+                a, b = sorted((n, m))
+                raise exc(f"drones {a!r} and {b!r} cannot be kept {sep:g} m apart: their start/goal columns are "
+                          f"only {gap:.2f} m apart horizontally")
 
 
 def _pt(xy):
