@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 from itertools import combinations
 
-import networkx as nx
 from pyproj import CRS, Transformer
 from shapely.geometry import LinearRing, LineString, Point, Polygon
 from shapely.ops import unary_union
@@ -275,8 +274,7 @@ class _Validator:
         tasks = [t for t in nodes if _is(t, "Task")]
         if not tasks:
             self.report(graph, "the mission has no task to perform")
-        g = nx.DiGraph()
-        g.add_nodes_from(nodes)
+        g = _Digraph(nodes)
         for dep in graph.dependencies:
             edges = []
             for feat_src, feat_tgt in (("source", "target"), ("source", "targets"), ("sources", "target")):
@@ -304,31 +302,34 @@ class _Validator:
             for s in g.successors(n):
                 self.report(n, f"the final task cannot precede task '{s.name}'")
         acyclic = True
-        for scc in nx.strongly_connected_components(g):
-            if len(scc) > 1 or any(g.has_edge(n, n) for n in scc):
+        below = {n: g.descendants(n) for n in nodes}
+        in_cycle = set()
+        for n in nodes:
+            if n in below[n] and n not in in_cycle:
                 acyclic = False
-                cycle = nx.find_cycle(g.subgraph(scc))
-                names = " -> ".join(f"'{u.name}'" for u, _ in cycle) + f" -> '{cycle[0][0].name}'"
-                self.report(cycle[0][0], f"the dependencies form a cycle: {names}")
+                cycle = g.cycle_through(n)
+                in_cycle.update(m for m in nodes if m in below[n] and n in below[m])
+                names = " -> ".join(f"'{u.name}'" for u in cycle + cycle[:1])
+                self.report(n, f"the dependencies form a cycle: {names}")
         if len(initials) == 1:
-            reach = nx.descendants(g, initials[0])
+            reach = below[initials[0]]
             for n in nodes:
                 if n is not initials[0] and n not in reach:
                     self.report(n, f"is not reachable from the initial task '{initials[0].name}'")
         if len(finals) == 1:
-            reach = nx.ancestors(g, finals[0])
+            reach = {n for n in nodes if finals[0] in below[n]}
             for n in nodes:
                 if n is not finals[0] and n not in reach and not _is(n, "InitialTask"):
                     self.report(n, f"does not lead to the final task '{finals[0].name}'")
         if acyclic:
-            self.dag = g
+            self.dag = below
 
     def check_parallel_flows(self):
         """Section 3.1: a drone cannot be in tasks of different parallel flows (its tasks are totally ordered)."""
         if self.dag is None or self.mission.swarm is None:
             return
-        tasks = [t for t in self.dag.nodes if _is(t, "Task")]
-        below = {t: nx.descendants(self.dag, t) for t in tasks}
+        below = self.dag
+        tasks = [t for t in below if _is(t, "Task")]
         for drone in self.mission.swarm.drones:
             mine = [t for t in tasks if drone in t.drones]
             for a, b in combinations(mine, 2):
@@ -501,6 +502,51 @@ class _Validator:
         self.check_tasks()
         self.check_homes()
         return self.problems
+
+
+class _Digraph:
+    """The task dependency graph: nodes in model order, successor lists (small graphs, plain searches)."""
+
+    def __init__(self, nodes):
+        self.succ = {n: [] for n in nodes}
+        self.pred = {n: [] for n in nodes}
+
+    def add_edge(self, s, t):
+        if t not in self.succ[s]:
+            self.succ[s].append(t)
+            self.pred[t].append(s)
+
+    def predecessors(self, n):
+        return list(self.pred[n])
+
+    def successors(self, n):
+        return list(self.succ[n])
+
+    def descendants(self, n) -> set:
+        """Every node reachable from n by one or more edges (n itself only if it lies on a cycle)."""
+        seen, stack = set(), list(self.succ[n])
+        while stack:
+            m = stack.pop()
+            if m not in seen:
+                seen.add(m)
+                stack.extend(self.succ[m])
+        return seen
+
+    def cycle_through(self, n) -> list:
+        """A shortest cycle n -> ... -> (back to n), as its list of nodes starting at n."""
+        parent, queue = {}, [n]
+        while queue:
+            m = queue.pop(0)
+            for s in self.succ[m]:
+                if s is n:
+                    path = [m]
+                    while path[-1] is not n:
+                        path.append(parent[path[-1]])
+                    return path[::-1]
+                if s not in parent:
+                    parent[s] = m
+                    queue.append(s)
+        return [n]
 
 
 def _dedupe(points):
