@@ -303,9 +303,9 @@ class Autopilot:
         m = self.mode
         if m == AUTO:
             self._run_mission(dt)
-        elif m == RTL:
+        if self.rtl is not None:  # RTL mode, or a NAV_RETURN_TO_LAUNCH item in AUTO
             self._run_rtl(dt)
-        elif m == LAND:
+        if m == LAND:
             if self.landing is None:
                 self.landing = (self.body.n, self.body.e)
         elif m == GUIDED and self.takeoff_alt is not None:
@@ -564,6 +564,17 @@ class Autopilot:
         self.target = None
         self.rtl = None
         self.emit("landed", **self.position_fields())
+        if self.mode == AUTO:
+            items = self.store.items[MISSION]
+            if self.mission_seq < len(items) and items[self.mission_seq].command in (NAV_LAND, NAV_RTL):
+                self.send_item_reached(self.mission_seq)
+                self.mission_seq += 1
+                self.item_state = None
+                self.on_mission_current()
+                if self.mission_seq >= len(items):
+                    self.mission_done = True
+                    self.text(6, "Mission complete")
+                    self.emit("mission_complete")
         if self.mode in (LAND, RTL, AUTO):
             self.disarm(reason="landed")
 

@@ -34,6 +34,11 @@ GLOBAL_FRAMES = frozenset((0, 3, 5, 6, 10, 11))
 RELATIVE_FRAMES = frozenset((3, 6, 10, 11))  # terrain frames are relative: the simulated ground is flat
 LOCAL_FRAMES = frozenset((1, 4, 7, 8, 9))
 
+# Commands whose x/y are a position (scaled by 1e7 in MISSION_ITEM_INT); for the others x/y are plain params 5/6,
+# whatever the frame says, as ArduPilot decodes them.
+LOCATION_COMMANDS = frozenset(list(range(16, 32)) + [80, 81, 82, 84, 85, 179, 189, 192, 195, 201,
+                                                      5000, 5001, 5002, 5003, 5004, 5100])
+
 REQUEST_RETRY_S = 0.5
 TRANSFER_TIMEOUT_S = 8.0
 
@@ -58,7 +63,7 @@ class Item:
 def item_from_msg(m):
     """An :class:`Item` from MISSION_ITEM or MISSION_ITEM_INT."""
     x, y = float(m.x), float(m.y)
-    if m.get_type() == "MISSION_ITEM_INT":
+    if m.get_type() == "MISSION_ITEM_INT" and m.command in LOCATION_COMMANDS:
         if m.frame in GLOBAL_FRAMES:
             x, y = x * 1e-7, y * 1e-7
         elif m.frame in LOCAL_FRAMES:
@@ -69,7 +74,9 @@ def item_from_msg(m):
 
 def item_to_msg(mav, it, target_system, target_component, as_int):
     if as_int:
-        if it.frame in GLOBAL_FRAMES:
+        if it.command not in LOCATION_COMMANDS:
+            x, y = int(round(it.x)), int(round(it.y))
+        elif it.frame in GLOBAL_FRAMES:
             x, y = int(round(it.x * 1e7)), int(round(it.y * 1e7))
         elif it.frame in LOCAL_FRAMES:
             x, y = int(round(it.x * 1e4)), int(round(it.y * 1e4))

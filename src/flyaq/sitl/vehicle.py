@@ -137,6 +137,7 @@ class Vehicle(Autopilot):
             self.streams[name] = [1.0 / hz, 0.0]
         self.next_due = 0.0
         self.last_mission_current = None
+        self._after_ack = []
         self._init_autopilot()
 
     # ------------------------------------------------------------------ hooks used by Autopilot
@@ -351,8 +352,13 @@ class Vehicle(Autopilot):
                                          status, 3)
 
     def _msg_SYS_STATUS(self):
-        health = SENSORS if self.ekf_ok() else SENSORS & ~M.MAV_SYS_STATUS_SENSOR_GPS
-        return self.mav.sys_status_encode(SENSORS, SENSORS, health, 200, int(self.voltage() * 1000),
+        fence = M.MAV_SYS_STATUS_GEOFENCE
+        present = SENSORS | fence
+        enabled = SENSORS | (fence if self.params["FENCE_ENABLE"] else 0)
+        health = SENSORS if self.gps_ok() else SENSORS & ~M.MAV_SYS_STATUS_SENSOR_GPS
+        if not self.fence_breached:
+            health |= fence  # MAVProxy announces "fence breach" when this health bit drops
+        return self.mav.sys_status_encode(present, enabled, health, 200, int(self.voltage() * 1000),
                                           int(self.current * 100), self.battery_remaining_pct(), 0, 0, 0, 0, 0, 0)
 
     def _msg_GPS_RAW_INT(self):
@@ -637,11 +643,15 @@ class Vehicle(Autopilot):
         self._command(peer, m, m.command, p, m.frame)
 
     def _command(self, peer, m, cmd, p, frame):
+        self._after_ack = []
         try:
             res = self.run_command(peer, cmd, p, frame)
         except (ValueError, OverflowError):
             res = M.MAV_RESULT_DENIED
         self.reply(peer, self.mav.command_ack_encode(cmd, res, 0, 0, m.get_srcSystem(), m.get_srcComponent()))
+        for msg in self._after_ack:  # requested messages follow the ACK, as ArduPilot queues them
+            self.reply(peer, msg)
+        self._after_ack = []
         self.emit("command", command=cmd, result=res)
 
     def run_command(self, peer, cmd, p, frame):
@@ -691,7 +701,7 @@ class Vehicle(Autopilot):
             return A if self.guided_goto(n, e, a) else F
         if cmd == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             if p[0] == 1:
-                self.reply(peer, self._msg_AUTOPILOT_VERSION())
+                self._after_ack.append(self._msg_AUTOPILOT_VERSION())
             return A
         if cmd == M.MAV_CMD_REQUEST_MESSAGE:
             name = MSG_NAMES.get(int(p[0]))
@@ -700,10 +710,10 @@ class Vehicle(Autopilot):
             msg = self.encode_stream(name)
             if msg is None:
                 return F
-            self.reply(peer, msg)
+            self._after_ack.append(msg)
             return A
         if cmd == M.MAV_CMD_GET_HOME_POSITION:
-            self.reply(peer, self._msg_HOME_POSITION())
+            self._after_ack.append(self._msg_HOME_POSITION())
             return A
         if cmd == M.MAV_CMD_SET_MESSAGE_INTERVAL:
             name = MSG_NAMES.get(int(p[0]))
