@@ -139,3 +139,29 @@ def test_a_failing_mapping_is_a_problem_not_a_crash(tmp_path):
     m, o = b.base()
     problems = validate_mission(b.ws, m)
     assert any("PhotoGridTask 'fieldB': its PhotoGridTask mapping failed: no idea" in p for p in problems), problems
+
+
+def test_never_crashes_on_a_missing_feature():
+    """Unsetting any feature of (one element of each class of) the base mission gives problems, never an exception."""
+    b = MAKE.Builder()
+    m, _ = b.base()
+    seen, targets = set(), []
+    for i, obj in enumerate([m, *m.eAllContents()]):
+        if obj.eClass.name not in seen:
+            seen.add(obj.eClass.name)
+            targets.append((i, [f.name for f in obj.eClass.eAllStructuralFeatures()]))
+    runs = 0
+    for i, features in targets:
+        for name in features:
+            m, _ = b.base()
+            obj = [m, *m.eAllContents()][i]
+            feat = obj.eClass.findEStructuralFeature(name)
+            if feat.many:
+                obj.eGet(feat).clear()
+            else:
+                obj.eSet(feat, None)
+            problems = validate_mission(b.ws, m)
+            summarize(m)
+            assert all(isinstance(p, str) and "\n" not in p for p in problems)
+            runs += 1
+    assert runs > 40
