@@ -19,6 +19,7 @@ from pyecore.ecore import EPackage
 from pyecore.resources import ResourceSet, URI
 from pyecore.resources import resource as pyecore_resource
 from pyecore.resources import xmi as pyecore_xmi
+from pyecore.resources.xmi import XMIOptions
 
 from .errors import ModelError
 
@@ -228,9 +229,13 @@ class ModelSet:
         res.append(root)
         for extra in extra_roots:
             res.append(extra)
+        for r in res.contents:
+            for obj in [r, *r.eAllContents()]:
+                _forget_empty_features(obj)
         tmp = _temp_beside(path)
         try:
-            res.save(output=URI(str(tmp)))
+            # defaults are written too: a required coordinate of exactly 0.0 must not vanish on save
+            res.save(output=URI(str(tmp)), options={XMIOptions.SERIALIZE_DEFAULT_VALUES: True})
             os.replace(tmp, path)
         finally:
             if tmp.exists():
@@ -321,6 +326,18 @@ def _find_dangling_path(path):
                     return (f"line {el.sourceline}: <{etree.QName(el).localname}> reference "
                             f"{etree.QName(name).localname}=\"{token}\"")
     return None
+
+
+def _forget_empty_features(obj):
+    """pyecore writes every feature ever set: an emptied list as the text 'EOrderedSet()' and None as xsi:nil.
+    Unset them, so the file says what the model holds."""
+    for feat in list(obj._isset):
+        try:
+            value = obj.eGet(feat)
+        except Exception:
+            continue
+        if value is None or (feat.many and len(value) == 0):
+            obj._isset.discard(feat)
 
 
 def _temp_beside(path: Path) -> Path:
