@@ -18,7 +18,8 @@ import math
 import numpy as np
 import shapely
 from scipy.spatial import cKDTree
-from shapely.geometry import LineString
+from shapely.affinity import rotate
+from shapely.geometry import LineString, MultiPoint
 from shapely.ops import unary_union
 
 from .violations import Violation
@@ -86,6 +87,8 @@ def check_coverage(plan):
     stats = {"tasks": {}, "cover_points": 0}
     seg = plan.segments
     goto = np.array([k == "goto" for k in seg.kind], dtype=bool)
+    src_task = np.array(seg.src_task, dtype=object)
+    dst_task = np.array(seg.dst_task, dtype=object)
     # -- (a) recorded cover points --------------------------------------------------------------------------
     if plan.cover is not None:
         groups = {}
@@ -137,7 +140,7 @@ def check_coverage(plan):
         d = float(spec.strategy.grid_size)
         kinds = _names(zone)
         # the task's waypoints: GoTos from or to one of its states (the last approach GoTo reaches the first point)
-        sel = goto & np.array([a == name or b == name for a, b in zip(seg.src_task, seg.dst_task)], dtype=bool)
+        sel = goto & ((src_task == name) | (dst_task == name))
         targets = seg.p1[sel]
         if "Polygon" in kinds or "Volume" in kinds:
             poly, alt, height = _zone_polygon(plan, zone, f"task '{name}' zone")
@@ -196,14 +199,12 @@ def _order_by_drone(seg, sel):
 
 
 def _cells(xy, d, ang):
-    """Union of d x d squares centred on xy, rotated by ang (radians)."""
-    h = d / 2.0
+    """Union of d x d squares centred on xy, their sides along ang (radians): the points are turned by -ang, their
+    square-capped buffers united, and the union turned back."""
     c, s = math.cos(ang), math.sin(ang)
-    corners = np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
-    rot = corners @ np.array([[c, s], [-s, c]])
-    rings = xy[:, None, :] + rot[None, :, :]
-    squares = shapely.polygons(rings)
-    return shapely.union_all(squares)
+    turned = xy @ np.array([[c, -s], [s, c]])
+    union = MultiPoint(turned).buffer(d / 2.0, cap_style="square")
+    return rotate(union, ang, origin=(0.0, 0.0), use_radians=True)
 
 
 def _line_faults(line, targets, d):
