@@ -24,8 +24,13 @@ class Scenario:
     """A mission (metres around LON0, LAT0) and a QBL plan written by hand, saved as a transform output folder."""
 
     def __init__(self, ws, *, margin=2.0, sep=5.0, ceiling=120.0, side=0.5):
-        self.ws, self.mk = ws, ws.models.create
-        mk = self.mk
+        self.ws = ws
+
+        def mk(pkg, cls, **features):  # unset rather than None or empty, as a saved model would have them
+            return ws.models.create(pkg, cls, **{k: v for k, v in features.items()
+                                                 if v is not None and not (isinstance(v, list) and not v)})
+
+        self.mk = mk
         self.mission = mk("mml", "Mission", name="m")
         self.mission.safety = mk("mml", "SafetyParameters", safetyMargin=margin, minSeparation=sep, ceiling=ceiling)
         self.model = mk("mml", "DroneModel", name="quad", maxSideLength=side)
@@ -328,7 +333,8 @@ def test_missing_notify_leaves_hover_unsatisfied(ws, tmp_path):
     sc = _overlap(ws, True)
     # d1 completes A but its Notify no longer addresses d2
     notify = next(t for t in sc.dbs["d1"].transitions if t.operation.eClass.name == "Notify")
-    notify.operation.drones.clear()
+    notify.operation.drones.remove(sc.qdrones["d2"])
+    notify.operation.drones.append(sc.qdrones["d1"])
     vs = check(ws, sc, tmp_path)
     msg = [v for v in vs if v.kind == "message"]
     assert len(msg) == 1 and msg[0].drone == "d2" and "done(A,d1)" in msg[0].message

@@ -18,7 +18,7 @@ from shapely import STRtree
 
 from .violations import Violation
 
-__all__ = ["check_obstacles", "clip_to_band", "TOL"]
+__all__ = ["check_obstacles", "zone_hits", "clip_to_band", "TOL"]
 
 TOL = 1e-6
 STAT_RANGE = 30.0  # also measure clearances of segments up to this far beyond r (for the summary)
@@ -66,27 +66,49 @@ def check_obstacles(plan):
                              f"{plan.ceiling:g} m"))
     if not plan.zones:
         return out, stats
-    feet = [z.footprint for z in plan.zones]
+    hits, best = zone_hits(plan.zones, seg.p0, seg.p1, np.array([plan.drones[k].r for k in seg.drone]),
+                           stat_range=STAT_RANGE)
+    for i, z, dist, (px, py, pz), r in hits:
+        zone = plan.zones[z]
+        lon, lat = plan.frame.lonlat(px, py)
+        what = "enters" if dist <= 0.0 else f"comes {dist:.2f} m from (enlarged by r = {r:g} m)"
+        band = "" if zone.kind == "no-fly" else f", z {zone.bottom:g}-{zone.top:g} m"
+        label = "no-fly zone" if zone.kind == "no-fly" else "obstacle"
+        out.append(Violation(zone.kind, plan.drones[seg.drone[i]].name, seg.state[i], (lon, lat, pz),
+                             f"{_describe(seg.kind[i])} {seg.state[i]}->{seg.target[i]} {what} {label} "
+                             f"'{zone.name}'{band}"))
+    if best is not None:
+        stats["min_clearance"] = best
+    return out, stats
+
+
+def zone_hits(zones, p0, p1, r_of, *, stat_range=0.0):
+    """Segments p0-p1 (local metres, (n, 3)) against zones enlarged by r_of[i] each.
+
+    Returns ([(segment, zone index, horizontal distance, closest point (x, y, z), r)], smallest distance minus r
+    among the segments within r + stat_range of a footprint inside its altitude band, or None)."""
+    hits, best = [], np.inf
+    if not zones or len(p0) == 0:
+        return hits, None
+    feet = [z.footprint for z in zones]
     tree = STRtree(feet)
-    lines = shapely.linestrings(np.stack([seg.p0[:, :2], seg.p1[:, :2]], axis=1))
-    r_of = np.array([plan.drones[k].r for k in seg.drone])
-    best = np.inf
+    lines = shapely.linestrings(np.stack([p0[:, :2], p1[:, :2]], axis=1))
     for r in np.unique(r_of):
         sel = np.nonzero(r_of == r)[0]
-        qi, qz = tree.query(lines[sel], predicate="dwithin", distance=r + STAT_RANGE)
+        qi, qz = tree.query(lines[sel], predicate="dwithin", distance=r + stat_range)
         if len(qi) == 0:
             continue
         si = sel[qi]
-        lo = np.array([plan.zones[z].z_range(r)[0] for z in qz])
-        hi = np.array([plan.zones[z].z_range(r)[1] for z in qz])
-        ta, tb = clip_to_band(seg.p0[si, 2], seg.p1[si, 2], lo, hi)
+        lo = np.array([zones[z].z_range(r)[0] for z in qz])
+        hi = np.array([zones[z].z_range(r)[1] for z in qz])
+        ta, tb = clip_to_band(p0[si, 2], p1[si, 2], lo, hi)
         ok = ta <= tb
         si, qz, ta, tb = si[ok], qz[ok], ta[ok], tb[ok]
         if len(si) == 0:
             continue
-        d = seg.p1[si] - seg.p0[si]
-        a = seg.p0[si] + ta[:, None] * d
-        b = seg.p0[si] + tb[:, None] * d
+        d = p1[si] - p0[si]
+        a = p0[si] + ta[:, None] * d
+        b = p0[si] + tb[:, None] * d
         sub = shapely.linestrings(np.stack([a[:, :2], b[:, :2]], axis=1))
         polys = np.array(feet, dtype=object)[qz]
         dist = shapely.distance(sub, polys)
@@ -96,21 +118,11 @@ def check_obstacles(plan):
             continue
         near = shapely.shortest_line(sub[bad], polys[bad])
         for k, j in enumerate(bad):
-            i = si[j]
-            zone = plan.zones[qz[j]]
             px, py = shapely.get_coordinates(near[k])[0]
-            pz = _altitude_at(a[j], b[j], px, py)
-            lon, lat = plan.frame.lonlat(px, py)
-            inside = dist[j] <= 0.0
-            what = "enters" if inside else f"comes {dist[j]:.2f} m from (enlarged by r = {r:g} m)"
-            band = "" if zone.kind == "no-fly" else f", z {zone.bottom:g}-{zone.top:g} m"
-            label = "no-fly zone" if zone.kind == "no-fly" else "obstacle"
-            out.append(Violation(zone.kind, plan.drones[seg.drone[i]].name, seg.state[i], (lon, lat, pz),
-                                 f"{_describe(seg.kind[i])} {seg.state[i]}->{seg.target[i]} {what} {label} "
-                                 f"'{zone.name}'{band}"))
-    if np.isfinite(best):
-        stats["min_clearance"] = best
-    return out, stats
+            hits.append((int(si[j]), int(qz[j]), float(dist[j]), (px, py, _altitude_at(a[j], b[j], px, py)),
+                         float(r)))
+    hits.sort()
+    return hits, (best if np.isfinite(best) else None)
 
 
 def _altitude_at(a, b, px, py):
