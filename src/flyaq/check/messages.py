@@ -120,6 +120,16 @@ def check_messages(plan):
                     out.append(Violation("message", name, t.source.name, pos,
                                          f"Hover waits for ground message '{key[2]}', which is not the restart or "
                                          f"end message of a track task{f' ({key[1]})' if key[1] else ''}"))
+    # every drone tells (the ground station and the next tasks' drones) that it has done each of its tasks
+    for info in plan.tasks.values():
+        for dn in info.drones:
+            dbs = plan.dbs.get(dn)
+            if dbs is None:
+                continue
+            if not any(t.operation.eClass.name == "Notify" and t.operation.message is not None
+                       and message_key(t.operation.message) == ("done", info.name, dn) for t in dbs.transitions):
+                out.append(Violation("message", dn, None, None,
+                                     f"never sends done({info.name},{dn}): no Notify ends its task {info.name}"))
     # tasks whose movements start before their enabler Hover
     for name, walk in plan.walks.items():
         for task, state in walk.unentered.items():
