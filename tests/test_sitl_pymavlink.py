@@ -348,6 +348,7 @@ def test_fence_exclusion_polygon_triggers_rtl(link, sim):
     assert [e["mode"] for e in sim.events if e["type"] == "mode" and e["reason"] == "fence"] == ["RTL"]
 
 
+@pytest.mark.slow
 def test_fence_altitude_limit_triggers_land(link, sim):
     wait_ekf(link)
     for name, value in (("FENCE_ENABLE", 1), ("FENCE_ACTION", 2), ("FENCE_ALT_MAX", 15)):

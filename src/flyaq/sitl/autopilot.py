@@ -82,27 +82,43 @@ class Autopilot:
         self.next_video_check = 0.0
         self.img_idx = 0
         self.found = set()
+        self._limits_key = self._limits = None
+        self._wind_version, self._wind = -1, (0.0, 0.0)
+        self.next_battery_check = 0.0
 
     # ------------------------------------------------------------------ helpers
     def limits(self, descent=None):
+        """Controller limits now; cached, because the physics asks for them on every step of every vehicle."""
+        key = (self.params.version, self.rtl is None, self.yaw_rate_cmd, tuple(self.speed_override.items()),
+               descent)
+        if key == self._limits_key:
+            return self._limits
         p = self.params
         o = self.speed_override
         speed = o.get("h", p["WPNAV_SPEED"] / 100.0)
         if self.rtl is not None and p["RTL_SPEED"] > 0:
             speed = p["RTL_SPEED"] / 100.0
         yaw_rate = self.yaw_rate_cmd or max(p["ATC_SLEW_YAW"] / 100.0, 1.0)
-        return Limits(speed=max(speed, 0.1), speed_up=max(o.get("up", p["WPNAV_SPEED_UP"] / 100.0), 0.1),
-                      speed_dn=max(descent or o.get("dn", p["WPNAV_SPEED_DN"] / 100.0), 0.1),
-                      accel=max(p["WPNAV_ACCEL"] / 100.0, 0.1), accel_z=max(p["WPNAV_ACCEL_Z"] / 100.0, 0.1),
-                      yaw_rate=yaw_rate, angle_max=p["ANGLE_MAX"] / 100.0)
+        self._limits = Limits(
+            speed=max(speed, 0.1), speed_up=max(o.get("up", p["WPNAV_SPEED_UP"] / 100.0), 0.1),
+            speed_dn=max(descent or o.get("dn", p["WPNAV_SPEED_DN"] / 100.0), 0.1),
+            accel=max(p["WPNAV_ACCEL"] / 100.0, 0.1), accel_z=max(p["WPNAV_ACCEL_Z"] / 100.0, 0.1),
+            yaw_rate=yaw_rate, angle_max=p["ANGLE_MAX"] / 100.0)
+        self._limits_key = key
+        return self._limits
 
     def wind(self):
+        """(north, east) m/s the air moves, from SIM_WIND_SPD and SIM_WIND_DIR (where the wind comes from)."""
+        if self._wind_version == self.params.version:
+            return self._wind
         spd = self.params["SIM_WIND_SPD"]
         if spd <= 0:
-            return (0.0, 0.0)
-        # SIM_WIND_DIR is where the wind comes from: the air moves the opposite way.
-        d = math.radians(self.params["SIM_WIND_DIR"])
-        return (-spd * math.cos(d), -spd * math.sin(d))
+            self._wind = (0.0, 0.0)
+        else:
+            d = math.radians(self.params["SIM_WIND_DIR"])
+            self._wind = (-spd * math.cos(d), -spd * math.sin(d))
+        self._wind_version = self.params.version
+        return self._wind
 
     def here(self):
         return (self.body.n, self.body.e, self.body.alt)
@@ -603,10 +619,12 @@ class Autopilot:
             self.set_mode(BRAKE, reason="fence")
 
     def check_battery(self):
+        # Twice a vehicle second is plenty: ArduPilot itself waits seconds before declaring a low battery.
+        if self.battery_failsafe or not self.is_flying() or self.clock.now < self.next_battery_check:
+            return
+        self.next_battery_check = self.clock.now + 0.5
         p = self.params
         act = int(p["BATT_FS_LOW_ACT"])
-        if self.battery_failsafe or not self.is_flying():
-            return
         low = self.voltage() < p["BATT_LOW_VOLT"] or (
             p["BATT_LOW_MAH"] > 0 and p["BATT_CAPACITY"] - self.consumed_mah < p["BATT_LOW_MAH"]) or \
             self.battery_remaining_pct() <= 0

@@ -95,6 +95,7 @@ class ParamTable:
         self.index = {n: i for i, n in enumerate(self.names)}
         self.values = {n: float(v) for n, v, _ in DEFAULTS}
         self.values["SYSID_THISMAV"] = float(sysid)
+        self.version = 0  # bumped by every set, so users can cache values derived from parameters
         for name, value in (overrides or {}).items():
             if name not in self.index:
                 raise KeyError(f"unknown parameter {name}")
@@ -121,4 +122,5 @@ class ParamTable:
         if self.types[i] in _INT_TYPES:
             v = float(round(v))
         self.values[name] = v
+        self.version += 1
         return i, v, self.types[i]

@@ -1,17 +1,17 @@
 """Kinematic multicopter model: position control with speed, acceleration and yaw-rate limits, plus wind.
 
 The model is what a well-tuned ArduCopter position controller looks like from the outside, not a rigid-body
-simulation: the commanded ground velocity points at the target with a speed profile ``min(v_max, sqrt(2 a d))`` (so
-the vehicle brakes in time and never overshoots), and it changes by at most ``accel * dt`` per step. Wind pushes
-the vehicle by the part the controller has not learnt yet (a first-order wind estimate, time constant
-``WIND_TAU``), so a gust makes it drift and then recover. Roll and pitch are derived from acceleration and speed
-(tilt into the manoeuvre, lean into the wind), limited by ``ANGLE_MAX``.
+simulation: the commanded ground velocity points at the target with a speed profile ``min(v_max, sqrt(2 a d))`` (in
+its discrete form, so the vehicle brakes in time and never overshoots), and it changes by at most ``accel * dt`` per
+step. Wind pushes the vehicle by the part the controller has not learnt yet (a first-order wind estimate, time
+constant ``WIND_TAU``), so a gust makes it drift and then recover. Roll and pitch are derived from acceleration and
+speed (tilt into the manoeuvre, lean into the wind), limited by ``ANGLE_MAX``.
 
 Positions are north/east metres from the vehicle's home and altitude metres above home (flat ground at 0).
 
 Example::
 
-    b = Body()
+    b = Body(on_ground=False)
     lim = Limits(speed=10, speed_up=2.5, speed_dn=1.5, accel=2.5, accel_z=1.0, yaw_rate=60, angle_max=30)
     for _ in range(200):
         step(b, (0.0, 0.0, 10.0), None, None, lim, (0.0, 0.0), 0.05)
@@ -86,6 +86,15 @@ class Body:
     on_ground: bool = True
 
 
+def stop_speed(dist, accel, dt):
+    """Fastest speed from which the vehicle, braking by ``accel * dt`` per step, stops within ``dist``.
+
+    The discrete form of sqrt(2 a d): a continuous profile would overshoot by about v * dt at every arrival.
+    """
+    k = (-1.0 + math.sqrt(1.0 + 8.0 * dist / (accel * dt * dt))) / 2.0
+    return accel * dt * k
+
+
 def _approach(current, desired, max_delta):
     d = desired - current
     if d > max_delta:
@@ -108,7 +117,7 @@ def step(body, target, velocity, yaw_target, lim, wind, dt, yaw_dir=0, climb=Non
         dn, de = target[0] - body.n, target[1] - body.e
         dist = math.hypot(dn, de)
         if dist > 1e-6:
-            speed = min(lim.speed, math.sqrt(2.0 * lim.accel * dist), dist / dt)
+            speed = min(lim.speed, stop_speed(dist, lim.accel, dt), dist / dt)
             want_n, want_e = dn / dist * speed, de / dist * speed
         else:
             want_n = want_e = 0.0
@@ -137,7 +146,7 @@ def step(body, target, velocity, yaw_target, lim, wind, dt, yaw_dir=0, climb=Non
     elif target is not None:
         dz = target[2] - body.alt
         lim_v = lim.speed_up if dz > 0 else lim.speed_dn
-        want_z = math.copysign(min(lim_v, math.sqrt(2.0 * lim.accel_z * abs(dz)), abs(dz) / dt), dz)
+        want_z = math.copysign(min(lim_v, stop_speed(abs(dz), lim.accel_z, dt), abs(dz) / dt), dz)
     elif velocity is not None:
         want_z = max(-lim.speed_dn, min(lim.speed_up, velocity[2]))
     else:

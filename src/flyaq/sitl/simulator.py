@@ -171,8 +171,9 @@ class Simulator:
     def _run(self):
         clock = self.clock
         dt = clock.step
-        # Never try to catch up more than 0.1 s of wall time at once: the clock re-anchors instead.
-        max_steps = max(1, int(math.ceil(0.1 * clock.speedup / dt)))
+        # Catch up at most 0.5 s of wall time at once (a host that is briefly busy elsewhere costs nothing);
+        # beyond that the clock re-anchors and the achieved speed-up drops, as SITL's does under load.
+        max_steps = max(1, int(math.ceil(0.5 * clock.speedup / dt)))
         prune_at = 0
         while not self._stop.is_set():
             timeout = min(max(clock.wall_of_next_step() - time.monotonic(), 0.0), 0.05)
