@@ -159,3 +159,19 @@ def test_cli_bad_home_is_a_clean_error():
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 2 and err.startswith("error: --home") and err.count("\n") == 1
+
+
+def test_gps_noise_moves_the_reported_position_only():
+    from flyaq.sitl.vehicle import Vehicle
+    clock = SimClock(speedup=1.0, step=0.05)
+    v = Vehicle(1, (47.0, 8.0, 400.0), clock, params={"SIM_GPS_NOISE": 2.0})
+    errs = []
+    for _ in range(4000):
+        clock.advance()
+        v.step(0.05)
+        lat, lon = v.reported_latlon()
+        errs.append(math.hypot(*latlon_to_offset(47.0, 8.0, lat, lon)))
+    assert v.true_latlon() == pytest.approx((47.0, 8.0))
+    rms = math.sqrt(sum(e * e for e in errs) / len(errs))
+    assert 1.0 < rms / math.sqrt(2) < 3.5  # per-axis standard deviation about SIM_GPS_NOISE
+    assert v.consumed_mah > 0 and v.battery_remaining_pct() == 100  # idle drain is small
