@@ -97,6 +97,22 @@ def transform(mission, out_dir, flavor, no_scripts, extensions):
     console.print(f"wrote {len(result.files)} files into {result.out_dir}")
 
 
+@cli.command(context_settings={"ignore_unknown_options": True, "allow_extra_args": True,
+                                "help_option_names": []})
+@click.pass_context
+def sitl(ctx):
+    """Run simulated ArduCopter vehicles (MAVLink on tcp:127.0.0.1:5760+10i) until stopped.
+
+    Options: --drones N, --home LAT,LON[,ALT] (repeat), --speedup K, --gcs udp:127.0.0.1:14550, --port-base P;
+    `flyaq sitl --help` lists them all.
+    """
+    from .sitl import main as sitl_main
+
+    code = sitl_main(list(ctx.args))
+    if code:
+        raise click.exceptions.Exit(code)
+
+
 def main(argv=None):
     """Entry point: run the CLI, turning every FlyaqError into one line on stderr and exit status 2."""
     try:
