@@ -116,6 +116,7 @@ class DBSBuilder:
         self.count = 0
         self.cp = home
         self.home = home
+        self.approach_start = None
 
     def state(self, task=None, phase="task", name=None):
         s = self.ctx.create("State")
@@ -123,7 +124,7 @@ class DBSBuilder:
         if name is None:
             self.count += 1
         s.task = task.name if task is not None else ""
-        s.phase = s.eClass.getEStructuralFeature("phase").eType.getEEnumLiteral(phase)
+        s.phase = s.eClass.findEStructuralFeature("phase").eType.getEEnumLiteral(phase)
         self.dbs.states.append(s)
         return s
 
@@ -191,6 +192,8 @@ def MissionEntering(ctx, drone, b):
     altitude = airborne[0][2] if airborne else 0.0
     s1 = b.state(phase="entering")
     ctx.call("MissionEntering_TAKEOFF", b, b.dbs.initialState, s1, altitude)
+    # the first approach was planned from the ground at home; its take-off column is what TakeOff flew
+    b.approach_start = b.home
     return s1
 
 
@@ -215,7 +218,8 @@ def MissionTasks(ctx, drone, b, s):
 def MissionTask(ctx, drone, b, task, s_j):
     spec = ctx.spec(task)
     # s_j -q-> v_j, q = Appr(cp_i, l_i, C); the recorded path starts at the drone's position
-    q = ctx.appr(drone, task.name, b.cp)
+    q = ctx.appr(drone, task.name, b.approach_start or b.cp)
+    b.approach_start = None
     v = ctx.call("Approach", b, s_j, q, task, "entering")
     # (v_j, Hover(enabler(t_j)), v_j^1, ⊥, f, t, t)
     v1 = b.state(task)
@@ -269,7 +273,8 @@ def _continuous(action):
 def Approach(ctx, b, s, path, task, phase):
     """s -p-> v: GoTo every point of ``path`` after the current position; fluid except the last."""
     points = list(path)
-    if points and _near(points[0], b.cp):
+    # drop the points already flown: the start, and the take-off column below the current position
+    while points and _below(points[0], b.cp):
         points = points[1:]
     if not points:
         return s
@@ -279,6 +284,11 @@ def Approach(ctx, b, s, path, task, phase):
         b.transition(cur, b.goto(p), nxt, fluid=k < len(points) - 1)
         cur = nxt
     return cur
+
+
+def _below(p, q):
+    """``p`` is on the vertical through ``q``, not above it."""
+    return abs(p[0] - q[0]) <= TOLERANCE_DEG and abs(p[1] - q[1]) <= TOLERANCE_DEG and p[2] <= q[2] + 1e-3
 
 
 def _near(p, q):
@@ -312,7 +322,7 @@ def _not_found(ctx, spec):
 def Action2Action(ctx, action, phase, a):
     """An MML action at one point of interest, through its extension's translation into low-level commands."""
     a.name = action.eClass.name
-    a.phase = a.eClass.getEStructuralFeature("phase").eType.getEEnumLiteral(phase)
+    a.phase = a.eClass.findEStructuralFeature("phase").eType.getEEnumLiteral(phase)
     for cmd in ctx.inputs["workspace"].translate_action(action, phase):
         if hasattr(cmd, "command"):
             c = ctx.create("MavCommand")
@@ -340,9 +350,12 @@ def NotifyTrack(ctx, b, task, spec, s, first_cover_state):
     return r
 
 
-@mml2qbl.called_rule(to={"op": "Notify"})
-def NotifyDone(ctx, drone, b, task, r, op):
-    """(r_j, Notify(S(t'), done_j^i), s_{j+1}, ⊥, t, t, t): the drones of the successor tasks and the ground station."""
+@mml2qbl.called_rule()
+def NotifyDone(ctx, drone, b, task, r):
+    """(r_j, Notify(S(t'), done_j^i), s_{j+1}, ⊥, t, t, t): the drones of the successor tasks and the ground station.
+
+    Returns s_{j+1}, the state the next task starts from."""
+    op = ctx.create("Notify")
     for t2 in ctx.succ(task):
         for d in ctx.drones_of(t2):
             q = ctx.resolve(d)

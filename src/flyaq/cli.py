@@ -97,6 +97,32 @@ def transform(mission, out_dir, flavor, no_scripts, extensions):
     console.print(f"wrote {len(result.files)} files into {result.out_dir}")
 
 
+@cli.command()
+@click.argument("plan_dir", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--telemetry", is_flag=True, help="Check the flown telemetry (telemetry.csv, events.csv) instead of "
+              "the plan.")
+@EXTENSION_OPTION
+def check(plan_dir, telemetry, extensions):
+    """Check a plan folder independently of the generator: exit 1 on any violation, 0 when safe.
+
+    Plan: obstacles and no-fly zones (enlarged by body size + safety margin, in 3D), ceiling, coverage, separation
+    between drones, landing at home, messages and deadlocks. --telemetry: the same properties on the flight.
+    """
+    ws = _workspace(extensions)
+    if not plan_dir.is_dir():
+        raise FlyaqError(f"{plan_dir}: no such plan folder")
+    if telemetry:
+        from .check.telemetry import run_telemetry_check
+
+        code = run_telemetry_check(ws, plan_dir)
+    else:
+        from .check import run_check
+
+        code = run_check(ws, plan_dir)
+    if code:
+        raise click.exceptions.Exit(code)
+
+
 @cli.command(context_settings={"ignore_unknown_options": True, "allow_extra_args": True,
                                 "help_option_names": []})
 @click.pass_context

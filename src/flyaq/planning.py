@@ -9,15 +9,19 @@ records each call as a mapping (input -> output) in WGS84.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
+import shapely
 from shapely.geometry import LineString, Point, Polygon
 
 from .errors import FlyaqError
 from .geometry import registry
+from .geometry.appr import ApproachPlanner
+from .geometry.deconflict import deconflict
 from .geometry.frames import LocalFrame
 from .geometry.types import Obstacle, PolygonZone, VolumeZone
 from .resources import digest
@@ -165,6 +169,49 @@ def local_obstacles(frame, mission) -> list:
     return out
 
 
+def _zone_altitude(zone) -> float:
+    """The lowest altitude at which a drone enters the zone."""
+    if isinstance(zone, PolygonZone):
+        return float(zone.altitude)
+    if isinstance(zone, VolumeZone):
+        return float(zone.bottom)
+    coords = np.asarray(zone.coords)
+    return float(coords[:, 2].min()) if coords.shape[1] > 2 else 0.0
+
+
+def _footprint(zone):
+    if isinstance(zone, PolygonZone):
+        return zone.area
+    if isinstance(zone, VolumeZone):
+        return zone.base
+    return zone
+
+
+def _private_edges(result, min_sep):
+    """The open edges of each part without the stretches closer than ``min_sep`` to another part.
+
+    Appr's targets are the vertices of these edges (paper, section 3.4); a vertex shared with a neighbouring part
+    would put two drones' arrival columns on one spot, which no altitude assignment can separate.
+    """
+    n = len(result.parts)
+    if n < 2 or result.open_edges is None:
+        return result.open_edges
+    out = []
+    for i in range(n):
+        edges = result.open_edges[i]
+        if not edges or not isinstance(result.parts[i], (PolygonZone, VolumeZone)):
+            out.append(edges)
+            continue
+        others = [_footprint(result.parts[j]) for j in range(n) if j != i]
+        keep_out = shapely.union_all(others).buffer(min_sep * (1 + 1e-6))
+        kept = []
+        for e in edges:
+            rest = e.difference(keep_out)
+            kept.extend(g for g in getattr(rest, "geoms", [rest]) if not g.is_empty and g.length > 0)
+        out.append(kept or edges)
+    return out
+
+
 def _safety(mission):
     s = mission.safety
     if s is None:
@@ -177,8 +224,7 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
     algorithms = {"divide": "default", "appr": "default", "cover": "default", **(algorithms or {})}
     divide = registry.get("divide", algorithms["divide"])
     cover = registry.get("cover", algorithms["cover"])
-    planner_cls = registry.get("appr", algorithms["appr"])
-    deconflict = registry.get("deconflict", algorithms.get("deconflict", "default"))
+    approach = registry.get("appr", algorithms["appr"])
 
     frame = LocalFrame.around(_lonlat_all(mission))
     obstacles = local_obstacles(frame, mission)
@@ -189,8 +235,15 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
     def planner_for(clearance):
         # one visibility structure per clearance value, reused by every query of the mission
         if clearance not in planners:
-            planners[clearance] = planner_cls(obstacles, clearance, ceiling)
+            planners[clearance] = ApproachPlanner(obstacles, clearance, ceiling)
         return planners[clearance]
+
+    def appr(start, zone, edges, clearance):
+        return approach(start, zone, obstacles, clearance=clearance, ceiling=ceiling,
+                        planner=planner_for(clearance), open_edges=edges)
+
+    if "open_edges" not in inspect.signature(approach).parameters:
+        raise FlyaqError(f"appr algorithm {algorithms['appr']!r} does not take open_edges")
 
     drones = {}
     for d in mission.swarm.drones:
@@ -216,38 +269,55 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
             raise FlyaqError(f"task '{task.name}': Divide failed: {exc}") from None
         divisions.append((task, [d.name for d in task_drones], starts.copy(), result))
         grid = spec.strategy.grid_size
+        entries = _private_edges(result, min_sep)
         for i, d in enumerate(task_drones):
             dp = drones[d.name]
-            part, edges = result.parts[i], result.open_edges[i]
+            part, edges = result.parts[i], entries[i]
+            start = cp[d.name]
+            on_ground = start[2] <= 0.0
+            if on_ground:
+                # mission entering: take off vertically to the zone's altitude, then approach (nobody cruises at
+                # ground level); the take-off column is part of the path the planner checks
+                start = np.array([start[0], start[1], _zone_altitude(part)])
             try:
-                approach = planner_for(dp.clearance).approach(cp[d.name], part, edges)
+                path = appr(start, part, edges, dp.clearance)
+                if on_ground:
+                    path = np.vstack([cp[d.name][None, :3], path])
             except Exception as exc:
                 raise FlyaqError(f"drone '{d.name}', task '{task.name}': no approach path: {exc}") from None
             try:
-                points = cover(approach[-1], part, grid, heading=spec.heading)
+                points = cover(path[-1], part, grid, heading=spec.heading)
             except Exception as exc:
                 raise FlyaqError(f"drone '{d.name}', task '{task.name}': Cover failed: {exc}") from None
-            dp.legs.append(TaskLeg(task, approach, np.asarray(points, float), part, edges, grid))
+            dp.legs.append(TaskLeg(task, path, np.asarray(points, float), part, edges, grid))
             cp[d.name] = np.asarray(points[-1, :3], float)
     for name, dp in drones.items():
         try:
-            dp.leave = planner_for(dp.clearance).path(cp[name], dp.home)
+            # mission leaving: back above home at the current altitude, then straight down (Land)
+            above = Point(dp.home[0], dp.home[1], max(cp[name][2], 0.0))
+            dp.leave = np.vstack([appr(cp[name], above, None, dp.clearance), dp.home[None, :]])
         except Exception as exc:
             raise FlyaqError(f"drone '{name}': no path back home: {exc}") from None
 
     # the paper's trade-off: transits of different drones that come too close fly at distinct altitudes there
-    transits, fixed = {}, {}
+    transits, fixed, legs = {}, {}, {}
     for name, dp in drones.items():
         for j, leg in enumerate(dp.legs):
-            transits[(name, j)] = leg.approach
-            fixed[(name, j)] = leg.cover[:, :3]
-        transits[(name, "home")] = dp.leave
+            key = f"{name}|approach {leg.task.name}"
+            transits[key] = leg.approach
+            fixed[f"{name}|cover {leg.task.name}"] = leg.cover[:, :3]
+            legs[key] = (name, j)
+        transits[f"{name}|home"] = dp.leave
+        legs[f"{name}|home"] = (name, None)
+    owner = lambda key: key.rsplit("|", 1)[0]  # noqa: E731  (drone names may contain '|'; leg labels do not)
     try:
-        separated = deconflict(transits, fixed, min_sep, planner_for(max(dp.clearance for dp in drones.values())))
+        separated = deconflict(transits, fixed, min_sep, planner_for(max(dp.clearance for dp in drones.values())),
+                               owner=owner)
     except Exception as exc:
         raise FlyaqError(f"cannot separate the drones' paths: {exc}") from None
-    for (name, j), path in separated.items():
-        if j == "home":
+    for key, path in separated.items():
+        name, j = legs[key]
+        if j is None:
             drones[name].leave = path
         else:
             drones[name].legs[j].approach = path

@@ -337,7 +337,7 @@ def _forget_empty_features(obj):
         except Exception:
             continue
         if value is None or (feat.many and len(value) == 0):
-            obj._isset.discard(feat)
+            obj._isset.pop(feat, None)
 
 
 def _temp_beside(path: Path) -> Path:

@@ -232,10 +232,12 @@ def _dedupe(p):
 
 @register("appr", "default")
 @register("appr", "layered-visibility-graph")
-def approach(start, zone, obstacles, *, clearance: float, ceiling: float = math.inf, planner=None):
-    """Functional form of :meth:`ApproachPlanner.approach` (builds a planner unless one is given)."""
+def approach(start, zone, obstacles, *, clearance: float, ceiling: float = math.inf, planner=None,
+             open_edges=None):
+    """Functional form of :meth:`ApproachPlanner.approach` (builds a planner unless one is given);
+    ``open_edges`` are Divide's entry edges of a polygon part (None: every exterior vertex is a target)."""
     planner = planner or ApproachPlanner(obstacles, clearance, ceiling)
-    return planner.approach(start, zone)
+    return planner.approach(start, zone, open_edges)
 
 
 from .deconflict import deconflict  # noqa: E402  (re-exported: the paper's trade-off belongs to Appr)

@@ -87,29 +87,35 @@ def _segs(p):
     return np.stack([p[:-1], p[1:]], axis=1)
 
 
-def _conflicts(paths, fixed, sep, names):
-    """Pairs (name, other) closer than ``sep``; ``other`` may be a drone of ``paths`` or a name of ``fixed``."""
+def _conflicts(paths, fixed, sep, names, own):
+    """Pairs (name, other) closer than ``sep``; ``other`` may be a drone of ``paths`` or a name of ``fixed``.
+    Paths with the same owner (legs of one drone) never conflict with each other."""
     out = []
     tol = sep * (1 - 1e-9)
     for i, n in enumerate(names):
         for m in names[i + 1:]:
-            if min_distance(paths[n], paths[m]) < tol:
+            if own(m) != own(n) and min_distance(paths[n], paths[m]) < tol:
                 out.append((n, m))
         for m, f in fixed.items():
-            if m != n and min_distance(paths[n], f) < tol:
+            if own(m) != own(n) and min_distance(paths[n], f) < tol:
                 out.append((n, m))
     return out
 
 
-def deconflict(paths: dict, others: dict, min_separation: float, planner) -> dict:
-    """Give conflicting drones distinct transit altitudes (see the module docstring for the guarantee)."""
+def deconflict(paths: dict, others: dict, min_separation: float, planner, *, owner=None) -> dict:
+    """Give conflicting drones distinct transit altitudes (see the module docstring for the guarantee).
+
+    ``owner(key)`` names the drone a path of ``paths`` or ``others`` belongs to (default: the key itself), so one
+    drone may hand in several legs: legs of the same owner are never separated from each other.
+    """
     from .appr import Unreachable
 
+    own = owner or (lambda k: k)
     sep = float(min_separation)
-    names = sorted(paths)
+    names = sorted(paths, key=str)
     cur = {n: np.asarray(paths[n], dtype=float)[:, :3] for n in names}
     others = {k: np.asarray(v, dtype=float)[:, :3] for k, v in others.items()}
-    bad = _conflicts(cur, others, sep, names)
+    bad = _conflicts(cur, others, sep, names, own)
     replan: set = set()
     for _ in range(len(names) + 1):
         if not bad:
@@ -120,10 +126,9 @@ def deconflict(paths: dict, others: dict, min_separation: float, planner) -> dic
             raise Unreachable(f"drones {a!r} and {b!r} cannot be kept {sep:g} m apart "
                               f"(their start/goal columns or fixed paths are too close)")
         replan |= involved
-        order = sorted(replan)
-        _check_columns(cur, order, names, sep, Unreachable)
-        fixed = dict(others)
-        fixed.update({f"drone:{n}": cur[n] for n in names if n not in replan})
+        order = sorted(replan, key=str)
+        _check_columns(cur, order, names, sep, Unreachable, own)
+        fixed = [(own(k), v) for k, v in others.items()] + [(own(n), cur[n]) for n in names if n not in replan]
         allz = [p[:, 2].max() for p in cur.values()] + [p[:, 2].max() for p in others.values()]
         base = max(allz) + sep
         layers = base + sep * np.arange(len(order))
@@ -136,16 +141,16 @@ def deconflict(paths: dict, others: dict, min_separation: float, planner) -> dic
         for k in range(len(order) - 1, -1, -1):
             n, h = order[k], float(layers[k])
             s, g = cur[n][0], cur[n][-1]
-            disks = [buffer_containing(_pt(xy), sep * (1 + 1e-6))
-                     for xy, lo, hi, m in columns if lo < h + sep and hi > h - sep]
-            for fn, f in fixed.items():
-                if fn == n:
+            disks = [buffer_containing(_pt(xy), sep * (1 + 1e-6), join="round")
+                     for xy, lo, hi, m in columns if lo < h + sep and hi > h - sep and own(m) != own(n)]
+            for fo, f in fixed:
+                if fo == own(n):
                     continue
                 seg = _segs(f)
                 zlo, zhi = seg[:, :, 2].min(axis=1), seg[:, :, 2].max(axis=1)
                 near = (zlo < h + sep) & (zhi > h - sep)
                 if near.any():
-                    disks.extend(buffer_containing(_line(q), sep * (1 + 1e-6)) for q in seg[near])
+                    disks.extend(buffer_containing(_line(q), sep * (1 + 1e-6), join="round") for q in seg[near])
             length, p, why = planner.paths(s, [g], layers=[h], extra=lambda z, d=disks: d)[0]
             if p is None:
                 raise Unreachable(f"drone {n!r} has no legal path on its transit layer {h:g} m "
@@ -154,17 +159,17 @@ def deconflict(paths: dict, others: dict, min_separation: float, planner) -> dic
             columns.append((s[:2], min(s[2], h), h, n))
             columns.append((g[:2], min(g[2], h), h, n))
         cur.update(new)
-        bad = _conflicts(cur, others, sep, names)
+        bad = _conflicts(cur, others, sep, names, own)
     raise Unreachable("deconfliction did not converge for drones " + ", ".join(map(repr, sorted(replan))))
 
 
-def _check_columns(cur, order, names, sep, exc):
+def _check_columns(cur, order, names, sep, exc, own=lambda k: k):
     """A re-planned drone's vertical columns cross every altitude below its layer: any endpoint of another drone
     horizontally closer than ``sep`` to them makes the separation impossible."""
     for n in order:
         ends_n = np.array([cur[n][0, :2], cur[n][-1, :2]])
         for m in names:
-            if m == n:
+            if own(m) == own(n):
                 continue
             ends_m = np.array([cur[m][0, :2], cur[m][-1, :2]])
             gap = np.linalg.norm(ends_n[:, None] - ends_m[None], axis=2).min()
