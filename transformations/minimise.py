@@ -105,7 +105,10 @@ def minimise(dbs) -> int:
 
 
 def _merge(dbs, keep, gone):
-    """Every reference to state ``gone`` now points at ``keep``; ``gone`` is deleted."""
+    """Every reference to state ``gone`` now points at ``keep``; ``gone`` is deleted.
+
+    ``keep`` now starts what ``gone`` started, so it takes ``gone``'s task and phase labels."""
+    keep.task, keep.phase = gone.task, gone.phase
     for t in dbs.transitions:
         if t.source is gone:
             t.source = keep

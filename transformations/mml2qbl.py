@@ -123,10 +123,13 @@ class DBSBuilder:
         s.name = name or f"s{self.count}"
         if name is None:
             self.count += 1
-        s.task = task.name if task is not None else ""
-        s.phase = s.eClass.findEStructuralFeature("phase").eType.getEEnumLiteral(phase)
+        self.label(s, task, phase)
         self.dbs.states.append(s)
         return s
+
+    def label(self, state, task, phase):
+        state.task = task.name if task is not None else ""
+        state.phase = state.eClass.findEStructuralFeature("phase").eType.getEEnumLiteral(phase)
 
     def transition(self, source, op, target, *, action=None, fluid=False, op_guard=None, act_guard=None):
         t = self.ctx.create("Transition")
@@ -217,6 +220,7 @@ def MissionTasks(ctx, drone, b, s):
 @mml2qbl.called_rule()
 def MissionTask(ctx, drone, b, task, s_j):
     spec = ctx.spec(task)
+    b.label(s_j, task, "entering")
     # s_j -q-> v_j, q = Appr(cp_i, l_i, C); the recorded path starts at the drone's position
     q = ctx.appr(drone, task.name, b.approach_start or b.cp)
     b.approach_start = None
@@ -375,6 +379,7 @@ def NotifyDone(ctx, drone, b, task, r):
 def MissionLeaving(ctx, drone, b, s_k):
     """s_k -p-> land, (land, Land, s_f), p = Appr(cp_i, home_i, C)."""
     p = ctx.appr(drone, "", b.cp)
+    b.label(s_k, None, "leaving")
     # the way home ends on the ground at home: the drone stops above it and Land descends
     points = [pt for pt in p if pt[2] > 0.0 and not _near(pt, b.cp)]
     land_state = b.state(phase="leaving", name="land")

@@ -168,6 +168,13 @@ class ModelSet:
         """Instantiate ``package!class_name`` and set the given features; lists are extended."""
         obj = self.eclass(package, class_name)()
         for key, value in features.items():
+            feat = obj.eClass.findEStructuralFeature(key)
+            if feat is not None and getattr(feat.eType, "name", "") in ("EDouble", "EFloat"):
+                # a pythonic API: 10 means 10.0 for a real-valued attribute
+                if isinstance(value, (list, tuple)):
+                    value = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
+                elif isinstance(value, int) and not isinstance(value, bool):
+                    value = float(value)
             if isinstance(value, (list, tuple)):
                 getattr(obj, key).extend(value)
             else:

@@ -13,7 +13,7 @@ from .errors import FlyaqError, ValidationFailed
 from .planning import plan_mission, record_plan
 from .workspace import class_lineage
 
-__all__ = ["TransformResult", "transform", "complete_graph", "default_output_dir", "OUTPUT_FILES"]
+__all__ = ["TransformResult", "Models", "build_models", "transform", "complete_graph", "default_output_dir", "OUTPUT_FILES"]
 
 OUTPUT_FILES = ("mission.xmi", "mission.qbl.xmi", "divide.xmi", "appr.xmi", "cover.xmi", "trace.xmi")
 
@@ -81,11 +81,41 @@ def default_output_dir(mission_path: Path, mission) -> Path:
     return mission_path.parent / f"{safe}-plan"
 
 
-def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavlink", scripts=True):
-    """Validate, plan, transform and write every output model (and the scripts) into ``out_dir``."""
+@dataclass
+class Models:
+    plan: object
+    divide: object
+    appr: object
+    cover: object
+    context: object
+    qbl: object
+
+
+def build_models(ws, mission, *, algorithms=None, minimised=True) -> Models:
+    """The in-memory pipeline, without validation or files: complete the graph, run Divide/Appr/Cover and record
+    them, run MML2QBL over the mission and those records, minimise each DBS."""
+    from flyaq.engine import TransformationError
     from flyaq.transformations.minimise import minimise
     from flyaq.transformations.mml2qbl import mml2qbl
 
+    complete_graph(ws, mission)
+    plan = plan_mission(ws, mission, algorithms=algorithms)
+    div, appr, cov = record_plan(ws.models, plan)
+    try:
+        ctx = mml2qbl.run(ws.models, [mission], workspace=ws, graph=plan.graph, divide=div, appr=appr, cover=cov)
+    except TransformationError as exc:
+        # a rule failing is a defect of flyaq or of an extension, reported as one line naming the rule
+        raise FlyaqError(f"transformation failed: {exc}") from None
+    qbl = ctx.resolve(mission)
+    _check_contained(ctx, qbl)
+    if minimised:
+        for dbs in qbl.behaviours:
+            minimise(dbs)
+    return Models(plan, div, appr, cov, ctx, qbl)
+
+
+def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavlink", scripts=True):
+    """Validate, plan, transform and write every output model (and the scripts) into ``out_dir``."""
     from .validate import validate_mission
 
     mission_path = Path(mission_path)
@@ -100,15 +130,10 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
     if out_dir.exists() and not out_dir.is_dir():
         raise FlyaqError(f"{out_dir}: exists and is not a folder")
 
-    complete_graph(ws, mission)
-    plan = plan_mission(ws, mission, algorithms=algorithms)
+    models = build_models(ws, mission, algorithms=algorithms)
+    plan, div, appr, cov, ctx, qbl = (models.plan, models.divide, models.appr, models.cover, models.context,
+                                      models.qbl)
     ms = ws.models
-    div, appr, cov = record_plan(ms, plan)
-    ctx = mml2qbl.run(ms, [mission], workspace=ws, graph=plan.graph, divide=div, appr=appr, cover=cov)
-    qbl = ctx.resolve(mission)
-    _check_contained(ctx, qbl)
-    for dbs in qbl.behaviours:
-        minimise(dbs)
 
     # write everything into a fresh temporary folder beside the output, then rename each file into place
     out_dir.parent.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,61 @@
+"""Small missions built in code for the transformation tests (coordinates near L'Aquila, laid out in metres)."""
+
+from pyproj import CRS, Transformer
+
+LON0, LAT0 = 13.40, 42.35
+_to_wgs = Transformer.from_crs(CRS.from_proj4(f"+proj=aeqd +lat_0={LAT0} +lon_0={LON0} +datum=WGS84 +units=m"),
+                               CRS.from_epsg(4326), always_xy=True)
+
+
+class Builder:
+    def __init__(self, ws, name="test"):
+        self.ws = ws
+        self.mk = ws.models.create
+        self.mission = self.mk("mml", "Mission", name=name)
+        self.mission.safety = self.mk("mml", "SafetyParameters", safetyMargin=2.0, minSeparation=5.0,
+                                      ceiling=120.0)
+        self.model = self.mk("mml", "DroneModel", name="quad", maxSideLength=0.5, cruiseSpeed=5.0, climbRate=2.5,
+                             endurance=1800.0, capabilities=["TakePhoto", "RecordVideo"])
+        self.mission.swarm = self.mk("mml", "Swarm", models=[self.model])
+        self.mission.context = self.mk("mml", "Context")
+        self.mission.graph = self.mk("mml", "TaskDependencyGraph")
+
+    def coord(self, x, y, alt=0.0):
+        lon, lat = _to_wgs.transform(x, y)
+        return self.mk("mml", "Coordinate", longitude=float(lon), latitude=float(lat), altitude=float(alt))
+
+    def rect(self, x0, y0, x1, y1, alt=0.0):
+        return self.mk("mml", "Polygon", vertices=[self.coord(x, y, alt) for x, y in
+                                                   [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]])
+
+    def drone(self, name, x, y):
+        d = self.mk("mml", "Drone", name=name, home=self.coord(x, y), model=self.model)
+        self.mission.swarm.drones.append(d)
+        return d
+
+    def task(self, name, zone, strategy, drones, action=None, cls="BasicTask"):
+        t = self.mk("mml", cls, name=name, zone=zone, strategy=strategy)
+        if action is not None:
+            t.action = action
+        t.drones.extend(drones)
+        self.mission.graph.tasks.append(t)
+        return t
+
+    def sweep(self, d):
+        return self.mk("mml", "Sweep", gridSize=d)
+
+    def photo(self):
+        return self.ws.models.package("monitoring").getEClassifier("TakePhoto")(kind="instantaneous")
+
+    def video(self):
+        return self.ws.models.package("monitoring").getEClassifier("RecordVideo")(kind="continuous")
+
+    def seq(self, a, b):
+        self.mission.graph.dependencies.append(self.mk("mml", "Sequencing", source=a, target=b))
+
+    def nofly(self, name, x0, y0, x1, y1):
+        self.mission.context.noFlyZones.append(self.mk("mml", "NoFlyZone", name=name, base=self.rect(x0, y0, x1, y1)))
+
+    def save(self, path):
+        self.ws.models.save(self.mission, path)
+        return path
