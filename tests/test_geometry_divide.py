@@ -116,7 +116,8 @@ def test_partition_equal_connected_outside_obstacles(seed, n, n_obs):
     for o in big:
         core = o.footprint.buffer(-1e-6)
         assert not any(p.area.intersects(core) for p in r.parts)
-    union = shapely.union_all([p.area for p in r.parts])
+    # grid_size: GEOS's floating union occasionally drops a part that shares near-collinear edges
+    union = shapely.union_all([p.area for p in r.parts], grid_size=1e-9)
     assert union.symmetric_difference(r.free_area).area < 1e-6 * total
     for edges in r.open_edges:
         for e in edges:  # open edges lie on the free area's boundary, never inside it

@@ -49,6 +49,35 @@ def _rings(polys):
             yield np.asarray(h.coords)[:-1, :2]
 
 
+class _EdgeIndex:
+    """Obstacle boundary edges: an STRtree over their boxes for candidate pairs, exact tests in numpy."""
+
+    def __init__(self, segs):
+        self.a, self.b = segs[:, 0], segs[:, 1]
+        self.tree = STRtree(shapely.linestrings(segs))
+
+    def hits(self, p, q):
+        """Mask: segment p[k] -> q[k] intersects (or touches) some edge."""
+        out = np.zeros(len(p), dtype=bool)
+        for s in range(0, len(p), _CHUNK):
+            pp, qq = p[s:s + _CHUNK], q[s:s + _CHUNK]
+            i, j = self.tree.query(shapely.linestrings(np.stack([pp, qq], axis=1)))  # bounding boxes only
+            if len(i) == 0:
+                continue
+            a, b, c, d = pp[i], qq[i], self.a[j], self.b[j]
+            o1, o2 = _cross(b - a, c - a), _cross(b - a, d - a)
+            o3, o4 = _cross(d - c, a - c), _cross(d - c, b - c)
+            hit = (o1 * o2 <= 0) & (o3 * o4 <= 0)
+            col = (o1 == 0) & (o2 == 0)
+            if col.any():  # collinear: intersect only if the 1D projections overlap
+                u = b[col] - a[col]
+                ta, tb = np.einsum("ij,ij->i", c[col] - a[col], u), np.einsum("ij,ij->i", d[col] - a[col], u)
+                uu = np.einsum("ij,ij->i", u, u)
+                hit[col] = (np.maximum(ta, tb) >= 0) & (np.minimum(ta, tb) <= uu)
+            out[s + np.unique(i[hit])] = True
+        return out
+
+
 def _edge_tree(polys):
     segs = []
     for ring in _rings(polys):
@@ -56,7 +85,7 @@ def _edge_tree(polys):
             segs.append(np.stack([ring, np.roll(ring, -1, axis=0)], axis=1))
     if not segs:
         return None
-    return STRtree(shapely.linestrings(np.concatenate(segs)))
+    return _EdgeIndex(np.concatenate(segs))
 
 
 def _cross(a, b):
@@ -93,14 +122,9 @@ class VisibilityGraph:
     # -- bulk tests ------------------------------------------------------------------------------------------------
     def _blocked(self, a, b, tree):
         """Boolean mask: segment a[k] -> b[k] touches an edge of ``tree``."""
-        out = np.zeros(len(a), dtype=bool)
         if tree is None or len(a) == 0:
-            return out
-        for s in range(0, len(a), _CHUNK):
-            segs = shapely.linestrings(np.stack([a[s:s + _CHUNK], b[s:s + _CHUNK]], axis=1))
-            hit = tree.query(segs, predicate="intersects")[0]
-            out[s + hit] = True
-        return out
+            return np.zeros(len(a), dtype=bool)
+        return tree.hits(a, b)
 
     def _tangent(self, idx, other):
         """Mask: the line from node ``idx`` towards ``other`` does not enter the obstacle at the node."""
