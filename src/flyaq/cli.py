@@ -99,6 +99,20 @@ def transform(mission, out_dir, flavor, no_scripts, extensions):
 
 @cli.command()
 @click.argument("plan_dir", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--flavor", type=click.Choice(["pymavlink", "dronekit"]), default="pymavlink", show_default=True,
+              help="Template set: plain pymavlink, or the DroneKit API.")
+def generate(plan_dir, flavor):
+    """Write one MAVLink script per drone (PLAN_DIR/scripts/) and PLAN_DIR/swarm.json from PLAN_DIR/mission.qbl.xmi."""
+    from .generate import generate_dir
+
+    if not (plan_dir / "mission.qbl.xmi").is_file():
+        raise FlyaqError(f"{plan_dir}: no mission.qbl.xmi (run flyaq transform first)")
+    paths = generate_dir(plan_dir, flavor=flavor)
+    console.print(f"wrote {len(paths)} files into {plan_dir}")
+
+
+@cli.command()
+@click.argument("plan_dir", type=click.Path(file_okay=False, path_type=Path))
 @click.option("--telemetry", is_flag=True, help="Check the flown telemetry (telemetry.csv, events.csv) instead of "
               "the plan.")
 @EXTENSION_OPTION

@@ -148,7 +148,7 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
         ms.save(trace, tmp / "trace.xmi")
         written = list(OUTPUT_FILES)
         if scripts:
-            written += _generate(tmp, flavor)
+            written += _generate(qbl, tmp, flavor)
         out_dir.mkdir(parents=True, exist_ok=True)
         for name in written:
             src, dst = tmp / name, out_dir / name
@@ -159,12 +159,10 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
     return TransformResult(mission, qbl, plan, out_dir, [out_dir / n for n in written])
 
 
-def _generate(tmp: Path, flavor: str) -> list[str]:
-    try:
-        from .generate import generate_dir
-    except ImportError:
-        return []
-    paths = generate_dir(tmp, flavor=flavor)
+def _generate(qbl, tmp: Path, flavor: str) -> list[str]:
+    from .generate import generate
+
+    paths = generate(qbl, tmp, flavor=flavor)
     return [str(Path(p).resolve().relative_to(tmp.resolve())) for p in paths]
 
 
