@@ -1,0 +1,133 @@
+"""A drone behaviour specification (QBL, FLYAQ paper Definition 6) as a flat list of MAVLink mission items.
+
+The DBS is walked as :func:`flyaq.summary.summarize_qbl` walks it (a track loop once) and each transition becomes
+the items a stock autopilot mission can hold: TakeOff -> NAV_TAKEOFF (22), GoTo -> NAV_WAYPOINT (16) followed by a
+CONDITION_YAW (115) when the plan fixes a new heading there, HeadTo -> CONDITION_YAW, the action's MavCommands
+(camera triggers 203/2000, video 2500/2501...) after the waypoint they belong to (ArduPilot runs the commands
+between two waypoints on reaching the first), Land -> NAV_LAND (21) or NAV_RETURN_TO_LAUNCH (20). A Hover on
+messages becomes NAV_LOITER_TIME (19) for the estimated wait, with a warning: a plain ground station cannot
+synchronise drones. Notify, NoOp and empty Hovers have no mission item.
+
+>>> items, warnings = mission_items(plan, plan.drones[0])    # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..errors import FlyaqError
+
+__all__ = ["Item", "mission_items", "FRAME_GLOBAL_RELATIVE_ALT", "FRAME_MISSION", "NAN"]
+
+FRAME_MISSION = 2
+FRAME_GLOBAL_RELATIVE_ALT = 3
+NAN = float("nan")
+
+MAV_CMD_NAV_WAYPOINT = 16
+MAV_CMD_NAV_LOITER_TIME = 19
+MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
+MAV_CMD_NAV_LAND = 21
+MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_CONDITION_YAW = 115
+_POSITIONAL = {MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LOITER_TIME, MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_CMD_NAV_LAND,
+               MAV_CMD_NAV_TAKEOFF}
+
+
+@dataclass
+class Item:
+    """One mission item; ``params`` are MAVLink's seven (5-7 latitude, longitude, altitude for positional
+    commands, NaN for 'unset'); ``state``, ``task`` and ``phase`` name the QBL transition it comes from."""
+
+    command: int
+    frame: int
+    params: tuple
+    label: str
+    state: str = ""
+    task: str = ""
+    phase: str = ""
+
+    @property
+    def positional(self) -> bool:
+        return self.frame == FRAME_GLOBAL_RELATIVE_ALT
+
+
+def _nav(command, lat, lon, alt, p1=0.0, p4=NAN, **kw):
+    return Item(command, FRAME_GLOBAL_RELATIVE_ALT, (float(p1), 0.0, 0.0, p4, float(lat), float(lon), float(alt)),
+                **kw)
+
+
+def _yaw(angle, **kw):
+    return Item(MAV_CMD_CONDITION_YAW, FRAME_MISSION, (float(angle) % 360.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), **kw)
+
+
+def _retranslated(plan, task_name, action_name, phase):
+    """(command, params) of the mission task's action in ``phase``, through the workspace's extension."""
+    ws, mission = plan.ws, plan.mission
+    if ws is None or mission is None or not task_name:
+        return []
+    for t in mission.graph.tasks:
+        if t.name == task_name and any(c.name == "Task" for c in t.eClass.eAllSuperTypes()):
+            spec = ws.task_spec(t)
+            if spec.action is None or spec.action.eClass.name != action_name:
+                return []
+            return [(int(c.command), tuple(float(x) for x in c.params))
+                    for c in ws.translate_action(spec.action, phase or "instant") if hasattr(c, "command")]
+    return []
+
+
+def _action_items(plan, seg, where):
+    out = []
+    fresh = None
+    for command, params, label in seg.commands:
+        if command == "report":
+            continue  # a report to the ground station has no mission item
+        if len(params) != 7:
+            # the plan dropped the parameters: take them from the mission's action through its extension
+            if fresh is None:
+                fresh = _retranslated(plan, seg.task, seg.action, seg.action_phase)
+            match = next((p for c, p in fresh if c == command and len(p) == 7), None)
+            params = match if match is not None else tuple(list(params) + [0.0] * (7 - len(params)))[:7]
+        out.append(Item(int(command), FRAME_MISSION, tuple(float(x) for x in params), label or seg.action or "",
+                        **where))
+    return out
+
+
+def mission_items(plan, drone, *, end: str = "land") -> tuple[list, list]:
+    """(items, warnings) for ``drone`` (a :class:`flyaq.export.plan.DroneData`); ``end`` is 'land' or 'rtl'."""
+    if end not in ("land", "rtl"):
+        raise FlyaqError(f"unknown end of mission '{end}' (land or rtl)")
+    items, warnings, waits = [], [], []
+    yaw = None
+    home = drone.home
+    for seg in drone.segments:
+        where = {"state": seg.state, "task": seg.task, "phase": seg.phase}
+        lon, lat, alt = seg.to
+        if seg.op == "TakeOff":
+            items.append(_nav(MAV_CMD_NAV_TAKEOFF, home[1], home[0], alt, label="take-off", **where))
+        elif seg.op == "GoTo":
+            items.append(_nav(MAV_CMD_NAV_WAYPOINT, lat, lon, alt, label="waypoint", **where))
+        elif seg.op == "Land":
+            if end == "land":
+                items.append(_nav(MAV_CMD_NAV_LAND, home[1], home[0], 0.0, label="land", **where))
+            else:
+                items.append(Item(MAV_CMD_NAV_RETURN_TO_LAUNCH, FRAME_MISSION, (0.0,) * 7, "return to launch",
+                                  **where))
+        elif seg.op == "Hover" and seg.messages:
+            hold = 0.0 if seg.blocked else float(math.ceil(seg.wait))
+            items.append(_nav(MAV_CMD_NAV_LOITER_TIME, lat, lon, alt, p1=max(1.0, hold),
+                              label="wait for " + ", ".join(seg.messages), **where))
+            waits.append(seg)
+        if seg.heading is not None and (yaw is None or abs(((seg.heading - yaw + 180.0) % 360.0) - 180.0) > 0.5):
+            items.append(_yaw(seg.heading, label="heading", **where))
+            yaw = seg.heading
+        if seg.action is not None:
+            items.extend(_action_items(plan, seg, where))
+    if waits:
+        names = sorted({m for s in waits for m in s.messages})
+        warnings.append(f"{drone.name}: {len(waits)} wait(s) for messages ({', '.join(names)}) exported as timed "
+                        f"loiters (NAV_LOITER_TIME) of the estimated wait; a plain ground station cannot "
+                        f"synchronise drones")
+    if not items:
+        raise FlyaqError(f"drone '{drone.name}': its behaviour has no movement to export")
+    return items, warnings

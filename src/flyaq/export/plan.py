@@ -1,0 +1,176 @@
+"""A plan folder read into plain data for the exporters, the map and the timeline.
+
+``load_plan_data(ws, folder)`` reads ``mission.xmi`` (the mission with its generated initial and final tasks) and
+``mission.qbl.xmi``; ``plan_data(ws, mission, qbl)`` does the same from loaded models. Every drone's behaviour is
+walked into timed segments by :func:`flyaq.summary.summarize_qbl` (with message waits), and the context and task
+zones are read from the mission through the extensions' task mappings (FLYAQ paper, Definitions 1-3 and 6).
+
+>>> plan = load_plan_data(Workspace(), "public_event-plan")     # doctest: +SKIP
+>>> [d.name for d in plan.drones], plan.makespan                 # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import FlyaqError
+from ..summary import summarize_qbl
+from ..workspace import class_lineage, is_null_action
+
+__all__ = ["PlanData", "DroneData", "Zone", "load_plan_data", "plan_data", "DRONE_COLOURS"]
+
+# colour-blind friendly (Okabe-Ito, then Tableau) and distinct from the red of no-fly zones
+DRONE_COLOURS = ["#0072B2", "#E69F00", "#009E73", "#CC79A7", "#56B4E9", "#8C564B", "#7F7F7F", "#BCBD22",
+                 "#17BECF", "#9467BD", "#F0E442", "#2CA02C"]
+
+
+@dataclass
+class Zone:
+    """A task zone, no-fly zone or obstacle. ``kind`` is polygon, line, point or volume; ``coords`` are
+    (lon, lat, alt) without the closing vertex; ``height`` is an obstacle's or volume's height (m)."""
+
+    name: str
+    role: str  # task, nofly, obstacle
+    kind: str
+    coords: list
+    base: float = 0.0
+    height: float | None = None
+    grid: float | None = None
+    strategy: str = ""
+    action: str = ""
+    drones: list = field(default_factory=list)
+
+
+@dataclass
+class DroneData:
+    name: str
+    index: int
+    colour: str
+    home: tuple  # lon, lat, 0
+    cruise: float
+    climb: float
+    summary: object  # flyaq.summary.DroneSummary
+
+    @property
+    def segments(self):
+        return self.summary.segments
+
+
+@dataclass
+class PlanData:
+    mission_name: str
+    drones: list
+    tasks: list
+    nofly: list
+    obstacles: list
+    mission: object = None
+    qbl: object = None
+    ws: object = None
+    folder: Path | None = None
+
+    @property
+    def makespan(self) -> float:
+        return max((d.summary.time for d in self.drones), default=0.0)
+
+    def drone(self, name):
+        for d in self.drones:
+            if d.name == name:
+                return d
+        raise FlyaqError(f"no drone '{name}' in the plan")
+
+
+def _is(obj, name):
+    return any(c.name == name for c in class_lineage(obj.eClass))
+
+
+def _coords(seq, altitude=None):
+    out = [(float(c.longitude), float(c.latitude), float(altitude if altitude is not None else (c.altitude or 0.0)))
+           for c in seq]
+    if len(out) > 3 and out[0][:2] == out[-1][:2]:
+        out = out[:-1]
+    return out
+
+
+def _geometry(geom, altitude=None):
+    """(kind, coords, base, height) of an MML geometry."""
+    if geom is None:
+        return None
+    if _is(geom, "Volume"):
+        coords = _coords(geom.base.vertices, altitude)
+        base = coords[0][2] if coords else 0.0
+        return "volume", coords, base, float(geom.height)
+    if _is(geom, "Polygon"):
+        coords = _coords(geom.vertices, altitude)
+        return "polygon", coords, (coords[0][2] if coords else 0.0), None
+    if _is(geom, "Line"):
+        return "line", [(float(c.longitude), float(c.latitude),
+                         float(altitude if altitude is not None else (c.altitude or 0.0))) for c in geom.coordinates], 0.0, None
+    if _is(geom, "Point"):
+        c = geom.coordinate
+        return "point", [(float(c.longitude), float(c.latitude),
+                          float(altitude if altitude is not None else (c.altitude or 0.0)))], 0.0, None
+    return None
+
+
+def load_plan_data(ws, folder) -> PlanData:
+    """Read a plan folder written by ``flyaq transform``."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise FlyaqError(f"{folder}: no such plan folder")
+    for name in ("mission.xmi", "mission.qbl.xmi"):
+        if not (folder / name).is_file():
+            raise FlyaqError(f"{folder}: no {name} (run flyaq transform first)")
+    mission = ws.load_mission(folder / "mission.xmi")
+    qbl = ws.load(folder / "mission.qbl.xmi")
+    if qbl.eClass.name != "BehaviourModel":
+        raise FlyaqError(f"{folder / 'mission.qbl.xmi'}: the root element is {qbl.eClass.name}, not a BehaviourModel")
+    data = plan_data(ws, mission, qbl)
+    data.folder = folder
+    return data
+
+
+def plan_data(ws, mission, qbl) -> PlanData:
+    models = {d.name: d for d in mission.swarm.drones}
+    speeds = {}
+    for name, d in models.items():
+        m = d.model
+        speeds[name] = (float(m.cruiseSpeed if m is not None and m.cruiseSpeed else 5.0),
+                        float(m.climbRate if m is not None and m.climbRate else 2.5))
+    summaries = {s.drone: s for s in summarize_qbl(qbl, speeds)}
+    drones = []
+    for i, dbs in enumerate(qbl.behaviours):
+        name = dbs.drone.name
+        if name not in summaries:
+            raise FlyaqError(f"drone '{name}' of the QBL model has no behaviour")
+        h = dbs.drone.home
+        cruise, climb = speeds.get(name, (5.0, 2.5))
+        drones.append(DroneData(name, i, DRONE_COLOURS[i % len(DRONE_COLOURS)],
+                                (float(h.longitude), float(h.latitude), 0.0), cruise, climb, summaries[name]))
+    tasks = []
+    for t in mission.graph.tasks:
+        if not _is(t, "Task"):
+            continue
+        spec = ws.task_spec(t)
+        g = _geometry(spec.zone, spec.altitude)
+        if g is None:
+            continue
+        strategy = type(spec.strategy).__name__.lower()
+        action = "" if is_null_action(spec.action) else spec.action.eClass.name
+        tasks.append(Zone(t.name, "task", g[0], g[1], g[2], g[3], float(spec.strategy.grid_size)
+                          if hasattr(spec.strategy, "grid_size") else None, strategy, action,
+                          [d.name for d in t.drones]))
+    nofly, obstacles = [], []
+    ctx = mission.context
+    if ctx is not None:
+        for z in ctx.noFlyZones:
+            g = _geometry(z.base)
+            if g is None or len(g[1]) < 3:
+                raise FlyaqError(f"no-fly zone '{z.name}' has no polygon base")
+            nofly.append(Zone(z.name, "nofly", "polygon", g[1]))
+        for o in ctx.obstacles:
+            g = _geometry(o.volume)
+            if g is None or len(g[1]) < 3:
+                raise FlyaqError(f"obstacle '{o.name}' has no volume")
+            obstacles.append(Zone(o.name, "obstacle", "volume", g[1], g[2], g[3]))
+    return PlanData(mission.name, drones, tasks, nofly, obstacles, mission, qbl, ws)

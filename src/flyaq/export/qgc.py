@@ -1,0 +1,76 @@
+"""QGroundControl ``.plan`` files (JSON, fileType Plan version 1), one per drone, for ArduPilot quadrotors.
+
+Mission (version 2, firmwareType 3, vehicleType 2): plannedHomePosition at the drone's home, cruise and hover
+speed from its drone model, one SimpleItem per :func:`flyaq.export.items.mission_items` item. geoFence: every
+no-fly zone and obstacle footprint (FLYAQ paper, Definition 1) as an exclusion polygon. rallyPoints: the drone's
+home. NaN parameters are written as ``null`` as QGC does.
+
+>>> doc, warnings = plan_document(plan, plan.drones[0])     # doctest: +SKIP
+>>> write_plans(plan, "out/")                                # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from ..resources import atomic_write_text
+from .items import mission_items
+
+__all__ = ["plan_document", "write_plans", "FIRMWARE_ARDUPILOT", "VEHICLE_QUADROTOR"]
+
+FIRMWARE_ARDUPILOT = 3
+VEHICLE_QUADROTOR = 2
+
+
+def _param(x):
+    return None if x is None or (isinstance(x, float) and math.isnan(x)) else round(float(x), 9)
+
+
+def _fence(plan):
+    polys = []
+    for z in [*plan.nofly, *plan.obstacles]:
+        polys.append({"version": 1, "inclusion": False,
+                      "polygon": [[round(c[1], 9), round(c[0], 9)] for c in z.coords]})
+    return {"version": 2, "circles": [], "polygons": polys}
+
+
+def plan_document(plan, drone, *, end: str = "land") -> tuple[dict, list]:
+    items, warnings = mission_items(plan, drone, end=end)
+    simple = []
+    for k, it in enumerate(items, start=1):
+        simple.append({"type": "SimpleItem", "command": it.command, "frame": it.frame,
+                       "params": [_param(p) for p in it.params], "autoContinue": True, "doJumpId": k})
+    home = drone.home
+    doc = {
+        "fileType": "Plan",
+        "version": 1,
+        "groundStation": "flyaq",
+        "mission": {
+            "version": 2,
+            "firmwareType": FIRMWARE_ARDUPILOT,
+            "vehicleType": VEHICLE_QUADROTOR,
+            "globalPlanAltitudeMode": 1,  # relative to home
+            "cruiseSpeed": drone.cruise,
+            "hoverSpeed": drone.cruise,
+            "plannedHomePosition": [round(home[1], 9), round(home[0], 9), 0.0],
+            "items": simple,
+        },
+        "geoFence": _fence(plan),
+        "rallyPoints": {"version": 2, "points": [[round(home[1], 9), round(home[0], 9), 0.0]]},
+    }
+    return doc, warnings
+
+
+def write_plans(plan, out_dir, *, end: str = "land") -> tuple[list, list]:
+    """Write ``<drone>.plan`` for every drone into ``out_dir``; returns (paths, warnings)."""
+    out_dir = Path(out_dir)
+    paths, warnings = [], []
+    for d in plan.drones:
+        doc, w = plan_document(plan, d, end=end)
+        path = out_dir / f"{d.name}.plan"
+        atomic_write_text(path, json.dumps(doc, indent=2, allow_nan=False) + "\n")
+        paths.append(path)
+        warnings.extend(w)
+    return paths, warnings
