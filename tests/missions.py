@@ -41,14 +41,17 @@ class Builder:
         self.mission.graph.tasks.append(t)
         return t
 
+    def kind(self, name):
+        return self.ws.models.mml.getEClassifier("ActionKind").getEEnumLiteral(name)
+
     def sweep(self, d):
         return self.mk("mml", "Sweep", gridSize=d)
 
     def photo(self):
-        return self.ws.models.package("monitoring").getEClassifier("TakePhoto")(kind="instantaneous")
+        return self.ws.models.package("monitoring").getEClassifier("TakePhoto")(kind=self.kind("instantaneous"))
 
     def video(self):
-        return self.ws.models.package("monitoring").getEClassifier("RecordVideo")(kind="continuous")
+        return self.ws.models.package("monitoring").getEClassifier("RecordVideo")(kind=self.kind("continuous"))
 
     def seq(self, a, b):
         self.mission.graph.dependencies.append(self.mk("mml", "Sequencing", source=a, target=b))

@@ -9,6 +9,7 @@ records each call as a mapping (input -> output) in WGS84.
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import math
 from collections import deque
@@ -17,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
+from shapely.ops import substring
 
 from .errors import FlyaqError
 from .geometry import registry
@@ -179,6 +181,35 @@ def _zone_altitude(zone) -> float:
     return float(coords[:, 2].min()) if coords.shape[1] > 2 else 0.0
 
 
+def _separate_line_joints(parts, min_sep):
+    """Consecutive sub-polylines of a divided line share their joint; pull both ends back there until they are
+    min_sep apart (as the crow flies: a joint on a bend needs more than min_sep / 2 each), so no two drones fly to
+    one point. The gap is covered by the photos either side when the grid d >= min_sep."""
+    idx = [i for i, p in enumerate(parts) if isinstance(p, LineString)]
+    if len(idx) < 2:
+        return parts
+    trim = {i: [0.0, 0.0] for i in idx}  # metres cut at the start and at the end of each part
+    for a in idx:
+        for b in idx:
+            if a == b or not np.allclose(parts[a].coords[-1][:2], parts[b].coords[0][:2], atol=1e-6):
+                continue
+            la, lb = parts[a].length, parts[b].length
+            t = min_sep / 2
+            while t < min(la, lb) / 3:
+                pa, pb = parts[a].interpolate(la - t), parts[b].interpolate(t)
+                if math.hypot(pa.x - pb.x, pa.y - pb.y) >= min_sep * 1.01:
+                    break
+                t += min_sep / 4
+            trim[a][1] = max(trim[a][1], t)
+            trim[b][0] = max(trim[b][0], t)
+    out = list(parts)
+    for i in idx:
+        lo, hi = trim[i][0], parts[i].length - trim[i][1]
+        if hi > lo:
+            out[i] = substring(parts[i], lo, hi)
+    return out
+
+
 def _footprint(zone):
     if isinstance(zone, PolygonZone):
         return zone.area
@@ -267,6 +298,7 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
             raise
         except Exception as exc:
             raise FlyaqError(f"task '{task.name}': Divide failed: {exc}") from None
+        result = dataclasses.replace(result, parts=_separate_line_joints(result.parts, min_sep))
         divisions.append((task, [d.name for d in task_drones], starts.copy(), result))
         grid = spec.strategy.grid_size
         entries = _private_edges(result, min_sep)

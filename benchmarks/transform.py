@@ -1,0 +1,96 @@
+"""Benchmark of ``flyaq transform``: the public-event example (wall, start-up included) and large synthetic
+missions (time per stage, peak memory, growth with drones, tasks and waypoints).
+
+Run: ``python benchmarks/transform.py`` (or ``python benchmarks/run.py transform``). Prints a table; medians.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+sys.path.insert(0, str(HERE))
+
+from synthetic import large_mission  # noqa: E402
+
+__all__ = ["main"]
+
+
+def public_event_wall(repeats=5):
+    times = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "flyaq", "transform",
+                            str(REPO / "examples" / "public_event" / "mission.xmi"), "-o", tmp],
+                           check=True, capture_output=True)
+            times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def large(drones, tasks, obstacles, waypoints, write=True):
+    from flyaq.transform import build_models
+    from flyaq.validate import validate_mission
+    from flyaq.workspace import Workspace
+
+    ws = Workspace()
+    mission = large_mission(ws, drones=drones, tasks=tasks, obstacles=obstacles, waypoints=waypoints)
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    problems = validate_mission(ws, mission)
+    if problems:
+        raise SystemExit(f"synthetic mission invalid: {problems[:3]}")
+    t1 = time.perf_counter()
+    models = build_models(ws, mission)
+    t2 = time.perf_counter()
+    n_goto = sum(1 for b in models.qbl.behaviours for t in b.transitions if t.operation.eClass.name == "GoTo")
+    t_write = 0.0
+    if write:
+        with tempfile.TemporaryDirectory() as tmp:
+            t3 = time.perf_counter()
+            for root, name in ((mission, "mission.xmi"), (models.qbl, "mission.qbl.xmi"),
+                               (models.divide, "divide.xmi"), (models.appr, "appr.xmi"),
+                               (models.cover, "cover.xmi")):
+                ws.models.save(root, Path(tmp) / name)
+            t_write = time.perf_counter() - t3
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return {"drones": drones, "tasks": tasks, "obstacles": obstacles, "gotos": n_goto,
+            "validate_s": t1 - t0, "plan+qbl_s": t2 - t1, "write_s": t_write,
+            "total_s": (t2 - t0) + t_write, "peak_MiB": peak / 2**20}
+
+
+def main(quick=False):
+    rows = []
+    pe = public_event_wall(3 if quick else 5)
+    print(f"public_event: flyaq transform, wall with start-up, median of {3 if quick else 5}: {pe:.2f} s "
+          f"(target <= 1 s)")
+    sizes = [(25, 5, 50, 12_500), (50, 10, 100, 25_000), (100, 20, 200, 50_000)]
+    if quick:
+        sizes = sizes[:1]
+    for d, t, o, w in sizes:
+        rows.append(large(d, t, o, w))
+    hdr = f"{'drones':>6} {'tasks':>5} {'obst':>5} {'GoTos':>7} {'validate':>9} {'plan+QBL':>9} {'write':>7} " \
+          f"{'total':>7} {'peak MiB':>9}"
+    print(hdr)
+    for r in rows:
+        print(f"{r['drones']:>6} {r['tasks']:>5} {r['obstacles']:>5} {r['gotos']:>7} {r['validate_s']:>8.2f}s "
+              f"{r['plan+qbl_s']:>8.2f}s {r['write_s']:>6.2f}s {r['total_s']:>6.2f}s {r['peak_MiB']:>9.0f}")
+    if len(rows) > 1:
+        for a, b in zip(rows, rows[1:]):
+            print(f"x{b['gotos'] / a['gotos']:.1f} waypoints, x{b['drones'] / a['drones']:.1f} drones -> "
+                  f"x{b['total_s'] / a['total_s']:.2f} time")
+    print("targets: 100 drones / 20 tasks / 200 obstacles / >= 50,000 waypoints in <= 10 s and <= 1024 MiB")
+    return [{"public_event_wall_s": pe}, *rows]
+
+
+if __name__ == "__main__":
+    main(quick="--quick" in sys.argv)
