@@ -38,6 +38,7 @@ from collections import deque
 
 __all__ = [
     "FlyaqRuntimeError",
+    "EventLog",
     "Failsafe",
     "Terminated",
     "Swarm",
@@ -66,6 +67,7 @@ DEFAULT_TIMEOUTS = {
     "move_timeout_s": 600.0,
     "notify_timeout_s": 60.0,
     "yaw_tolerance_deg": 5.0,
+    "rtl_confirm_s": 60.0,
 }
 
 
@@ -89,6 +91,29 @@ class Terminated(BaseException):
 def log(drone, text):
     sys.stderr.write("[flyaq %s] %s\n" % (drone, text))
     sys.stderr.flush()
+
+
+class EventLog:
+    """Structured events of one script (``--events FILE``): one JSON line per state change, message sent or
+    received and failsafe: ``{"time", "drone", "kind", "detail", "latitude", "longitude", "altitude"}``, time in
+    vehicle-clock seconds (null until the vehicle has reported its time). Flushed line by line."""
+
+    def __init__(self, path):
+        self.lock = threading.Lock()
+        self.fh = open(path, "a", encoding="utf-8")
+
+    def write(self, rec):
+        line = json.dumps(rec, ensure_ascii=True, separators=(",", ":")) + "\n"
+        with self.lock:
+            if self.fh is not None:
+                self.fh.write(line)
+                self.fh.flush()
+
+    def close(self):
+        with self.lock:
+            if self.fh is not None:
+                self.fh.close()
+                self.fh = None
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -801,6 +826,7 @@ class Mission:
         self.takeoff_alt = None
         self.goto_method = swarm.data.get("goto_method", "mission_item")
         self.mailbox = None
+        self.event_log = None  # an EventLog (``--events``), set by main()
         self.clock = vehicle.clock if vehicle is not None else VehicleClock()
         if start_mailbox:
             host, port = swarm.endpoint(drone_id)
@@ -821,6 +847,7 @@ class Mission:
 
     # -- hooks --------------------------------------------------------------------------------------------
     def _on_message(self, msg):
+        self.event("received", "%s %s from %s" % (msg["kind"], msg["name"], msg["from"]))
         if msg["kind"] == "found":
             data = msg.get("data") or {}
             self.guards.set_found(str(data.get("target", "")))
@@ -833,6 +860,20 @@ class Mission:
 
     def log(self, text):
         log(self.id, text)
+
+    def event(self, kind, detail):
+        """A structured event (state, sent, received, failsafe) into the ``--events`` log, if any."""
+        if self.event_log is None:
+            return
+        pos = None
+        try:
+            pos = self.vehicle.position() if self.vehicle is not None else None
+        except Exception:
+            pos = None
+        t = self.now() if self.clock.t_vehicle is not None else None
+        self.event_log.write({"time": t, "drone": self.name, "kind": kind, "detail": detail,
+                              "latitude": pos[0] if pos else None, "longitude": pos[1] if pos else None,
+                              "altitude": pos[2] if pos else None})
 
     # -- clocks and checks -------------------------------------------------------------------------------
     def now(self):
@@ -871,6 +912,7 @@ class Mission:
     def enter(self, index, state, task):
         self.current = (index, state, task)
         self.log("state %d %s (task %s)" % (index, ascii(state)[:60], ascii(task)[:60]))
+        self.event("state", "%s (task %s)" % (state, task) if task else str(state))
 
     def guard(self, g):
         return self.guards.eval(g)
@@ -981,12 +1023,16 @@ class Mission:
         dests = [d for d in drones if d != self.id] + ([GROUND] if ground else [])
         if not dests:
             return
-        late = self.messenger.send(dests, "done", name, data, timeout=self.t["notify_timeout_s"])
+        self.event("sent", "done %s to %s" % (name, ",".join(dests)))
+        # the timeout is vehicle time, like every other wait of the mission
+        late = self.messenger.send(dests, "done", name, data,
+                                   timeout=self.clock.wall_for(self.t["notify_timeout_s"]))
         if late:
             self.log("notify %s: not yet acknowledged by %s; still retrying" % (ascii(name)[:80], late))
 
     def report(self, text):
         """A text to the ground station (not waited for)."""
+        self.event("sent", "report %s to %s" % (text, GROUND))
         self.messenger.send([GROUND], "report", text, {"drone": self.name, "state": self._state_data()}, timeout=0)
 
     def _state_data(self):
@@ -1039,17 +1085,51 @@ class Mission:
                                 {"drone": self.name, "failsafe": kind, "state": self._state_data()}, timeout=0)
         except Exception as exc:
             self.log("failsafe report failed: %s" % exc)
+        self.event("failsafe", "%s: %s" % (kind, reason))
         if kind == "heartbeat":
-            self.log("FAILSAFE hold (LOITER) for %.1f s" % self.t["hold_before_rtl_s"])
-            try:
-                self.hold()
-            except Exception as exc:
-                self.log("hold failed: %s" % exc)
-            end = time.monotonic() + self.clock.wall_for(self.t["hold_before_rtl_s"])
-            while time.monotonic() < end:
+            hold_s = self.t["hold_before_rtl_s"]
+            self.log("FAILSAFE hold (LOITER) for %.1f s" % hold_s)
+            self.event("state", "FAILSAFE hold (LOITER) for %.1f s" % hold_s)
+            end = self.now() + hold_s
+            next_send = None
+            while self.now() < end:
+                # re-sent every vehicle second until the vehicle reports LOITER: the link may still be down
+                if next_send is None or (self.now() >= next_send and self.vehicle is not None
+                                         and not self._in_mode("LOITER")):
+                    try:
+                        self.hold()
+                    except Exception as exc:
+                        self.log("hold failed: %s" % exc)
+                    next_send = self.now() + 1.0
                 time.sleep(0.05)
         self.log("FAILSAFE RTL")
+        self.event("state", "FAILSAFE RTL")
         self.rtl()
+        self._confirm_rtl()
+
+    def _in_mode(self, *names):
+        v = self.vehicle
+        return v is not None and v.mode() in [MODES[n] for n in names]
+
+    def _confirm_rtl(self):
+        """Re-send RTL every vehicle second until the vehicle reports RTL or LAND or is disarmed (at most
+        ``rtl_confirm_s``): a command sent while the link is down is lost."""
+        v = self.vehicle
+        if v is None:
+            return
+        end = self.now() + self.t.get("rtl_confirm_s", 60.0)
+        next_send = self.now() + 1.0
+        while self.now() < end:
+            if not v.armed() or self._in_mode("RTL", "LAND"):
+                return
+            if self.now() >= next_send:
+                try:
+                    v.command(v.mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+                except Exception as exc:
+                    self.log("RTL command failed: %s" % exc)
+                next_send = self.now() + 1.0
+            time.sleep(0.05)
+        self.log("RTL not confirmed by the vehicle within %.0f s" % self.t.get("rtl_confirm_s", 60.0))
 
     def hold(self):
         """Stop where the drone is: LOITER and a go-to the current position (brake)."""
@@ -1068,6 +1148,7 @@ class Mission:
             while cur != final:
                 cur = states[cur](self)
             self.log("mission complete")
+            self.event("state", "mission complete")
             return 0
         except Failsafe as f:
             self.failsafe(f.kind, f.reason)
@@ -1101,6 +1182,9 @@ def parse_args(argv, drone_id, script, description):
                    help="seconds without HEARTBEAT (vehicle clock) before hold and RTL (default: swarm file)")
     p.add_argument("--hover-timeout", type=float, default=None,
                    help="longest Hover wait in seconds (vehicle clock) before a report and RTL (default: swarm file)")
+    p.add_argument("--events", default=None, metavar="FILE",
+                   help="append structured events (state, sent, received, failsafe; vehicle-clock times) to FILE "
+                        "as JSON lines")
     return p.parse_args(argv)
 
 
@@ -1139,6 +1223,8 @@ def main(states, initial, final, drone_id, script, drone_name=None, argv=None, d
     mission = None
     try:
         mission = (make_mission or _pymavlink_mission)(args, swarm, entry, drone_id, drone_name)
+        if getattr(args, "events", None):
+            mission.event_log = EventLog(args.events)
         return mission.run(states, initial, final)
     except (KeyboardInterrupt, Terminated):
         log(drone_id, "interrupted before the mission started")
@@ -1149,3 +1235,5 @@ def main(states, initial, final, drone_id, script, drone_name=None, argv=None, d
     finally:
         if mission is not None:
             mission.close()
+            if mission.event_log is not None:
+                mission.event_log.close()
