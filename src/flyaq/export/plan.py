@@ -18,7 +18,8 @@ from ..errors import FlyaqError
 from ..summary import summarize_qbl
 from ..workspace import class_lineage, is_null_action
 
-__all__ = ["PlanData", "DroneData", "Zone", "load_plan_data", "plan_data", "DRONE_COLOURS"]
+__all__ = ["PlanData", "DroneData", "Zone", "PathRun", "Photo", "load_plan_data", "plan_data", "path_runs",
+           "photo_points", "DRONE_COLOURS"]
 
 # colour-blind friendly (Okabe-Ito, then Tableau) and distinct from the red of no-fly zones
 DRONE_COLOURS = ["#0072B2", "#E69F00", "#009E73", "#CC79A7", "#56B4E9", "#8C564B", "#7F7F7F", "#BCBD22",
@@ -174,3 +175,50 @@ def plan_data(ws, mission, qbl) -> PlanData:
                 raise FlyaqError(f"obstacle '{o.name}' has no volume")
             obstacles.append(Zone(o.name, "obstacle", "volume", g[1], g[2], g[3]))
     return PlanData(mission.name, drones, tasks, nofly, obstacles, mission, qbl, ws)
+
+
+@dataclass
+class PathRun:
+    """Consecutive movements of one drone in one phase of one task: a 3D polyline (lon, lat, alt)."""
+
+    drone: str
+    phase: str
+    task: str
+    coords: list
+    first_state: str
+    last_state: str
+    start: float
+    end: float
+
+
+@dataclass
+class Photo:
+    drone: str
+    task: str
+    state: str
+    action: str
+    position: tuple
+    time: float
+
+
+def path_runs(drone) -> list:
+    """The drone's flight split where the phase or task changes (entering, task, leaving per task)."""
+    runs, cur = [], None
+    for seg in drone.segments:
+        if seg.frm == seg.to and seg.op not in ("TakeOff", "Land"):
+            continue
+        key = (seg.phase, seg.task)
+        if cur is None or (cur.phase, cur.task) != key:
+            start_pt = seg.frm if cur is None else cur.coords[-1]
+            cur = PathRun(drone.name, seg.phase, seg.task, [tuple(start_pt)], seg.state, seg.target, seg.start,
+                          seg.end)
+            runs.append(cur)
+        if tuple(seg.to) != cur.coords[-1]:
+            cur.coords.append(tuple(seg.to))
+        cur.last_state, cur.end = seg.target, seg.end
+    return [r for r in runs if len(r.coords) >= 2]
+
+
+def photo_points(drone) -> list:
+    return [Photo(drone.name, s.task, s.target, s.action, tuple(s.to), s.end)
+            for s in drone.segments if s.action is not None]

@@ -1,0 +1,99 @@
+"""The ``export``, ``map`` and ``timeline`` commands; ``register(cli)`` adds them to a click group.
+
+>>> from flyaq.export.cli import register; register(cli)      # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..errors import FlyaqError
+
+__all__ = ["register", "export_command", "map_command", "timeline_command"]
+
+_EXTENSION = click.option(
+    "--extension", "extensions", multiple=True, type=click.Path(file_okay=False, path_type=Path),
+    help="Folder of an extension outside any installed package (holds extension.py and its .ecore files).")
+_DIR = click.argument("plan_dir", type=click.Path(file_okay=False, path_type=Path))
+
+
+def _workspace(extensions):
+    from ..workspace import Workspace
+
+    return Workspace(extension_dirs=extensions)
+
+
+def _plan(plan_dir, extensions):
+    from .plan import load_plan_data
+
+    if not plan_dir.is_dir():
+        raise FlyaqError(f"{plan_dir}: no such plan folder")
+    return load_plan_data(_workspace(extensions), plan_dir)
+
+
+@click.command("export")
+@_DIR
+@click.option("--format", "fmt", type=click.Choice(["plan", "waypoints", "geojson", "kml"]), required=True,
+              help="plan: a QGroundControl .plan per drone; waypoints: a QGC WPL 110 file per drone; geojson, kml: "
+                   "one file with the context, tasks and every drone's path.")
+@click.option("-o", "--output", type=click.Path(path_type=Path),
+              help="Folder (plan, waypoints) or file (geojson, kml); default: the plan folder / plan.<format>.")
+@click.option("--end", type=click.Choice(["land", "rtl"]), default="land", show_default=True,
+              help="Last mission item: NAV_LAND at home or RETURN_TO_LAUNCH.")
+@_EXTENSION
+def export_command(plan_dir, fmt, output, end, extensions):
+    """Export PLAN_DIR (written by flyaq transform) for ground stations and GIS tools."""
+    from . import export_plan
+
+    if not plan_dir.is_dir():
+        raise FlyaqError(f"{plan_dir}: no such plan folder")
+    paths, warnings = export_plan(_workspace(extensions), plan_dir, fmt, output, end=end)
+    for w in warnings:
+        click.echo(f"warning: {w}", err=True)
+    for p in paths:
+        click.echo(f"wrote {p}")
+
+
+@click.command("map")
+@_DIR
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
+              help="HTML file (default: PLAN_DIR/map.html).")
+@click.option("--png", type=click.Path(dir_okay=False, path_type=Path), help="Also draw the map statically (PNG).")
+@click.option("--tiles", default="none", show_default=True,
+              help="Base map: none (works offline), osm, or a tile URL template with {z}/{x}/{y}.")
+@_EXTENSION
+def map_command(plan_dir, output, png, tiles, extensions):
+    """An interactive map of PLAN_DIR (and the flown tracks when it holds telemetry.csv)."""
+    from .mapview import read_tracks, write_map
+
+    plan = _plan(plan_dir, extensions)
+    tracks = read_tracks(plan_dir)
+    out = write_map(plan, output or plan_dir / "map.html", tiles=tiles, tracks=tracks)
+    click.echo(f"wrote {out}")
+    if png is not None:
+        from .staticmap import write_png
+
+        click.echo(f"wrote {write_png(plan, png, tracks)}")
+
+
+@click.command("timeline")
+@_DIR
+@click.option("--telemetry", is_flag=True, help="Draw the flown times (events.csv, telemetry.csv) beside the plan.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
+              help="PNG file (default: PLAN_DIR/timeline.png).")
+@_EXTENSION
+def timeline_command(plan_dir, telemetry, output, extensions):
+    """A Gantt chart per drone: take-off, approach, tasks, waits for messages, return, landing."""
+    from .timeline import write_timeline
+
+    plan = _plan(plan_dir, extensions)
+    click.echo(f"wrote {write_timeline(plan, output or plan_dir / 'timeline.png', telemetry=telemetry)}")
+
+
+def register(cli):
+    """Add ``export``, ``map`` and ``timeline`` to the click group ``cli``."""
+    for cmd in (export_command, map_command, timeline_command):
+        cli.add_command(cmd)
+    return cli

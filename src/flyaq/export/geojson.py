@@ -1,0 +1,79 @@
+"""The plan as one GeoJSON FeatureCollection (RFC 7946): task zones, no-fly zones, obstacles with their heights,
+homes, every drone's 3D path by phase (entering, task, leaving; FLYAQ paper, Definition 6's state phases) and its
+photo points. Properties say which drone, task and QBL states a feature comes from (``layer`` is one of task,
+nofly, obstacle, home, path, photo). Exterior rings are counter-clockwise and closed, positions [lon, lat(, alt)].
+
+>>> fc = feature_collection(plan); fc["type"]                # doctest: +SKIP
+'FeatureCollection'
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from shapely.geometry import Polygon as ShapelyPolygon
+from shapely.geometry.polygon import orient
+
+from ..resources import atomic_write_text
+from .plan import path_runs, photo_points
+
+__all__ = ["feature_collection", "write_geojson", "polygon_ring"]
+
+
+def _r(x, n=8):
+    return round(float(x), n)
+
+
+def polygon_ring(coords) -> list:
+    """A closed counter-clockwise ring [[lon, lat], ...] of the polygon's vertices (lon, lat[, alt])."""
+    poly = orient(ShapelyPolygon([(c[0], c[1]) for c in coords]), sign=1.0)
+    return [[_r(x), _r(y)] for x, y in poly.exterior.coords]
+
+
+def _feature(geometry, **props):
+    return {"type": "Feature", "geometry": geometry, "properties": props}
+
+
+def _zone_feature(z):
+    if z.kind in ("polygon", "volume"):
+        geom = {"type": "Polygon", "coordinates": [polygon_ring(z.coords)]}
+    elif z.kind == "line":
+        geom = {"type": "LineString", "coordinates": [[_r(c[0]), _r(c[1]), _r(c[2], 3)] for c in z.coords]}
+    else:
+        c = z.coords[0]
+        geom = {"type": "Point", "coordinates": [_r(c[0]), _r(c[1]), _r(c[2], 3)]}
+    props = {"layer": z.role, "name": z.name}
+    if z.role == "task":
+        props.update(task=z.name, zone=z.kind, altitude=_r(z.coords[0][2], 3), strategy=z.strategy,
+                     gridSize=z.grid, action=z.action or None, drones=list(z.drones))
+        if z.height is not None:
+            props["height"] = z.height
+    elif z.role == "obstacle":
+        props.update(base=z.base, height=z.height, top=z.base + (z.height or 0.0))
+    return _feature(geom, **props)
+
+
+def feature_collection(plan) -> dict:
+    feats = [_zone_feature(z) for z in [*plan.tasks, *plan.nofly, *plan.obstacles]]
+    for d in plan.drones:
+        feats.append(_feature({"type": "Point", "coordinates": [_r(d.home[0]), _r(d.home[1]), 0.0]},
+                              layer="home", name=f"home of {d.name}", drone=d.name, colour=d.colour))
+        for run in path_runs(d):
+            feats.append(_feature(
+                {"type": "LineString", "coordinates": [[_r(c[0]), _r(c[1]), _r(c[2], 3)] for c in run.coords]},
+                layer="path", name=f"{d.name} {run.phase}{' ' + run.task if run.task else ''}", drone=d.name,
+                task=run.task or None, phase=run.phase, fromState=run.first_state, toState=run.last_state,
+                start=round(run.start, 1), end=round(run.end, 1), colour=d.colour))
+        for ph in photo_points(d):
+            feats.append(_feature({"type": "Point", "coordinates": [_r(ph.position[0]), _r(ph.position[1]),
+                                                                    _r(ph.position[2], 3)]},
+                                  layer="photo", name=f"{ph.action} {d.name}", drone=d.name, task=ph.task or None,
+                                  state=ph.state, action=ph.action, time=round(ph.time, 1), colour=d.colour))
+    return {"type": "FeatureCollection", "name": plan.mission_name, "features": feats}
+
+
+def write_geojson(plan, path) -> Path:
+    path = Path(path)
+    atomic_write_text(path, json.dumps(feature_collection(plan), indent=1, allow_nan=False) + "\n")
+    return path
