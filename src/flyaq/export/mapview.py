@@ -3,8 +3,8 @@
 Layers: task zones (green), no-fly zones (red), obstacles shaded by height, the homes, every drone's path in its
 own colour (solid in its tasks, dashed entering and leaving) with direction arrows and its photo points, each drone
 in its own toggle; tooltips name the drone, task, phase and QBL states. With ``telemetry.csv`` in the plan folder
-the flown tracks are drawn beside the planned ones. Leaflet 1.9.4 (BSD-2-Clause, vendored in ``vendor/``) is
-inlined, its images as data URIs, so no CDN is contacted; base tiles are off unless asked for (``tiles='osm'`` or
+the flown tracks are drawn beside the planned ones. Leaflet 1.9.4 (BSD-2-Clause, vendored in ``vendor/``, packed into
+``_leaflet.py``) is inlined, its images as data URIs, so no CDN is contacted; base tiles are off unless asked for (``tiles='osm'`` or
 a URL template), and then only the tiles need the network.
 
 SVG paths carry the classes ``flyaq-path`` / ``flyaq-arrow`` / ``flyaq-flown`` and ``flyaq-drone-<name>``, so a
@@ -28,7 +28,6 @@ from .plan import path_runs, photo_points
 
 __all__ = ["build_map", "map_html", "write_map", "css_class", "leaflet_assets", "TILES", "read_tracks"]
 
-VENDOR = Path(__file__).resolve().parent / "vendor" / "leaflet-1.9.4"
 TILES = {
     "none": None,
     "osm": ("https://tile.openstreetmap.org/{z}/{x}/{y}.png", "&copy; OpenStreetMap contributors"),
@@ -42,21 +41,17 @@ def css_class(name: str) -> str:
 
 @lru_cache(maxsize=1)
 def leaflet_assets() -> tuple[str, str]:
-    """(JavaScript, CSS) of the vendored Leaflet, the CSS with its images inlined."""
-    try:
-        js = (VENDOR / "leaflet.js").read_text(encoding="utf-8")
-        css = (VENDOR / "leaflet.css").read_text(encoding="utf-8")
-    except OSError as exc:
-        raise FlyaqError(f"the vendored Leaflet is missing ({exc.filename}); reinstall flyaq") from None
+    """(JavaScript, CSS) of the vendored Leaflet (:mod:`flyaq.export._leaflet`), the CSS with its images inlined."""
+    import hashlib
+    import zlib
 
-    def inline(m):
-        img = VENDOR / m.group(1)
-        if not img.is_file():
-            return m.group(0)
-        return "url(data:image/png;base64," + base64.b64encode(img.read_bytes()).decode() + ")"
+    from . import _leaflet
 
-    css = re.sub(r"url\((images/[A-Za-z0-9_.-]+\.png)\)", inline, css)
-    return js, css
+    js = zlib.decompress(base64.b64decode(_leaflet.JS_ZB64))
+    if hashlib.sha256(js).hexdigest() != _leaflet.JS_SHA256:
+        raise FlyaqError("the vendored Leaflet is corrupt (checksum mismatch); reinstall flyaq")
+    css = zlib.decompress(base64.b64decode(_leaflet.CSS_ZB64))
+    return js.decode("utf-8"), css.decode("utf-8")
 
 
 def read_tracks(folder):

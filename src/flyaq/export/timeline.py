@@ -65,10 +65,7 @@ def planned_bars(plan) -> list[Bar]:
             cat, label = _category(seg)
             if seg.end <= seg.start:
                 continue
-            if cat == "waiting":
-                bars.append(Bar(d.name, cat, label, seg.start, seg.end))
-            else:
-                bars.append(Bar(d.name, cat, label, seg.start, seg.end))
+            bars.append(Bar(d.name, cat, label, seg.start, seg.end))
     return _merge(bars)
 
 
