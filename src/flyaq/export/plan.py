@@ -216,7 +216,20 @@ def path_runs(drone) -> list:
         if tuple(seg.to) != cur.coords[-1]:
             cur.coords.append(tuple(seg.to))
         cur.last_state, cur.end = seg.target, seg.end
-    return [r for r in runs if len(r.coords) >= 2]
+    runs = [r for r in runs if len(r.coords) >= 2]
+    # a purely vertical run (the take-off column) has no extent on a map: it joins the run that follows it
+    out = []
+    for r in runs:
+        if out and len({c[:2] for c in out[-1].coords}) == 1:
+            prev = out.pop()
+            r = PathRun(r.drone, r.phase, r.task, prev.coords + [c for c in r.coords if c != prev.coords[-1]],
+                        prev.first_state, r.last_state, prev.start, r.end)
+        out.append(r)
+    if len(out) > 1 and len({c[:2] for c in out[-1].coords}) == 1:
+        last = out.pop()
+        out[-1].coords += [c for c in last.coords if c != out[-1].coords[-1]]
+        out[-1].last_state, out[-1].end = last.last_state, last.end
+    return out
 
 
 def photo_points(drone) -> list:
