@@ -1,0 +1,91 @@
+"""The ``flyaq simulate`` and ``flyaq demo`` commands, added to the ``flyaq`` click group by :func:`register`.
+
+Example (in ``flyaq.cli``)::
+
+    from .simulate.cli import register
+    register(cli)
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+__all__ = ["register", "simulate_command", "demo_command"]
+
+
+def _console():
+    from rich.console import Console
+
+    return Console(highlight=False)
+
+
+def print_result(console, result):
+    from rich.table import Table
+
+    tab = Table(title=f"simulated {result.vehicle_seconds:,.1f} s in {result.wall_seconds:,.1f} s wall "
+                      f"({result.real_time_factor:.1f}x real time)")
+    for col in ("drone", "script", "mode", "landed", "photos"):
+        tab.add_column(col)
+    for d in result.drones:
+        tab.add_row(d.name, "-" if d.code is None else f"exit {d.code}", d.mode,
+                    "yes" if d.landed and not d.armed else "NO", str(d.photos))
+    console.print(tab)
+    for p in result.problems:
+        console.print(f"problem: {p}", markup=False)
+    console.print(f"telemetry: {result.telemetry}\nevents:    {result.events}", markup=False)
+
+
+@click.command("simulate")
+@click.argument("plan_dir", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--speedup", type=float, default=20.0, show_default=True,
+              help="Vehicle clock / wall clock of the built-in simulator.")
+@click.option("--scenario", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="JSON file: ground-station track messages, targets, faults (see flyaq.simulate.scenario).")
+@click.option("--connect", "connect", multiple=True, metavar="ENDPOINT",
+              help="Fly external vehicles instead (e.g. ArduPilot SITL tcp:127.0.0.1:5760): one per drone, in "
+                   "swarm order.")
+@click.option("--timeout", type=float, default=3600.0, show_default=True,
+              help="Vehicle seconds after which the scripts are told to return to launch.")
+@click.option("--quiet", is_flag=True, help="No live table.")
+def simulate_command(plan_dir, speedup, scenario, connect, timeout, quiet):
+    """Fly PLAN_DIR (a flyaq transform output) in simulation and record telemetry.csv and events.csv there.
+
+    One simulated ArduCopter per drone at its home, the ground station, and every drone's script as its own process.
+    Exit 0 when every drone landed and its script exited 0, 1 otherwise. Check the flight with
+    `flyaq check PLAN_DIR --telemetry`.
+    """
+    from ..errors import FlyaqError
+    from .run import simulate
+
+    if not plan_dir.is_dir():
+        raise FlyaqError(f"{plan_dir}: no such plan folder")
+    console = _console()
+    result = simulate(plan_dir, speedup=speedup, scenario=scenario, connect=connect, timeout=timeout,
+                      console=console, live=None if not quiet else False)
+    print_result(console, result)
+    if result.code:
+        raise click.exceptions.Exit(result.code)
+
+
+@click.command("demo")
+@click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("flyaq-demo"), show_default=True, help="Folder for the plan, the flight and the map.")
+@click.option("--speedup", type=float, default=None, help="Simulator speed-up (default: fast enough for about a "
+              "minute of wall time).")
+@click.option("--quiet", is_flag=True, help="No live table.")
+def demo_command(out_dir, speedup, quiet):
+    """Transform the bundled public-event mission, fly it in simulation, check plan and flight, draw the map."""
+    from .demo import run_demo
+
+    code = run_demo(out_dir, speedup=speedup, console=_console(), live=None if not quiet else False)
+    if code:
+        raise click.exceptions.Exit(code)
+
+
+def register(cli):
+    """Add ``simulate`` and ``demo`` to the click group ``cli``."""
+    cli.add_command(simulate_command)
+    cli.add_command(demo_command)
+    return cli
