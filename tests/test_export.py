@@ -351,3 +351,23 @@ def test_bad_input_is_one_line(plans, tmp_path):
     register(grp)
     res = CliRunner().invoke(grp, ["export", str(tmp_path / "missing"), "--format", "kml"])
     assert isinstance(res.exception, FlyaqError) and "\n" not in str(res.exception)
+
+
+def test_warns_when_a_path_passes_over_a_fenced_obstacle(plans):
+    from flyaq.export.plan import Zone
+    from flyaq.export.qgc import plan_document
+
+    ws, folder = plans["public_event"]
+    plan = load_plan_data(ws, folder)
+    d = plan.drone("d3")
+    assert not [w for w in plan_document(plan, d)[1] if "passes over" in w]
+    # a low shed under d3's road: flown over at 25 m, but a 2D exclusion fence would stop the drone
+    a, b = d.segments[-3].frm, d.segments[-3].to
+    mid = ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
+    e = 0.0001
+    plan.obstacles.append(Zone("shed", "obstacle", "volume", [(mid[0] - e, mid[1] - e, 0), (mid[0] + e, mid[1] - e, 0),
+                                                               (mid[0] + e, mid[1] + e, 0), (mid[0] - e, mid[1] + e, 0)],
+                               0.0, 3.0))
+    doc, warnings = plan_document(plan, d)
+    assert len(doc["geoFence"]["polygons"]) == len(plan.nofly) + len(plan.obstacles)
+    assert [w for w in warnings if "passes over obstacle(s) shed" in w]

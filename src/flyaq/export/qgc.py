@@ -36,8 +36,25 @@ def _fence(plan):
     return {"version": 2, "circles": [], "polygons": polys}
 
 
+def _fence_crossings(plan, drone, items):
+    """Obstacles the drone's path passes over: a 2D exclusion fence there would stop a flight the plan allows."""
+    from shapely.geometry import LineString, Polygon
+
+    pts = [(drone.home[0], drone.home[1])] + [(it.params[5], it.params[4]) for it in items
+                                               if it.positional and it.command != 22]
+    if len(pts) < 2:
+        return []
+    path = LineString(pts)
+    return [o.name for o in plan.obstacles if path.crosses(Polygon([c[:2] for c in o.coords]))
+            or Polygon([c[:2] for c in o.coords]).contains(path)]
+
+
 def plan_document(plan, drone, *, end: str = "land") -> tuple[dict, list]:
     items, warnings = mission_items(plan, drone, end=end)
+    over = _fence_crossings(plan, drone, items)
+    if over:
+        warnings.append(f"{drone.name}: the path passes over obstacle(s) {', '.join(over)}, whose exclusion fence "
+                        f"polygon ignores height; an autopilot enforcing the fence would stop there")
     simple = []
     for k, it in enumerate(items, start=1):
         simple.append({"type": "SimpleItem", "command": it.command, "frame": it.frame,
