@@ -160,8 +160,8 @@ class DBSBuilder:
 @mml2qbl.matched_rule("Mission", to={"m": "BehaviourModel"})
 def Mission2BehaviourModel(ctx, s, m):
     m.mission = s.name
-    m.drones.extend(ctx.resolve(d) for d in s.swarm.drones)
-    m.behaviours.extend(ctx.resolve_temp(d, "dbs") for d in s.swarm.drones)
+    m.drones.extend([ctx.resolve(d) for d in s.swarm.drones])
+    m.behaviours.extend([ctx.resolve_temp(d, "dbs") for d in s.swarm.drones])
     ctx.inputs["messages_root"] = m
 
 
@@ -331,7 +331,7 @@ def Action2Action(ctx, action, phase, a):
         if hasattr(cmd, "command"):
             c = ctx.create("MavCommand")
             c.label, c.command = cmd.label, int(cmd.command)
-            c.params.extend(float(x) for x in cmd.params)
+            c.params.extend([float(x) for x in cmd.params])
         else:
             c = ctx.create("Report")
             c.text = cmd.text

@@ -153,6 +153,19 @@ def sitl(ctx):
         raise click.exceptions.Exit(code)
 
 
+def _register_plugins():
+    # sub-commands that live beside their implementation
+    from .export.cli import register as register_export
+
+    from .simulate.cli import register as register_simulate
+
+    register_export(cli)
+    register_simulate(cli)
+
+
+_register_plugins()
+
+
 def main(argv=None):
     """Entry point: run the CLI, turning every FlyaqError into one line on stderr and exit status 2."""
     try:
