@@ -72,11 +72,17 @@ def test_figure5_shape_before_minimisation(public_event, drone, task):
     points = cover_points(models, drone, task)
     grid = seq[hover_at + 1: hover_at + 1 + len(points)]
     assert [op(t) for t in grid] == ["GoTo"] * len(points)
-    assert all(t.action is not None and t.action.name == "TakePhoto" and not t.fluid for t in grid)
     for t, p in zip(grid, points):
         assert t.operation.position.latitude == pytest.approx(p.coordinate.latitude, abs=1e-9)
         assert t.operation.position.longitude == pytest.approx(p.coordinate.longitude, abs=1e-9)
-        assert [c.command for c in t.action.commands] == [203, 2000]
+        if p.pointOfInterest:
+            assert t.action.name == "TakePhoto" and not t.fluid
+            assert [c.command for c in t.action.commands] == [203, 2000]
+            assert list(t.action.commands[0].params) == [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0]
+        else:
+            # a bend of the road: followed without stopping, no photo
+            assert t.action is None and t.fluid
+    assert sum(p.pointOfInterest for p in points) >= 2
     # NotifyTrack without a track strategy: Hover(∅); then Notify(S(t') + ground station, done(t, d))
     rest = ops[hover_at + 1 + len(points):]
     assert rest[0] == "Hover" and rest[1] == "Notify"
@@ -111,6 +117,24 @@ def test_minimisation_keeps_behaviour_and_drops_no_ops(public_event):
                         out.append(q)
             return out
         assert positions(before) == positions(after)
+
+
+def test_road_task_follows_the_road_with_a_photo_every_200_m(public_event):
+    _, models = public_event
+    from pyproj import Geod
+
+    points = cover_points(models, "d3", "RT")
+    photos = [p.coordinate for p in points if p.pointOfInterest]
+    geod = Geod(ellps="WGS84")
+    gaps = [geod.inv(a.longitude, a.latitude, b.longitude, b.latitude)[2] for a, b in zip(photos, photos[1:])]
+    # photos every 200 m along the road; as the crow flies a gap around a bend is shorter, never longer
+    assert all(g <= 200.0 + 0.5 for g in gaps) and max(gaps) == pytest.approx(200.0, abs=0.5)
+    mission = models.plan.graph.order
+    road = next(t for t in mission if t.name == "RT").zone
+    bends = road.coordinates[1:-1]
+    flown = [(p.coordinate.longitude, p.coordinate.latitude) for p in points]
+    for b in bends:  # every bend of the road is a waypoint
+        assert min(abs(b.longitude - x) + abs(b.latitude - y) for x, y in flown) < 1e-7
 
 
 def test_states_carry_task_and_phase(public_event):

@@ -65,8 +65,8 @@ def cover(ctx, drone, task, start):
     """The enriched points (lon, lat, alt, heading) of ``drone`` in ``task``, the visit starting at ``start``."""
     for m in ctx.inputs["cover"].mappings:
         if m.input.drone == drone.name and m.input.task == task.name and same_coordinates(m.input.start, start):
-            return [(p.coordinate.longitude, p.coordinate.latitude, p.coordinate.altitude, p.heading)
-                    for p in m.output.points]
+            return [(p.coordinate.longitude, p.coordinate.latitude, p.coordinate.altitude, p.heading,
+                     p.pointOfInterest) for p in m.output.points]
     raise LookupError(f"no Cover record for drone '{drone.name}' in task '{task.name}' from {start}")
 
 
@@ -243,21 +243,24 @@ def MissionTask(ctx, drone, b, task, s_j):
     cur = v1
     action = None if is_null_action(spec.action) else spec.action
     continuous = action is not None and _continuous(action)
+    interesting = [k for k, p in enumerate(points) if p[4]]
+    first, last = (interesting[0], interesting[-1]) if interesting else (None, None)
     for k, point in enumerate(points):
-        if action is None:
+        # instantaneous actions at every point of interest; continuous ones from the first to the last
+        if action is None or not point[4]:
             phase = None
         elif not continuous:
             phase = "instant"
-        elif k == 0:
+        elif k == first:
             phase = "start"
-        elif k == len(points) - 1:
+        elif k == last:
             phase = "stop"
         else:
             phase = None
         nxt = b.state(task)
         ctx.call("CoverPoint", b, cur, point, action, phase, spec, nxt)
         cur = nxt
-    if continuous and len(points) == 1:
+    if continuous and first is not None and first == last:
         # one point of interest: the continuous action starts and stops there
         nxt = b.state(task)
         ctx.call("CoverPoint", b, cur, None, action, "stop", spec, nxt)

@@ -94,6 +94,7 @@ class TaskLeg:
     part: object = None
     open_edges: list = field(default_factory=list)
     grid: float = 0.0
+    poi: np.ndarray | None = None  # cover[k] is a point of interest (the action happens there)
 
 
 @dataclass
@@ -179,6 +180,29 @@ def _zone_altitude(zone) -> float:
         return float(zone.bottom)
     coords = np.asarray(zone.coords)
     return float(coords[:, 2].min()) if coords.shape[1] > 2 else 0.0
+
+
+def _with_bends(points, line):
+    """Cover's points along a polyline, plus the polyline's bends between them: the drone follows the road
+    instead of cutting its corners; the bends are not points of interest (no photo there)."""
+    along = np.array([line.project(Point(p[0], p[1])) for p in points])
+    coords = np.asarray(line.coords, float)
+    bends = [(line.project(Point(c[0], c[1])), c) for c in coords[1:-1]]
+    rows, poi = [], []
+    k = 0
+    for i, p in enumerate(points):
+        while k < len(bends) and bends[k][0] < along[i] - 1e-6:
+            s_k, c = bends[k]
+            if i > 0 and s_k > along[i - 1] + 1e-6:
+                z = c[2] if len(c) > 2 else p[2]
+                dx, dy = p[0] - c[0], p[1] - c[1]
+                heading = (np.degrees(np.arctan2(dx, dy)) + 360.0) % 360.0
+                rows.append([c[0], c[1], z, heading])
+                poi.append(False)
+            k += 1
+        rows.append(list(p[:4]))
+        poi.append(True)
+    return np.asarray(rows, float), np.asarray(poi, bool)
 
 
 def _separate_line_joints(parts, min_sep):
@@ -321,7 +345,11 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
                 points = cover(path[-1], part, grid, heading=spec.heading)
             except Exception as exc:
                 raise FlyaqError(f"drone '{d.name}', task '{task.name}': Cover failed: {exc}") from None
-            dp.legs.append(TaskLeg(task, path, np.asarray(points, float), part, edges, grid))
+            points = np.asarray(points, float)
+            poi = np.ones(len(points), dtype=bool)
+            if isinstance(part, LineString):
+                points, poi = _with_bends(points, part)
+            dp.legs.append(TaskLeg(task, path, points, part, edges, grid, poi))
             cp[d.name] = np.asarray(points[-1, :3], float)
     for name, dp in drones.items():
         try:
@@ -428,9 +456,12 @@ def record_plan(ms, plan: Plan):
                                 start=_coord(ms, "cover", frame, *leg.approach[-1]))
             out = ms.create("cover", "Output")
             lons, lats = frame.to_wgs84(leg.cover[:, 0], leg.cover[:, 1])
-            for lon, lat, z, h in zip(np.atleast_1d(lons), np.atleast_1d(lats), leg.cover[:, 2], leg.cover[:, 3]):
+            poi = leg.poi if leg.poi is not None else np.ones(len(leg.cover), dtype=bool)
+            for lon, lat, z, h, p in zip(np.atleast_1d(lons), np.atleast_1d(lats), leg.cover[:, 2], leg.cover[:, 3],
+                                         poi):
                 c = ms.create("cover", "Coordinate", longitude=float(lon), latitude=float(lat), altitude=float(z))
-                out.points.append(ms.create("cover", "EnrichedPoint", coordinate=c, heading=float(h)))
+                out.points.append(ms.create("cover", "EnrichedPoint", coordinate=c, heading=float(h),
+                                            pointOfInterest=bool(p)))
             m.output = out
             cov.mappings.append(m)
         appr_mapping(name, "", dp.leave)
