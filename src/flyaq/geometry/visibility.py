@@ -30,7 +30,7 @@ from shapely.geometry.polygon import orient
 
 __all__ = ["VisibilityGraph"]
 
-_CHUNK = 200_000
+_CHUNK = 20_000  # bounds the (segment, edge) candidate arrays: memory stays small
 
 
 def _polys(geom):
@@ -139,9 +139,10 @@ class VisibilityGraph:
         rows, cols, w = [], [], []
         if n < 2:
             return (np.zeros(0, int), np.zeros(0, int), np.zeros(0))
-        iu, ju = np.triu_indices(n, k=1)
-        for s in range(0, len(iu), _CHUNK):
-            i, j = iu[s:s + _CHUNK], ju[s:s + _CHUNK]
+        step = max(1, _CHUNK // n)
+        for r0 in range(0, n - 1, step):  # blocks of rows of the upper triangle: memory O(n * step)
+            i, j = np.nonzero(np.triu(np.ones((min(step, n - r0), n), dtype=bool), k=r0 + 1))
+            i = i + r0
             a, b = self.nodes[i], self.nodes[j]
             keep = self._tangent(i, b) & self._tangent(j, a)  # bitangents only
             i, j = i[keep], j[keep]
