@@ -12,8 +12,8 @@ the ground station can bring home a vehicle whose script died. While flying, the
 
 * ``DIR/telemetry.csv``: time, drone, latitude, longitude, altitude (m above home), heading, groundspeed, mode,
   armed, battery (% remaining), one row per drone every ``sample`` vehicle seconds;
-* ``DIR/events.csv``: time, drone, kind, detail, latitude, longitude, altitude; kinds ``photo`` (the camera's
-  position), ``sent`` and ``received`` (messages), ``state`` (QBL states the scripts enter, vehicle modes, arming,
+* ``DIR/events.csv``: time, drone, kind, detail, latitude, longitude, altitude; kinds ``photo`` (a camera action:
+  an image or a video start or stop, at the camera's position), ``sent`` and ``received`` (messages), ``state`` (QBL states the scripts enter, vehicle modes, arming,
   landing, targets found, script exits), ``failsafe`` (a script's failsafe, a dead script, a fence breach);
 
 both flushed row by row, every time on the vehicle clock in seconds (the simulator's clock, which runs ``speedup``
@@ -374,6 +374,9 @@ class _Run:
             if kind == "photo":
                 d.photos += 1
                 self.event(t, d.name, "photo", f"image {e.get('img_idx')}", *pos)
+            elif kind == "video":
+                # a camera action at a planned point, as the telemetry checker counts them ("photo" kind)
+                self.event(t, d.name, "photo", "video start" if e.get("recording") else "video stop", *pos)
             elif kind == "mode":
                 self.event(t, d.name, "state", f"vehicle mode {e.get('mode')} (was {e.get('previous')})")
             elif kind == "arm":

@@ -1,0 +1,142 @@
+"""flyaq simulate: scenario files, the CLI, every example flown end to end and checked (flyaq check --telemetry)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import click
+import pytest
+from click.testing import CliRunner
+
+from flyaq.errors import FlyaqError
+from flyaq.simulate import parse_scenario, simulate
+from flyaq.simulate.cli import register
+from conftest import EXAMPLES
+
+CHECK_TIMEOUT = 300
+
+
+@pytest.fixture()
+def plan_factory(tmp_path):
+    """plan_factory(kind, n=...) -> a transformed synthetic plan folder (flyaq.simulate.synthetic)."""
+    def make(kind, n=2, **kw):
+        from flyaq.simulate.synthetic import join_mission, spread_mission
+        from flyaq.transform import transform
+        from flyaq.workspace import Workspace
+
+        ws = Workspace()
+        mission = spread_mission(ws, n, **kw) if kind == "spread" else join_mission(ws, **kw)
+        src = tmp_path / f"{kind}{n}.xmi"
+        ws.models.save(mission, src)
+        out = tmp_path / f"{kind}{n}-plan"
+        transform(ws, src, out)
+        return out
+
+    return make
+
+
+def read_csv(path):
+    with open(path, newline="", encoding="utf-8") as fh:
+        return list(csv.DictReader(fh))
+
+
+# ------------------------------------------------------------------------------------------------ scenarios
+def test_scenario_parses_messages_targets_faults_timeouts():
+    sc = parse_scenario({"messages": [{"time": 50, "name": "m_prime"}, {"time": 10, "name": "m", "drones": ["d1"]},
+                                      {"time": 20, "kind": "found", "target": "hiker"}],
+                         "targets": [{"name": "hiker", "latitude": 44.0, "longitude": 11.0}],
+                         "faults": [{"kind": "kill", "drone": "d2", "time": 5},
+                                    {"kind": "link", "drone": "d1", "time": 3, "duration": 4}],
+                         "timeouts": {"hover_timeout_s": 30}}, drones=["d1", "d2"])
+    assert [m.name for m in sc.messages] == ["m", "found", "m_prime"]  # sorted by time
+    assert sc.messages[0].drones == ["d1"] and sc.messages[1].kind == "found"
+    assert sc.targets[0].latitude == 44.0
+    assert [(f.kind, f.drone, f.duration) for f in sc.faults] == [("kill", "d2", 0.0), ("link", "d1", 4.0)]
+    assert sc.timeouts == {"hover_timeout_s": 30.0}
+
+
+@pytest.mark.parametrize("bad, words", [
+    ({"faults": [{"kind": "kill", "drone": "d9", "time": 1}]}, "no drone 'd9'"),
+    ({"faults": [{"kind": "link", "drone": "d1", "time": 1}]}, "duration"),
+    ({"faults": [{"kind": "melt", "drone": "d1", "time": 1}]}, "kind"),
+    ({"messages": [{"time": -1, "name": "m"}]}, ">= 0"),
+    ({"messages": [{"time": 1}]}, "name"),
+    ({"targets": [{"name": "x", "latitude": 100, "longitude": 0}]}, "latitude"),
+    ({"wind": 3}, "unknown key"),
+    ([], "object"),
+])
+def test_scenario_rejects_bad_input_in_one_line(bad, words):
+    with pytest.raises(FlyaqError, match=words):
+        parse_scenario(bad, drones=["d1", "d2"])
+
+
+def test_simulate_refuses_a_folder_without_a_plan(tmp_path):
+    with pytest.raises(FlyaqError, match="swarm.json"):
+        simulate(tmp_path)
+
+
+def test_connect_needs_one_endpoint_per_drone(plan_factory):
+    plan = plan_factory("spread", 2)
+    with pytest.raises(FlyaqError, match="one endpoint per drone"):
+        simulate(plan, connect=["tcp:127.0.0.1:5760"])
+
+
+def test_register_adds_simulate_and_demo():
+    group = click.Group("flyaq")
+    register(group)
+    assert {"simulate", "demo"} <= set(group.commands)
+    out = CliRunner().invoke(group, ["simulate", "--help"])
+    assert out.exit_code == 0 and "--scenario" in out.output and "--connect" in out.output
+
+
+# ------------------------------------------------------------------------------------------------ flights
+def _transform(mission, out, extension=None):
+    args = [sys.executable, "-m", "flyaq", "transform", str(mission), "-o", str(out)]
+    if extension:
+        args[4:4] = ["--extension", str(extension)]
+    r = subprocess.run(args, capture_output=True, text=True, timeout=CHECK_TIMEOUT)
+    assert r.returncode == 0, r.stderr[-2000:]
+
+
+def check_flight(out, extension=None):
+    """``flyaq check OUT --telemetry`` in process: (exit status, printed text)."""
+    import io
+
+    from rich.console import Console
+
+    from flyaq.check.telemetry import run_telemetry_check
+    from flyaq.workspace import Workspace
+
+    buf = io.StringIO()
+    code = run_telemetry_check(Workspace(extension_dirs=[extension] if extension else ()), out,
+                               console=Console(file=buf, width=200))
+    return code, buf.getvalue()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("example, extension", [
+    ("search_then_sweep", None),
+    ("volume_inspection", None),
+    ("extensions/solar", "extensions/solar"),
+])
+def test_every_example_flies_and_its_flight_checks_clean(tmp_path, example, extension):
+    # the public event is flown by test_demo.py
+    ext = EXAMPLES / extension if extension else None
+    out = tmp_path / "plan"
+    _transform(EXAMPLES / example / "mission.xmi", out, ext)
+    res = simulate(out, speedup=40.0, timeout=3000.0)
+    assert res.code == 0, (res.problems, (out / "sim" / "d1.log").read_text()[-2000:])
+    assert all(d.code == 0 and d.landed and not d.armed for d in res.drones)
+    code, text = check_flight(out, ext)
+    assert code == 0 and "flight is safe" in text, text[-3000:]
+    events = read_csv(out / "events.csv")
+    kinds = {e["kind"] for e in events}
+    assert {"photo", "sent", "received", "state"} <= kinds and "failsafe" not in kinds
+    for d in res.drones:  # every script reached its final state; the ground station got every done message
+        assert any(e["drone"] == d.name and e["detail"] == "mission complete" for e in events)
+    swarm = json.loads((out / "swarm.json").read_text())
+    done = [e for e in events if e["drone"] == "ground" and e["kind"] == "received" and e["detail"].startswith("done")]
+    assert len(done) >= len(swarm["drones"])
