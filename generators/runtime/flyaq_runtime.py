@@ -1093,14 +1093,14 @@ class Mission:
             end = self.now() + hold_s
             next_send = None
             while self.now() < end:
-                # re-sent every vehicle second until the vehicle reports LOITER: the link may still be down
+                # re-sent every half vehicle second until the vehicle reports LOITER: the link may still be down
                 if next_send is None or (self.now() >= next_send and self.vehicle is not None
                                          and not self._in_mode("LOITER")):
                     try:
                         self.hold()
                     except Exception as exc:
                         self.log("hold failed: %s" % exc)
-                    next_send = self.now() + 1.0
+                    next_send = self.now() + 0.5
                 time.sleep(0.05)
         self.log("FAILSAFE RTL")
         self.event("state", "FAILSAFE RTL")

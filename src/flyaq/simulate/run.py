@@ -180,7 +180,7 @@ def _fmt(x, nd):
 
 class _Run:
     def __init__(self, plan_dir, speedup, scenario, connect, timeout, sample, console, live, telemetry_cap_hz):
-        self.dir = Path(plan_dir)
+        self.dir = Path(plan_dir).resolve()
         self.speedup = float(speedup)
         self.connect = list(connect or [])
         self.timeout = float(timeout)

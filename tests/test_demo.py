@@ -1,0 +1,22 @@
+"""flyaq demo from an unrelated folder: bundled mission, transform, simulate, both checks, map, where things are."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+
+@pytest.mark.slow
+def test_demo_runs_from_any_folder(tmp_path):
+    code = "import sys; from flyaq.simulate.demo import run_demo; sys.exit(run_demo('out', live=False))"
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
+    out = tmp_path / "out"
+    for f in ("mission.qbl.xmi", "swarm.json", "telemetry.csv", "events.csv", "scripts/d1.py"):
+        assert (out / f).is_file(), f
+    assert "flight is safe" in r.stdout and "plan check: ok  flight: ok  flight check: ok" in r.stdout
+    assert str((out / "telemetry.csv").resolve()) in r.stdout
+    photos = [line for line in (out / "events.csv").read_text().splitlines() if ",d1,photo," in line]
+    assert len(photos) >= 85  # the public event's d1 photographs ~85 waypoints
