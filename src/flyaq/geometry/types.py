@@ -94,6 +94,9 @@ def buffer_containing(geom, r: float, join: str = "mitre", quad_segs: int = QUAD
     """
     if r <= 0:
         return geom
+    # GEOS simplifies the input curve slightly before offsetting (errors ~1e-7 r seen at shallow reflex chains):
+    # a 1e-5 relative inflation keeps the containment strict.
+    r = r * (1.0 + 1e-5)
     if join == "mitre":
         return shapely.buffer(geom, r, join_style="mitre", mitre_limit=2.0)
     if join == "round":
