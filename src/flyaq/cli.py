@@ -169,7 +169,8 @@ _register_plugins()
 def main(argv=None):
     """Entry point: run the CLI, turning every FlyaqError into one line on stderr and exit status 2."""
     try:
-        cli.main(args=argv, prog_name="flyaq", standalone_mode=False)
+        # without standalone mode click returns a command's exit status instead of exiting: keep it
+        code = cli.main(args=argv, prog_name="flyaq", standalone_mode=False)
     except ValidationFailed as exc:
         for line in exc.problems:
             err_console.print(f"error: {line}", markup=False, soft_wrap=True)
@@ -188,7 +189,7 @@ def main(argv=None):
         return _exit(exc.exit_code)
     except KeyboardInterrupt:
         return _exit(130)
-    return _exit(0)
+    return _exit(code if isinstance(code, int) else 0)
 
 
 def _exit(code):

@@ -80,19 +80,14 @@ def run_check(ws, folder, *, console=None) -> int:
     """Print every violation and a summary; 1 on any violation, 0 when the plan is safe.
     A bad folder or model raises flyaq.errors.FlyaqError (the CLI's exit 2)."""
     from rich.console import Console
-    from rich.table import Table
 
     console = console or Console(highlight=False, soft_wrap=True)
     res = analyse(ws, folder)
     if res.violations:
-        table = Table(title=f"{len(res.violations)} violation(s) in {folder}", show_lines=False)
-        for col in ("kind", "drone", "state", "position", "what"):
-            table.add_column(col, overflow="fold")
+        # one whole line per violation (no table that folds words): greppable, and readable on any terminal
+        console.print(f"{len(res.violations)} violation(s) in {folder}:", markup=False)
         for v in res.violations:
-            from .violations import format_position
-
-            table.add_row(v.kind, v.drone or "-", v.state or "-", format_position(v.position), v.message)
-        console.print(table)
+            console.print(format_violation(v), markup=False, highlight=False)
         kinds = {}
         for v in res.violations:
             kinds[v.kind] = kinds.get(v.kind, 0) + 1
