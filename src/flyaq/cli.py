@@ -94,6 +94,11 @@ def transform(mission, out_dir, flavor, no_scripts, extensions):
     ws = _workspace(extensions)
     result = run_transform(ws, mission, out_dir, flavor=flavor, scripts=not no_scripts)
     print_plan_table(result)
+    from .export.stats import plan_statistics, statistics_lines
+
+    # survey statistics, as a ground station shows them: area, photos, spacings, makespan
+    for line in statistics_lines(plan_statistics(ws, (result.mission, result.qbl))):
+        console.print(line, markup=False)
     console.print(f"wrote {len(result.files)} files into {result.out_dir}")
 
 
