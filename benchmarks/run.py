@@ -2,6 +2,7 @@
 (all of them when none is named). Each benchmark also runs on its own: ``python benchmarks/<name>.py``."""
 
 import importlib
+import inspect
 import sys
 import time
 from pathlib import Path
@@ -21,7 +22,9 @@ def main(argv):
     for name in names:
         print(f"\n=== {name} " + "=" * (70 - len(name)))
         t0 = time.perf_counter()
-        importlib.import_module(name).main()
+        fn = importlib.import_module(name).main
+        # benchmarks that parse a command line get an empty one (not run.py's)
+        fn([]) if "argv" in inspect.signature(fn).parameters else fn()
         print(f"({name}: {time.perf_counter() - t0:.0f} s)")
     return 0
 
