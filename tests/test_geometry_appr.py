@@ -142,7 +142,9 @@ def test_deconflict_crossing_paths_get_layers():
         assert path_legal_3d(out[n], pl.enlarged, ceiling=150)[0]
         for m in names[i + 1:]:
             assert min_distance(out[n], out[m]) >= 10.0 * (1 - 1e-9)
-    assert len({round(float(out[n][:, 2].max()), 6) for n in names}) == 3
+    top = {n: round(float(out[n][:, 2].max()), 6) for n in names}
+    # a and c fly parallel 28.7 m apart: they share a layer (colouring), b crosses both: its own layer
+    assert top["a"] == top["c"] != top["b"] and len(set(top.values())) == 2
 
 
 def test_deconflict_respects_others_and_leaves_far_paths():

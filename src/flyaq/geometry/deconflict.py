@@ -4,19 +4,28 @@ The paper's trade-off: where trajectories of different drones come too close, ea
 they pass each other at different heights "by design" (time is deliberately ignored). Design used here:
 
 * paths (and ``others``) already at least ``min_separation`` apart are returned unchanged;
-* every drone in a conflict gets its own transit layer ``H_k = base + k * min_separation`` with ``base`` at least
-  ``min_separation`` above every point of every path and of ``others`` (so above the task altitudes it passes); it
-  climbs vertically at its start, flies the shortest legal path at ``H_k`` and descends vertically at its goal;
-* layers are planned top-down; a lower layer's horizontal legs avoid, as extra disk obstacles of radius
-  ``min_separation``, the vertical columns of the drones on higher layers (which cross its altitude), and the
-  horizontal projection of any fixed segment that comes within ``min_separation`` of its altitude;
-* a re-planned drone that now conflicts with an untouched one pulls it in; the loop ends when nothing conflicts.
+* every leg in a conflict is re-planned on a transit layer: it climbs vertically at its start, flies the shortest
+  legal path at the layer's altitude and descends vertically at its goal;
+* layers come from a colouring of the *conflict graph*: two re-planned legs need different layers only if their
+  horizontal paths (columns included) come within ``min_separation`` of each other and they belong to different
+  owners. Legs of one owner, and legs far apart, share layers; every connected component is coloured on its own,
+  from its own base ``H_0`` (``min_separation`` above its legs' end points and above the fixed paths near it), with
+  layers ``H_k = H_0 + k * min_separation``. Colour classes are ordered so that a leg passing over another leg's
+  column tends to lie above it;
+* a leg avoids, as disk obstacles of radius ``min_separation``, the vertical columns of the legs on its own and
+  higher layers (which cross its altitude), and the horizontal projection of any fixed segment that comes within
+  ``min_separation`` of its altitude. Disks and obstacles enter its visibility graph lazily (only those the
+  current shortest path violates): a shortest path of a relaxation that is legal for the full problem is a shortest
+  path of the full problem;
+* after planning, pairs closer than ``min_separation`` on layers less than ``min_separation`` apart get an edge in
+  the conflict graph and are re-coloured; a re-planned leg that now conflicts with an untouched one pulls it in;
+  a leg with no path on its layer is lifted above its component. The loop ends when nothing conflicts.
 
-Guarantee (checked exactly before returning): for any two segments of the returned paths of different drones, and
-for any returned segment against any segment of ``others`` under a different name, the minimum 3D distance is
+Guarantee (checked exactly before returning): for any two segments of the returned paths of different owners, and
+for any returned segment against any segment of ``others`` of a different owner, the minimum 3D distance is
 ``>= min_separation`` (up to 1e-9 relative); every re-planned path is legal for ``planner`` (outside its enlarged
 obstacles, under its ceiling). Otherwise :class:`~flyaq.geometry.appr.Unreachable` names the drones (e.g. two
-starts or goals closer than ``min_separation``, or the layer stack above the ceiling).
+start/goal columns closer than ``min_separation`` that overlap in altitude, or a layer stack above the ceiling).
 
 Example::
 
@@ -32,11 +41,16 @@ Example::
 
 from __future__ import annotations
 
+import math
+
+import networkx as nx
 import numpy as np
+import shapely
+from shapely import STRtree
 
 from .types import buffer_containing
 
-__all__ = ["deconflict", "min_distance", "segment_distances"]
+__all__ = ["deconflict", "min_distance", "segment_distances", "conflicts"]
 
 
 def segment_distances(p1, q1, p2, q2):
@@ -87,23 +101,69 @@ def _segs(p):
     return np.stack([p[:-1], p[1:]], axis=1)
 
 
-def _conflicts(paths, fixed, sep, names, own):
-    """Pairs (name, other) closer than ``sep``; ``other`` may be a drone of ``paths`` or a name of ``fixed``.
-    Paths with the same owner (legs of one drone) never conflict with each other."""
-    out = []
-    tol = sep * (1 - 1e-9)
-    for i, n in enumerate(names):
-        for m in names[i + 1:]:
-            if own(m) != own(n) and min_distance(paths[n], paths[m]) < tol:
-                out.append((n, m))
-        for m, f in fixed.items():
-            if own(m) != own(n) and min_distance(paths[n], f) < tol:
-                out.append((n, m))
+def _seg_table(paths: dict):
+    """All segments of ``paths`` as one (N, 2, 3) array with the index of their key."""
+    keys = list(paths)
+    segs = [_segs(paths[k]) for k in keys]
+    lab = np.repeat(np.arange(len(keys)), [len(s) for s in segs])
+    return keys, (np.concatenate(segs) if segs else np.zeros((0, 2, 3))), lab
+
+
+def _geoms2d(segs):
+    """Plane projections of (N, 2, 3) segments: points where a segment is vertical (an STRtree query with a
+    zero-length line string misses its neighbours)."""
+    out = shapely.linestrings(segs[:, :, :2])
+    flat = np.all(np.abs(segs[:, 0, :2] - segs[:, 1, :2]) <= 0, axis=1)
+    if flat.any():
+        out[flat] = shapely.points(segs[flat, 0, :2])
     return out
 
 
+def conflicts(paths: dict, others: dict, min_separation: float, owner=None) -> list:
+    """Sorted pairs ``(key, other)`` of different owners closer than ``min_separation`` in 3D (exact, up to 1e-9
+    relative); ``other`` is a key of ``paths`` (then ``key < other``) or of ``others``. Candidate segment pairs come
+    from an STRtree query in the plane (``dwithin``), then :func:`segment_distances` decides."""
+    own = owner or (lambda k: k)
+    sep = float(min_separation)
+    tol = sep * (1 - 1e-9)
+    pk, ps, pl = _seg_table({k: np.asarray(v, float)[:, :3] for k, v in paths.items()})
+    ok, os_, ol = _seg_table({k: np.asarray(v, float)[:, :3] for k, v in others.items()})
+    if len(ps) == 0:
+        return []
+    keys = pk + ok
+    segs = np.concatenate([ps, os_])
+    lab = np.concatenate([pl, ol + len(pk)])
+    ids: dict = {}
+    owners = np.array([ids.setdefault(own(k), len(ids)) for k in keys])
+    tree = STRtree(_geoms2d(segs))
+    out = set()
+    step = 4096
+    for s0 in range(0, len(ps), step):
+        q = _geoms2d(ps[s0:s0 + step])
+        i, j = tree.query(q, predicate="dwithin", distance=sep)
+        i = i + s0
+        li, lj = lab[i], lab[j]
+        keep = (li != lj) & (owners[li] != owners[lj])
+        keep &= (lj >= len(pk)) | (li < lj)
+        i, j, li, lj = i[keep], j[keep], li[keep], lj[keep]
+        if len(i) == 0:
+            continue
+        d = segment_distances(segs[i, 0], segs[i, 1], segs[j, 0], segs[j, 1])
+        out |= {(keys[a], keys[b]) for a, b in zip(li[d < tol].tolist(), lj[d < tol].tolist())}
+    return sorted(out, key=lambda p: (str(p[0]), str(p[1])))
+
+
+def _proj_line(p):
+    xy = np.asarray(p, float)[:, :2]
+    keep = np.ones(len(xy), bool)
+    keep[1:] = np.any(np.abs(np.diff(xy, axis=0)) > 1e-12, axis=1)
+    xy = xy[keep]
+    return shapely.Point(xy[0]) if len(xy) == 1 else shapely.LineString(xy)
+
+
 def deconflict(paths: dict, others: dict, min_separation: float, planner, *, owner=None) -> dict:
-    """Give conflicting drones distinct transit altitudes (see the module docstring for the guarantee).
+    """Give conflicting legs transit altitudes from a colouring of their conflict graph (see the module docstring
+    for the design and the guarantee).
 
     ``owner(key)`` names the drone a path of ``paths`` or ``others`` belongs to (default: the key itself), so one
     drone may hand in several legs: legs of the same owner are never separated from each other.
@@ -113,80 +173,209 @@ def deconflict(paths: dict, others: dict, min_separation: float, planner, *, own
     own = owner or (lambda k: k)
     sep = float(min_separation)
     names = sorted(paths, key=str)
-    cur = {n: np.asarray(paths[n], dtype=float)[:, :3] for n in names}
+    orig = {n: np.asarray(paths[n], dtype=float)[:, :3] for n in names}
+    cur = dict(orig)
     others = {k: np.asarray(v, dtype=float)[:, :3] for k, v in others.items()}
-    bad = _conflicts(cur, others, sep, names, own)
+    bad = conflicts(cur, others, sep, own)
+    if not bad:
+        return cur
     replan: set = set()
-    for _ in range(len(names) + 1):
-        if not bad:
-            return cur
+    forced: set = set()  # extra conflict-graph edges found after planning (same layer, too close)
+    lifted: set = set()  # legs that found no path on their layer: coloured above their component
+    proj: dict = {}  # leg -> 2D projection (shapely) of its latest re-planned path
+    layer: dict = {}
+    for _ in range(4 * len(names) + 8):
         involved = {a for a, b in bad} | {b for a, b in bad if b in cur}
-        if involved <= replan:
+        new_forced = set()
+        for a, b in bad:
+            if b in others or a not in replan or b not in replan:
+                continue
+            if abs(layer[a] - layer[b]) < sep * (1 - 1e-9):
+                new_forced.add(frozenset((a, b)))
+        if involved <= replan and new_forced <= forced:
             a, b = bad[0]
             raise Unreachable(f"drones {a!r} and {b!r} cannot be kept {sep:g} m apart "
                               f"(their start/goal columns or fixed paths are too close)")
+        forced |= new_forced
         replan |= involved
         order = sorted(replan, key=str)
-        _check_columns(cur, order, names, sep, Unreachable, own)
-        fixed = [(own(k), v) for k, v in others.items()] + [(own(n), cur[n]) for n in names if n not in replan]
-        allz = [p[:, 2].max() for p in cur.values()] + [p[:, 2].max() for p in others.values()]
-        base = max(allz) + sep
-        layers = base + sep * np.arange(len(order))
-        if layers[-1] > planner.ceiling:
-            raise Unreachable(f"drones {', '.join(map(repr, order))} need {len(order)} transit layers "
-                              f"{sep:g} m apart from {base:g} m; the top one exceeds the ceiling "
-                              f"{planner.ceiling:g} m")
-        new = {}
-        columns = []  # (xy, zlow, ztop, name) of drones already placed on higher layers
-        for k in range(len(order) - 1, -1, -1):
-            n, h = order[k], float(layers[k])
-            s, g = cur[n][0], cur[n][-1]
-            disks = [buffer_containing(_pt(xy), sep * (1 + 1e-6), join="round")
-                     for xy, lo, hi, m in columns if lo < h + sep and hi > h - sep and own(m) != own(n)]
-            for fo, f in fixed:
-                if fo == own(n):
-                    continue
-                seg = _segs(f)
-                zlo, zhi = seg[:, :, 2].min(axis=1), seg[:, :, 2].max(axis=1)
-                near = (zlo < h + sep) & (zhi > h - sep)
-                if near.any():
-                    disks.extend(buffer_containing(_line(q), sep * (1 + 1e-6), join="round") for q in seg[near])
-            length, p, why = planner.paths(s, [g], layers=[h], extra=lambda z, d=disks: d)[0]
-            if p is None:
-                raise Unreachable(f"drone {n!r} has no legal path on its transit layer {h:g} m "
+        _check_columns(orig, order, names, sep, Unreachable, own)
+        fixed = {**others, **{n: cur[n] for n in names if n not in replan}}
+        if any(n not in proj for n in order):
+            guess = max(float(max(orig[n][0, 2], orig[n][-1, 2])) for n in order) + sep
+            for n in order:
+                if n not in proj:
+                    _, p, _ = planner.paths(orig[n][0], [orig[n][-1]], layers=[guess])[0]
+                    proj[n] = _proj_line(p if p is not None else orig[n])
+        layer = _assign_layers(order, proj, forced, lifted, orig, fixed, sep, own, planner.ceiling, Unreachable)
+        new, failed = _plan_layers(order, layer, orig, fixed, sep, own, planner)
+        if failed:
+            n, why = failed
+            if n in lifted:
+                raise Unreachable(f"drone {n!r} has no legal path on its transit layer {layer[n]:g} m "
                                   f"avoiding the other drones: {why}")
-            new[n] = p
-            columns.append((s[:2], min(s[2], h), h, n))
-            columns.append((g[:2], min(g[2], h), h, n))
+            lifted.add(n)
+            bad = [(n, n)]  # force another round without new conflicts
+            replan.discard(n)  # (re-added from bad)
+            continue
         cur.update(new)
-        bad = _conflicts(cur, others, sep, names, own)
+        proj.update({n: _proj_line(p) for n, p in new.items()})
+        bad = conflicts(cur, others, sep, own)
+        if not bad:
+            return cur
     raise Unreachable("deconfliction did not converge for drones " + ", ".join(map(repr, sorted(replan))))
 
 
-def _check_columns(cur, order, names, sep, exc, own=lambda k: k):
-    """A re-planned drone's vertical columns cross every altitude below its layer: any endpoint of another drone
-    horizontally closer than ``sep`` to them makes the separation impossible."""
+def _assign_layers(order, proj, forced, lifted, orig, fixed, sep, own, ceiling, exc):
+    """Altitude of every leg of ``order``: a greedy (DSatur) colouring of the conflict graph per component."""
+    lines = [proj[n] for n in order]
+    g = nx.Graph()
+    g.add_nodes_from(order)
+    tree = STRtree(lines)
+    i, j = tree.query(lines, predicate="dwithin", distance=sep)
+    for a, b in zip(i.tolist(), j.tolist()):
+        if a < b and own(order[a]) != own(order[b]):
+            g.add_edge(order[a], order[b])
+    for e in forced:
+        a, b = tuple(e)
+        if a in g and b in g:
+            g.add_edge(a, b)
+    # fixed segments near each leg raise its component's base
+    fk, fs, fl = _seg_table(fixed)
+    zfix = np.zeros(len(order))
+    if len(fs):
+        ftree = STRtree(_geoms2d(fs))
+        fown = [own(k) for k in fk]
+        li, si = ftree.query(lines, predicate="dwithin", distance=sep)
+        ztop = fs[:, :, 2].max(axis=1)
+        for a, s in zip(li.tolist(), si.tolist()):
+            if fown[fl[s]] != own(order[a]):
+                zfix[a] = max(zfix[a], ztop[s])
+    zend = {n: max(float(orig[n][0, 2]), float(orig[n][-1, 2]), float(zfix[k])) for k, n in enumerate(order)}
+    layer = {}
+    for comp in nx.connected_components(g):
+        comp = sorted(comp, key=str)
+        sub = g.subgraph(comp)
+        low = [n for n in comp if n not in lifted]
+        col = nx.coloring.greedy_color(sub.subgraph(low), strategy="DSATUR") if low else {}
+        k0 = max(col.values(), default=-1) + 1
+        up = [n for n in comp if n in lifted]
+        if up:
+            col.update({n: k0 + c for n, c in nx.coloring.greedy_color(sub.subgraph(up), "DSATUR").items()})
+        # order the classes of the low part: a leg whose path passes within sep of another leg's end column should
+        # lie above it (then it need not detour around that column)
+        score = {}
+        for a, b in sub.edges():
+            for x, y in ((a, b), (b, a)):
+                ends = shapely.points(orig[y][[0, -1], :2])
+                if np.any(shapely.dwithin(ends, proj[x], sep)):
+                    score[col[x]] = score.get(col[x], 0) + 1
+                    score[col[y]] = score.get(col[y], 0) - 1
+        classes = sorted(set(col.values()))
+        low_cls = sorted((c for c in classes if c < k0), key=lambda c: (score.get(c, 0), c))
+        rank = {c: r for r, c in enumerate(low_cls + [c for c in classes if c >= k0])}
+        base = max(zend[n] for n in comp) + sep
+        top = base + sep * (len(classes) - 1)
+        if top > ceiling:
+            raise exc(f"drones {', '.join(map(repr, comp))} need {len(classes)} transit layers {sep:g} m apart from "
+                      f"{base:g} m; the top one exceeds the ceiling {ceiling:g} m")
+        layer.update({n: base + sep * rank[col[n]] for n in comp})
+    return layer
+
+
+def _plan_layers(order, layer, orig, fixed, sep, own, planner):
+    """Re-planned paths of every leg on its layer; ``(paths, None)`` or ``(partial, (leg, reason))``."""
+    r = sep * (1 + 1e-6)
+    cols = []  # (xy, zlow, ztop, owner) of every re-planned leg's end columns
     for n in order:
-        ends_n = np.array([cur[n][0, :2], cur[n][-1, :2]])
+        h = layer[n]
+        for e in (orig[n][0], orig[n][-1]):
+            cols.append((e[:2], min(e[2], h), max(e[2], h), own(n)))
+    cxy = np.array([c[0] for c in cols]).reshape(-1, 2)
+    clo = np.array([c[1] for c in cols])
+    chi = np.array([c[2] for c in cols])
+    cown = [c[3] for c in cols]
+    fk, fs, fl = _seg_table(fixed)
+    fzlo, fzhi = (fs[:, :, 2].min(axis=1), fs[:, :, 2].max(axis=1)) if len(fs) else (np.zeros(0), np.zeros(0))
+    fown = np.array([own(k) for k in fk], dtype=object)
+    new = {}
+    for n in sorted(order, key=lambda m: -layer[m]):
+        h = layer[n]
+        o = own(n)
+        cm = np.flatnonzero((clo < h + sep) & (chi > h - sep * (1 - 1e-12)) &
+                            np.array([c != o for c in cown], dtype=bool))
+        fm = np.flatnonzero((fzlo < h + sep) & (fzhi > h - sep) & (fown[fl] != o)) if len(fs) else np.zeros(0, int)
+        disks_c = shapely.points(cxy[cm]) if len(cm) else np.zeros(0, object)
+        disks_f = _geoms2d(fs[fm]) if len(fm) else np.zeros(0, object)
+        p, why = _plan_leg(planner, orig[n][0], orig[n][-1], h, np.concatenate([disks_c, disks_f]), r)
+        if p is None:
+            return new, (n, why)
+        new[n] = p
+    return new, None
+
+
+def _plan_leg(planner, s, g, h, keep_out, r):
+    """Shortest legal path from ``s`` up to ``h``, across, down to ``g`` keeping ``r`` from every geometry of
+    ``keep_out`` (2D points / segments). Lazy constraints: the visibility graph holds only the keep-out disks and
+    layer obstacles the previous candidate violated (plus the obstacles near it)."""
+    from .appr import _dedupe
+    from .visibility import VisibilityGraph
+
+    _, p, why = planner.paths(s, [g], layers=[h])[0]
+    if p is None or len(keep_out) == 0:
+        return p, why
+    blocking = sorted(planner.blocking(h))
+    obs = [planner.enlarged[i].footprint for i in blocking]
+    cores = np.array([planner._core[i] for i in blocking], dtype=object)
+    disks = [None] * len(keep_out)
+    act_d: set = set()
+    act_o: set = set()
+    for _ in range(100):
+        line = _proj_line(p)
+        hit_d = set(np.flatnonzero(shapely.dwithin(keep_out, line, r)).tolist()) - act_d
+        hit_o = set(np.flatnonzero(shapely.intersects(cores, line)).tolist()) - act_o if len(cores) else set()
+        if not hit_d and not hit_o:
+            return p, None
+        if not act_o and len(cores):  # seed: the obstacles near the candidate
+            hit_o |= set(np.flatnonzero(shapely.dwithin(cores, line, 4 * r)).tolist())
+        act_d |= hit_d
+        act_o |= hit_o
+        for k in hit_d:
+            disks[k] = buffer_containing(keep_out[k], r, join="round")
+        vg = VisibilityGraph([obs[k] for k in sorted(act_o)] + [disks[k] for k in sorted(act_d)], planner.margin)
+        length, xy = vg.shortest(s[:2], [g[:2]])[0]
+        if xy is None:
+            return None, (f"no path at {h:g} m around {len(act_d)} columns of other drones and "
+                          f"{len(act_o)} obstacles")
+        p = _dedupe(np.vstack([s, np.column_stack([xy, np.full(len(xy), h)]), g]))
+    return None, "too many lazy constraints"
+
+
+def _check_columns(cur, order, names, sep, exc, own=lambda k: k):
+    """Impossible separations, found before planning. A re-planned leg's end columns rise from its end points to
+    its layer (above every end point of its component). Two such columns closer than ``sep`` horizontally overlap in
+    altitude (both reach the higher end point), so no layer choice separates them; a column closer than ``sep`` in
+    3D to an end point of a leg that is not re-planned fails too (that leg would be pulled in, and then its column
+    overlaps). End points far apart in altitude (their altitude spans do not come within ``sep``) are fine."""
+    rs = set(order)
+    ends = {m: cur[m][[0, -1]] for m in names}
+    for n in order:
         for m in names:
-            if own(m) == own(n):
+            if own(m) == own(n) or (m in rs and str(m) < str(n)):
                 continue
-            ends_m = np.array([cur[m][0, :2], cur[m][-1, :2]])
-            gap = np.linalg.norm(ends_n[:, None] - ends_m[None], axis=2).min()
-            if gap < sep:
-                a, b = sorted((n, m))
-                raise exc(f"drones {a!r} and {b!r} cannot be kept {sep:g} m apart: their start/goal columns are "
-                          f"only {gap:.2f} m apart horizontally")
+            for a in ends[n]:
+                for b in ends[m]:
+                    gap = float(np.hypot(*(a[:2] - b[:2])))
+                    if gap >= sep:
+                        continue
+                    # spans: [a.z, up] for n; [b.z, up] when m is re-planned, else the point b.z
+                    dz = 0.0 if m in rs else max(0.0, a[2] - b[2])
+                    if math.hypot(gap, dz) < sep * (1 - 1e-9):
+                        x, y = sorted((n, m), key=str)
+                        raise exc(f"drones {x!r} and {y!r} cannot be kept {sep:g} m apart: their start/goal columns "
+                                  f"are only {gap:.2f} m apart horizontally and overlap in altitude")
 
 
 def _pt(xy):
     from shapely.geometry import Point
     return Point(float(xy[0]), float(xy[1]))
-
-
-def _line(seg):
-    from shapely.geometry import LineString, Point
-    a, b = seg[0, :2], seg[1, :2]
-    if np.allclose(a, b):
-        return Point(*a)
-    return LineString([a, b])
