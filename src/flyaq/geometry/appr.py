@@ -90,6 +90,7 @@ class ApproachPlanner:
         self._core = [shapely.buffer(o.footprint, -self.margin / 2, join_style="mitre") for o in self.enlarged]
         for g in self._core:
             shapely.prepare(g)
+        self._core_arr = np.array(self._core, dtype=object)
         tops = self._top[np.isfinite(self._top)] + self.margin
         self._layer_tops = np.unique(tops[tops <= self.ceiling])
         self._graphs: dict[frozenset, VisibilityGraph] = {}
@@ -113,18 +114,16 @@ class ApproachPlanner:
 
     def inside(self, p) -> str | None:
         """Name of an enlarged obstacle strictly containing 3D point ``p``, else None."""
-        for i in np.flatnonzero((self._bottom < p[2]) & (p[2] < self._top)):
-            if shapely.contains_xy(self._core[i], p[0], p[1]):
-                return self.enlarged[i].name
-        return None
+        idx = np.flatnonzero((self._bottom < p[2]) & (p[2] < self._top))
+        hit = idx[shapely.contains_xy(self._core_arr[idx], p[0], p[1])] if len(idx) else idx
+        return self.enlarged[int(hit[0])].name if len(hit) else None
 
     def column_blocked(self, xy, z1, z2) -> str | None:
         """Name of an enlarged obstacle crossed by the vertical leg at ``xy`` between ``z1`` and ``z2``."""
         lo, hi = min(z1, z2), max(z1, z2)
-        for i in np.flatnonzero((self._bottom < hi) & (lo < self._top)):
-            if shapely.contains_xy(self._core[i], xy[0], xy[1]):
-                return self.enlarged[i].name
-        return None
+        idx = np.flatnonzero((self._bottom < hi) & (lo < self._top))
+        hit = idx[shapely.contains_xy(self._core_arr[idx], xy[0], xy[1])] if len(idx) else idx
+        return self.enlarged[int(hit[0])].name if len(hit) else None
 
     # -- queries ---------------------------------------------------------------------------------------------------
     def _check_point(self, p, what):

@@ -78,6 +78,79 @@ class _EdgeIndex:
         return out
 
 
+    def hits_from(self, p, q):
+        """Mask: segment p -> q[k] (one common start ``p``) intersects (or touches) some edge. Same closed test as
+        :meth:`hits`, with an angular prefilter instead of bounding boxes: seen from ``p``, an edge can only meet
+        the rays whose direction lies in the edge's angular interval and which reach its nearest point. A ray of
+        length l among edges of length L at density lambda meets ~lambda L l such candidates, not ~lambda l^2."""
+        q = np.asarray(q, dtype=float).reshape(-1, 2)
+        k = len(q)
+        out = np.zeros(k, dtype=bool)
+        if k == 0:
+            return out
+        p = np.asarray(p, dtype=float).reshape(2)
+        v = q - p
+        ray_len = np.hypot(v[:, 0], v[:, 1])
+        ea, eb = self.a - p, self.b - p
+        # nearest distance from p to every edge; edges beyond the longest ray are irrelevant
+        d = eb - ea
+        dd = np.einsum("ij,ij->i", d, d)
+        t = np.clip(-np.einsum("ij,ij->i", ea, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+        near = np.hypot(ea[:, 0] + t * d[:, 0], ea[:, 1] + t * d[:, 1])
+        live = np.flatnonzero(near <= ray_len.max() * (1 + 1e-9) + 1e-12)
+        if len(live) == 0:
+            return out
+        ea, eb, near = ea[live], eb[live], near[live]
+        th_a = np.arctan2(ea[:, 1], ea[:, 0])
+        span = np.arctan2(_cross(ea, eb), np.einsum("ij,ij->i", ea, eb))  # signed angle a -> b, in (-pi, pi]
+        lo_ang = np.where(span >= 0, th_a, th_a + span)
+        width = np.abs(span)
+        # an edge through p (or nearly): every direction is a candidate
+        width = np.where(near <= 1e-12 * (1.0 + np.abs(ea).max()), 2 * np.pi, width)
+        lo_ang = np.mod(lo_ang + np.pi, 2 * np.pi) - np.pi
+        th = np.arctan2(v[:, 1], v[:, 0])
+        order = np.argsort(th, kind="stable")
+        ths = th[order]
+        ext = np.concatenate([ths, ths + 2 * np.pi])
+        eps = 1e-9
+        lo = np.searchsorted(ext, lo_ang - eps, side="left")
+        hi = np.searchsorted(ext, lo_ang + width + eps, side="right")
+        cnt = np.minimum(hi - lo, k)
+        edges_idx = np.flatnonzero(cnt > 0)
+        if len(edges_idx) == 0:
+            return out
+        ca, cb = self.a[live], self.b[live]
+        csum = np.cumsum(cnt[edges_idx])
+        start = 0
+        while start < len(edges_idx):  # chunks of about _CHUNK * 8 candidate pairs
+            base = csum[start - 1] if start else 0
+            stop = int(np.searchsorted(csum, base + 8 * _CHUNK, side="right"))
+            stop = max(stop, start + 1)
+            ei = edges_idx[start:stop]
+            c = cnt[ei]
+            e = np.repeat(ei, c)
+            off = np.arange(len(e)) - np.repeat(np.cumsum(c) - c, c)
+            r = order[(lo[e] + off) % k]
+            m = near[e] <= ray_len[r] * (1 + 1e-9) + 1e-12
+            e, r = e[m], r[m]
+            if len(e):
+                a_, b_ = np.broadcast_to(p, (len(r), 2)), q[r]
+                c_, d_ = ca[e], cb[e]
+                o1, o2 = _cross(b_ - a_, c_ - a_), _cross(b_ - a_, d_ - a_)
+                o3, o4 = _cross(d_ - c_, a_ - c_), _cross(d_ - c_, b_ - c_)
+                hit = (o1 * o2 <= 0) & (o3 * o4 <= 0)
+                col = (o1 == 0) & (o2 == 0)
+                if col.any():
+                    u = b_[col] - a_[col]
+                    ta = np.einsum("ij,ij->i", c_[col] - a_[col], u)
+                    tb = np.einsum("ij,ij->i", d_[col] - a_[col], u)
+                    uu = np.einsum("ij,ij->i", u, u)
+                    hit[col] = (np.maximum(ta, tb) >= 0) & (np.minimum(ta, tb) <= uu)
+                out[r[hit]] = True
+            start = stop
+        return out
+
+
 def _edge_tree(polys):
     segs = []
     for ring in _rings(polys):
@@ -124,6 +197,8 @@ class VisibilityGraph:
         """Boolean mask: segment a[k] -> b[k] touches an edge of ``tree``."""
         if tree is None or len(a) == 0:
             return np.zeros(len(a), dtype=bool)
+        if len(a) > 8 and (np.all(a == a[0]) or np.all(b == b[0])):  # a fan from one point: angular prefilter
+            return tree.hits_from(a[0], b) if np.all(a == a[0]) else tree.hits_from(b[0], a)
         return tree.hits(a, b)
 
     def _tangent(self, idx, other):
@@ -139,16 +214,18 @@ class VisibilityGraph:
         rows, cols, w = [], [], []
         if n < 2:
             return (np.zeros(0, int), np.zeros(0, int), np.zeros(0))
-        step = max(1, _CHUNK // n)
-        for r0 in range(0, n - 1, step):  # blocks of rows of the upper triangle: memory O(n * step)
-            i, j = np.nonzero(np.triu(np.ones((min(step, n - r0), n), dtype=bool), k=r0 + 1))
-            i = i + r0
-            a, b = self.nodes[i], self.nodes[j]
-            keep = self._tangent(i, b) & self._tangent(j, a)  # bitangents only
-            i, j = i[keep], j[keep]
-            vis = ~self._blocked(self.nodes[i], self.nodes[j], self._mid_tree)
-            i, j = i[vis], j[vis]
-            rows.append(i), cols.append(j), w.append(np.hypot(*(self.nodes[i] - self.nodes[j]).T))
+        for i0 in range(n - 1):  # one fan of rays per node: memory O(n + candidates)
+            j = np.arange(i0 + 1, n)
+            i = np.full(len(j), i0)
+            keep = self._tangent(i, self.nodes[j]) & self._tangent(j, self.nodes[i])  # bitangents only
+            j = j[keep]
+            if len(j) == 0:
+                continue
+            if self._mid_tree is not None:
+                j = j[~self._mid_tree.hits_from(self.nodes[i0], self.nodes[j])]
+            rows.append(np.full(len(j), i0)), cols.append(j), w.append(np.hypot(*(self.nodes[j] - self.nodes[i0]).T))
+        if not rows:
+            return (np.zeros(0, int), np.zeros(0, int), np.zeros(0))
         return (np.concatenate(rows), np.concatenate(cols), np.concatenate(w))
 
     @property
