@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from flyaq.engine import Transformation
 from flyaq.extensions import Search, Track
-from flyaq.workspace import class_lineage, is_null_action
+from flyaq.workspace import is_null_action, lineage_names
 
 __all__ = ["mml2qbl", "TOLERANCE_DEG"]
 
@@ -29,7 +29,7 @@ TOLERANCE_DEG = 1e-7  # ~1 cm: recorded coordinates are compared with this toler
 
 
 def _is(obj, class_name):
-    return any(c.name == class_name for c in class_lineage(obj.eClass))
+    return class_name in lineage_names(obj.eClass)
 
 
 # ---------------------------------------------------------------------------------------------------------------

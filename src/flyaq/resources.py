@@ -16,6 +16,7 @@ from pathlib import Path
 
 from lxml import etree
 from pyecore.ecore import EPackage
+from pyecore.valuecontainer import EValue
 from pyecore.resources import ResourceSet, URI
 from pyecore.resources import resource as pyecore_resource
 from pyecore.resources import xmi as pyecore_xmi
@@ -125,6 +126,8 @@ class ModelSet:
         self.rset = ResourceSet()
         self.packages: dict[str, EPackage] = {}
         self.metamodel_files: dict[str, Path] = {}
+        self._classes: dict = {}  # (package, class name) -> EClass, cleared when a metamodel is registered
+        self._real_features: dict = {}  # (EClass, feature name) -> whether the feature is EDouble / EFloat
         for name in CORE_METAMODELS:
             self.register_metamodel(metamodel_path(name))
 
@@ -142,6 +145,7 @@ class ModelSet:
         if not res.contents or not isinstance(res.contents[0], EPackage):
             raise ModelError(f"{path}: not an Ecore metamodel")
         pkg = res.contents[0]
+        self._classes.clear()
         self.rset.metamodel_registry[pkg.nsURI] = pkg
         self.packages[pkg.name] = pkg
         self.metamodel_files[pkg.name] = path
@@ -159,17 +163,29 @@ class ModelSet:
         return self.packages["qbl"]
 
     def eclass(self, package: str, class_name: str):
-        cls = self.packages[package].getEClassifier(class_name)
+        key = (package, class_name)
+        cls = self._classes.get(key)
         if cls is None:
-            raise KeyError(f"{package}!{class_name}")
+            cls = self.packages[package].getEClassifier(class_name)
+            if cls is None:
+                raise KeyError(f"{package}!{class_name}")
+            self._classes[key] = cls
         return cls
+
+    def _is_real(self, eclass, key) -> bool:
+        real = self._real_features.get((eclass, key))
+        if real is None:
+            feat = eclass.findEStructuralFeature(key)
+            real = self._real_features[(eclass, key)] = (
+                feat is not None and getattr(feat.eType, "name", "") in ("EDouble", "EFloat"))
+        return real
 
     def create(self, package: str, class_name: str, /, **features):
         """Instantiate ``package!class_name`` and set the given features; lists are extended."""
-        obj = self.eclass(package, class_name)()
+        eclass = self.eclass(package, class_name)
+        obj = eclass()
         for key, value in features.items():
-            feat = obj.eClass.findEStructuralFeature(key)
-            if feat is not None and getattr(feat.eType, "name", "") in ("EDouble", "EFloat"):
+            if self._is_real(eclass, key):
                 # a pythonic API: 10 means 10.0 for a real-valued attribute
                 if isinstance(value, (list, tuple)):
                     value = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
@@ -236,13 +252,20 @@ class ModelSet:
         res.append(root)
         for extra in extra_roots:
             res.append(extra)
-        for r in res.contents:
-            for obj in [r, *r.eAllContents()]:
-                _forget_empty_features(obj)
         tmp = _temp_beside(path)
         try:
-            # defaults are written too: a required coordinate of exactly 0.0 must not vanish on save
-            res.save(output=URI(str(tmp)), options={XMIOptions.SERIALIZE_DEFAULT_VALUES: True})
+            # the fast writer forgets empty features (as below) of every element it visits
+            # (a replaced XMIResource.save, e.g. a test's failing one, is always honoured)
+            fast = FAST_XMI and type(res).save is _PYECORE_XMI_SAVE
+            tree = _fast_xmi_tree(res) if fast else None
+            if tree is not None:
+                _write_tree(tree, tmp)
+            else:
+                for r in res.contents:
+                    for obj in [r, *r.eAllContents()]:
+                        _forget_empty_features(obj)
+                # defaults are written too: a required coordinate of exactly 0.0 must not vanish on save
+                res.save(output=URI(str(tmp)), options={XMIOptions.SERIALIZE_DEFAULT_VALUES: True})
             os.replace(tmp, path)
         finally:
             if tmp.exists():
@@ -335,16 +358,209 @@ def _find_dangling_path(path):
     return None
 
 
+# -- fast XMI writer ---------------------------------------------------------------------------------------------
+# pyecore's XMIResource.save spends most of its time in per-element Python overhead (each reference path is found by
+# a linear ``index`` in its parent list, every reference looks for an iD attribute among all the class's
+# attributes). _fast_xmi_tree builds the very lxml tree pyecore builds for a one-root resource whose references all
+# stay inside it -- same tags, attributes in the same order (features in ``_isset`` order), the same xsi:type and
+# namespace prefixes, the same ``//@behaviours.0/@states.3`` paths -- and lxml serialises it with pyecore's options,
+# so the bytes are the same (tests/test_xmi_fast.py compares them). Anything else (several roots, a reference out of
+# the resource or to a proxy, iD attributes, map entries, unset values) returns None: pyecore saves it.
+
+FAST_XMI = True
+_PYECORE_XMI_SAVE = pyecore_xmi.XMIResource.save
+_XSI_URL = pyecore_xmi.XSI_URL
+_XMI_URL = pyecore_xmi.XMI_URL
+_XSI_TYPE = etree.QName(_XSI_URL, "type").text
+
+
+_NSMAP_GUESS: dict = {}  # root EClass -> the namespace map its last save needed
+
+
+class _NotFast(Exception):
+    pass
+
+
+def _feature_plan(feat):
+    """How pyecore's _go_across treats ``feat``: (kind, name, many, extra)."""
+    if feat.derived or feat.transient:
+        return ("skip", None, False, None)
+    name = feat._name
+    etype = feat._eType
+    if hasattr(etype, "eType") and etype.eType is dict:
+        raise _NotFast
+    if feat.is_attribute:
+        return ("attr", name, feat.many, etype.to_string)
+    if feat.eOpposite and feat.eOpposite.containment:
+        return ("skip", None, False, None)
+    if not feat.containment:
+        return ("ref", name, feat.many, None)
+    return ("cont", name, feat.many, etype)
+
+
+def _fast_xmi_tree(res):
+    """The lxml tree pyecore would write for ``res`` (SERIALIZE_DEFAULT_VALUES), or None when out of scope."""
+    try:
+        return _build_fast_tree(res)
+    except _NotFast:
+        return None
+
+
+def _build_fast_tree(res):
+    if len(res.contents) != 1 or res.use_uuid:
+        raise _NotFast
+    root = res.contents[0]
+    Element, SubElement = etree.Element, etree.SubElement
+    plans = {}
+    prefixes, reverse = {}, {}
+
+    def register(prefix, uri):
+        if uri in reverse:
+            return
+        if prefix not in prefixes:
+            prefixes[prefix] = uri
+            reverse[uri] = prefix
+            return
+        same = [x for x in prefixes if x.startswith(prefix)]
+        prefix = f"{prefix}_{len(same)}"
+        prefixes[prefix] = uri
+        reverse[uri] = prefix
+
+    type_names = {}
+
+    def xsi_type(eclass):
+        key = id(eclass)
+        name = type_names.get(key)
+        if name is None:
+            pkg = eclass.ePackage
+            register(pkg.nsPrefix, pkg.nsURI)
+            name = type_names[key] = f"{reverse[pkg.nsURI]}:{eclass.name}"
+        prefixes["xsi"] = _XSI_URL
+        return name
+
+    root_pkg = root.eClass.ePackage
+    register(root_pkg.nsPrefix, root_pkg.nsURI)
+    fragments = {}  # id(object) -> URI fragment, for every serialised object
+    pending = []  # (node, attribute, targets or target, many): reference paths set once every fragment is known
+    uri_tag = root_pkg.nsURI
+    root_tag = etree.QName(uri_tag, root.eClass.name) if uri_tag else root.eClass.name
+    # xsi:type attributes on elements below a root that does not declare xsi yet each get a declaration of their
+    # own, which the final move under the real root then has to reconcile (slow for large models): build under a
+    # root with the prefixes this kind of model needed last time, and move only when they turn out different
+    guess = _NSMAP_GUESS.get(root.eClass) or {"xmi": _XMI_URL, root_pkg.nsPrefix: root_pkg.nsURI, "xsi": _XSI_URL}
+    tmp_root = Element(root_tag, nsmap=guess)
+    fragments[id(root)] = "/"
+    stack = [(root, tmp_root, "/")]
+    while stack:
+        obj, node, frag = stack.pop()
+        attrib = node.attrib
+        children = []
+        isset = obj._isset
+        od = obj.__dict__
+        for feat in list(isset):
+            plan = plans.get(feat)
+            if plan is None:
+                plan = plans[feat] = _feature_plan(feat)
+            kind, name, many, extra = plan
+            if kind == "skip":
+                _forget_empty_feature(obj, feat)
+                continue
+            holder = od.get(name)
+            if holder is None:
+                value = getattr(obj, name)
+            elif holder.__class__ is EValue:
+                value = holder._value
+            else:
+                value = holder._get()
+            # _forget_empty_features: an emptied list or None is unset, not written
+            if value is None or (many and not len(value)):
+                del isset[feat]
+                continue
+            if kind == "attr":
+                if many and value:
+                    strings, special = [], False
+                    for v in value:
+                        text = None if v is None else extra(v)
+                        if not text or any(x.isspace() for x in text):
+                            special = True
+                        strings.append(text)
+                    if special:
+                        for text in strings:
+                            if text is None:
+                                raise _NotFast
+                            SubElement(node, name).text = text
+                    else:
+                        attrib[name] = " ".join(strings)
+                    continue
+                attrib[name] = extra(value)
+            elif kind == "ref":
+                attrib[name] = ""  # placeholder keeps pyecore's attribute order
+                pending.append((node, name, value, many))
+            else:
+                items = value if many else (value,)
+                for i, child in enumerate(items):
+                    ceclass = child.eClass
+                    cnode = SubElement(node, name)
+                    if extra != ceclass:
+                        cnode.attrib[_XSI_TYPE] = xsi_type(ceclass)
+                    cfrag = f"{frag}/@{name}.{i}" if many else f"{frag}/@{name}"
+                    fragments[id(child)] = cfrag
+                    children.append((child, cnode, cfrag))
+        # depth-first in document order: children pushed in reverse
+        stack.extend(reversed(children))
+    id_attrs = {}
+
+    def path_of(target):
+        f = fragments.get(id(target))
+        if f is None:
+            raise _NotFast  # outside this resource, a proxy, a class: pyecore's business
+        eclass = target.eClass
+        has_id = id_attrs.get(eclass)
+        if has_id is None:
+            has_id = id_attrs[eclass] = pyecore_resource.Resource.get_id_attribute(eclass) is not None
+        if has_id:
+            raise _NotFast
+        return f
+
+    for node, name, value, many in pending:
+        if many:
+            node.attrib[name] = " ".join(path_of(x) for x in value)
+            if not len(value):
+                del node.attrib[name]
+        else:
+            node.attrib[name] = path_of(value)
+    nsmap = {"xmi": _XMI_URL}
+    nsmap.update(prefixes)
+    if list(nsmap.items()) == list(guess.items()):
+        xmi_root = tmp_root
+    else:
+        _NSMAP_GUESS[root.eClass] = nsmap
+        xmi_root = Element(tmp_root.tag, nsmap=nsmap)
+        xmi_root[:] = tmp_root[:]
+        xmi_root.attrib.update(tmp_root.attrib)
+    xmi_root.attrib[etree.QName(_XMI_URL, "version")] = "2.0"
+    return etree.ElementTree(xmi_root)
+
+
+def _write_tree(tree, path):
+    with open(path, "wb") as out:
+        tree.write(out, pretty_print=True, xml_declaration=True, encoding=tree.docinfo.encoding)
+
+
 def _forget_empty_features(obj):
     """pyecore writes every feature ever set: an emptied list as the text 'EOrderedSet()' and None as xsi:nil.
     Unset them, so the file says what the model holds."""
     for feat in list(obj._isset):
-        try:
-            value = obj.eGet(feat)
-        except Exception:
-            continue
-        if value is None or (feat.many and len(value) == 0):
-            obj._isset.pop(feat, None)
+        _forget_empty_feature(obj, feat)
+
+
+def _forget_empty_feature(obj, feat):
+    try:
+        value = obj.eGet(feat)
+    except Exception:
+        return
+    if value is None or (feat.many and len(value) == 0):
+        obj._isset.pop(feat, None)
 
 
 def _temp_beside(path: Path) -> Path:

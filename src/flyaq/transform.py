@@ -11,7 +11,7 @@ from pathlib import Path
 
 from .errors import FlyaqError, ValidationFailed
 from .planning import plan_mission, record_plan
-from .workspace import class_lineage
+from .workspace import lineage_names
 
 __all__ = ["TransformResult", "Models", "build_models", "transform", "complete_graph", "default_output_dir", "OUTPUT_FILES"]
 
@@ -28,7 +28,7 @@ class TransformResult:
 
 
 def _is(obj, name):
-    return any(c.name == name for c in class_lineage(obj.eClass))
+    return name in lineage_names(obj.eClass)
 
 
 def complete_graph(ws, mission) -> list[str]:

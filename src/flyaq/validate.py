@@ -26,7 +26,7 @@ from shapely.geometry import LinearRing, LineString, Point, Polygon
 from shapely.ops import unary_union
 
 from .paths import element_label, element_path
-from .workspace import class_lineage, is_null_action
+from .workspace import class_lineage, is_null_action, lineage_names
 
 __all__ = ["validate_mission", "summarize"]
 
@@ -44,7 +44,7 @@ _SLIVER_M2 = 0.5  # free parts smaller than this (m²) after removing no-fly zon
 
 
 def _names(eclass) -> set[str]:
-    return {c.name for c in class_lineage(eclass)}
+    return lineage_names(eclass)
 
 
 def _is(obj, class_name: str) -> bool:

@@ -7,6 +7,7 @@ low-level commands an action is (:meth:`Workspace.translate_action`).
 
 from __future__ import annotations
 
+import weakref
 from pathlib import Path
 
 from .errors import FlyaqError, ModelError
@@ -14,11 +15,42 @@ from .extensions import (Extension, MavCommand, Report, Search, Sweep, TaskSpec,
                          load_extension_dir)
 from .resources import ModelSet
 
-__all__ = ["Workspace", "class_lineage"]
+__all__ = ["Workspace", "class_lineage", "lineage_names"]
+
+
+_LINEAGES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()  # EClass -> tuple of classes
+_LINEAGE_NAMES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()  # EClass -> frozenset of their names
 
 
 def class_lineage(eclass) -> list:
     """The class and its supertypes, most specific first (breadth-first, each once)."""
+    try:
+        return list(_LINEAGES[eclass])
+    except (KeyError, TypeError):
+        pass
+    order = _compute_lineage(eclass)
+    try:
+        _LINEAGES[eclass] = tuple(order)
+    except TypeError:
+        pass
+    return order
+
+
+def lineage_names(eclass) -> frozenset:
+    """The names of the class and of all its supertypes: ``"Task" in lineage_names(task.eClass)``."""
+    try:
+        return _LINEAGE_NAMES[eclass]
+    except (KeyError, TypeError):
+        pass
+    names = frozenset(c.name for c in class_lineage(eclass))
+    try:
+        _LINEAGE_NAMES[eclass] = names
+    except TypeError:
+        pass
+    return names
+
+
+def _compute_lineage(eclass) -> list:
     order, seen, queue = [], set(), [eclass]
     while queue:
         cls = queue.pop(0)
@@ -105,7 +137,7 @@ class Workspace:
     def new_action(self, class_name: str):
         for pkg in self.models.packages.values():
             cls = pkg.getEClassifier(class_name)
-            if cls is not None and any(c.name == "Action" for c in class_lineage(cls)):
+            if cls is not None and "Action" in lineage_names(cls):
                 return cls()
         raise FlyaqError(f"unknown action class '{class_name}'")
 
@@ -127,4 +159,4 @@ class Workspace:
 
 
 def is_null_action(action) -> bool:
-    return action is None or any(c.name == "NullAction" for c in class_lineage(action.eClass))
+    return action is None or "NullAction" in lineage_names(action.eClass)

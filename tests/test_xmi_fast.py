@@ -1,0 +1,89 @@
+"""The fast XMI writer (flyaq.resources._fast_xmi_tree) writes exactly the bytes pyecore's XMIResource.save writes,
+for every model ``flyaq transform`` writes from every example, and leaves what it does not cover to pyecore."""
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from flyaq import resources
+from flyaq.transform import build_models
+from flyaq.workspace import Workspace
+
+ROOT = Path(__file__).resolve().parent.parent
+SOLAR = ROOT / "examples" / "extensions" / "solar"
+EXAMPLES = [(p, ()) for p in sorted(ROOT.glob("examples/*/mission.xmi"))] + [(SOLAR / "mission.xmi", (SOLAR,))]
+
+
+def save_both(ms, root, folder: Path, name: str, monkeypatch, extra_roots=()):
+    """Save with pyecore and with the fast writer; return both files' bytes and whether the fast path was taken."""
+    monkeypatch.setattr(resources, "FAST_XMI", False)
+    ms.save(root, folder / f"{name}.pyecore.xmi", extra_roots=extra_roots)
+    monkeypatch.setattr(resources, "FAST_XMI", True)
+    res = ms.new_resource(folder / f"{name}.probe.xmi")
+    res.append(root)
+    for extra in extra_roots:
+        res.append(extra)
+    taken = resources._fast_xmi_tree(res) is not None
+    ms.save(root, folder / f"{name}.xmi", extra_roots=extra_roots)
+    return (folder / f"{name}.pyecore.xmi").read_bytes(), (folder / f"{name}.xmi").read_bytes(), taken
+
+
+def output_models(path, exts):
+    ws = Workspace(extension_dirs=exts)
+    mission = ws.load_mission(path)
+    models = build_models(ws, mission)
+    trace = models.context.trace.to_model(ws.models, "mml2qbl", "mission.xmi", "mission.qbl.xmi")
+    return ws, {"mission": mission, "mission.qbl": models.qbl, "divide": models.divide, "appr": models.appr,
+                "cover": models.cover, "trace": trace}
+
+
+@pytest.mark.parametrize("path,exts", EXAMPLES, ids=[p.parent.name for p, _ in EXAMPLES])
+def test_fast_writer_is_byte_identical_to_pyecore_on_every_output(path, exts, tmp_path, monkeypatch):
+    ws, models = output_models(path, exts)
+    # twice: the first save of a kind of model learns its namespace map, the second builds under it directly
+    for round_ in range(2):
+        for name, root in models.items():
+            slow, fast, taken = save_both(ws.models, root, tmp_path, f"{round_}_{name}", monkeypatch)
+            assert taken, name
+            assert fast == slow, name
+    # what the fast writer wrote loads back to the same model
+    again = Workspace(extension_dirs=exts)
+    qbl = again.load(tmp_path / "1_mission.qbl.xmi")
+    assert len(list(qbl.eAllContents())) == len(list(models["mission.qbl"].eAllContents()))
+
+
+def test_fast_writer_covers_special_characters_and_emptied_features(tmp_path, monkeypatch):
+    ws = Workspace()
+    mk = ws.models.create
+    model = mk("mml", "DroneModel", name='quad <"&\'>\n\tmodel ü', maxSideLength=0.5, cruiseSpeed=8,
+               climbRate=3, endurance=600, capabilities=["Take Photo", "RecordVideo"])  # a space: one element each
+    d1 = mk("mml", "Drone", name="d&1", model=model, home=mk("mml", "Coordinate", longitude=0, latitude=0))
+    d2 = mk("mml", "Drone", name="d2", model=model, home=mk("mml", "Coordinate", longitude=1e-9, latitude=-0.0))
+    mission = mk("mml", "Mission", name="m", swarm=mk("mml", "Swarm", models=[model], drones=[d1, d2]))
+    mission.context = mk("mml", "Context")
+    mission.context.obstacles.append(mk("mml", "Obstacle", name="o"))
+    mission.context.obstacles.clear()  # an emptied list is not written
+    d2.model = None  # nor a reference set back to None
+    slow, fast, taken = save_both(ws.models, mission, tmp_path, "special", monkeypatch)
+    assert taken
+    assert fast == slow
+    assert b"<capabilities>Take Photo</capabilities>" in fast
+
+
+def test_what_the_fast_writer_does_not_cover_is_left_to_pyecore(tmp_path, monkeypatch):
+    ws = Workspace()
+    mk = ws.models.create
+    # two roots in one file
+    a, b = mk("trace", "TraceModel", transformation="a"), mk("trace", "TraceModel", transformation="b")
+    slow, fast, taken = save_both(ws.models, a, tmp_path, "two_roots", monkeypatch, extra_roots=(b,))
+    assert not taken and fast == slow
+    # a reference to an element of another resource
+    shutil.copy(ROOT / "examples/public_event/mission.xmi", tmp_path / "mission.xmi")
+    other = ws.load_mission(tmp_path / "mission.xmi")
+    model = other.swarm.models[0]
+    drone = mk("mml", "Drone", name="x", model=model, home=mk("mml", "Coordinate", longitude=1, latitude=2))
+    mission = mk("mml", "Mission", name="m", swarm=mk("mml", "Swarm", drones=[drone]))
+    slow, fast, taken = save_both(ws.models, mission, tmp_path, "crossref", monkeypatch)
+    assert not taken and fast == slow
+    assert b'href="mission.xmi#//@swarm/@models.0"' in fast
