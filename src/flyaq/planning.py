@@ -27,13 +27,13 @@ from .geometry.deconflict import deconflict
 from .geometry.frames import LocalFrame
 from .geometry.types import Obstacle, PolygonZone, VolumeZone
 from .resources import digest
-from .workspace import class_lineage
+from .workspace import lineage_names
 
 __all__ = ["MissionGraph", "Plan", "plan_mission", "record_plan", "mission_graph"]
 
 
 def _is(obj, class_name):
-    return any(c.name == class_name for c in class_lineage(obj.eClass))
+    return class_name in lineage_names(obj.eClass)
 
 
 # -- the task dependency graph (Definition 4) -----------------------------------------------------------------
