@@ -91,3 +91,39 @@ def test_cover_inside_and_covers(seed, d, n_holes):
     assert shapely.covers(tol, shapely.points(w[:, :2])).all()
     assert shapely.covers(tol, segments(w)).all()  # no transit crosses a hole or leaves the zone
     assert square_coverage(w, area, d) >= 0.995
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_cell_tour_no_longer_than_greedy(seed):
+    from flyaq.geometry.cover import _sweep, _tour, _unrot, _cell_lanes, _rot, decompose
+
+    rng = np.random.default_rng(seed)
+    poly = zone_with_holes(rng, n_holes=4)
+    plans = [(0.0, ln) for ln in (_cell_lanes(_rot(c, 0.0), 8.0) for c in decompose(poly, 0.0)) if ln]
+    start = np.array([-300.0, -300.0])
+
+    def length(seq):
+        p, tot = start, 0.0
+        for ci, k in seq:
+            pts = _unrot(_sweep(plans[ci][1], k in (1, 3), k in (2, 3))[0], 0.0)
+            tot += float(np.hypot(*(pts[0] - p))) + float(np.hypot(*np.diff(pts, axis=0).T).sum())
+            p = pts[-1]
+        return tot
+
+    seq = _tour(plans, start)
+    assert sorted(c for c, _ in seq) == list(range(len(plans)))  # every cell exactly once
+    greedy, todo, p = [], set(range(len(plans))), start
+    while todo:
+        best = None
+        for ci in todo:
+            lanes = plans[ci][1]
+            corners = np.array([lanes[0][0], lanes[0][-1], lanes[-1][0], lanes[-1][-1]])
+            k = int(np.argmin(np.hypot(*(corners - p).T)))
+            dd = float(np.hypot(*(corners[k] - p)))
+            if best is None or dd < best[0]:
+                best = (dd, ci, k)
+        greedy.append(best[1:])
+        todo.discard(best[1])
+        p = _sweep(plans[best[1]][1], best[2] in (1, 3), best[2] in (2, 3))[0][-1]
+    assert length(seq) <= length(greedy) * (1 + 1e-9)

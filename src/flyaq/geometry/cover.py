@@ -10,8 +10,8 @@
   boundary, waypoints ``<= d`` apart along each lane with the lane ends included. A waypoint is the centre of its
   ``d x d`` column box; where a box meets the boundary the waypoint moves to the centre of the part of the box inside
   the zone (or the nearest point of it), so the ``d x d`` squares (aligned with the lane) cover the zone.
-  Cells are visited greedily, each entered at the lane corner nearest the current position (the first cell nearest
-  ``start``); any transit leaving the zone is replaced by the shortest path *inside* the zone
+  Cells are visited in an open tour from ``start`` (nearest neighbour, then 2-opt moves alternated with an exact
+  dynamic programme over the corner each cell is entered by); any transit leaving the zone is replaced by the shortest path *inside* the zone
   (:class:`~flyaq.geometry.visibility.VisibilityGraph` on the zone's complement, in a growing window), so no transit
   crosses a hole;
 * volume: ``ceil(h / d)`` horizontal layers centred in equal slabs (the paper's h/d planes), each covered like the
@@ -239,33 +239,110 @@ def cover_polygon(start, poly: Polygon, d: float):
         lanes = _cell_lanes(_rot(cell, ang), d)
         if lanes:
             plans.append((ang, lanes))
-    pos = np.asarray(start, dtype=float)[:2]
-    todo = list(range(len(plans)))
     out_xy, out_h = [], []
-    while todo:
-        best = None
-        for ci in todo:
-            ang, lanes = plans[ci]
-            corners = np.array([lanes[0][0], lanes[0][-1], lanes[-1][0], lanes[-1][-1]])
-            dist = np.hypot(*(_unrot(corners, ang) - pos).T)
-            k = int(np.argmin(dist))
-            if best is None or dist[k] < best[0]:
-                best = (dist[k], ci, k)
-        _, ci, k = best
-        todo.remove(ci)
+    for ci, k in _tour(plans, np.asarray(start, dtype=float)[:2]):
         ang, lanes = plans[ci]
         pts, dirs = _sweep(lanes, first_rev=k in (1, 3), flip=k in (2, 3))
-        xy = _unrot(pts, ang)
-        out_xy.append(xy)
-        lane_dir = math.degrees(ang)
+        out_xy.append(_unrot(pts, ang))
         out_h.append(np.where(dirs > 0, compass_heading(math.cos(ang), math.sin(ang)),
-                              compass_heading(-math.cos(ang), -math.sin(ang))) + 0 * lane_dir)
-        pos = xy[-1]
+                              compass_heading(-math.cos(ang), -math.sin(ang))))
     if not out_xy:
         c = poly.representative_point()
         return np.array([[c.x, c.y]]), np.array([0.0])
     xy, head, _ = _fix_transits(poly, np.concatenate(out_xy), np.concatenate(out_h))
     return xy, head
+
+
+def _tour(plans, pos):
+    """Order of the cells and the corner each is entered by: ``[(cell, k), ...]``, k in 0..3 (lane 0 / last lane,
+    first / last point). An open tour from ``pos``: nearest neighbour, then 2-opt moves (reversing a run of cells
+    reverses each cell's sweep) alternated with an exact dynamic programme over the corner choices of the current
+    order, until neither shortens the tour. Transit costs are straight-line distances (the transits themselves are
+    routed inside the zone afterwards)."""
+    n = len(plans)
+    if n == 0:
+        return []
+    E = np.zeros((n, 4, 2))
+    X = np.zeros((n, 4, 2))
+    inner = np.zeros((n, 4))
+    for c, (ang, lanes) in enumerate(plans):
+        for k in range(4):
+            pts, _ = _sweep(lanes, first_rev=k in (1, 3), flip=k in (2, 3))
+            xy = _unrot(pts[[0, -1]], ang)
+            E[c, k], X[c, k] = xy[0], xy[1]
+            inner[c, k] = float(np.hypot(*np.diff(pts, axis=0).T).sum()) if len(pts) > 1 else 0.0
+    # the choice whose sweep is the reverse of choice k (enters where k exits)
+    rev = np.argmin(np.hypot(*(E[:, None, :, :] - X[:, :, None, :]).transpose(3, 0, 1, 2))
+                    + np.hypot(*(X[:, None, :, :] - E[:, :, None, :]).transpose(3, 0, 1, 2)), axis=2)
+
+    def dist(a, b):
+        v = np.asarray(a) - np.asarray(b)
+        return np.hypot(v[..., 0], v[..., 1])
+
+    # nearest neighbour
+    order, ch, todo, p = [], [], set(range(n)), pos
+    while todo:
+        t = np.array(sorted(todo))
+        d = dist(E[t], p)  # (len(t), 4)
+        i = np.unravel_index(int(np.argmin(d)), d.shape)
+        c, k = int(t[i[0]]), int(i[1])
+        order.append(c), ch.append(k)
+        todo.discard(c)
+        p = X[c, k]
+
+    def cost(order, ch):
+        pts_e = E[order, ch]
+        pts_x = X[order, ch]
+        return float(dist(pts_e[0], pos) + dist(pts_e[1:], pts_x[:-1]).sum() + inner[order, ch].sum())
+
+    def dp(order):
+        """Best corner choices for a fixed order."""
+        best = dist(E[order[0]], pos) + inner[order[0]]
+        back = []
+        for a, b in zip(order[:-1], order[1:]):
+            trans = np.hypot(*(X[a][:, None, :] - E[b][None, :, :]).transpose(2, 0, 1))  # (4 from, 4 to)
+            tot = best[:, None] + trans
+            back.append(np.argmin(tot, axis=0))
+            best = tot.min(axis=0) + inner[b]
+        k = int(np.argmin(best))
+        ch = [k]
+        for bk in reversed(back):
+            k = int(bk[k])
+            ch.append(k)
+        return ch[::-1]
+
+    order, ch = np.array(order), np.array(ch)
+    cur = cost(order, ch)
+    for _ in range(50):
+        improved = False
+        for i in range(n):  # 2-opt: reverse order[i..j]
+            ex = X[order, ch]
+            en = E[order, ch]
+            prev = pos if i == 0 else ex[i - 1]
+            j = np.arange(i + 1, n)
+            if len(j) == 0:
+                break
+            # after the reversal: prev -> (exit of j, now the entry) ... (entry of i, now the exit) -> next
+            nxt = np.vstack([en[j[:-1] + 1], np.full((1, 2), np.nan)])
+            old = dist(prev, en[i]) + np.where(np.isnan(nxt[:, 0]), 0.0, dist(ex[j], np.nan_to_num(nxt)))
+            new = dist(prev, ex[j]) + np.where(np.isnan(nxt[:, 0]), 0.0, dist(en[i], np.nan_to_num(nxt)))
+            delta = new - old
+            b = int(np.argmin(delta))
+            if delta[b] < -1e-9 * (1.0 + cur):
+                jj = int(j[b])
+                seg = slice(i, jj + 1)
+                order[seg] = order[seg][::-1].copy()
+                ch[seg] = rev[order[seg], ch[seg][::-1]]
+                improved = True
+        ch2 = np.array(dp(list(order)))
+        c2 = cost(order, ch2)
+        if c2 < cost(order, ch) - 1e-9:
+            ch = ch2
+        c_new = cost(order, ch)
+        if not improved and c_new >= cur - 1e-9 * (1.0 + cur):
+            break
+        cur = c_new
+    return list(zip(order.tolist(), ch.tolist()))
 
 
 def _fill_heading(xyz, head, fixed):

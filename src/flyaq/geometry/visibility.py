@@ -31,6 +31,10 @@ from shapely.geometry.polygon import orient
 __all__ = ["VisibilityGraph"]
 
 _CHUNK = 20_000  # bounds the (segment, edge) candidate arrays: memory stays small
+#: From this many nodes on, the graph is built one fan of rays per node with an angular prefilter (fewer candidate
+#: edges per ray: O(lambda L l) instead of the bounding box's O(lambda l^2)); below, blocks of rows with STRtree
+#: bounding-box candidates have less Python overhead.
+_FAN_NODES = 1200
 
 
 def _polys(geom):
@@ -214,16 +218,28 @@ class VisibilityGraph:
         rows, cols, w = [], [], []
         if n < 2:
             return (np.zeros(0, int), np.zeros(0, int), np.zeros(0))
-        for i0 in range(n - 1):  # one fan of rays per node: memory O(n + candidates)
-            j = np.arange(i0 + 1, n)
-            i = np.full(len(j), i0)
-            keep = self._tangent(i, self.nodes[j]) & self._tangent(j, self.nodes[i])  # bitangents only
-            j = j[keep]
-            if len(j) == 0:
-                continue
-            if self._mid_tree is not None:
-                j = j[~self._mid_tree.hits_from(self.nodes[i0], self.nodes[j])]
-            rows.append(np.full(len(j), i0)), cols.append(j), w.append(np.hypot(*(self.nodes[j] - self.nodes[i0]).T))
+        if n < _FAN_NODES:
+            step = max(1, _CHUNK // n)
+            for r0 in range(0, n - 1, step):  # blocks of rows of the upper triangle: memory O(n * step)
+                i, j = np.nonzero(np.triu(np.ones((min(step, n - r0), n), dtype=bool), k=r0 + 1))
+                i = i + r0
+                keep = self._tangent(i, self.nodes[j]) & self._tangent(j, self.nodes[i])  # bitangents only
+                i, j = i[keep], j[keep]
+                vis = ~self._blocked(self.nodes[i], self.nodes[j], self._mid_tree)
+                i, j = i[vis], j[vis]
+                rows.append(i), cols.append(j), w.append(np.hypot(*(self.nodes[i] - self.nodes[j]).T))
+        else:
+            for i0 in range(n - 1):  # one fan of rays per node (angular prefilter): memory O(n + candidates)
+                j = np.arange(i0 + 1, n)
+                i = np.full(len(j), i0)
+                keep = self._tangent(i, self.nodes[j]) & self._tangent(j, self.nodes[i])  # bitangents only
+                j = j[keep]
+                if len(j) == 0:
+                    continue
+                if self._mid_tree is not None:
+                    j = j[~self._mid_tree.hits_from(self.nodes[i0], self.nodes[j])]
+                rows.append(np.full(len(j), i0)), cols.append(j)
+                w.append(np.hypot(*(self.nodes[j] - self.nodes[i0]).T))
         if not rows:
             return (np.zeros(0, int), np.zeros(0, int), np.zeros(0))
         return (np.concatenate(rows), np.concatenate(cols), np.concatenate(w))
