@@ -52,7 +52,7 @@ def large(drones, tasks, obstacles, waypoints, write=True):
     models = build_models(ws, mission)
     t2 = time.perf_counter()
     n_goto = sum(1 for b in models.qbl.behaviours for t in b.transitions if t.operation.eClass.name == "GoTo")
-    t_write = 0.0
+    t_write = t_load = 0.0
     if write:
         with tempfile.TemporaryDirectory() as tmp:
             t3 = time.perf_counter()
@@ -60,12 +60,22 @@ def large(drones, tasks, obstacles, waypoints, write=True):
                                (models.divide, "divide.xmi"), (models.appr, "appr.xmi"),
                                (models.cover, "cover.xmi")):
                 ws.models.save(root, Path(tmp) / name)
+            # flyaq transform writes the trace too
+            trace = models.context.trace.to_model(ws.models, "mml2qbl", "mission.xmi", "mission.qbl.xmi")
+            ws.models.save(trace, Path(tmp) / "trace.xmi")
             t_write = time.perf_counter() - t3
-    _, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
+            _, peak = tracemalloc.get_traced_memory()
+            tracemalloc.stop()
+            # what flyaq check and flyaq generate pay first (not part of the target)
+            t4 = time.perf_counter()
+            Workspace().models.load(Path(tmp) / "mission.qbl.xmi")
+            t_load = time.perf_counter() - t4
+    else:
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
     return {"drones": drones, "tasks": tasks, "obstacles": obstacles, "gotos": n_goto,
             "validate_s": t1 - t0, "plan+qbl_s": t2 - t1, "write_s": t_write,
-            "total_s": (t2 - t0) + t_write, "peak_MiB": peak / 2**20}
+            "total_s": (t2 - t0) + t_write, "peak_MiB": peak / 2**20, "load_qbl_s": t_load}
 
 
 def main(quick=False):
@@ -76,14 +86,21 @@ def main(quick=False):
     sizes = [(25, 5, 50, 12_500), (50, 10, 100, 25_000), (100, 20, 200, 50_000)]
     if quick:
         sizes = sizes[:1]
+    from flyaq.errors import FlyaqError
+
     for d, t, o, w in sizes:
-        rows.append(large(d, t, o, w))
+        try:
+            rows.append(large(d, t, o, w))
+        except FlyaqError as exc:
+            # e.g. deconfliction that cannot separate the transits: say so and measure the other sizes
+            print(f"{d} drones, {t} tasks, {o} obstacles: failed: {exc}"[:300])
     hdr = f"{'drones':>6} {'tasks':>5} {'obst':>5} {'GoTos':>7} {'validate':>9} {'plan+QBL':>9} {'write':>7} " \
-          f"{'total':>7} {'peak MiB':>9}"
+          f"{'total':>7} {'peak MiB':>9} {'load QBL':>9}"
     print(hdr)
     for r in rows:
         print(f"{r['drones']:>6} {r['tasks']:>5} {r['obstacles']:>5} {r['gotos']:>7} {r['validate_s']:>8.2f}s "
-              f"{r['plan+qbl_s']:>8.2f}s {r['write_s']:>6.2f}s {r['total_s']:>6.2f}s {r['peak_MiB']:>9.0f}")
+              f"{r['plan+qbl_s']:>8.2f}s {r['write_s']:>6.2f}s {r['total_s']:>6.2f}s {r['peak_MiB']:>9.0f} "
+              f"{r['load_qbl_s']:>8.2f}s")
     if len(rows) > 1:
         for a, b in zip(rows, rows[1:]):
             print(f"x{b['gotos'] / a['gotos']:.1f} waypoints, x{b['drones'] / a['drones']:.1f} drones -> "

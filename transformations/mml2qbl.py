@@ -40,10 +40,31 @@ def same_coordinates(a, b) -> bool:
             and abs((a.altitude or 0.0) - b[2]) <= 1e-3)
 
 
+def _records(ctx, model, key):
+    """The mappings of input model ``model`` ('divide', 'appr', 'cover') grouped by ``key(input)``, in model order;
+    built once per run, so a look-up no longer scans every mapping."""
+    index = ctx._helper_cache.get(("#records", model))
+    if index is None:
+        index = {}
+        for m in ctx.inputs[model].mappings:
+            index.setdefault(key(m.input), []).append(m)
+        ctx._helper_cache[("#records", model)] = index
+    return index
+
+
+def _literal(ctx, obj, feature, name):
+    """The literal ``name`` of the enumeration typing ``obj``'s ``feature`` (looked up once per class)."""
+    key = ("#literal", obj.eClass, feature, name)
+    lit = ctx._helper_cache.get(key)
+    if lit is None:
+        lit = ctx._helper_cache[key] = obj.eClass.findEStructuralFeature(feature).eType.getEEnumLiteral(name)
+    return lit
+
+
 @mml2qbl.helper
 def divide(ctx, task, drone):
     """The sub-zone Divide assigned to ``drone`` in ``task``."""
-    for m in ctx.inputs["divide"].mappings:
+    for m in _records(ctx, "divide", lambda i: i.task).get(task.name, ()):
         if m.input.task == task.name:
             for part in m.output.parts:
                 if part.drone == drone.name:
@@ -54,7 +75,7 @@ def divide(ctx, task, drone):
 @mml2qbl.helper
 def appr(ctx, drone, task_name, start):
     """The approach path of ``drone`` towards ``task_name`` ('' = home) starting at ``start`` (lon, lat, alt)."""
-    for m in ctx.inputs["appr"].mappings:
+    for m in _records(ctx, "appr", lambda i: (i.drone, i.task)).get((drone.name, task_name), ()):
         if m.input.drone == drone.name and m.input.task == task_name and same_coordinates(m.input.start, start):
             return [(c.longitude, c.latitude, c.altitude) for c in m.output.path]
     raise LookupError(f"no Appr record for drone '{drone.name}' towards '{task_name or 'home'}' from {start}")
@@ -63,7 +84,7 @@ def appr(ctx, drone, task_name, start):
 @mml2qbl.helper
 def cover(ctx, drone, task, start):
     """The enriched points (lon, lat, alt, heading) of ``drone`` in ``task``, the visit starting at ``start``."""
-    for m in ctx.inputs["cover"].mappings:
+    for m in _records(ctx, "cover", lambda i: (i.drone, i.task)).get((drone.name, task.name), ()):
         if m.input.drone == drone.name and m.input.task == task.name and same_coordinates(m.input.start, start):
             return [(p.coordinate.longitude, p.coordinate.latitude, p.coordinate.altitude, p.heading,
                      p.pointOfInterest) for p in m.output.points]
@@ -129,7 +150,7 @@ class DBSBuilder:
 
     def label(self, state, task, phase):
         state.task = task.name if task is not None else ""
-        state.phase = state.eClass.findEStructuralFeature("phase").eType.getEEnumLiteral(phase)
+        state.phase = _literal(self.ctx, state, "phase", phase)
 
     def transition(self, source, op, target, *, action=None, fluid=False, op_guard=None, act_guard=None):
         t = self.ctx.create("Transition")
@@ -329,7 +350,7 @@ def _not_found(ctx, spec):
 def Action2Action(ctx, action, phase, a):
     """An MML action at one point of interest, through its extension's translation into low-level commands."""
     a.name = action.eClass.name
-    a.phase = a.eClass.findEStructuralFeature("phase").eType.getEEnumLiteral(phase)
+    a.phase = _literal(ctx, a, "phase", phase)
     for cmd in ctx.inputs["workspace"].translate_action(action, phase):
         if hasattr(cmd, "command"):
             c = ctx.create("MavCommand")

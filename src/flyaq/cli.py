@@ -29,7 +29,31 @@ def _workspace(extensions):
     return Workspace(extension_dirs=extensions)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Group(click.Group):
+    """The command group; the sub-commands that live beside their implementation (export, map, timeline, simulate,
+    demo) are imported only when one of them is asked for or the commands are listed, so that ``flyaq transform``
+    does not pay for their imports."""
+
+    _plugins_loaded = False
+
+    def _load_plugins(self):
+        if not self._plugins_loaded:
+            self._plugins_loaded = True
+            _register_plugins()
+
+    def get_command(self, ctx, cmd_name):
+        cmd = super().get_command(ctx, cmd_name)
+        if cmd is None:
+            self._load_plugins()
+            cmd = super().get_command(ctx, cmd_name)
+        return cmd
+
+    def list_commands(self, ctx):
+        self._load_plugins()
+        return super().list_commands(ctx)
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="flyaq")
 def cli():
     """flyaq: turn a high-level drone-swarm mission into collision-free flight plans and MAVLink scripts.
@@ -166,9 +190,6 @@ def _register_plugins():
 
     register_export(cli)
     register_simulate(cli)
-
-
-_register_plugins()
 
 
 def main(argv=None):

@@ -15,7 +15,7 @@ from importlib import resources as importlib_resources
 from pathlib import Path
 
 from lxml import etree
-from pyecore.ecore import EPackage
+from pyecore.ecore import EDataType, EEnum, EPackage
 from pyecore.valuecontainer import EValue
 from pyecore.resources import ResourceSet, URI
 from pyecore.resources import resource as pyecore_resource
@@ -172,20 +172,35 @@ class ModelSet:
             self._classes[key] = cls
         return cls
 
-    def _is_real(self, eclass, key) -> bool:
-        real = self._real_features.get((eclass, key))
-        if real is None:
+    def _feature_plan(self, eclass, key):
+        """(is real-valued, the feature when it is a plain single-valued attribute, its Python type)."""
+        plan = self._real_features.get((eclass, key))
+        if plan is None:
             feat = eclass.findEStructuralFeature(key)
-            real = self._real_features[(eclass, key)] = (
-                feat is not None and getattr(feat.eType, "name", "") in ("EDouble", "EFloat"))
-        return real
+            real = feat is not None and getattr(feat.eType, "name", "") in ("EDouble", "EFloat")
+            plain = None
+            if (feat is not None and feat.is_attribute and not feat.many and not feat.derived
+                    and isinstance(feat._eType, EDataType) and not isinstance(feat._eType, EEnum)
+                    and feat._eType.eType in (float, int, str, bool)):
+                plain = feat
+            plan = self._real_features[(eclass, key)] = (real, plain, plain._eType.eType if plain else None)
+        return plan
 
     def create(self, package: str, class_name: str, /, **features):
         """Instantiate ``package!class_name`` and set the given features; lists are extended."""
         eclass = self.eclass(package, class_name)
         obj = eclass()
         for key, value in features.items():
-            if self._is_real(eclass, key):
+            real, plain, ptype = self._feature_plan(eclass, key)
+            if plain is not None and value.__class__ is ptype:
+                # what pyecore's setter does for a plain attribute of a new element (no container, resource or
+                # listener to notify) and a value of exactly the attribute's type, without its generic checks
+                holder = EValue(obj, plain)
+                holder._value = value
+                obj.__dict__[plain._name] = holder
+                obj._isset[plain] = None
+                continue
+            if real:
                 # a pythonic API: 10 means 10.0 for a real-valued attribute
                 if isinstance(value, (list, tuple)):
                     value = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
@@ -223,11 +238,14 @@ class ModelSet:
         """Resolve every reference now so that a dangling one is reported with the element that holds it."""
         from .paths import element_path
 
+        cross = {}  # EClass -> its non-containment references (eAllReferences walks every supertype each time)
         for root in res.contents:
             for obj in [root, *root.eAllContents()]:
-                for ref in obj.eClass.eAllReferences():
-                    if ref.containment:
-                        continue
+                eclass = obj.eClass
+                refs = cross.get(eclass)
+                if refs is None:
+                    refs = cross[eclass] = [r for r in eclass.eAllReferences() if not r.containment]
+                for ref in refs:
                     values = obj.eGet(ref)
                     items = list(values) if ref.many else ([values] if values is not None else [])
                     for item in items:

@@ -38,19 +38,62 @@ class Trace:
     def to_model(self, ms, transformation: str, source_resource_name: str, target_resource_name: str):
         """The trace as a ``trace.ecore`` model; elements are named by ``resource#fragment`` URIs."""
         root = ms.create("trace", "TraceModel", transformation=transformation)
+        fragments = _Fragments()
         for link in self.links:
             root.links.append(ms.create(
                 "trace", "Link", rule=link.rule,
-                sources=[_uri(s, source_resource_name) for s in link.sources],
-                targets=[_uri(t, target_resource_name) for t in link.targets.values()],
+                sources=[_uri(s, source_resource_name, fragments) for s in link.sources],
+                targets=[_uri(t, target_resource_name, fragments) for t in link.targets.values()],
             ))
         return root
 
 
-def _uri(obj, resource_name):
+class _Fragments:
+    """``obj.eURIFragment()`` for every element of a model at once: pyecore finds each element's index with a linear
+    search of its parent's list, which makes one call per element quadratic in the list's length."""
+
+    def __init__(self):
+        self._maps: dict = {}  # id(root) -> {id(element): fragment}
+        self._roots: list = []  # keeps the roots alive while their ids are keys
+
+    def get(self, obj):
+        if not hasattr(obj, "eRoot"):
+            return None
+        root = obj.eRoot()
+        if not hasattr(root, "eClass"):
+            return None
+        table = self._maps.get(id(root))
+        if table is None:
+            table = self._maps[id(root)] = self._build(root)
+            self._roots.append(root)
+        return table.get(id(obj))
+
+    @staticmethod
+    def _build(root):
+        table = {id(root): root.eURIFragment()}
+        stack = [root]
+        while stack:
+            obj = stack.pop()
+            frag = table[id(obj)]
+            for ref in obj.eClass.eAllReferences():
+                if not ref.containment:
+                    continue
+                value = obj.eGet(ref)
+                if ref.many:
+                    for i, child in enumerate(value):
+                        table.setdefault(id(child), f"{frag}/@{ref.name}.{i}")
+                        stack.append(child)
+                elif value is not None:
+                    table.setdefault(id(value), f"{frag}/@{ref.name}")
+                    stack.append(value)
+        return table
+
+
+def _uri(obj, resource_name, fragments=None):
     if hasattr(obj, "eURIFragment"):
         try:
-            return f"{resource_name}#{obj.eURIFragment()}"
+            frag = fragments.get(obj) if fragments is not None else None
+            return f"{resource_name}#{frag if frag is not None else obj.eURIFragment()}"
         except Exception:
             pass
     return repr(obj)
