@@ -34,7 +34,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from scipy.optimize import brentq, linear_sum_assignment
 from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.polygon import orient
 
@@ -155,6 +154,8 @@ def _one(g, total):
 
 def _cut(poly, frac):
     """Best straight cut of ``poly`` into (left with ``frac`` of the area, right), both connected, + cut segment."""
+    from scipy.optimize import brentq  # imported here: scipy.optimize costs ~0.4 s of every CLI start-up
+
     area = poly.area
     edges = _edges(poly)
     _, lane = min_width(poly)
@@ -233,6 +234,8 @@ def open_edges(part: Polygon, cuts, tol: float) -> list[LineString]:
 
 def bottleneck_assignment(cost: np.ndarray) -> np.ndarray:
     """``perm`` with ``perm[i]`` the column given to row ``i``: minimises the largest cost, then the sum."""
+    from scipy.optimize import linear_sum_assignment
+
     cost = np.asarray(cost, dtype=float)
     vals = np.unique(cost)
     lo, hi = 0, len(vals) - 1
