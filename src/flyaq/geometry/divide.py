@@ -14,8 +14,8 @@
   height (as in the paper); every part extruded to the same bottom / top.
 
 Open edges of a part (boundary edges not shared with another part) are Appr's entry points. The assignment is the
-optimal *bottleneck* assignment (minimise the longest start-to-part distance, then the total; scipy
-``linear_sum_assignment``), better than the paper's nearest-centroid rule.
+optimal *bottleneck* assignment (minimise the longest start-to-part distance, then the total; minimum-weight
+perfect matchings from scipy.sparse.csgraph), better than the paper's nearest-centroid rule.
 
 Example::
 
@@ -154,8 +154,6 @@ def _one(g, total):
 
 def _cut(poly, frac):
     """Best straight cut of ``poly`` into (left with ``frac`` of the area, right), both connected, + cut segment."""
-    from scipy.optimize import brentq  # imported here: scipy.optimize costs ~0.4 s of every CLI start-up
-
     area = poly.area
     edges = _edges(poly)
     _, lane = min_width(poly)
@@ -167,8 +165,8 @@ def _cut(poly, frac):
             sw = _Sweep(edges, th)
             target = f * area
             span = sw.xmax - sw.xmin
-            t = brentq(lambda s: sw.area_left(s) - target, sw.xmin, sw.xmax, xtol=1e-13 * span + 1e-12,
-                       rtol=4 * np.finfo(float).eps, maxiter=200)
+            t = _root(lambda s: sw.area_left(s) - target, sw.xmin, sw.xmax, xtol=1e-13 * span + 1e-12,
+                      ftol=1e-13 * area)
             nint, length = sw.section(t)
             cands.append((nint > 1, length, len(cands), sw, t, f))
     cands.sort(key=lambda c: (c[0], c[1], c[2]))
@@ -232,22 +230,60 @@ def open_edges(part: Polygon, cuts, tol: float) -> list[LineString]:
 
 # -- assignment -----------------------------------------------------------------------------------------------------
 
+def _root(f, a, b, *, xtol, ftol, maxiter=200):
+    """A root of ``f`` in [a, b] where f(a), f(b) differ in sign: the Illinois variant of regula falsi
+    (superlinear, always bracketed). Used instead of scipy's brentq, whose package costs ~0.4 s to import."""
+    fa, fb = f(a), f(b)
+    if fa == 0.0:
+        return a
+    if fb == 0.0:
+        return b
+    if fa * fb > 0.0:
+        raise ValueError("root not bracketed")
+    side, c = 0, a
+    for _ in range(maxiter):
+        c = (a * fb - b * fa) / (fb - fa)
+        fc = f(c)
+        if abs(fc) <= ftol or b - a <= xtol:
+            return c
+        if fc * fb > 0.0:
+            b, fb = c, fc
+            if side == -1:
+                fa /= 2.0
+            side = -1
+        else:
+            a, fa = c, fc
+            if side == 1:
+                fb /= 2.0
+            side = 1
+    return c
+
+
+def _linear_sum_assignment(cost):
+    """Rows and columns of a minimum-cost perfect matching of a square cost matrix (scipy's sparse-graph solver;
+    it treats zeros as missing edges, hence the shift by one)."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import min_weight_full_bipartite_matching
+
+    shifted = np.asarray(cost, dtype=float)
+    shifted = shifted - shifted.min() + 1.0
+    return min_weight_full_bipartite_matching(csr_matrix(shifted))
+
+
 def bottleneck_assignment(cost: np.ndarray) -> np.ndarray:
     """``perm`` with ``perm[i]`` the column given to row ``i``: minimises the largest cost, then the sum."""
-    from scipy.optimize import linear_sum_assignment
-
     cost = np.asarray(cost, dtype=float)
     vals = np.unique(cost)
     lo, hi = 0, len(vals) - 1
     while lo < hi:  # smallest threshold admitting a perfect matching
         mid = (lo + hi) // 2
-        r, c = linear_sum_assignment(cost > vals[mid])
+        r, c = _linear_sum_assignment(cost > vals[mid])
         if (cost[r, c] > vals[mid]).any():
             lo = mid + 1
         else:
             hi = mid
     big = cost.sum() + 1.0 + abs(cost).max() * len(cost)
-    r, c = linear_sum_assignment(np.where(cost <= vals[lo], cost, big))
+    r, c = _linear_sum_assignment(np.where(cost <= vals[lo], cost, big))
     perm = np.empty(len(r), dtype=int)
     perm[r] = c
     return perm
