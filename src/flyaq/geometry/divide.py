@@ -14,8 +14,8 @@
   height (as in the paper); every part extruded to the same bottom / top.
 
 Open edges of a part (boundary edges not shared with another part) are Appr's entry points. The assignment is the
-optimal *bottleneck* assignment (minimise the longest start-to-part distance, then the total; minimum-weight
-perfect matchings from scipy.sparse.csgraph), better than the paper's nearest-centroid rule.
+optimal *bottleneck* assignment (minimise the longest start-to-part distance, then the total; the Hungarian
+method, :mod:`flyaq.geometry.assignment`), better than the paper's nearest-centroid rule.
 
 Example::
 
@@ -38,6 +38,7 @@ from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.polygon import orient
 
 from ..errors import FlyaqError
+from .assignment import min_cost_assignment
 from .minwidth import min_width
 from .registry import register
 from .types import PolygonZone, VolumeZone, enlarge
@@ -259,17 +260,6 @@ def _root(f, a, b, *, xtol, ftol, maxiter=200):
     return c
 
 
-def _linear_sum_assignment(cost):
-    """Rows and columns of a minimum-cost perfect matching of a square cost matrix (scipy's sparse-graph solver;
-    it treats zeros as missing edges, hence the shift by one)."""
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import min_weight_full_bipartite_matching
-
-    shifted = np.asarray(cost, dtype=float)
-    shifted = shifted - shifted.min() + 1.0
-    return min_weight_full_bipartite_matching(csr_matrix(shifted))
-
-
 def bottleneck_assignment(cost: np.ndarray) -> np.ndarray:
     """``perm`` with ``perm[i]`` the column given to row ``i``: minimises the largest cost, then the sum."""
     cost = np.asarray(cost, dtype=float)
@@ -277,13 +267,13 @@ def bottleneck_assignment(cost: np.ndarray) -> np.ndarray:
     lo, hi = 0, len(vals) - 1
     while lo < hi:  # smallest threshold admitting a perfect matching
         mid = (lo + hi) // 2
-        r, c = _linear_sum_assignment(cost > vals[mid])
+        r, c = min_cost_assignment(cost > vals[mid])
         if (cost[r, c] > vals[mid]).any():
             lo = mid + 1
         else:
             hi = mid
     big = cost.sum() + 1.0 + abs(cost).max() * len(cost)
-    r, c = _linear_sum_assignment(np.where(cost <= vals[lo], cost, big))
+    r, c = min_cost_assignment(np.where(cost <= vals[lo], cost, big))
     perm = np.empty(len(r), dtype=int)
     perm[r] = c
     return perm
