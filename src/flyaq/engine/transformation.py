@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable
 
+from ..ecoreutil import class_lineage
 from .trace import Link, Trace
 
 __all__ = ["Transformation", "Rule", "Context", "TransformationError"]
@@ -14,21 +15,9 @@ class TransformationError(Exception):
     """A rule failed; the message names the rule and the source element."""
 
 
-def _lineage(eclass):
-    order, seen, queue = [], set(), [eclass]
-    while queue:
-        cls = queue.pop(0)
-        if id(cls) in seen:
-            continue
-        seen.add(id(cls))
-        order.append(cls)
-        queue.extend(cls.eSuperTypes)
-    return order
-
-
 def _specificity(eclass, class_name: str):
     """Distance from ``eclass`` up to the class named ``class_name`` (0 = same class), None if not a subclass."""
-    for depth, cls in enumerate(_lineage(eclass)):
+    for depth, cls in enumerate(class_lineage(eclass)):
         if cls.name == class_name:
             return depth
     return None
