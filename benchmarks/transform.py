@@ -12,7 +12,8 @@ import subprocess
 import sys
 import tempfile
 import time
-import tracemalloc
+import json
+import resource
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -43,7 +44,6 @@ def large(drones, tasks, obstacles, waypoints, write=True):
 
     ws = Workspace()
     mission = large_mission(ws, drones=drones, tasks=tasks, obstacles=obstacles, waypoints=waypoints)
-    tracemalloc.start()
     t0 = time.perf_counter()
     problems = validate_mission(ws, mission)
     if problems:
@@ -64,15 +64,13 @@ def large(drones, tasks, obstacles, waypoints, write=True):
             trace = models.context.trace.to_model(ws.models, "mml2qbl", "mission.xmi", "mission.qbl.xmi")
             ws.models.save(trace, Path(tmp) / "trace.xmi")
             t_write = time.perf_counter() - t3
-            _, peak = tracemalloc.get_traced_memory()
-            tracemalloc.stop()
             # what flyaq check and flyaq generate pay first (not part of the target)
             t4 = time.perf_counter()
             Workspace().models.load(Path(tmp) / "mission.qbl.xmi")
             t_load = time.perf_counter() - t4
-    else:
-        _, peak = tracemalloc.get_traced_memory()
-        tracemalloc.stop()
+    # peak resident memory of this process (each size runs in its own process, see main); tracemalloc is not
+    # used: it slows every allocation several times over
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     return {"drones": drones, "tasks": tasks, "obstacles": obstacles, "gotos": n_goto,
             "validate_s": t1 - t0, "plan+qbl_s": t2 - t1, "write_s": t_write,
             "total_s": (t2 - t0) + t_write, "peak_MiB": peak / 2**20, "load_qbl_s": t_load}
@@ -86,14 +84,15 @@ def main(quick=False):
     sizes = [(25, 5, 50, 12_500), (50, 10, 100, 25_000), (100, 20, 200, 50_000)]
     if quick:
         sizes = sizes[:1]
-    from flyaq.errors import FlyaqError
-
     for d, t, o, w in sizes:
-        try:
-            rows.append(large(d, t, o, w))
-        except FlyaqError as exc:
+        # each size in its own process: its peak memory is its own
+        proc = subprocess.run([sys.executable, __file__, "--one", str(d), str(t), str(o), str(w)],
+                              capture_output=True, text=True)
+        if proc.returncode != 0:
             # e.g. deconfliction that cannot separate the transits: say so and measure the other sizes
-            print(f"{d} drones, {t} tasks, {o} obstacles: failed: {exc}"[:300])
+            print(f"{d} drones, {t} tasks, {o} obstacles: failed: {proc.stderr.strip()[-300:]}")
+            continue
+        rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
     hdr = f"{'drones':>6} {'tasks':>5} {'obst':>5} {'GoTos':>7} {'validate':>9} {'plan+QBL':>9} {'write':>7} " \
           f"{'total':>7} {'peak MiB':>9} {'load QBL':>9}"
     print(hdr)
@@ -110,4 +109,8 @@ def main(quick=False):
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv)
+    if "--one" in sys.argv:
+        k = sys.argv.index("--one")
+        print(json.dumps(large(*[int(x) for x in sys.argv[k + 1:k + 5]])))
+    else:
+        main(quick="--quick" in sys.argv)
