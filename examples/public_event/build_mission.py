@@ -6,30 +6,15 @@ here are exact. Run: ``python examples/public_event/build_mission.py`` (writes m
 
 from pathlib import Path
 
-from pyproj import CRS, Transformer
-
+from flyaq.examples.metric import MetricLayout
 from flyaq.workspace import Workspace
 
 LON0, LAT0 = 13.39977, 42.35055  # Piazza del Duomo, L'Aquila
-_aeqd = CRS.from_proj4(f"+proj=aeqd +lat_0={LAT0} +lon_0={LON0} +datum=WGS84 +units=m")
-_to_wgs = Transformer.from_crs(_aeqd, CRS.from_epsg(4326), always_xy=True)
 
 ws = Workspace()
 mk = ws.models.create
-
-
-def coord(x, y, alt=0.0):
-    lon, lat = _to_wgs.transform(x, y)
-    return mk("mml", "Coordinate", longitude=round(lon, 8), latitude=round(lat, 8), altitude=alt)
-
-
-def polygon(points, alt=0.0):
-    return mk("mml", "Polygon", vertices=[coord(x, y, alt) for x, y in points])
-
-
-def rect(x0, y0, x1, y1, alt=0.0):
-    return polygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], alt)
-
+layout = MetricLayout(ws, LON0, LAT0)
+coord, rect = layout.coord, layout.rect
 
 mission = mk("mml", "Mission", name="public_event")
 mission.safety = mk("mml", "SafetyParameters", safetyMargin=2.0, minSeparation=5.0, ceiling=120.0)

@@ -11,26 +11,15 @@ Run: ``python examples/volume_inspection/build_mission.py`` (writes mission.xmi 
 
 from pathlib import Path
 
-from pyproj import CRS, Transformer
-
+from flyaq.examples.metric import MetricLayout
 from flyaq.workspace import Workspace
 
 LON0, LAT0 = 13.40490, 42.34285  # Basilica di Collemaggio
-_aeqd = CRS.from_proj4(f"+proj=aeqd +lat_0={LAT0} +lon_0={LON0} +datum=WGS84 +units=m")
-_to_wgs = Transformer.from_crs(_aeqd, CRS.from_epsg(4326), always_xy=True)
 
 ws = Workspace()
 mk = ws.models.create
-
-
-def coord(x, y, alt=0.0):
-    lon, lat = _to_wgs.transform(x, y)
-    return mk("mml", "Coordinate", longitude=round(lon, 8), latitude=round(lat, 8), altitude=alt)
-
-
-def rect(x0, y0, x1, y1, alt=0.0):
-    return mk("mml", "Polygon", vertices=[coord(x, y, alt) for x, y in [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]])
-
+layout = MetricLayout(ws, LON0, LAT0)
+coord, rect = layout.coord, layout.rect
 
 mission = mk("mml", "Mission", name="volume_inspection")
 mission.safety = mk("mml", "SafetyParameters", safetyMargin=3.0, minSeparation=6.0, ceiling=60.0)
