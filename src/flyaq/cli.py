@@ -177,7 +177,7 @@ def sitl(ctx):
     """
     from .sitl import main as sitl_main
 
-    code = sitl_main(list(ctx.args))
+    code = sitl_main(list(ctx.args), prog="flyaq sitl")
     if code:
         raise click.exceptions.Exit(code)
 

@@ -167,8 +167,22 @@ def _generate(qbl, tmp: Path, flavor: str) -> list[str]:
 
 
 def _check_contained(ctx, root):
-    inside = {id(root), *(id(o) for o in root.eAllContents())}
-    orphans = [o for o in ctx.created if id(o) not in inside]
+    """Every element a rule created hangs under ``root`` (walking up containers, memoised: linear time)."""
+    placed = {id(root): True}
+
+    def is_placed(obj):
+        chain = []
+        while id(obj) not in placed:
+            chain.append(obj)
+            obj = obj.eContainer()
+            if obj is None:
+                break
+        verdict = obj is not None and placed[id(obj)]
+        for o in chain:
+            placed[id(o)] = verdict
+        return verdict
+
+    orphans = [o for o in ctx.created if not is_placed(o)]
     if orphans:
         raise FlyaqError(f"internal error: {len(orphans)} QBL element(s) were created but not placed in the model "
                          f"(first: {orphans[0].eClass.name})")

@@ -20,6 +20,6 @@ from .vehicle import Vehicle, VehicleState
 __all__ = ["Simulator", "Vehicle", "VehicleState", "DEFAULT_HOME", "main"]
 
 
-def main(argv=None):
+def main(argv=None, prog="python -m flyaq.sitl"):
     from .__main__ import main as _main
-    return _main(argv)
+    return _main(argv, prog)

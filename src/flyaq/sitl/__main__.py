@@ -25,8 +25,8 @@ def parse_home(text):
     return tuple(parts)
 
 
-def build_parser():
-    p = argparse.ArgumentParser(prog="python -m flyaq.sitl", description="Simulated ArduCopter vehicles (MAVLink "
+def build_parser(prog="python -m flyaq.sitl"):
+    p = argparse.ArgumentParser(prog=prog, description="Simulated ArduCopter vehicles (MAVLink "
                                 "TCP endpoints tcp:HOST:PORT_BASE+10*i, system ids 1..N).")
     p.add_argument("--drones", "-n", type=int, default=None, help="number of vehicles (default: one per --home, "
                    "or 1)")
@@ -41,10 +41,10 @@ def build_parser():
     return p
 
 
-def main(argv=None):
+def main(argv=None, prog="python -m flyaq.sitl"):
     from .simulator import DEFAULT_HOME, Simulator
     from .physics import offset_to_latlon
-    args = build_parser().parse_args(argv)
+    args = build_parser(prog).parse_args(argv)
     try:
         homes = [parse_home(h) for h in args.home]
         n = args.drones if args.drones is not None else max(len(homes), 1)
