@@ -17,9 +17,10 @@ that the recorded call started where the drone is (``same_coordinates``), as the
 
 from __future__ import annotations
 
+from flyaq.ecoreutil import is_a
 from flyaq.engine import Transformation
 from flyaq.extensions import Search, Track
-from flyaq.workspace import is_null_action, lineage_names
+from flyaq.workspace import is_null_action
 
 __all__ = ["mml2qbl", "TOLERANCE_DEG"]
 
@@ -27,9 +28,6 @@ mml2qbl = Transformation("mml2qbl", target_package="qbl")
 
 TOLERANCE_DEG = 1e-7  # ~1 cm: recorded coordinates are compared with this tolerance
 
-
-def _is(obj, class_name):
-    return class_name in lineage_names(obj.eClass)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -94,7 +92,7 @@ def cover(ctx, drone, task, start):
 @mml2qbl.helper
 def S(ctx, drone):
     """S(d): the tasks of ``drone``, ordered by the dependency graph (breadth-first)."""
-    return [t for t in ctx.inputs["graph"].order if _is(t, "Task") and drone in t.drones]
+    return [t for t in ctx.inputs["graph"].order if is_a(t, "Task") and drone in t.drones]
 
 
 @mml2qbl.helper
@@ -111,7 +109,7 @@ def succ(ctx, task):
 @mml2qbl.helper
 def drones_of(ctx, task):
     """S(t): the drones involved in ``task`` (none for the initial and final tasks)."""
-    return list(task.drones) if _is(task, "Task") else []
+    return list(task.drones) if is_a(task, "Task") else []
 
 
 @mml2qbl.helper

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import weakref
 
-__all__ = ["class_lineage", "lineage_names"]
+__all__ = ["class_lineage", "lineage_names", "is_a"]
 
 _LINEAGES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()  # EClass -> tuple of classes
 _LINEAGE_NAMES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()  # EClass -> frozenset of their names
@@ -36,6 +36,11 @@ def lineage_names(eclass) -> frozenset:
     except TypeError:
         pass
     return names
+
+
+def is_a(obj, class_name: str) -> bool:
+    """``obj`` is an instance of the class named ``class_name`` or of a subclass (False for None)."""
+    return obj is not None and hasattr(obj, "eClass") and class_name in lineage_names(obj.eClass)
 
 
 def _compute_lineage(eclass) -> list:

@@ -20,6 +20,7 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import substring
 
+from .ecoreutil import is_a
 from .errors import FlyaqError
 from .geometry import registry
 from .geometry.appr import ApproachPlanner
@@ -27,13 +28,9 @@ from .geometry.deconflict import deconflict
 from .geometry.frames import LocalFrame
 from .geometry.types import Obstacle, PolygonZone, VolumeZone
 from .resources import digest
-from .workspace import lineage_names
 
 __all__ = ["MissionGraph", "Plan", "plan_mission", "record_plan", "mission_graph"]
 
-
-def _is(obj, class_name):
-    return class_name in lineage_names(obj.eClass)
 
 
 # -- the task dependency graph (Definition 4) -----------------------------------------------------------------
@@ -46,7 +43,7 @@ class MissionGraph:
     succ: dict
 
     def drones_of(self, task):
-        return list(task.drones) if _is(task, "Task") else []
+        return list(task.drones) if is_a(task, "Task") else []
 
 
 def mission_graph(mission) -> MissionGraph:
@@ -61,12 +58,12 @@ def mission_graph(mission) -> MissionGraph:
             prec[id(b)].append(a)
 
     for dep in mission.graph.dependencies:
-        if _is(dep, "Sequencing"):
+        if is_a(dep, "Sequencing"):
             edge(dep.source, dep.target)
-        elif _is(dep, "Fork"):
+        elif is_a(dep, "Fork"):
             for t in dep.targets:
                 edge(dep.source, t)
-        elif _is(dep, "Join"):
+        elif is_a(dep, "Join"):
             for s in dep.sources:
                 edge(s, dep.target)
     # Kahn's algorithm with a FIFO queue: a breadth-first visit that respects the partial order
@@ -141,19 +138,19 @@ def _polygon(frame, poly):
 
 def local_zone(frame, geometry, altitude=None):
     """An MML geometry as a local zone (shapely / PolygonZone / VolumeZone); ``altitude`` overrides z."""
-    if _is(geometry, "Point"):
+    if is_a(geometry, "Point"):
         c = geometry.coordinate
         (x, y), = _ring(frame, [c])
         return Point(x, y, altitude if altitude is not None else c.altitude)
-    if _is(geometry, "Line"):
+    if is_a(geometry, "Line"):
         xy = _ring(frame, geometry.coordinates)
         zs = [altitude if altitude is not None else c.altitude for c in geometry.coordinates]
         return LineString([(x, y, z) for (x, y), z in zip(xy, zs)])
-    if _is(geometry, "Volume"):
+    if is_a(geometry, "Volume"):
         base = geometry.base
         bottom = base.vertices[0].altitude if altitude is None else altitude
         return VolumeZone(_polygon(frame, base), bottom, bottom + geometry.height)
-    if _is(geometry, "Polygon"):
+    if is_a(geometry, "Polygon"):
         alt = altitude if altitude is not None else geometry.vertices[0].altitude
         return PolygonZone(_polygon(frame, geometry), alt)
     raise FlyaqError(f"unsupported zone {geometry.eClass.name}")
@@ -309,7 +306,7 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
 
     divisions = []
     for task in graph.order:
-        if not _is(task, "Task"):
+        if not is_a(task, "Task"):
             continue
         spec = ws.task_spec(task)
         task_drones = list(task.drones)

@@ -9,9 +9,9 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from .ecoreutil import is_a
 from .errors import FlyaqError, ValidationFailed
 from .planning import plan_mission, record_plan
-from .workspace import lineage_names
 
 __all__ = ["TransformResult", "Models", "build_models", "transform", "complete_graph", "default_output_dir", "OUTPUT_FILES"]
 
@@ -27,9 +27,6 @@ class TransformResult:
     files: list
 
 
-def _is(obj, name):
-    return name in lineage_names(obj.eClass)
-
 
 def complete_graph(ws, mission) -> list[str]:
     """Generate the initial and final tasks where the user gave none (Definition 4): the initial task forks to
@@ -38,14 +35,14 @@ def complete_graph(ws, mission) -> list[str]:
     tasks = list(mission.graph.tasks)
     has_pred, has_succ = set(), set()
     for dep in mission.graph.dependencies:
-        if _is(dep, "Sequencing"):
+        if is_a(dep, "Sequencing"):
             has_succ.add(id(dep.source)); has_pred.add(id(dep.target))
-        elif _is(dep, "Fork"):
+        elif is_a(dep, "Fork"):
             has_succ.add(id(dep.source)); has_pred.update(id(t) for t in dep.targets)
-        elif _is(dep, "Join"):
+        elif is_a(dep, "Join"):
             has_succ.update(id(s) for s in dep.sources); has_pred.add(id(dep.target))
     added = []
-    if not any(_is(t, "InitialTask") for t in tasks):
+    if not any(is_a(t, "InitialTask") for t in tasks):
         roots = [t for t in tasks if id(t) not in has_pred]
         init = mk("mml", "InitialTask", name=_fresh_name(tasks, "initial"))
         mission.graph.tasks.insert(0, init)
@@ -54,7 +51,7 @@ def complete_graph(ws, mission) -> list[str]:
         elif roots:
             mission.graph.dependencies.append(mk("mml", "Fork", source=init, targets=roots))
         added.append(init.name)
-    if not any(_is(t, "FinalTask") for t in tasks):
+    if not any(is_a(t, "FinalTask") for t in tasks):
         leaves = [t for t in tasks if id(t) not in has_succ]
         final = mk("mml", "FinalTask", name=_fresh_name(tasks, "final"))
         mission.graph.tasks.append(final)

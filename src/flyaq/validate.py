@@ -25,8 +25,9 @@ from pyproj import CRS, Transformer
 from shapely.geometry import LinearRing, LineString, Point, Polygon
 from shapely.ops import unary_union
 
+from .ecoreutil import is_a
 from .paths import element_label, element_path
-from .workspace import class_lineage, is_null_action, lineage_names
+from .workspace import is_null_action, lineage_names
 
 __all__ = ["validate_mission", "summarize"]
 
@@ -46,9 +47,6 @@ _SLIVER_M2 = 0.5  # free parts smaller than this (m²) after removing no-fly zon
 def _names(eclass) -> set[str]:
     return lineage_names(eclass)
 
-
-def _is(obj, class_name: str) -> bool:
-    return obj is not None and hasattr(obj, "eClass") and class_name in _names(obj.eClass)
 
 
 def _finite(value) -> float | None:
@@ -162,7 +160,7 @@ class _Validator:
     def frame(self):
         """Transformer WGS84 -> local metres (aeqd centred on the mission's coordinates)."""
         if self._frame is None:
-            coords = [o for o in self.objects if _is(o, "Coordinate") and self._coord_ok(o)]
+            coords = [o for o in self.objects if is_a(o, "Coordinate") and self._coord_ok(o)]
             if not coords:
                 return None
             lon0 = sum(c.longitude for c in coords) / len(coords)
@@ -175,22 +173,22 @@ class _Validator:
         return self.frame().transform(c.longitude, c.latitude)
 
     def check_coordinates(self):
-        for c in (o for o in self.objects if _is(o, "Coordinate")):
+        for c in (o for o in self.objects if is_a(o, "Coordinate")):
             lon, lat = _finite(c.longitude), _finite(c.latitude)
             if lon is not None and not -180 <= lon <= 180:
                 self.report(c, f"longitude {lon} is out of range [-180, 180]")
             if lat is not None and not -90 <= lat <= 90:
                 self.report(c, f"latitude {lat} is out of range [-90, 90]")
-        for vol in (o for o in self.objects if _is(o, "Volume")):
+        for vol in (o for o in self.objects if is_a(o, "Volume")):
             h = _finite(vol.height)
             if h is not None and h <= 0:
                 self.report(vol, f"height must be positive, is {_fmt(h)} m")
         self.shapes = {}
-        for poly in (o for o in self.objects if _is(o, "Polygon")):
+        for poly in (o for o in self.objects if is_a(o, "Polygon")):
             shape = self._polygon(poly)
             if shape is not None:
                 self.shapes[id(poly)] = shape
-        for line in (o for o in self.objects if _is(o, "Line")):
+        for line in (o for o in self.objects if is_a(o, "Line")):
             coords = list(line.coordinates)
             if len(coords) >= 2 and all(self._coord_ok(c) for c in coords):
                 pts = _dedupe([self.xy(c) for c in coords])
@@ -224,18 +222,18 @@ class _Validator:
 
     def footprint(self, zone):
         """The zone's horizontal shape in local metres, or None when its geometry is broken."""
-        if _is(zone, "Point"):
+        if is_a(zone, "Point"):
             c = zone.coordinate
             return Point(self.xy(c)) if c is not None and self._coord_ok(c) else None
-        if _is(zone, "Line"):
+        if is_a(zone, "Line"):
             coords = list(zone.coordinates)
             if len(coords) < 2 or not all(self._coord_ok(c) for c in coords):
                 return None
             pts = _dedupe([self.xy(c) for c in coords])
             return LineString(pts) if len(pts) >= 2 else None
-        if _is(zone, "Polygon"):
+        if is_a(zone, "Polygon"):
             return self.shapes.get(id(zone))
-        if _is(zone, "Volume"):
+        if is_a(zone, "Volume"):
             return self.shapes.get(id(zone.base)) if zone.base is not None else None
         return None
 
@@ -271,7 +269,7 @@ class _Validator:
         if graph is None:
             return
         nodes = list(graph.tasks)
-        tasks = [t for t in nodes if _is(t, "Task")]
+        tasks = [t for t in nodes if is_a(t, "Task")]
         if not tasks:
             self.report(graph, "the mission has no task to perform")
         g = _Digraph(nodes)
@@ -290,8 +288,8 @@ class _Validator:
                         self.report(dep, f"refers to {element_label(end)}, which is not a task of this graph")
                 if s in nodes and t in nodes:
                     g.add_edge(s, t)
-        initials = [n for n in nodes if _is(n, "InitialTask")]
-        finals = [n for n in nodes if _is(n, "FinalTask")]
+        initials = [n for n in nodes if is_a(n, "InitialTask")]
+        finals = [n for n in nodes if is_a(n, "FinalTask")]
         for kind, found in (("initial", initials), ("final", finals)):
             if len(found) > 1:
                 self.report(graph, f"has {len(found)} {kind} tasks ({_quoted(found)}); at most one is allowed")
@@ -319,7 +317,7 @@ class _Validator:
         if len(finals) == 1:
             reach = {n for n in nodes if finals[0] in below[n]}
             for n in nodes:
-                if n is not finals[0] and n not in reach and not _is(n, "InitialTask"):
+                if n is not finals[0] and n not in reach and not is_a(n, "InitialTask"):
                     self.report(n, f"does not lead to the final task '{finals[0].name}'")
         if acyclic:
             self.dag = below
@@ -329,7 +327,7 @@ class _Validator:
         if self.dag is None or self.mission.swarm is None:
             return
         below = self.dag
-        tasks = [t for t in below if _is(t, "Task")]
+        tasks = [t for t in below if is_a(t, "Task")]
         for drone in self.mission.swarm.drones:
             mine = [t for t in tasks if drone in t.drones]
             for a, b in combinations(mine, 2):
@@ -344,7 +342,7 @@ class _Validator:
             return
         swarm_drones = list(self.mission.swarm.drones) if self.mission.swarm else []
         self.task_zones = []
-        for task in (t for t in graph.tasks if _is(t, "Task")):
+        for task in (t for t in graph.tasks if is_a(t, "Task")):
             drones = list(task.drones)
             if not drones:
                 self.report(task, "has no drone; every task needs at least one")
@@ -364,7 +362,7 @@ class _Validator:
 
     def _check_spec(self, task, spec, drones):
         zone = spec.zone
-        zone_kind = next((k for k in ZONE_KINDS if _is(zone, k)), None)
+        zone_kind = next((k for k in ZONE_KINDS if is_a(zone, k)), None)
         strategy = type(spec.strategy).__name__
         if zone is None:
             self.report(task, "has no zone")
@@ -571,7 +569,7 @@ def summarize(mission) -> str:
     """One line: the mission's name and how many drones, tasks, no-fly zones and obstacles it has."""
     swarm, ctx, graph = mission.swarm, mission.context, mission.graph
     drones = len(swarm.drones) if swarm else 0
-    tasks = sum(1 for t in graph.tasks if _is(t, "Task")) if graph else 0
+    tasks = sum(1 for t in graph.tasks if is_a(t, "Task")) if graph else 0
     nfz = len(ctx.noFlyZones) if ctx else 0
     obs = len(ctx.obstacles) if ctx else 0
     return (f"mission '{mission.name}': {_count(drones, 'drone')}, {_count(tasks, 'task')}, "

@@ -14,9 +14,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..ecoreutil import is_a
 from ..errors import FlyaqError
 from ..summary import summarize_qbl
-from ..workspace import class_lineage, is_null_action
+from ..workspace import is_null_action
 
 __all__ = ["PlanData", "DroneData", "Zone", "PathRun", "Photo", "load_plan_data", "plan_data", "path_runs",
            "photo_points", "DRONE_COLOURS"]
@@ -81,9 +82,6 @@ class PlanData:
         raise FlyaqError(f"no drone '{name}' in the plan")
 
 
-def _is(obj, name):
-    return any(c.name == name for c in class_lineage(obj.eClass))
-
 
 def _coords(seq, altitude=None):
     out = [(float(c.longitude), float(c.latitude), float(altitude if altitude is not None else (c.altitude or 0.0)))
@@ -97,17 +95,17 @@ def _geometry(geom, altitude=None):
     """(kind, coords, base, height) of an MML geometry."""
     if geom is None:
         return None
-    if _is(geom, "Volume"):
+    if is_a(geom, "Volume"):
         coords = _coords(geom.base.vertices, altitude)
         base = coords[0][2] if coords else 0.0
         return "volume", coords, base, float(geom.height)
-    if _is(geom, "Polygon"):
+    if is_a(geom, "Polygon"):
         coords = _coords(geom.vertices, altitude)
         return "polygon", coords, (coords[0][2] if coords else 0.0), None
-    if _is(geom, "Line"):
+    if is_a(geom, "Line"):
         return "line", [(float(c.longitude), float(c.latitude),
                          float(altitude if altitude is not None else (c.altitude or 0.0))) for c in geom.coordinates], 0.0, None
-    if _is(geom, "Point"):
+    if is_a(geom, "Point"):
         c = geom.coordinate
         return "point", [(float(c.longitude), float(c.latitude),
                           float(altitude if altitude is not None else (c.altitude or 0.0)))], 0.0, None
@@ -150,7 +148,7 @@ def plan_data(ws, mission, qbl) -> PlanData:
                                 (float(h.longitude), float(h.latitude), 0.0), cruise, climb, summaries[name]))
     tasks = []
     for t in mission.graph.tasks:
-        if not _is(t, "Task"):
+        if not is_a(t, "Task"):
             continue
         spec = ws.task_spec(t)
         g = _geometry(spec.zone, spec.altitude)
