@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from ..generators.runtime.flyaq_runtime import DEFAULT_TIMEOUTS as RUNTIME_TIMEOUTS
 from ..errors import FlyaqError
 from ..paths import element_path
 from .naming import comment_label, safe_name
@@ -147,16 +148,8 @@ DEFAULT_SWARM = {
     "endpoint_port_base": 7100,
     "ground_endpoint": "127.0.0.1:7099",
     "goto_method": "mission_item",
-    "timeouts": {
-        "heartbeat_loss_s": 5.0,
-        "hold_before_rtl_s": 3.0,
-        "hover_timeout_s": 900.0,
-        "acceptance_radius_m": 2.0,
-        "stopped_speed_mps": 0.3,
-        "armable_timeout_s": 120.0,
-        "move_timeout_s": 600.0,
-        "notify_timeout_s": 60.0,
-    },
+    # the scripts' own defaults, so swarm.json lists every timeout they use with the value they would assume
+    "timeouts": dict(RUNTIME_TIMEOUTS),
 }
 
 
