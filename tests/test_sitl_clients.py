@@ -35,6 +35,8 @@ def test_dronekit_canonical_flow():
     with Simulator(1, speedup=10.0, port_base=0) as sim:
         v = dronekit.connect(sim.endpoints[0], wait_ready=True, timeout=TIMEOUT, heartbeat_timeout=TIMEOUT)
         try:
+            # wait_ready does not cover AUTOPILOT_VERSION: DroneKit asks for it in the background after connecting
+            until(lambda: v.version.major is not None, what="AUTOPILOT_VERSION")
             assert v.version.major == 4 and v.version.autopilot_type == mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
             assert v.parameters["WPNAV_SPEED"] == 1000
             until(lambda: v.is_armable, what="is_armable")
