@@ -15,7 +15,7 @@ from importlib import resources as importlib_resources
 from pathlib import Path
 
 from lxml import etree
-from pyecore.ecore import EDataType, EEnum, EPackage
+from pyecore.ecore import EPackage
 from pyecore.valuecontainer import EValue
 from pyecore.resources import ResourceSet, URI
 from pyecore.resources import resource as pyecore_resource
@@ -23,6 +23,7 @@ from pyecore.resources import xmi as pyecore_xmi
 from pyecore.resources.xmi import XMIOptions
 
 from .errors import ModelError
+from .fresh import extend_fresh, plan_for, set_fresh
 
 __all__ = [
     "CORE_METAMODELS",
@@ -127,7 +128,6 @@ class ModelSet:
         self.packages: dict[str, EPackage] = {}
         self.metamodel_files: dict[str, Path] = {}
         self._classes: dict = {}  # (package, class name) -> EClass, cleared when a metamodel is registered
-        self._real_features: dict = {}  # (EClass, feature name) -> whether the feature is EDouble / EFloat
         for name in CORE_METAMODELS:
             self.register_metamodel(metamodel_path(name))
 
@@ -172,45 +172,35 @@ class ModelSet:
             self._classes[key] = cls
         return cls
 
-    def _feature_plan(self, eclass, key):
-        """(is real-valued, the feature when it is a plain single-valued attribute, its Python type)."""
-        plan = self._real_features.get((eclass, key))
-        if plan is None:
-            feat = eclass.findEStructuralFeature(key)
-            real = feat is not None and getattr(feat.eType, "name", "") in ("EDouble", "EFloat")
-            plain = None
-            if (feat is not None and feat.is_attribute and not feat.many and not feat.derived
-                    and isinstance(feat._eType, EDataType) and not isinstance(feat._eType, EEnum)
-                    and feat._eType.eType in (float, int, str, bool)):
-                plain = feat
-            plan = self._real_features[(eclass, key)] = (real, plain, plain._eType.eType if plain else None)
-        return plan
-
     def create(self, package: str, class_name: str, /, **features):
-        """Instantiate ``package!class_name`` and set the given features; lists are extended."""
+        """Instantiate ``package!class_name`` and set the given features; lists are extended.
+
+        The element is new, so most assignments take :mod:`flyaq.fresh`'s direct path; the rest (and every value
+        of a wrong type, which pyecore then refuses with its own error) go through pyecore's setters."""
         eclass = self.eclass(package, class_name)
         obj = eclass()
         for key, value in features.items():
-            real, plain, ptype = self._feature_plan(eclass, key)
-            if plain is not None and value.__class__ is ptype:
-                # what pyecore's setter does for a plain attribute of a new element (no container, resource or
-                # listener to notify) and a value of exactly the attribute's type, without its generic checks
-                holder = EValue(obj, plain)
-                holder._value = value
-                obj.__dict__[plain._name] = holder
-                obj._isset[plain] = None
+            plan = plan_for(eclass, key)
+            if plan is None:
+                setattr(obj, key, value)  # pyecore's error for an unknown feature
                 continue
-            if real:
-                # a pythonic API: 10 means 10.0 for a real-valued attribute
+            if plan.many:
+                if isinstance(value, (list, tuple)) and extend_fresh(obj, plan, value):
+                    continue
                 if isinstance(value, (list, tuple)):
-                    value = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
-                elif isinstance(value, int) and not isinstance(value, bool):
-                    value = float(value)
-            if isinstance(value, (list, tuple)):
-                getattr(obj, key).extend(value)
-            else:
-                setattr(obj, key, value)
+                    getattr(obj, key).extend([plan.coerce(v) for v in value])
+                else:
+                    setattr(obj, key, value)
+            elif not set_fresh(obj, plan, value):
+                setattr(obj, key, plan.coerce(value))
         return obj
+
+    def extend(self, obj, feature: str, values):
+        """``getattr(obj, feature).extend(values)``, directly while no listener can see ``obj``."""
+        plan = plan_for(obj.eClass, feature)
+        values = list(values)
+        if plan is None or not extend_fresh(obj, plan, values):
+            getattr(obj, feature).extend(values)
 
     # -- models -------------------------------------------------------------------------------------------
     def load(self, path):

@@ -1,0 +1,195 @@
+"""Fast construction of *fresh* model elements: what pyecore's setters do, without what a fresh element cannot need.
+
+A plan of 100 drones has more than half a million QBL, Cover and trace elements. pyecore's generic setter checks the
+value's type through several layers, builds a notification for listeners that a new element cannot have yet, and
+fetches the feature's default value for every new slot: about 10 µs per assignment, most of the transformation's
+time. An element that was created a moment ago and is in no resource and no container has no listener, no previous
+value and no opposite to update, so setting one of its features only has to:
+
+* check the value's type (exact Python type of an attribute, the EClass lineage of a referenced element, the
+  enumeration of a literal);
+* store the value in the slot pyecore reads (an ``EValue`` / ``ECollection`` under the feature's name in the
+  element's ``__dict__``) and mark the feature as set;
+* for a containment, make the element the value's container (only when the value has no container yet);
+* for any reference, record the inverse relation pyecore keeps for ``eDelete``.
+
+Anything else (a feature with an eOpposite, a value already contained, a derived feature, a wrong type) takes
+pyecore's own setter, which also raises pyecore's own error. ``tests/test_fresh.py`` checks that both paths give
+elements pyecore cannot tell apart (same slots, same set features, same containers, the same XMI).
+"""
+
+from __future__ import annotations
+
+from pyecore.ecore import EDataType, EEnum, EObject
+from pyecore.valuecontainer import ECollection, EList, EOrderedSet, EValue
+
+__all__ = ["FeaturePlan", "plan_for", "set_fresh", "extend_fresh", "is_fresh"]
+
+_PLAIN_TYPES = (float, int, str, bool)
+
+
+def is_fresh(obj) -> bool:
+    """``obj`` is in no container and no resource and nobody listens to it."""
+    return (obj._container is None and obj._eresource is None and not obj.listeners
+            and not obj._eternal_listener)
+
+
+def _conforms(eclass, etype, cache={}) -> bool:  # noqa: B006 - a process-wide memo of class conformance
+    key = (id(eclass), id(etype))
+    hit = cache.get(key)
+    if hit is None:
+        hit = cache[key] = eclass is etype or etype in eclass.eAllSuperTypes()
+    return hit
+
+
+class FeaturePlan:
+    """How to set one feature of one EClass on a fresh element (computed once per class and feature)."""
+
+    __slots__ = ("feature", "name", "kind", "ptype", "real", "etype", "many", "collection", "containment")
+
+    def __init__(self, feature):
+        self.feature = feature
+        self.name = feature._name
+        self.many = feature.many
+        etype = feature._eType
+        self.etype = etype
+        self.real = getattr(etype, "name", "") in ("EDouble", "EFloat")
+        self.ptype = None
+        self.containment = False
+        self.collection = None
+        if feature.derived or etype is None:
+            self.kind = "slow"
+        elif feature.is_attribute:
+            if isinstance(etype, EEnum):
+                self.kind = "enum"
+            elif isinstance(etype, EDataType) and etype.eType in _PLAIN_TYPES:
+                self.kind = "attribute"
+                self.ptype = etype.eType
+            else:
+                self.kind = "slow"
+        elif feature.eOpposite is None:
+            self.kind = "reference"
+            self.containment = bool(feature.containment)
+        else:
+            self.kind = "slow"
+        if self.many and self.kind != "slow":
+            # only the two collection kinds whose storage is known here
+            if feature.ordered and feature.unique:
+                self.collection = EOrderedSet
+            elif feature.ordered:
+                self.collection = EList
+            else:
+                self.kind = "slow"
+
+    def accepts(self, value) -> bool:
+        """``value`` may go into this feature without pyecore's checks (False: let pyecore decide)."""
+        kind = self.kind
+        if kind == "attribute":
+            return value.__class__ is self.ptype
+        if kind == "enum":
+            return getattr(value, "eEnum", None) is self.etype
+        if kind == "reference":
+            if not isinstance(value, EObject) or not _conforms(value.eClass, self.etype):
+                return False
+            return not self.containment or is_fresh(value)
+        return False
+
+    def coerce(self, value):
+        # a pythonic API: 10 means 10.0 for a real-valued attribute
+        if self.real and value.__class__ is int:
+            return float(value)
+        return value
+
+
+def plan_for(eclass, name, cache={}) -> FeaturePlan | None:  # noqa: B006 - per-process memo
+    key = (id(eclass), name)
+    plan = cache.get(key)
+    if plan is None:
+        feature = eclass.findEStructuralFeature(name)
+        if feature is None:
+            return None
+        # the EClass object stays alive with its metamodel, so its id is a stable key
+        plan = cache[key] = (FeaturePlan(feature), eclass)
+    return plan[0]
+
+
+def _holder(cls, obj, plan):
+    """An empty pyecore value holder for ``plan``'s feature of ``obj``, without pyecore's default-value lookup."""
+    holder = cls.__new__(cls)
+    if cls is not EValue:
+        cls.__init__(holder, obj, plan.feature)
+        return holder
+    holder.owner = obj
+    holder.feature = plan.feature
+    holder.is_ref = plan.kind == "reference"
+    holder.is_cont = plan.containment
+    holder.generic_type = None
+    return holder
+
+
+def _attach(obj, plan, value):
+    if plan.kind != "reference":
+        return
+    if plan.containment:
+        value._container = obj
+        value._containment_feature = plan.feature
+    # pyecore records the inverse relation of every reference with no eOpposite, containments included
+    value._inverse_rels.add((obj, plan.feature))
+
+
+def set_fresh(obj, plan: FeaturePlan, value) -> bool:
+    """Set a single-valued feature of the fresh ``obj``; False when pyecore's setter must do it."""
+    value = plan.coerce(value)
+    if value is None or plan.many or not plan.accepts(value) or plan.name in obj.__dict__:
+        return False
+    holder = _holder(EValue, obj, plan)
+    holder._value = value
+    obj.__dict__[plan.name] = holder
+    obj._isset[plan.feature] = None
+    _attach(obj, plan, value)
+    return True
+
+
+def extend_fresh(obj, plan: FeaturePlan, values) -> bool:
+    """Append ``values`` to a many-valued feature of ``obj`` (an element no resource or listener sees yet).
+
+    Returns False, having changed nothing, when pyecore must do it (then call ``getattr(obj, name).extend``)."""
+    if not plan.many or plan.collection is None or not is_fresh_owner(obj):
+        return False
+    values = [plan.coerce(v) for v in values]
+    if not all(plan.accepts(v) for v in values):
+        return False
+    if plan.containment and len({id(v) for v in values}) != len(values):
+        return False
+    slot = obj.__dict__.get(plan.name)
+    if slot is None:
+        slot = obj.__dict__[plan.name] = ECollection.create(obj, plan.feature)
+    if slot.__class__ is not plan.collection:
+        return False
+    if plan.collection is EOrderedSet:
+        items, index = slot.items, slot.map
+        for v in values:
+            if v not in index:
+                index[v] = len(items)
+                items.append(v)
+                _attach(obj, plan, v)
+    else:
+        list.extend(slot, values)
+        for v in values:
+            _attach(obj, plan, v)
+    obj._isset[plan.feature] = None
+    return True
+
+
+def is_fresh_owner(obj) -> bool:
+    """No listener can see a change of ``obj``: neither it nor its resource has any (its container chain is
+    followed to the root, as pyecore's notification does)."""
+    if obj.listeners or obj._eternal_listener:
+        return False
+    root = obj
+    while root._container is not None:
+        root = root._container
+        if not isinstance(root, EObject):
+            return False
+    res = root._eresource
+    return res is None or (not res.listeners and not res._eternal_listener)
