@@ -118,6 +118,7 @@ class Scenario:
                 task, phase = st[4], st[5]
                 if len(st) > 6 and st[6]:
                     action = mk("qbl", "Action", name="TakePhoto")
+                    dbs.actions.append(action)
             elif op == "hover":
                 o = mk("qbl", "Hover", messages=list(st[1]))
                 task, phase = st[2], "task"
@@ -132,8 +133,7 @@ class Scenario:
                 raise ValueError(op)
             nxt = state("sf" if op == "land" else f"s{k}", task, phase)
             k += 1
-            dbs.transitions.append(mk("qbl", "Transition", source=cur, target=nxt, operation=o, action=action,
-                                      operationGuard=mk("qbl", "True"), actionGuard=mk("qbl", "True")))
+            dbs.transitions.append(mk("qbl", "Transition", source=cur, target=nxt, operation=o, action=action))
             cur = nxt
         dbs.finalState = cur
         self.qbl.behaviours.append(dbs)
@@ -293,8 +293,7 @@ def _overlap(ws, sequential):
     mid = mk("qbl", "State", name="s99", task="", phase=leave.target.phase)
     dbs.states.append(mid)
     dbs.transitions.append(mk("qbl", "Transition", source=mid, target=leave.target,
-                              operation=mk("qbl", "GoTo", position=sc.coord("qbl", 0, 60, 20.0)),
-                              operationGuard=mk("qbl", "True"), actionGuard=mk("qbl", "True")))
+                              operation=mk("qbl", "GoTo", position=sc.coord("qbl", 0, 60, 20.0))))
     leave.target = mid
     return sc
 
@@ -371,8 +370,7 @@ def test_track_loop_ends_on_ground_end_message(ws, tmp_path):
     sc.qbl.messages.extend([again, stop])
     hov.operation.messages.append(stop)
     dbs.transitions.append(mk("qbl", "Transition", source=hov.source, target=first,
-                              operation=mk("qbl", "Hover", messages=[again]),
-                              operationGuard=mk("qbl", "True"), actionGuard=mk("qbl", "True")))
+                              operation=mk("qbl", "Hover", messages=[again])))
     assert check(ws, sc, tmp_path) == []
 
 

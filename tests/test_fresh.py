@@ -34,11 +34,11 @@ def _build(ms, make):
     action = make("qbl", "Action", name="TakePhoto", phase=instant, commands=[cmd])
     goto = make("qbl", "GoTo", position=make("qbl", "Coordinate", longitude=13.1, latitude=42.1, altitude=20.0),
                 heading=90.0)
+    guards = [make("qbl", "True"), make("qbl", "Not", operand=make("qbl", "Found", target="x"))]
     t = make("qbl", "Transition", source=s0, target=s1, operation=goto, fluid=True, action=action,
-             operationGuard=make("qbl", "True"), actionGuard=make("qbl", "Not", operand=make("qbl", "Found",
-                                                                                             target="x")))
+             operationGuard=guards[0], actionGuard=guards[1])
     dbs = make("qbl", "DroneBehaviourSpecification", drone=drone, states=[s0, s1], transitions=[t],
-               initialState=s0, finalState=s1)
+               initialState=s0, finalState=s1, actions=[action], guards=guards)
     return make("qbl", "BehaviourModel", mission="m", drones=[drone], behaviours=[dbs]), (s0, cmd, goto, t)
 
 

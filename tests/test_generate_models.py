@@ -20,6 +20,7 @@ class Q:
 
     def __init__(self):
         self.ms = ModelSet()
+        self.kept = {}
 
     def __call__(self, cls, **kw):
         return self.ms.create("qbl", cls, **kw)
@@ -31,18 +32,22 @@ class Q:
         return self("Coordinate", **kw)
 
     def t(self, src, op, dst, *, action=None, fluid=False, og=None, ag=None):
-        return self("Transition", source=src, target=dst, operation=op, fluid=fluid,
-                    operationGuard=og if og is not None else self("True"),
-                    actionGuard=ag if ag is not None else self("True"),
-                    **({"action": action} if action is not None else {}))
+        # unset guards are t; actions and guards live in the DBS (``kept``), transitions refer to them
+        extra = {k: v for k, v in (("action", action), ("operationGuard", og), ("actionGuard", ag)) if v is not None}
+        return self("Transition", source=src, target=dst, operation=op, fluid=fluid, **extra)
+
+    def keep(self, kind, obj):
+        self.kept.setdefault(kind, []).append(obj)
+        return obj
 
     def photo(self, name="photo"):
-        return self("Action", name=name, commands=[
+        return self.keep("actions", self("Action", name=name, commands=[
             self("MavCommand", label="DO_DIGICAM_CONTROL", command=203, params=[0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0]),
-            self("MavCommand", label="IMAGE_START_CAPTURE", command=2000, params=[0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0])])
+            self("MavCommand", label="IMAGE_START_CAPTURE", command=2000, params=[0.0, 0.0, 1.0, 0.0, 0.0, 0.0,
+                                                                                  0.0])]))
 
     def not_found(self, target):
-        return self("Not", operand=self("Found", target=target))
+        return self.keep("guards", self("Not", operand=self("Found", target=target)))
 
 
 def build_mission(names=None):
@@ -67,7 +72,7 @@ def build_mission(names=None):
     v1, c1, c2, c3, c4, r1 = (S(x, n["task"]) for x in ("v1", "c1", "c2", "c3", "c4", "r1"))
     h1, h2, land, sf = S("h1", phase="leaving"), S("h2", phase="leaving"), S("land", phase="leaving"), S("sf")
     tg = n["target"]
-    report = q("Action", name=n["action"] + "-report", commands=[q("Report", text=n["report"])])
+    report = q.keep("actions", q("Action", name=n["action"] + "-report", commands=[q("Report", text=n["report"])]))
     tr = [
         q.t(s0, q("TakeOff", altitude=20.0), s1),
         q.t(s1, q("GoTo", position=q.coord(44.001, 11.001, 20.0)), s2, fluid=True),
@@ -88,7 +93,7 @@ def build_mission(names=None):
     ]
     dbs1 = q("DroneBehaviourSpecification", drone=d1, states=[s0, s1, s2, s3, v1, c1, c2, c3, c4, r1, h1, h2, land,
                                                                sf],
-             transitions=tr, initialState=s0, finalState=sf)
+             transitions=tr, initialState=s0, finalState=sf, **q.kept)
     e0, e1, e2, e3 = (q("State", name=f"e{i}") for i in range(4))
     dbs2 = q("DroneBehaviourSpecification", drone=d2, states=[e0, e1, e2, e3], initialState=e0, finalState=e3,
              transitions=[q.t(e0, q("TakeOff", altitude=15.0), e1),

@@ -50,12 +50,13 @@ def _records(ctx, model, key):
     return index
 
 
-def _literal(ctx, obj, feature, name):
-    """The literal ``name`` of the enumeration typing ``obj``'s ``feature`` (looked up once per class)."""
-    key = ("#literal", obj.eClass, feature, name)
+def _literal(ctx, class_name, feature, name):
+    """The literal ``name`` of the enumeration typing ``class_name``'s ``feature`` (looked up once)."""
+    key = ("#literal", class_name, feature, name)
     lit = ctx._helper_cache.get(key)
     if lit is None:
-        lit = ctx._helper_cache[key] = obj.eClass.findEStructuralFeature(feature).eType.getEEnumLiteral(name)
+        eclass = ctx.models.eclass(ctx.transformation.target_package, class_name)
+        lit = ctx._helper_cache[key] = eclass.findEStructuralFeature(feature).eType.getEEnumLiteral(name)
     return lit
 
 
@@ -128,7 +129,10 @@ def spec(ctx, task):
 # Building blocks of a drone behaviour specification.
 # ---------------------------------------------------------------------------------------------------------------
 class DBSBuilder:
-    """States and transitions of one DBS; ``cp`` is the drone's current position (lon, lat, alt)."""
+    """States and transitions of one DBS; ``cp`` is the drone's current position (lon, lat, alt).
+
+    Elements are made with all their features at once (``ctx.create(..., feature=value)``), which takes the direct
+    path for new elements, and join the DBS together at the end (:meth:`close`)."""
 
     def __init__(self, ctx, dbs, home):
         self.ctx, self.dbs = ctx, dbs
@@ -136,41 +140,62 @@ class DBSBuilder:
         self.cp = home
         self.home = home
         self.approach_start = None
+        self.states, self.transitions, self.guards = [], [], []
+        self._not_found = {}  # search target -> the shared guard ¬found(target)
 
     def state(self, task=None, phase="task", name=None):
-        s = self.ctx.create("State")
-        s.name = name or f"s{self.count}"
+        s = self.ctx.create("State", name=name or f"s{self.count}", task=task.name if task is not None else "",
+                            phase=self.phase(phase))
         if name is None:
             self.count += 1
-        self.label(s, task, phase)
-        self.dbs.states.append(s)
+        self.states.append(s)
         return s
+
+    def phase(self, name):
+        return _literal(self.ctx, "State", "phase", name)
 
     def label(self, state, task, phase):
         state.task = task.name if task is not None else ""
-        state.phase = _literal(self.ctx, state, "phase", phase)
+        state.phase = self.phase(phase)
 
-    def transition(self, source, op, target, *, action=None, fluid=False, op_guard=None, act_guard=None):
-        t = self.ctx.create("Transition")
-        t.source, t.target, t.operation, t.fluid = source, target, op, fluid
-        t.action = action
-        t.operationGuard = op_guard or self.ctx.create("True")
-        t.actionGuard = act_guard or self.ctx.create("True")
-        self.dbs.transitions.append(t)
+    def transition(self, source, op, target, *, action=None, fluid=False, guard=None):
+        """(source, op, target, action, fluid, guard, guard); an unset guard is t (true)."""
+        features = {"source": source, "target": target, "operation": op, "fluid": fluid}
+        if action is not None:
+            features["action"] = action
+        if guard is not None:
+            features["operationGuard"] = features["actionGuard"] = guard
+        t = self.ctx.create("Transition", **features)
+        self.transitions.append(t)
         return t
 
+    def not_found(self, target_name):
+        """¬found(tg), one formula per drone and target, shared by the transitions it guards."""
+        guard = self._not_found.get(target_name)
+        if guard is None:
+            guard = self.ctx.create("Not", operand=self.ctx.create("Found", target=target_name))
+            self._not_found[target_name] = guard
+            self.guards.append(guard)
+        return guard
+
     def coordinate(self, lon, lat, alt):
-        c = self.ctx.create("Coordinate")
-        c.longitude, c.latitude, c.altitude = float(lon), float(lat), float(alt)
-        return c
+        return self.ctx.create("Coordinate", longitude=float(lon), latitude=float(lat), altitude=float(alt))
 
     def goto(self, point, heading=None):
-        op = self.ctx.create("GoTo")
-        op.position = self.coordinate(*point[:3])
-        if heading is not None:
-            op.heading = float(heading)
+        position = self.coordinate(*point[:3])
+        if heading is None:
+            op = self.ctx.create("GoTo", position=position)
+        else:
+            op = self.ctx.create("GoTo", position=position, heading=float(heading))
         self.cp = tuple(point[:3])
         return op
+
+    def close(self):
+        """Put the states, transitions and shared guards into the DBS, in the order they were made."""
+        ms = self.ctx.models
+        ms.extend(self.dbs, "states", self.states)
+        ms.extend(self.dbs, "transitions", self.transitions)
+        ms.extend(self.dbs, "guards", self.guards)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -188,8 +213,7 @@ def Mission2BehaviourModel(ctx, s, m):
 def DroneTasks(ctx, s, d, dbs):
     # Listing 1, lines 14-24
     d.name = s.name
-    d.home = ctx.create("Coordinate")
-    d.home.longitude, d.home.latitude, d.home.altitude = s.home.longitude, s.home.latitude, 0.0
+    d.home = ctx.create("Coordinate", longitude=s.home.longitude, latitude=s.home.latitude, altitude=0.0)
     dbs.drone = d
     b = DBSBuilder(ctx, dbs, (s.home.longitude, s.home.latitude, 0.0))
     dbs.initialState = b.state(phase="entering", name="s0")
@@ -198,6 +222,7 @@ def DroneTasks(ctx, s, d, dbs):
     s1 = ctx.call("MissionEntering", s, b)
     last = ctx.call("MissionTasks", s, b, s1)
     ctx.call("MissionLeaving", s, b, last)
+    b.close()
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -328,36 +353,30 @@ def CoverPoint(ctx, b, s, point, action, phase, spec, s_next):
         op = ctx.create("NoOp")
     else:
         op = b.goto(point, heading=point[3])
-    qbl_action = ctx.call("Action2Action", action, phase) if phase is not None else None
-    b.transition(s, op, s_next, action=qbl_action, fluid=qbl_action is None,
-                 op_guard=_not_found(ctx, spec), act_guard=_not_found(ctx, spec))
+    qbl_action = ctx.call("Action2Action", b.dbs, action, phase) if phase is not None else None
+    guard = b.not_found(_target_name(spec.strategy.target)) if isinstance(spec.strategy, Search) else None
+    b.transition(s, op, s_next, action=qbl_action, fluid=qbl_action is None, guard=guard)
 
 
-def _not_found(ctx, spec):
-    if not isinstance(spec.strategy, Search):
-        return ctx.create("True")
-    target = spec.strategy.target
-    neg = ctx.create("Not")
-    found = ctx.create("Found")
-    found.target = getattr(target, "name", "") or "" if target is not None else ""
-    neg.operand = found
-    return neg
+def _target_name(target):
+    return (getattr(target, "name", "") or "") if target is not None else ""
 
 
-@mml2qbl.called_rule(to={"a": "Action"})
-def Action2Action(ctx, action, phase, a):
-    """An MML action at one point of interest, through its extension's translation into low-level commands."""
-    a.name = action.eClass.name
-    a.phase = _literal(ctx, a, "phase", phase)
+@mml2qbl.unique_lazy_rule(to={"a": "Action"})
+def Action2Action(ctx, dbs, action, phase, a):
+    """An MML action in one phase, through its extension's translation into low-level commands: made once per
+    drone, kept in its DBS's actions, referred to by every transition that performs it."""
+    commands = []
     for cmd in ctx.inputs["workspace"].translate_action(action, phase):
         if hasattr(cmd, "command"):
-            c = ctx.create("MavCommand")
-            c.label, c.command = cmd.label, int(cmd.command)
-            c.params.extend([float(x) for x in cmd.params])
+            commands.append(ctx.create("MavCommand", label=cmd.label, command=int(cmd.command),
+                                       params=[float(x) for x in cmd.params]))
         else:
-            c = ctx.create("Report")
-            c.text = cmd.text
-        a.commands.append(c)
+            commands.append(ctx.create("Report", text=cmd.text))
+    ctx.models.extend(a, "commands", commands)
+    a.name = action.eClass.name
+    a.phase = _literal(ctx, "Action", "phase", phase)
+    ctx.models.extend(dbs, "actions", [a])
 
 
 @mml2qbl.called_rule()

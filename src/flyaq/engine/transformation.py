@@ -125,10 +125,11 @@ class Context:
         self.created: list = []
 
     # -- element creation ------------------------------------------------------------------------------------
-    def create(self, class_spec):
+    def create(self, class_spec, **features):
+        """A new target element with ``features`` set (as ``ModelSet.create``: direct while it is fresh)."""
         package, cls = class_spec if isinstance(class_spec, tuple) else (self.transformation.target_package,
                                                                           class_spec)
-        obj = self.models.create(package, cls)
+        obj = self.models.create(package, cls, **features)
         self.created.append(obj)
         return obj
 
@@ -182,7 +183,9 @@ class Context:
         # called rule: arguments are parameters, not sources to trace by
         link = Link(rule.name, tuple(a for a in args if hasattr(a, "eClass")),
                     {pat: self.create(spec) for pat, spec in rule.to.items()})
-        self.trace.add(link)
+        if link.targets:
+            # as in ATL, a called rule is traced by what it creates; one that creates nothing leaves no link
+            self.trace.add(link)
         try:
             result = rule.body(self, *args, **link.targets)
         except TransformationError:
