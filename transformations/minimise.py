@@ -54,69 +54,96 @@ def _is_noop(t, pos):
 
 
 def minimise(dbs) -> int:
-    """Minimise one DBS in place; returns how many transitions were removed."""
+    """Minimise one DBS in place; returns how many transitions were removed.
+
+    One pass in model order. Removing a transition s -> s' merges s' into s, which keeps s' 's outgoing
+    transitions (s had only the removed one), does not move the drone, and so never makes another transition
+    removable: the first removable transition of the pass is the one a restart from the top would find, and the
+    result is that of removing them one at a time."""
     _drop_self_messages(dbs)
-    removed = 0
-    changed = True
-    while changed:
-        changed = False
-        outgoing, incoming = {}, {}
-        for t in dbs.transitions:
-            outgoing.setdefault(id(t.source), []).append(t)
-            incoming.setdefault(id(t.target), []).append(t)
-        # positions along the linear chain from the initial state (None where the walk branches or loops)
-        pos = {}
-        home = dbs.drone.home
-        p = (home.longitude, home.latitude, 0.0)
-        s = dbs.initialState
-        seen = set()
-        while s is not None and id(s) not in seen:
-            seen.add(id(s))
-            pos[id(s)] = p
-            outs = outgoing.get(id(s), [])
-            if len(outs) != 1:
-                break
-            op = outs[0].operation
-            if op.eClass.name == "GoTo":
-                p = (op.position.longitude, op.position.latitude, op.position.altitude)
-            elif op.eClass.name == "TakeOff":
-                p = (p[0], p[1], op.altitude)
-            elif op.eClass.name == "Land":
-                p = (p[0], p[1], 0.0)
-            s = outs[0].target
-        for t in list(dbs.transitions):
-            src, tgt = t.source, t.target
-            if len(outgoing.get(id(src), [])) != 1 or tgt is dbs.initialState or src is tgt:
-                continue
-            if not _is_noop(t, pos.get(id(src))):
-                continue
-            if tgt is dbs.finalState and src is dbs.initialState:
-                continue
-            # a removed non-fluid GoTo still meant "stop here": the move that arrives here becomes non-fluid
-            if t.operation.eClass.name == "GoTo" and not t.fluid:
-                for t_in in incoming.get(id(src), []):
+    transitions = list(dbs.transitions)
+    rep = {}  # id(merged state) -> the state it was merged into
+
+    def find(state):
+        while id(state) in rep:
+            state = rep[id(state)]
+        return state
+
+    out_degree, incoming = {}, {}
+    for t in transitions:
+        out_degree[id(t.source)] = out_degree.get(id(t.source), 0) + 1
+        incoming.setdefault(id(t.target), []).append(t)
+    pos = _positions(dbs, transitions, out_degree)
+    initial, removed, gone_states = dbs.initialState, set(), []
+    for t in transitions:
+        src, tgt = find(t.source), find(t.target)
+        if out_degree.get(id(src), 0) != 1 or tgt is initial or src is tgt:
+            continue
+        if not _is_noop(t, pos.get(id(src))):
+            continue
+        if tgt is dbs.finalState and src is initial:
+            continue
+        # a removed non-fluid GoTo still meant "stop here": the move that arrives here becomes non-fluid
+        if t.operation.eClass.name == "GoTo" and not t.fluid:
+            for t_in in incoming.get(id(src), []):
+                if id(t_in) not in removed:
                     t_in.fluid = False
+        removed.add(id(t))
+        # tgt merges into src: src takes tgt's outgoing transitions, incoming ones and labels
+        rep[id(tgt)] = src
+        out_degree[id(src)] = out_degree.get(id(tgt), 0)
+        incoming[id(src)] = incoming.get(id(src), []) + [x for x in incoming.get(id(tgt), []) if x is not t]
+        _relabel(dbs, keep=src, gone=tgt)
+        gone_states.append(tgt)
+    if not removed:
+        return 0
+    for t in transitions:
+        if id(t) in removed:
+            continue
+        if id(t.source) in rep:
+            t.source = find(t.source)
+        if id(t.target) in rep:
+            t.target = find(t.target)
+    for t in transitions:
+        if id(t) in removed:
             dbs.transitions.remove(t)
-            _merge(dbs, keep=src, gone=tgt)
-            removed += 1
-            changed = True
+    for s in gone_states:
+        dbs.states.remove(s)
+    return len(removed)
+
+
+def _positions(dbs, transitions, out_degree):
+    """Positions along the linear chain from the initial state (none where the walk branches or loops)."""
+    outgoing = {}
+    for t in transitions:
+        outgoing.setdefault(id(t.source), t)
+    pos = {}
+    home = dbs.drone.home
+    p = (home.longitude, home.latitude, 0.0)
+    s = dbs.initialState
+    while s is not None and id(s) not in pos:
+        pos[id(s)] = p
+        if out_degree.get(id(s), 0) != 1:
             break
-    return removed
+        t = outgoing[id(s)]
+        op = t.operation
+        name = op.eClass.name
+        if name == "GoTo":
+            p = (op.position.longitude, op.position.latitude, op.position.altitude)
+        elif name == "TakeOff":
+            p = (p[0], p[1], op.altitude)
+        elif name == "Land":
+            p = (p[0], p[1], 0.0)
+        s = t.target
+    return pos
 
 
-def _merge(dbs, keep, gone):
-    """Every reference to state ``gone`` now points at ``keep``; ``gone`` is deleted.
-
-    ``keep`` now starts what ``gone`` started, so it takes ``gone``'s task and phase labels."""
+def _relabel(dbs, keep, gone):
+    """``keep`` now starts what ``gone`` started, so it takes ``gone``'s task and phase labels (and the final
+    state's or the landing state's name)."""
     keep.task, keep.phase = gone.task, gone.phase
-    for t in dbs.transitions:
-        if t.source is gone:
-            t.source = keep
-        if t.target is gone:
-            t.target = keep
     if dbs.finalState is gone:
         dbs.finalState = keep
         keep.name = gone.name
     elif gone.name == "land":
         keep.name = "land"
-    dbs.states.remove(gone)

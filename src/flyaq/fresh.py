@@ -20,10 +20,13 @@ elements pyecore cannot tell apart (same slots, same set features, same containe
 
 from __future__ import annotations
 
+import gc
+from contextlib import contextmanager
+
 from pyecore.ecore import EDataType, EEnum, EObject
 from pyecore.valuecontainer import ECollection, EList, EOrderedSet, EValue
 
-__all__ = ["FeaturePlan", "plan_for", "set_fresh", "extend_fresh", "is_fresh"]
+__all__ = ["FeaturePlan", "class_table", "plan_for", "set_fresh", "extend_fresh", "is_fresh", "paused_gc"]
 
 _PLAIN_TYPES = (float, int, str, bool)
 
@@ -101,30 +104,53 @@ class FeaturePlan:
         return value
 
 
-def plan_for(eclass, name, cache={}) -> FeaturePlan | None:  # noqa: B006 - per-process memo
-    key = (id(eclass), name)
-    plan = cache.get(key)
-    if plan is None:
-        feature = eclass.findEStructuralFeature(name)
-        if feature is None:
-            return None
-        # the EClass object stays alive with its metamodel, so its id is a stable key
-        plan = cache[key] = (FeaturePlan(feature), eclass)
-    return plan[0]
+_TABLES: dict = {}  # id(EClass) -> ({feature name: FeaturePlan}, the EClass, kept alive so its id stays unique)
 
 
-def _holder(cls, obj, plan):
-    """An empty pyecore value holder for ``plan``'s feature of ``obj``, without pyecore's default-value lookup."""
-    holder = cls.__new__(cls)
-    if cls is not EValue:
-        cls.__init__(holder, obj, plan.feature)
-        return holder
-    holder.owner = obj
-    holder.feature = plan.feature
-    holder.is_ref = plan.kind == "reference"
-    holder.is_cont = plan.containment
-    holder.generic_type = None
-    return holder
+def class_table(eclass) -> dict:
+    """The feature plans of ``eclass`` by feature name (built once per class)."""
+    entry = _TABLES.get(id(eclass))
+    if entry is None:
+        table = {f.name: FeaturePlan(f) for f in eclass.eAllStructuralFeatures()}
+        entry = _TABLES[id(eclass)] = (table, eclass)
+    return entry[0]
+
+
+def plan_for(eclass, name) -> FeaturePlan | None:
+    return class_table(eclass).get(name)
+
+
+_new_value = EValue.__new__
+
+
+def set_fresh(obj, plan: FeaturePlan, value) -> bool:
+    """Set a single-valued feature of the fresh ``obj``; False when pyecore's setter must do it."""
+    kind = plan.kind
+    if kind == "attribute":
+        if value.__class__ is not plan.ptype:
+            if not (plan.real and value.__class__ is int):
+                return False
+            value = float(value)
+    elif value is None or plan.many or not plan.accepts(value):
+        return False
+    name = plan.name
+    slots = obj.__dict__
+    if name in slots:
+        return False
+    feature = plan.feature
+    # the holder pyecore's setter would make (EValue.__init__ minus its default-value lookup), then the value
+    holder = _new_value(EValue)
+    holder.__dict__ = {"owner": obj, "feature": feature, "is_ref": kind == "reference",
+                       "is_cont": plan.containment, "generic_type": None, "_value": value}
+    slots[name] = holder
+    obj._isset[feature] = None
+    if kind == "reference":
+        if plan.containment:
+            value._container = obj
+            value._containment_feature = feature
+        # pyecore records the inverse relation of every reference with no eOpposite, containments included
+        value._inverse_rels.add((obj, feature))
+    return True
 
 
 def _attach(obj, plan, value):
@@ -133,21 +159,7 @@ def _attach(obj, plan, value):
     if plan.containment:
         value._container = obj
         value._containment_feature = plan.feature
-    # pyecore records the inverse relation of every reference with no eOpposite, containments included
     value._inverse_rels.add((obj, plan.feature))
-
-
-def set_fresh(obj, plan: FeaturePlan, value) -> bool:
-    """Set a single-valued feature of the fresh ``obj``; False when pyecore's setter must do it."""
-    value = plan.coerce(value)
-    if value is None or plan.many or not plan.accepts(value) or plan.name in obj.__dict__:
-        return False
-    holder = _holder(EValue, obj, plan)
-    holder._value = value
-    obj.__dict__[plan.name] = holder
-    obj._isset[plan.feature] = None
-    _attach(obj, plan, value)
-    return True
 
 
 def extend_fresh(obj, plan: FeaturePlan, values) -> bool:
@@ -193,3 +205,20 @@ def is_fresh_owner(obj) -> bool:
             return False
     res = root._eresource
     return res is None or (not res.listeners and not res._eternal_listener)
+
+
+@contextmanager
+def paused_gc():
+    """No cyclic garbage collection while a large model is built, loaded or saved.
+
+    Every model element is in reference cycles (container <-> contents), so each of CPython's full collections
+    walks every element made so far: building half a million elements triggers dozens of them and the build
+    becomes quadratic (measured: the MML2QBL run of 100 drones takes 14 s with the collector, 8 s without).
+    Nothing is freed late that matters: the elements made are kept anyway, and collection resumes afterwards."""
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()

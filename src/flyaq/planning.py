@@ -451,15 +451,16 @@ def record_plan(ms, plan: Plan):
             m.input = ms.create("cover", "Input", drone=name, task=leg.task.name,
                                 resolution=float(leg.grid),
                                 start=_coord(ms, "cover", frame, *leg.approach[-1]))
-            out = ms.create("cover", "Output")
             lons, lats = frame.to_wgs84(leg.cover[:, 0], leg.cover[:, 1])
             poi = leg.poi if leg.poi is not None else np.ones(len(leg.cover), dtype=bool)
-            for lon, lat, z, h, p in zip(np.atleast_1d(lons), np.atleast_1d(lats), leg.cover[:, 2], leg.cover[:, 3],
-                                         poi):
-                c = ms.create("cover", "Coordinate", longitude=float(lon), latitude=float(lat), altitude=float(z))
-                out.points.append(ms.create("cover", "EnrichedPoint", coordinate=c, heading=float(h),
-                                            pointOfInterest=bool(p)))
-            m.output = out
+            # plain Python floats and bools (tolist), as the model's EDouble / EBoolean attributes hold
+            points = [ms.create("cover", "EnrichedPoint",
+                                coordinate=ms.create("cover", "Coordinate", longitude=lon, latitude=lat, altitude=z),
+                                heading=h, pointOfInterest=p)
+                      for lon, lat, z, h, p in zip(np.atleast_1d(lons).tolist(), np.atleast_1d(lats).tolist(),
+                                                   leg.cover[:, 2].tolist(), leg.cover[:, 3].tolist(),
+                                                   np.asarray(poi, dtype=bool).tolist())]
+            m.output = ms.create("cover", "Output", points=points)
             cov.mappings.append(m)
         appr_mapping(name, "", dp.leave)
     return div, appr, cov

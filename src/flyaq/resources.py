@@ -23,7 +23,7 @@ from pyecore.resources import xmi as pyecore_xmi
 from pyecore.resources.xmi import XMIOptions
 
 from .errors import ModelError
-from .fresh import extend_fresh, plan_for, set_fresh
+from .fresh import class_table, extend_fresh, paused_gc, plan_for, set_fresh
 
 __all__ = [
     "CORE_METAMODELS",
@@ -179,20 +179,21 @@ class ModelSet:
         of a wrong type, which pyecore then refuses with its own error) go through pyecore's setters."""
         eclass = self.eclass(package, class_name)
         obj = eclass()
+        if not features:
+            return obj
+        table = class_table(eclass)
         for key, value in features.items():
-            plan = plan_for(eclass, key)
+            plan = table.get(key)
             if plan is None:
                 setattr(obj, key, value)  # pyecore's error for an unknown feature
-                continue
-            if plan.many:
-                if isinstance(value, (list, tuple)) and extend_fresh(obj, plan, value):
-                    continue
-                if isinstance(value, (list, tuple)):
+            elif not plan.many:
+                if not set_fresh(obj, plan, value):
+                    setattr(obj, key, plan.coerce(value))
+            elif isinstance(value, (list, tuple)):
+                if not extend_fresh(obj, plan, value):
                     getattr(obj, key).extend([plan.coerce(v) for v in value])
-                else:
-                    setattr(obj, key, value)
-            elif not set_fresh(obj, plan, value):
-                setattr(obj, key, plan.coerce(value))
+            else:
+                setattr(obj, key, value)
         return obj
 
     def extend(self, obj, feature: str, values):
@@ -210,7 +211,8 @@ class ModelSet:
             raise ModelError(f"{path}: no such file")
         uri = URI(str(path.resolve()))
         try:
-            res = self.rset.get_resource(uri)
+            with paused_gc():
+                res = self.rset.get_resource(uri)
         except ModelError as exc:
             raise ModelError(f"{path}: {exc}") from None
         except etree.XMLSyntaxError as exc:
@@ -265,7 +267,8 @@ class ModelSet:
             # the fast writer forgets empty features (as below) of every element it visits
             # (a replaced XMIResource.save, e.g. a test's failing one, is always honoured)
             fast = FAST_XMI and type(res).save is _PYECORE_XMI_SAVE
-            tree = _fast_xmi_tree(res) if fast else None
+            with paused_gc():
+                tree = _fast_xmi_tree(res) if fast else None
             if tree is not None:
                 _write_tree(tree, tmp)
             else:

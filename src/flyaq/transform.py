@@ -11,6 +11,7 @@ from pathlib import Path
 
 from .ecoreutil import is_a
 from .errors import FlyaqError, ValidationFailed
+from .fresh import paused_gc
 from .planning import plan_mission, record_plan
 
 __all__ = ["TransformResult", "Models", "build_models", "transform", "complete_graph", "default_output_dir", "OUTPUT_FILES"]
@@ -91,6 +92,11 @@ class Models:
 def build_models(ws, mission, *, algorithms=None, minimised=True) -> Models:
     """The in-memory pipeline, without validation or files: complete the graph, run Divide/Appr/Cover and record
     them, run MML2QBL over the mission and those records, minimise each DBS."""
+    with paused_gc():
+        return _build_models(ws, mission, algorithms=algorithms, minimised=minimised)
+
+
+def _build_models(ws, mission, *, algorithms, minimised) -> Models:
     from flyaq.engine import TransformationError
     from flyaq.transformations.minimise import minimise
     from flyaq.transformations.mml2qbl import mml2qbl

@@ -49,44 +49,38 @@ class Trace:
 
 
 class _Fragments:
-    """``obj.eURIFragment()`` for every element of a model at once: pyecore finds each element's index with a linear
-    search of its parent's list, which makes one call per element quadratic in the list's length."""
+    """``obj.eURIFragment()`` of the elements a trace names. pyecore finds an element's index with a linear search
+    of its parent's list (quadratic over a whole model); here the index comes from the ordered set's own map and
+    every fragment computed on the way up is remembered."""
 
     def __init__(self):
-        self._maps: dict = {}  # id(root) -> {id(element): fragment}
-        self._roots: list = []  # keeps the roots alive while their ids are keys
+        self._cache: dict = {}  # id(element) -> fragment
+        self._alive: list = []  # keeps the elements alive while their ids are keys
 
     def get(self, obj):
-        if not hasattr(obj, "eRoot"):
+        if not hasattr(obj, "eClass"):
             return None
-        root = obj.eRoot()
-        if not hasattr(root, "eClass"):
-            return None
-        table = self._maps.get(id(root))
-        if table is None:
-            table = self._maps[id(root)] = self._build(root)
-            self._roots.append(root)
-        return table.get(id(obj))
+        chain = []
+        cur = obj
+        while id(cur) not in self._cache:
+            container = cur.eContainer()
+            if container is None or not hasattr(container, "eClass"):
+                self._remember(cur, cur.eURIFragment())  # a root: "/"
+                break
+            chain.append(cur)
+            cur = container
+        for element in reversed(chain):
+            parent = element.eContainer()
+            feature = element.eContainmentFeature()
+            segment = f"@{feature.name}"
+            if feature.many:
+                segment += f".{parent.eGet(feature).index(element)}"
+            self._remember(element, f"{self._cache[id(parent)]}/{segment}")
+        return self._cache[id(obj)]
 
-    @staticmethod
-    def _build(root):
-        table = {id(root): root.eURIFragment()}
-        stack = [root]
-        while stack:
-            obj = stack.pop()
-            frag = table[id(obj)]
-            for ref in obj.eClass.eAllReferences():
-                if not ref.containment:
-                    continue
-                value = obj.eGet(ref)
-                if ref.many:
-                    for i, child in enumerate(value):
-                        table.setdefault(id(child), f"{frag}/@{ref.name}.{i}")
-                        stack.append(child)
-                elif value is not None:
-                    table.setdefault(id(value), f"{frag}/@{ref.name}")
-                    stack.append(value)
-        return table
+    def _remember(self, element, fragment):
+        self._cache[id(element)] = fragment
+        self._alive.append(element)
 
 
 def _uri(obj, resource_name, fragments=None):
