@@ -140,12 +140,16 @@ class Scenario:
         self.dbs[drone] = dbs
         return dbs
 
+    def enriched(self, p):
+        c = self.coord("cover", *p)
+        return self.mk("cover", "EnrichedPoint", longitude=c.longitude, latitude=c.latitude, altitude=c.altitude,
+                       heading=0.0)
+
     def record_cover(self, drone, task, start, points, grid=10.0):
         mk = self.mk
         m = mk("cover", "Mapping", algorithm="test",
                input=mk("cover", "Input", drone=drone, task=task, start=self.coord("cover", *start), resolution=grid),
-               output=mk("cover", "Output", points=[mk("cover", "EnrichedPoint", coordinate=self.coord("cover", *p),
-                                                       heading=0.0) for p in points]))
+               output=mk("cover", "Output", points=[self.enriched(p) for p in points]))
         self.cover.mappings.append(m)
 
     def standard(self, drone, home, task, cover, z=20.0, *, wait=None, enabler=(), notify=(), photo=True):

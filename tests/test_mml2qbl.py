@@ -73,8 +73,8 @@ def test_figure5_shape_before_minimisation(public_event, drone, task):
     grid = seq[hover_at + 1: hover_at + 1 + len(points)]
     assert [op(t) for t in grid] == ["GoTo"] * len(points)
     for t, p in zip(grid, points):
-        assert t.operation.position.latitude == pytest.approx(p.coordinate.latitude, abs=1e-9)
-        assert t.operation.position.longitude == pytest.approx(p.coordinate.longitude, abs=1e-9)
+        assert t.operation.position.latitude == pytest.approx(p.latitude, abs=1e-9)
+        assert t.operation.position.longitude == pytest.approx(p.longitude, abs=1e-9)
         if p.pointOfInterest:
             assert t.action.name == "TakePhoto" and not t.fluid
             assert [c.command for c in t.action.commands] == [203, 2000]
@@ -124,7 +124,7 @@ def test_road_task_follows_the_road_with_a_photo_every_200_m(public_event):
     from pyproj import Geod
 
     points = cover_points(models, "d3", "RT")
-    photos = [p.coordinate for p in points if p.pointOfInterest]
+    photos = [p for p in points if p.pointOfInterest]
     geod = Geod(ellps="WGS84")
     gaps = [geod.inv(a.longitude, a.latitude, b.longitude, b.latitude)[2] for a, b in zip(photos, photos[1:])]
     # photos every 200 m along the road; as the crow flies a gap around a bend is shorter, never longer
@@ -132,7 +132,7 @@ def test_road_task_follows_the_road_with_a_photo_every_200_m(public_event):
     mission = models.plan.graph.order
     road = next(t for t in mission if t.name == "RT").zone
     bends = road.coordinates[1:-1]
-    flown = [(p.coordinate.longitude, p.coordinate.latitude) for p in points]
+    flown = [(p.longitude, p.latitude) for p in points]
     for b in bends:  # every bend of the road is a waypoint
         assert min(abs(b.longitude - x) + abs(b.latitude - y) for x, y in flown) < 1e-7
 

@@ -85,8 +85,7 @@ def cover(ctx, drone, task, start):
     """The enriched points (lon, lat, alt, heading) of ``drone`` in ``task``, the visit starting at ``start``."""
     for m in _records(ctx, "cover", lambda i: (i.drone, i.task)).get((drone.name, task.name), ()):
         if m.input.drone == drone.name and m.input.task == task.name and same_coordinates(m.input.start, start):
-            return [(p.coordinate.longitude, p.coordinate.latitude, p.coordinate.altitude, p.heading,
-                     p.pointOfInterest) for p in m.output.points]
+            return [(p.longitude, p.latitude, p.altitude, p.heading, p.pointOfInterest) for p in m.output.points]
     raise LookupError(f"no Cover record for drone '{drone.name}' in task '{task.name}' from {start}")
 
 

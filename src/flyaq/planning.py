@@ -454,9 +454,8 @@ def record_plan(ms, plan: Plan):
             lons, lats = frame.to_wgs84(leg.cover[:, 0], leg.cover[:, 1])
             poi = leg.poi if leg.poi is not None else np.ones(len(leg.cover), dtype=bool)
             # plain Python floats and bools (tolist), as the model's EDouble / EBoolean attributes hold
-            points = [ms.create("cover", "EnrichedPoint",
-                                coordinate=ms.create("cover", "Coordinate", longitude=lon, latitude=lat, altitude=z),
-                                heading=h, pointOfInterest=p)
+            points = [ms.create("cover", "EnrichedPoint", longitude=lon, latitude=lat, altitude=z, heading=h,
+                                pointOfInterest=p)
                       for lon, lat, z, h, p in zip(np.atleast_1d(lons).tolist(), np.atleast_1d(lats).tolist(),
                                                    leg.cover[:, 2].tolist(), leg.cover[:, 3].tolist(),
                                                    np.asarray(poi, dtype=bool).tolist())]

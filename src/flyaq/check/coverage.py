@@ -107,8 +107,7 @@ def check_coverage(plan):
             tree, _ = trees[di]
             best = None
             for m in maps:
-                pts = [(p.coordinate.longitude, p.coordinate.latitude, p.coordinate.altitude or 0.0)
-                       for p in m.output.points if p.coordinate is not None]
+                pts = [(p.longitude, p.latitude, p.altitude or 0.0) for p in m.output.points]
                 if not pts:
                     missing = []
                 else:
