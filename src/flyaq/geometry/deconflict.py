@@ -43,14 +43,13 @@ from __future__ import annotations
 
 import math
 
-import networkx as nx
 import numpy as np
 import shapely
 from shapely import STRtree
 
 from .types import buffer_containing
 
-__all__ = ["deconflict", "min_distance", "segment_distances", "conflicts"]
+__all__ = ["deconflict", "min_distance", "segment_distances", "conflicts", "dsatur_colouring"]
 
 
 def segment_distances(p1, q1, p2, q2):
@@ -226,20 +225,80 @@ def deconflict(paths: dict, others: dict, min_separation: float, planner, *, own
     raise Unreachable("deconfliction did not converge for drones " + ", ".join(map(repr, sorted(replan))))
 
 
+def dsatur_colouring(nodes, adj) -> dict:
+    """Greedy DSatur colouring (Brelaz 1979) of the graph on ``nodes`` with neighbour sets ``adj[node]``.
+
+    Only the neighbours that are themselves in ``nodes`` count (so a subset of ``nodes`` colours its induced
+    subgraph). Returns ``{node: colour}`` with colours ``0, 1, ...``. The rule is networkx's
+    ``greedy_color(G, strategy="DSATUR")`` for a graph whose nodes were added in the order of ``nodes``: the next node
+    is the uncoloured one with the most distinct colours among its coloured neighbours, ties broken by the larger
+    degree (in the whole graph on ``nodes``), then by the first in ``nodes``; it takes the smallest colour none of its
+    neighbours has. Deterministic: the result depends only on the order of ``nodes``, never on hashing. O(n^2 + m),
+    for the few dozen legs of a conflict component.
+
+    >>> dsatur_colouring("abcd", {"a": {"b", "c"}, "b": {"a", "c"}, "c": {"a", "b", "d"}, "d": {"c"}})
+    {'c': 0, 'a': 1, 'b': 2, 'd': 1}
+    """
+    nodes = list(nodes)
+    inside = set(nodes)
+    nbrs = {v: [w for w in adj.get(v, ()) if w in inside and w != v] for v in nodes}
+    degree = {v: len(nbrs[v]) for v in nodes}
+    seen = {v: set() for v in nodes}  # distinct colours of the coloured neighbours
+    colour: dict = {}
+    todo = list(nodes)
+    while todo:
+        u = max(todo, key=lambda v: (len(seen[v]), degree[v]))  # max keeps the first of equal keys
+        todo.remove(u)
+        c = 0
+        while c in seen[u]:
+            c += 1
+        colour[u] = c
+        for w in nbrs[u]:
+            seen[w].add(c)
+    return colour
+
+
+def _components(nodes, adj):
+    """Connected components of the graph on ``nodes`` (neighbour sets ``adj``), each as a set, in the order of
+    their first node in ``nodes``."""
+    done: set = set()
+    out = []
+    for v in nodes:
+        if v in done:
+            continue
+        comp, stack = {v}, [v]
+        while stack:
+            for w in adj[stack.pop()]:
+                if w not in comp:
+                    comp.add(w)
+                    stack.append(w)
+        done |= comp
+        out.append(comp)
+    return out
+
+
 def _assign_layers(order, proj, forced, lifted, orig, fixed, sep, own, ceiling, exc):
-    """Altitude of every leg of ``order``: a greedy (DSatur) colouring of the conflict graph per component."""
+    """Altitude of every leg of ``order``: a greedy (DSatur) colouring of the conflict graph per component.
+
+    Legs are coloured in the str-sorted order of each component, whatever PYTHONHASHSEED is (networkx, used before,
+    walked the nodes of a small subgraph view in set order, so a few layer assignments changed from run to run)."""
     lines = [proj[n] for n in order]
-    g = nx.Graph()
-    g.add_nodes_from(order)
+    adj = {n: set() for n in order}  # the conflict graph
+
+    def edge(a, b):
+        if a != b:
+            adj[a].add(b)
+            adj[b].add(a)
+
     tree = STRtree(lines)
     i, j = tree.query(lines, predicate="dwithin", distance=sep)
     for a, b in zip(i.tolist(), j.tolist()):
         if a < b and own(order[a]) != own(order[b]):
-            g.add_edge(order[a], order[b])
+            edge(order[a], order[b])
     for e in forced:
         a, b = tuple(e)
-        if a in g and b in g:
-            g.add_edge(a, b)
+        if a in adj and b in adj:
+            edge(a, b)
     # fixed segments near each leg raise its component's base
     fk, fs, fl = _seg_table(fixed)
     zfix = np.zeros(len(order))
@@ -253,19 +312,18 @@ def _assign_layers(order, proj, forced, lifted, orig, fixed, sep, own, ceiling, 
                 zfix[a] = max(zfix[a], ztop[s])
     zend = {n: max(float(orig[n][0, 2]), float(orig[n][-1, 2]), float(zfix[k])) for k, n in enumerate(order)}
     layer = {}
-    for comp in nx.connected_components(g):
+    for comp in _components(order, adj):
         comp = sorted(comp, key=str)
-        sub = g.subgraph(comp)
         low = [n for n in comp if n not in lifted]
-        col = nx.coloring.greedy_color(sub.subgraph(low), strategy="DSATUR") if low else {}
+        col = dsatur_colouring(low, adj)
         k0 = max(col.values(), default=-1) + 1
         up = [n for n in comp if n in lifted]
-        if up:
-            col.update({n: k0 + c for n, c in nx.coloring.greedy_color(sub.subgraph(up), "DSATUR").items()})
+        col.update({n: k0 + c for n, c in dsatur_colouring(up, adj).items()})
         # order the classes of the low part: a leg whose path passes within sep of another leg's end column should
         # lie above it (then it need not detour around that column)
         score = {}
-        for a, b in sub.edges():
+        pos = {n: k for k, n in enumerate(comp)}
+        for a, b in ((a, b) for a in comp for b in adj[a] if pos[a] < pos[b]):  # every edge once
             for x, y in ((a, b), (b, a)):
                 ends = shapely.points(orig[y][[0, -1], :2])
                 if np.any(shapely.dwithin(ends, proj[x], sep)):
