@@ -29,10 +29,21 @@ class LocalFrame:
         self.lon0 = float(lon0)
         self.lat0 = float(lat0)
         local = CRS.from_proj4(f"+proj=aeqd +lat_0={self.lat0} +lon_0={self.lon0} +x_0=0 +y_0=0 +datum=WGS84 +units=m")
-        wgs84 = CRS.from_epsg(4326)
-        # always_xy: (lon, lat) order both ways, whatever the CRS axis order says.
-        self._fwd = Transformer.from_crs(wgs84, local, always_xy=True)
-        self._inv = Transformer.from_crs(local, wgs84, always_xy=True)
+        # always_xy: (lon, lat) order both ways, whatever the CRS axis order says. Transformer.from_crs(EPSG:4326,
+        # local) searches the PROJ database for operations (~40 ms per frame) and picks the projection's own
+        # pipeline (degrees -> radians, aeqd), which the CRS hands out directly: build both directions from it
+        # (bit-identical results), and fall back to the search for a PROJ that words the pipeline otherwise.
+        fwd = local.coordinate_operation.to_proj4()
+        head = "+proj=pipeline +step +proj=unitconvert +xy_in=deg +xy_out=rad +step +proj=aeqd "
+        if fwd.startswith(head) and "+step" not in fwd[len(head):]:
+            aeqd = fwd[len(head) - len("+proj=aeqd "):]
+            self._fwd = Transformer.from_pipeline(fwd)
+            self._inv = Transformer.from_pipeline(f"+proj=pipeline +step +inv {aeqd} +step +proj=unitconvert "
+                                                  f"+xy_in=rad +xy_out=deg")
+        else:  # pragma: no cover - other PROJ versions
+            wgs84 = CRS.from_epsg(4326)
+            self._fwd = Transformer.from_crs(wgs84, local, always_xy=True)
+            self._inv = Transformer.from_crs(local, wgs84, always_xy=True)
 
     @classmethod
     def around(cls, lonlats) -> "LocalFrame":

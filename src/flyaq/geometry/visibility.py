@@ -4,7 +4,9 @@ The classical visibility-graph algorithm (Lozano-Perez & Wesley 1979; de Berg et
 ch. 15), used by FLYAQ's Appr (paper section 3.4, "Trajectory definition") and by Cover for transits inside a zone:
 a Euclidean shortest path among polygons bends only at convex obstacle vertices (reflex vertices of free space) and
 every edge of it is a *bitangent*, so only those vertices are nodes and only bitangent, unobstructed pairs are edges.
-Obstruction tests are done in bulk with a shapely 2 ``STRtree`` over obstacle boundary edges.
+Obstruction tests are done in bulk with a shapely 2 ``STRtree`` over obstacle boundary edges. Queries search the
+graph with A* (straight-line distance to the nearest goal as the heuristic), exact to the float: see
+:meth:`VisibilityGraph._search`.
 
 Robustness: nodes sit on the obstacles grown by ``margin`` (mitre joins), edges between them must miss the obstacles
 grown by ``margin / 2``, so every node-to-node edge keeps >= margin/2 from every obstacle. A query end point may lie
@@ -21,10 +23,10 @@ Example::
 
 from __future__ import annotations
 
+import heapq
+
 import numpy as np
 import shapely
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 from shapely import STRtree
 from shapely.geometry.polygon import orient
 
@@ -195,6 +197,7 @@ class VisibilityGraph:
         cat = (lambda a: np.concatenate(a) if a else np.zeros((0, 2)))
         self.nodes, self._prev, self._next = cat(pts), cat(prv), cat(nxt)
         self._edges = self._build_edges()
+        self._adj = None  # neighbour lists for the searches, built on the first query
 
     # -- bulk tests ------------------------------------------------------------------------------------------------
     def _blocked(self, a, b, tree):
@@ -277,6 +280,78 @@ class VisibilityGraph:
         ok = self.segments_clear(self.nodes[idx], p, near_b=near)
         return idx[ok]
 
+    def _adjacency(self):
+        """``adj[i]``: list of ``(j, length)`` over the node-to-node edges at node ``i`` (both directions)."""
+        if self._adj is None:
+            n = len(self.nodes)
+            r, c, w = self._edges
+            src, dst = np.concatenate([r, c]), np.concatenate([c, r])
+            w = np.maximum(np.concatenate([w, w]), 1e-300)  # as the sparse-matrix search had it (no zero weights)
+            order = np.argsort(src, kind="stable")
+            ptr = np.searchsorted(src[order], np.arange(n + 1)).tolist()
+            dst, w = dst[order].tolist(), w[order].tolist()
+            self._adj = [list(zip(dst[ptr[i]:ptr[i + 1]], w[ptr[i]:ptr[i + 1]])) for i in range(n)]
+        return self._adj
+
+    def _search(self, seeds, seed_len, targets):
+        """Distances from a virtual source (index ``n``) joined to nodes ``seeds`` by edges ``seed_len``, as far as
+        the goals need them: A* (Hart, Nilsson & Raphael 1968) over the node graph with the heuristic ``h(v) = (1 -
+        1e-9) * min_k |v - g_k|``, every goal ``g_k`` joined to its visible nodes. ``targets``: one ``(g_k, vg_k,
+        hg_k, direct_k)`` per goal (visible node indices, their distances to it, the direct length or inf).
+
+        Returns ``(dist, pred)`` (lists; ``pred`` of a seed is ``n``, of an unreached node -1). Exactness: ``h``
+        never exceeds a path's float length (the 1e-9 slack covers rounding), nodes are re-opened when a shorter way
+        in is found, and the search stops only once every open node's ``dist + h`` exceeds every goal's best total,
+        so the nodes a goal's best total goes through have the same distances a full Dijkstra gives (those
+        distances are min-over-paths of left-to-right float sums either way); only the predecessor among exactly
+        equal alternatives may differ. The geometric heuristic settles few nodes off the straight line, so a query
+        costs far less than a full Dijkstra, in pure Python (no scipy.sparse import on the command line's path)."""
+        n = len(self.nodes)
+        inf = float("inf")
+        dist, pred = [inf] * n, [-1] * n
+        if n == 0 or len(seeds) == 0:
+            return dist, pred
+        h = np.full(n, np.inf)
+        hits: dict = {}  # node -> [(goal, distance node-goal)]
+        best = []
+        for k, (gp, vg, hg, direct) in enumerate(targets):
+            best.append(direct)
+            if len(vg):
+                h = np.minimum(h, np.hypot(self.nodes[:, 0] - gp[0], self.nodes[:, 1] - gp[1]))
+                for v, d in zip(vg.tolist(), hg.tolist()):
+                    hits.setdefault(v, []).append((k, d))
+        if not hits:
+            return dist, pred
+        track = [k for k, t in enumerate(targets) if len(t[1])]  # goals the search can improve
+        bound = max(best[k] for k in track)
+        h = (h * (1.0 - 1e-9)).tolist()
+        adj = self._adjacency()
+        heap = []
+        for v, d in zip(seeds.tolist(), np.maximum(seed_len, 1e-300).tolist()):
+            if d < dist[v]:
+                dist[v], pred[v] = d, n
+                heap.append((d + h[v], d, v))
+        heapq.heapify(heap)
+        push, pop = heapq.heappush, heapq.heappop
+        while heap:
+            f, d, u = pop(heap)
+            if d > dist[u]:  # stale entry (a shorter way in was found)
+                continue
+            if f > bound:
+                break
+            got = hits.get(u)
+            if got:
+                for k, x in got:
+                    if d + x < best[k]:
+                        best[k] = d + x
+                bound = max(best[k] for k in track)
+            for v, w in adj[u]:
+                nd = d + w
+                if nd < dist[v]:
+                    dist[v], pred[v] = nd, u
+                    push(heap, (nd + h[v], nd, v))
+        return dist, pred
+
     def shortest(self, start, goals):
         """Shortest paths from ``start`` to each of ``goals``: a list of ``(length, (k, 2) array)``.
 
@@ -288,25 +363,26 @@ class VisibilityGraph:
         if self.inside(s)[0]:
             return out
         n = len(self.nodes)
-        vs = self._visible_nodes(s)
-        r, c, w = self._edges
-        rows = np.concatenate([r, np.full(len(vs), n)])
-        cols = np.concatenate([c, vs])
-        ws = np.concatenate([w, np.hypot(*(self.nodes[vs] - s).T)]) if len(vs) else w
-        ws = np.maximum(ws, 1e-300)  # csgraph treats explicit zeros as missing edges
-        g = coo_matrix((ws, (rows, cols)), shape=(n + 1, n + 1)).tocsr()
-        dist, pred = dijkstra(g, directed=False, indices=n, return_predecessors=True)
         near_s = self._near(s)
+        targets, which = [], []
         for k, gp in enumerate(goals):
             if self.inside(gp)[0]:
                 continue
-            best, via = np.inf, -1
-            near_g = self._near(gp)
-            if self.segments_clear(s, gp, near_a=near_s, near_b=near_g)[0]:
-                best = float(np.hypot(*(gp - s)))
+            direct = np.inf
+            if self.segments_clear(s, gp, near_a=near_s, near_b=self._near(gp))[0]:
+                direct = float(np.hypot(*(gp - s)))
             vg = self._visible_nodes(gp)
+            targets.append((gp, vg, np.hypot(*(self.nodes[vg] - gp).T) if len(vg) else np.zeros(0), direct))
+            which.append(k)
+        if not targets:
+            return out
+        vs = self._visible_nodes(s)
+        dist, pred = self._search(vs, np.hypot(*(self.nodes[vs] - s).T) if len(vs) else np.zeros(0), targets)
+        dist = np.asarray(dist)
+        for k, (gp, vg, hg, best) in zip(which, targets):
+            via = -1
             if len(vg):
-                tot = dist[vg] + np.hypot(*(self.nodes[vg] - gp).T)
+                tot = dist[vg] + hg
                 j = int(np.argmin(tot))
                 if tot[j] < best:
                     best, via = float(tot[j]), int(vg[j])
