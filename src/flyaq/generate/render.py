@@ -91,13 +91,27 @@ def _finalize(value):
     raise FlyaqError(f"template printed {type(value).__name__} {ascii(value)[:60]} without the py filter")
 
 
+def _bytecode_cache():
+    """Compiled templates kept between runs (compiling the ~20 templates is a fifth of a small transform).
+
+    jinja2's default cache folder is private to the user (created 0700, refused if another user owns it) and keyed
+    by each template's source checksum and the Python version, so a changed template is recompiled. None when no
+    such folder can be made (a read-only home, say): templates are then compiled in memory each run."""
+    try:
+        cache = jinja2.FileSystemBytecodeCache()
+    except (OSError, RuntimeError):
+        return None
+    return cache
+
+
 def make_environment(flavor: str) -> jinja2.Environment:
     if flavor not in FLAVORS:
         raise FlyaqError(f"unknown flavour {flavor!r} (one of {', '.join(FLAVORS)})")
     folder = Path(str(importlib_resources.files("flyaq.generators").joinpath(flavor)))
     env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(folder)), undefined=jinja2.StrictUndefined, autoescape=False,
-        keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, finalize=_finalize)
+        keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, finalize=_finalize,
+        bytecode_cache=_bytecode_cache())
     env.filters["py"] = py_literal
     env.filters["ident"] = _ident
     env.filters["label"] = _label
