@@ -98,3 +98,16 @@ def test_extend_appends_in_order_and_keeps_a_set_unique(ms):
     # later pyecore operations on the same collections still work
     dbs.states.remove(states[0])
     assert [s.name for s in dbs.states] == ["s1", "s2", "s3", "s4"] and states[0].eContainer() is None
+
+
+def test_new_element_has_the_state_pyecore_gives_an_instance(ms):
+    from flyaq.fresh import new_element
+
+    for cls in ("State", "Transition", "GoTo", "Coordinate", "BehaviourModel"):
+        eclass = ms.eclass("qbl", cls)
+        a, b = new_element(eclass), eclass()
+        assert type(a) is type(b) and a.eClass is b.eClass
+        assert {k: type(v) for k, v in a.__dict__.items()} == {k: type(v) for k, v in b.__dict__.items()}
+        assert a.dyn_inst is a and a in set(eclass.allInstances())
+    with pytest.raises(TypeError):
+        new_element(ms.eclass("qbl", "Operation"))  # abstract

@@ -24,11 +24,28 @@ import gc
 from contextlib import contextmanager
 
 from pyecore.ecore import EDataType, EEnum, EObject
+from pyecore.innerutils import InternalSet
 from pyecore.valuecontainer import ECollection, EList, EOrderedSet, EValue
 
-__all__ = ["FeaturePlan", "class_table", "plan_for", "set_fresh", "extend_fresh", "is_fresh", "paused_gc"]
+__all__ = ["new_element", "FeaturePlan", "class_table", "plan_for", "set_fresh", "extend_fresh", "is_fresh", "paused_gc"]
 
 _PLAIN_TYPES = (float, int, str, bool)
+
+
+_ALL_INSTANCES = EObject._instances
+
+
+def new_element(eclass):
+    """``eclass()`` for a dynamic class: the instance state ``EObject.__new__`` gives, without the generic
+    constructor chain (metaclass call, keyword loop, three ``__init__`` levels): about half the cost of an element."""
+    if eclass.abstract:
+        return eclass()  # pyecore's own error
+    obj = object.__new__(eclass.python_class)
+    obj.__dict__.update(_internal_id=None, _isset=InternalSet(), _container=None, _containment_feature=None,
+                        _eresource=None, listeners=[], _eternal_listener=[], _inverse_rels=set(),
+                        _staticEClass=False, dyn_inst=obj)
+    _ALL_INSTANCES.add(obj)  # EClass.allInstances() finds it, as any element
+    return obj
 
 
 def is_fresh(obj) -> bool:

@@ -23,7 +23,7 @@ from pyecore.resources import xmi as pyecore_xmi
 from pyecore.resources.xmi import XMIOptions
 
 from .errors import ModelError
-from .fresh import class_table, extend_fresh, paused_gc, plan_for, set_fresh
+from .fresh import class_table, extend_fresh, new_element, paused_gc, plan_for, set_fresh
 
 __all__ = [
     "CORE_METAMODELS",
@@ -178,7 +178,7 @@ class ModelSet:
         The element is new, so most assignments take :mod:`flyaq.fresh`'s direct path; the rest (and every value
         of a wrong type, which pyecore then refuses with its own error) go through pyecore's setters."""
         eclass = self.eclass(package, class_name)
-        obj = eclass()
+        obj = new_element(eclass)
         if not features:
             return obj
         table = class_table(eclass)
