@@ -1,10 +1,12 @@
-"""The fast XMI writer (flyaq.resources._fast_xmi_tree) writes exactly the bytes pyecore's XMIResource.save writes,
+"""The fast XMI writer (flyaq.resources._fast_xmi_bytes) writes exactly the bytes pyecore's XMIResource.save writes,
 for every model ``flyaq transform`` writes from every example, and leaves what it does not cover to pyecore."""
 
 import shutil
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from flyaq import resources
 from flyaq.transform import build_models
@@ -24,7 +26,7 @@ def save_both(ms, root, folder: Path, name: str, monkeypatch, extra_roots=()):
     res.append(root)
     for extra in extra_roots:
         res.append(extra)
-    taken = resources._fast_xmi_tree(res) is not None
+    taken = resources._fast_xmi_bytes(res) is not None
     ms.save(root, folder / f"{name}.xmi", extra_roots=extra_roots)
     return (folder / f"{name}.pyecore.xmi").read_bytes(), (folder / f"{name}.xmi").read_bytes(), taken
 
@@ -57,7 +59,7 @@ def test_fast_writer_covers_special_characters_and_emptied_features(tmp_path, mo
     ws = Workspace()
     mk = ws.models.create
     model = mk("mml", "DroneModel", name='quad <"&\'>\n\tmodel ü', maxSideLength=0.5, cruiseSpeed=8,
-               climbRate=3, endurance=600, capabilities=["Take Photo", "RecordVideo"])  # a space: one element each
+               climbRate=3, endurance=600, capabilities=["Take Photo", "RecordVideo", 'a&b <c> "d"\r\te\n'])  # a space: one element each
     d1 = mk("mml", "Drone", name="d&1", model=model, home=mk("mml", "Coordinate", longitude=0, latitude=0))
     d2 = mk("mml", "Drone", name="d2", model=model, home=mk("mml", "Coordinate", longitude=1e-9, latitude=-0.0))
     mission = mk("mml", "Mission", name="m", swarm=mk("mml", "Swarm", models=[model], drones=[d1, d2]))
@@ -87,3 +89,22 @@ def test_what_the_fast_writer_does_not_cover_is_left_to_pyecore(tmp_path, monkey
     slow, fast, taken = save_both(ws.models, mission, tmp_path, "crossref", monkeypatch)
     assert not taken and fast == slow
     assert b'href="mission.xmi#//@swarm/@models.0"' in fast
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(name=st.text(max_size=12), capability=st.text(max_size=12))
+def test_any_string_is_written_as_pyecore_writes_it_or_refused_by_both(name, capability, tmp_path, monkeypatch):
+    ws = Workspace()
+    mk = ws.models.create
+    model = mk("mml", "DroneModel", name=name, maxSideLength=0.5, cruiseSpeed=8, climbRate=3, endurance=600,
+               capabilities=[capability, "x"])
+    mission = mk("mml", "Mission", name=name, swarm=mk("mml", "Swarm", models=[model]))
+    try:
+        slow, fast, taken = save_both(ws.models, mission, tmp_path, "any", monkeypatch)
+    except ValueError:  # a character XML cannot hold: pyecore's lxml refuses it, and so does the fast writer
+        monkeypatch.setattr(resources, "FAST_XMI", True)
+        with pytest.raises(ValueError):
+            ws.models.save(mission, tmp_path / "any.fast.xmi")
+        assert not (tmp_path / "any.fast.xmi").exists()
+        return
+    assert fast == slow

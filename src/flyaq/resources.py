@@ -268,9 +268,9 @@ class ModelSet:
             # (a replaced XMIResource.save, e.g. a test's failing one, is always honoured)
             fast = FAST_XMI and type(res).save is _PYECORE_XMI_SAVE
             with paused_gc():
-                tree = _fast_xmi_tree(res) if fast else None
-            if tree is not None:
-                _write_tree(tree, tmp)
+                data = _fast_xmi_bytes(res) if fast else None
+            if data is not None:
+                tmp.write_bytes(data)
             else:
                 for r in res.contents:
                     for obj in [r, *r.eAllContents()]:
@@ -372,10 +372,10 @@ def _find_dangling_path(path):
 # -- fast XMI writer ---------------------------------------------------------------------------------------------
 # pyecore's XMIResource.save spends most of its time in per-element Python overhead (each reference path is found by
 # a linear ``index`` in its parent list, every reference looks for an iD attribute among all the class's
-# attributes). _fast_xmi_tree builds the very lxml tree pyecore builds for a one-root resource whose references all
-# stay inside it -- same tags, attributes in the same order (features in ``_isset`` order), the same xsi:type and
-# namespace prefixes, the same ``//@behaviours.0/@states.3`` paths -- and lxml serialises it with pyecore's options,
-# so the bytes are the same (tests/test_xmi_fast.py compares them). Anything else (several roots, a reference out of
+# attributes). _fast_xmi_bytes writes, as text, the very document pyecore's lxml tree serialises to for a one-root
+# resource whose references all stay inside it -- same tags, attributes in the same order (features in ``_isset``
+# order), the same xsi:type and namespace prefixes, the same ``//@behaviours.0/@states.3`` paths, lxml's escapes and
+# pretty print -- so the bytes are the same (tests/test_xmi_fast.py compares them). Anything else (several roots, a reference out of
 # the resource or to a proxy, iD attributes, map entries, unset values) returns None: pyecore saves it.
 
 FAST_XMI = True
@@ -383,9 +383,6 @@ _PYECORE_XMI_SAVE = pyecore_xmi.XMIResource.save
 _XSI_URL = pyecore_xmi.XSI_URL
 _XMI_URL = pyecore_xmi.XMI_URL
 _XSI_TYPE = etree.QName(_XSI_URL, "type").text
-
-
-_NSMAP_GUESS: dict = {}  # root EClass -> the namespace map its last save needed
 
 
 class _NotFast(Exception):
@@ -409,19 +406,40 @@ def _feature_plan(feat):
     return ("cont", name, feat.many, etype)
 
 
-def _fast_xmi_tree(res):
-    """The lxml tree pyecore would write for ``res`` (SERIALIZE_DEFAULT_VALUES), or None when out of scope."""
+# What lxml (libxml2) writes for a string: escapes in attribute values and in element text, and the characters XML
+# cannot hold at all (lxml refuses them; the fast writer then leaves the file to pyecore, which refuses them too).
+_ATTR_ESCAPES = str.maketrans({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "\t": "&#9;",
+                               "\n": "&#10;", "\r": "&#13;"})
+_TEXT_ESCAPES = str.maketrans({"&": "&amp;", "<": "&lt;", ">": "&gt;", "\r": "&#13;"})
+_NEEDS_ESCAPE = re.compile(r'[&<>"\t\n\r]')
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
+
+
+def _attr_text(text: str) -> str:
+    if _NOT_XML.search(text):
+        raise _NotFast
+    return text.translate(_ATTR_ESCAPES) if _NEEDS_ESCAPE.search(text) else text
+
+
+def _element_text(text: str) -> str:
+    if _NOT_XML.search(text):
+        raise _NotFast
+    return text.translate(_TEXT_ESCAPES)
+
+
+def _fast_xmi_bytes(res):
+    """The bytes pyecore would write for ``res`` (SERIALIZE_DEFAULT_VALUES, lxml's pretty print), or None when the
+    resource is out of this writer's scope (several roots, UUIDs, references outside it, ID attributes...)."""
     try:
-        return _build_fast_tree(res)
+        return _write_fast(res)
     except _NotFast:
         return None
 
 
-def _build_fast_tree(res):
+def _write_fast(res):
     if len(res.contents) != 1 or res.use_uuid:
         raise _NotFast
     root = res.contents[0]
-    Element, SubElement = etree.Element, etree.SubElement
     plans = {}
     prefixes, reverse = {}, {}
 
@@ -451,21 +469,16 @@ def _build_fast_tree(res):
 
     root_pkg = root.eClass.ePackage
     register(root_pkg.nsPrefix, root_pkg.nsURI)
-    fragments = {}  # id(object) -> URI fragment, for every serialised object
-    pending = []  # (node, attribute, targets or target, many): reference paths set once every fragment is known
-    uri_tag = root_pkg.nsURI
-    root_tag = etree.QName(uri_tag, root.eClass.name) if uri_tag else root.eClass.name
-    # xsi:type attributes on elements below a root that does not declare xsi yet each get a declaration of their
-    # own, which the final move under the real root then has to reconcile (slow for large models): build under a
-    # root with the prefixes this kind of model needed last time, and move only when they turn out different
-    guess = _NSMAP_GUESS.get(root.eClass) or {"xmi": _XMI_URL, root_pkg.nsPrefix: root_pkg.nsURI, "xsi": _XSI_URL}
-    tmp_root = Element(root_tag, nsmap=guess)
-    fragments[id(root)] = "/"
-    stack = [(root, tmp_root, "/")]
-    while stack:
-        obj, node, frag = stack.pop()
-        attrib = node.attrib
-        children = []
+    fragments = {id(root): "/"}  # id(object) -> URI fragment, for every serialised object
+    # the document as a list of strings and, for references, (target or targets, many) to resolve at the end
+    out = []
+    emit = out.append
+
+    def element(obj, frag, indent, open_tag):
+        """Append ``obj``'s element: ``open_tag`` is ``'<name'`` (with its xsi:type) at ``indent`` (None: the
+        root, whose tag and namespace declarations are known only at the end). True if it closed itself."""
+        children = []  # ("obj", child, frag, tag) or ("text", name, text)
+        emit(open_tag)
         isset = obj._isset
         od = obj.__dict__
         for feat in list(isset):
@@ -488,7 +501,7 @@ def _build_fast_tree(res):
                 del isset[feat]
                 continue
             if kind == "attr":
-                if many and value:
+                if many:
                     strings, special = [], False
                     for v in value:
                         text = None if v is None else extra(v)
@@ -499,26 +512,44 @@ def _build_fast_tree(res):
                         for text in strings:
                             if text is None:
                                 raise _NotFast
-                            SubElement(node, name).text = text
+                            children.append(("text", name, text))
                     else:
-                        attrib[name] = " ".join(strings)
+                        emit(f' {name}="{_attr_text(" ".join(strings))}"')
                     continue
-                attrib[name] = extra(value)
+                text = extra(value)
+                emit(f' {name}="{_attr_text(text) if text.__class__ is str else text}"')
             elif kind == "ref":
-                attrib[name] = ""  # placeholder keeps pyecore's attribute order
-                pending.append((node, name, value, many))
+                emit(f' {name}="')
+                emit((value, many))
+                emit('"')
             else:
                 items = value if many else (value,)
                 for i, child in enumerate(items):
                     ceclass = child.eClass
-                    cnode = SubElement(node, name)
-                    if extra != ceclass:
-                        cnode.attrib[_XSI_TYPE] = xsi_type(ceclass)
+                    tag = f'<{name} xsi:type="{xsi_type(ceclass)}"' if extra != ceclass else f"<{name}"
                     cfrag = f"{frag}/@{name}.{i}" if many else f"{frag}/@{name}"
                     fragments[id(child)] = cfrag
-                    children.append((child, cnode, cfrag))
-        # depth-first in document order: children pushed in reverse
-        stack.extend(reversed(children))
+                    children.append(("obj", child, cfrag, tag, name))
+        if indent is None:
+            emit(' xmi:version="2.0"')  # lxml puts the root's xmi:version after its features
+            indent = ""
+        if not children:
+            emit("/>\n")
+            return True
+        emit(">\n")
+        inner = indent + "  "
+        for c in children:
+            emit(inner)
+            if c[0] == "obj":
+                if not element(c[1], c[2], inner, c[3]):
+                    emit(f"{inner}</{c[4]}>\n")
+            else:
+                emit(f"<{c[1]}>{_element_text(c[2])}</{c[1]}>\n")
+        return False
+
+    uri_tag = root_pkg.nsURI
+    root_name = f"{root_pkg.nsPrefix}:{root.eClass.name}" if uri_tag else root.eClass.name
+    root_closed = element(root, "/", None, None)
     id_attrs = {}
 
     def path_of(target):
@@ -533,29 +564,20 @@ def _build_fast_tree(res):
             raise _NotFast
         return f
 
-    for node, name, value, many in pending:
-        if many:
-            node.attrib[name] = " ".join(path_of(x) for x in value)
-            if not len(value):
-                del node.attrib[name]
-        else:
-            node.attrib[name] = path_of(value)
     nsmap = {"xmi": _XMI_URL}
     nsmap.update(prefixes)
-    if list(nsmap.items()) == list(guess.items()):
-        xmi_root = tmp_root
-    else:
-        _NSMAP_GUESS[root.eClass] = nsmap
-        xmi_root = Element(tmp_root.tag, nsmap=nsmap)
-        xmi_root[:] = tmp_root[:]
-        xmi_root.attrib.update(tmp_root.attrib)
-    xmi_root.attrib[etree.QName(_XMI_URL, "version")] = "2.0"
-    return etree.ElementTree(xmi_root)
-
-
-def _write_tree(tree, path):
-    with open(path, "wb") as out:
-        tree.write(out, pretty_print=True, xml_declaration=True, encoding=tree.docinfo.encoding)
+    decls = "".join(f' xmlns:{k}="{_attr_text(v)}"' for k, v in nsmap.items())
+    out[0] = f"<?xml version='1.0' encoding='UTF-8'?>\n<{root_name}{decls}"
+    if not root_closed:
+        out.append(f"</{root_name}>\n")
+    parts = []
+    for piece in out:
+        if piece.__class__ is tuple:
+            value, many = piece
+            parts.append(" ".join(path_of(x) for x in value) if many else path_of(value))
+        else:
+            parts.append(piece)
+    return "".join(parts).encode("utf-8")
 
 
 def _forget_empty_features(obj):
