@@ -68,13 +68,15 @@ def large(drones, tasks, obstacles, waypoints, write=True):
             trace = models.context.trace.to_model(ws.models, "mml2qbl", "mission.xmi", "mission.qbl.xmi")
             ws.models.save(trace, Path(tmp) / "trace.xmi")
             t_write = time.perf_counter() - t3
-            # what flyaq check and flyaq generate pay first (not part of the target)
+            # peak resident memory of the transform (max RSS so far; each size runs in its own process, see main).
+            # tracemalloc is not used: it slows every allocation several times over
+            peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+            # what flyaq check and flyaq generate pay first (not part of the target; a second copy of the model)
             t4 = time.perf_counter()
             Workspace().models.load(Path(tmp) / "mission.qbl.xmi")
             t_load = time.perf_counter() - t4
-    # peak resident memory of this process (each size runs in its own process, see main); tracemalloc is not
-    # used: it slows every allocation several times over
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    if not write:
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     return {"drones": drones, "tasks": tasks, "obstacles": obstacles, "gotos": n_goto,
             "validate_s": t1 - t0, "plan+qbl_s": t2 - t1, "write_s": t_write,
             "total_s": (t2 - t0) + t_write, "peak_MiB": peak / 2**20, "load_qbl_s": t_load}
