@@ -22,6 +22,7 @@ from pyecore.resources import resource as pyecore_resource
 from pyecore.resources import xmi as pyecore_xmi
 from pyecore.resources.xmi import XMIOptions
 
+from . import xmiread
 from .errors import ModelError
 from .fresh import class_table, extend_fresh, new_element, paused_gc, plan_for, set_fresh
 
@@ -212,7 +213,7 @@ class ModelSet:
         uri = URI(str(path.resolve()))
         try:
             with paused_gc():
-                res = self.rset.get_resource(uri)
+                res = self._read_fast(path, uri) or self.rset.get_resource(uri)
         except ModelError as exc:
             raise ModelError(f"{path}: {exc}") from None
         except etree.XMLSyntaxError as exc:
@@ -225,6 +226,20 @@ class ModelSet:
             raise ModelError(f"{path}: the model is empty")
         self._check_references(path, res)
         return res.contents[0]
+
+    def _read_fast(self, path, uri):
+        """The resource read by :mod:`flyaq.xmiread`, or None for pyecore's reader (out of its scope, or a file
+        this ModelSet has loaded already: pyecore returns that resource)."""
+        if uri.normalize() in self.rset.resources:
+            return None
+        with open(path, "rb") as stream:
+            tree = _safe_parse(stream)
+        root = xmiread.read({pkg.nsURI: pkg for pkg in self.packages.values()}, tree)
+        if root is None:
+            return None
+        res = self.rset.create_resource(uri)
+        res.append(root)
+        return res
 
     def _check_references(self, path, res):
         """Resolve every reference now so that a dangling one is reported with the element that holds it."""
