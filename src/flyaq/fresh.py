@@ -27,7 +27,8 @@ from pyecore.ecore import EDataType, EEnum, EObject
 from pyecore.innerutils import InternalSet
 from pyecore.valuecontainer import ECollection, EList, EOrderedSet, EValue
 
-__all__ = ["new_element", "FeaturePlan", "class_table", "plan_for", "set_fresh", "extend_fresh", "is_fresh", "paused_gc"]
+__all__ = ["new_element", "FeaturePlan", "class_table", "plan_for", "set_fresh", "extend_fresh", "is_fresh",
+           "paused_gc"]
 
 _PLAIN_TYPES = (float, int, str, bool)
 

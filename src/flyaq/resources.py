@@ -390,8 +390,9 @@ def _find_dangling_path(path):
 # attributes). _fast_xmi_bytes writes, as text, the very document pyecore's lxml tree serialises to for a one-root
 # resource whose references all stay inside it -- same tags, attributes in the same order (features in ``_isset``
 # order), the same xsi:type and namespace prefixes, the same ``//@behaviours.0/@states.3`` paths, lxml's escapes and
-# pretty print -- so the bytes are the same (tests/test_xmi_fast.py compares them). Anything else (several roots, a reference out of
-# the resource or to a proxy, iD attributes, map entries, unset values) returns None: pyecore saves it.
+# pretty print -- so the bytes are the same (tests/test_xmi_fast.py compares them). Anything else (several roots, a
+# reference out of the resource or to a proxy, iD attributes, map entries, unset values) returns None: pyecore saves
+# it.
 
 FAST_XMI = True
 _PYECORE_XMI_SAVE = pyecore_xmi.XMIResource.save
