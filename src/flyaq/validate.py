@@ -21,11 +21,11 @@ from __future__ import annotations
 import math
 from itertools import combinations
 
-from pyproj import CRS, Transformer
 from shapely.geometry import LinearRing, LineString, Point, Polygon
 from shapely.ops import unary_union
 
 from .ecoreutil import is_a
+from .geometry.frames import LocalFrame
 from .paths import element_label, element_path
 from .workspace import is_null_action, lineage_names
 
@@ -158,19 +158,18 @@ class _Validator:
             and _finite(c.altitude) is not None
 
     def frame(self):
-        """Transformer WGS84 -> local metres (aeqd centred on the mission's coordinates)."""
+        """WGS84 -> local metres (azimuthal equidistant, centred on the mission's coordinates)."""
         if self._frame is None:
             coords = [o for o in self.objects if is_a(o, "Coordinate") and self._coord_ok(o)]
             if not coords:
                 return None
             lon0 = sum(c.longitude for c in coords) / len(coords)
             lat0 = sum(c.latitude for c in coords) / len(coords)
-            aeqd = CRS.from_proj4(f"+proj=aeqd +lat_0={lat0} +lon_0={lon0} +datum=WGS84 +units=m")
-            self._frame = Transformer.from_crs(CRS.from_epsg(4326), aeqd, always_xy=True)
+            self._frame = LocalFrame(lon0, lat0)
         return self._frame
 
     def xy(self, c):
-        return self.frame().transform(c.longitude, c.latitude)
+        return self.frame().to_local(c.longitude, c.latitude)
 
     def check_coordinates(self):
         for c in (o for o in self.objects if is_a(o, "Coordinate")):

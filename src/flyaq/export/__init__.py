@@ -11,14 +11,26 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from importlib import import_module
+
 from ..errors import FlyaqError
-from .geojson import feature_collection, write_geojson
-from .items import Item, mission_items
-from .kml import kml_document, write_kml
-from .plan import DroneData, PlanData, load_plan_data, path_runs, photo_points, plan_data
-from .qgc import plan_document, write_plans
-from .stats import plan_statistics, statistics_lines
-from .wpl import waypoints_text, write_waypoints
+
+# every name of the package, from the submodule that defines it, imported on first use: `flyaq transform` needs only
+# the statistics, and importing every exporter up front cost it ~30 ms
+_WHERE = {"feature_collection": "geojson", "write_geojson": "geojson", "Item": "items", "mission_items": "items",
+          "kml_document": "kml", "write_kml": "kml", "DroneData": "plan", "PlanData": "plan",
+          "load_plan_data": "plan", "path_runs": "plan", "photo_points": "plan", "plan_data": "plan",
+          "plan_document": "qgc", "write_plans": "qgc", "plan_statistics": "stats", "statistics_lines": "stats",
+          "waypoints_text": "wpl", "write_waypoints": "wpl"}
+
+
+def __getattr__(name):
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
 
 __all__ = ["FORMATS", "export_plan", "load_plan_data", "plan_data", "PlanData", "DroneData", "Item",
            "mission_items", "plan_document", "write_plans", "waypoints_text", "write_waypoints",
@@ -34,6 +46,12 @@ def export_plan(ws, folder, fmt: str, out=None, *, end: str = "land") -> tuple[l
     warnings)."""
     if fmt not in FORMATS:
         raise FlyaqError(f"unknown export format '{fmt}' (one of {', '.join(FORMATS)})")
+    from .geojson import write_geojson
+    from .kml import write_kml
+    from .plan import load_plan_data
+    from .qgc import write_plans
+    from .wpl import write_waypoints
+
     folder = Path(folder)
     plan = load_plan_data(ws, folder)
     if fmt in ("plan", "waypoints"):
