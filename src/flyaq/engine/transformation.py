@@ -181,11 +181,17 @@ class Context:
             result = self._apply(rule, link)
             return link.first() if link.targets else result
         # called rule: arguments are parameters, not sources to trace by
+        if not rule.to:
+            try:
+                return rule.body(self, *args)
+            except TransformationError:
+                raise
+            except Exception as exc:
+                raise TransformationError(f"rule {rule.name}: {exc}") from exc
         link = Link(rule.name, tuple(a for a in args if hasattr(a, "eClass")),
                     {pat: self.create(spec) for pat, spec in rule.to.items()})
-        if link.targets:
-            # as in ATL, a called rule is traced by what it creates; one that creates nothing leaves no link
-            self.trace.add(link)
+        # as in ATL, a called rule is traced by what it creates (one that creates nothing left above, unlinked)
+        self.trace.add(link)
         try:
             result = rule.body(self, *args, **link.targets)
         except TransformationError:
