@@ -103,14 +103,19 @@ class ApproachPlanner:
     def graph(self, key: frozenset, extra=()) -> VisibilityGraph:
         """The (cached when ``extra`` is empty) visibility graph of obstacles ``key`` plus ``extra`` polygons."""
         if extra:
-            return VisibilityGraph([self.enlarged[i].footprint for i in sorted(key)] + list(extra), self.margin)
+            return VisibilityGraph([self.enlarged[i].footprint for i in sorted(key)] + list(extra), self.margin,
+                                   lazy=True)
         g = self._graphs.get(key)
-        if g is None:
-            g = self._graphs[key] = VisibilityGraph([self.enlarged[i].footprint for i in sorted(key)], self.margin)
+        if g is None:  # lazy: node-to-node edges only once a query needs more than the straight line
+            g = self._graphs[key] = VisibilityGraph([self.enlarged[i].footprint for i in sorted(key)], self.margin,
+                                                    lazy=True)
         return g
 
     def layer_graph(self, z: float) -> VisibilityGraph:
-        return self.graph(self.blocking(z))
+        """The layer's visibility graph at altitude ``z``, edges built."""
+        g = self.graph(self.blocking(z))
+        g._edges  # noqa: B018  (builds them)
+        return g
 
     def inside(self, p) -> str | None:
         """Name of an enlarged obstacle strictly containing 3D point ``p``, else None."""

@@ -174,7 +174,7 @@ def _cross(a, b):
 class VisibilityGraph:
     """Visibility graph of the free space around ``obstacles`` (2D shapely polygons, may overlap / have holes)."""
 
-    def __init__(self, obstacles, margin: float = 1e-6):
+    def __init__(self, obstacles, margin: float = 1e-6, *, lazy: bool = False):
         self.margin = float(margin)
         polys = [p for o in obstacles for p in _polys(shapely.make_valid(o))]
         self.union = shapely.union_all(polys) if polys else shapely.Polygon()
@@ -196,8 +196,16 @@ class VisibilityGraph:
             pts.append(ring[convex]), prv.append(p[convex]), nxt.append(n[convex])
         cat = (lambda a: np.concatenate(a) if a else np.zeros((0, 2)))
         self.nodes, self._prev, self._next = cat(pts), cat(prv), cat(nxt)
-        self._edges = self._build_edges()
+        self._edge_arrays = None if lazy else self._build_edges()
         self._adj = None  # neighbour lists for the searches, built on the first query
+
+    @property
+    def _edges(self):
+        """Node-to-node edges ``(rows, cols, lengths)``; a ``lazy`` graph builds them on first use (a query whose
+        goals are all in straight sight of its start never needs them)."""
+        if self._edge_arrays is None:
+            self._edge_arrays = self._build_edges()
+        return self._edge_arrays
 
     # -- bulk tests ------------------------------------------------------------------------------------------------
     def _blocked(self, a, b, tree):
@@ -368,9 +376,11 @@ class VisibilityGraph:
         for k, gp in enumerate(goals):
             if self.inside(gp)[0]:
                 continue
-            direct = np.inf
             if self.segments_clear(s, gp, near_a=near_s, near_b=self._near(gp))[0]:
-                direct = float(np.hypot(*(gp - s)))
+                # the straight segment is legal: no path is shorter (triangle inequality), no search needed
+                out[k] = (float(np.hypot(*(gp - s))), np.array([s, gp]))
+                continue
+            direct = np.inf
             vg = self._visible_nodes(gp)
             targets.append((gp, vg, np.hypot(*(self.nodes[vg] - gp).T) if len(vg) else np.zeros(0), direct))
             which.append(k)
