@@ -182,9 +182,12 @@ def _zone_altitude(zone) -> float:
 def _with_bends(points, line):
     """Cover's points along a polyline, plus the polyline's bends between them: the drone follows the road
     instead of cutting its corners; the bends are not points of interest (no photo there)."""
-    along = np.array([line.project(Point(p[0], p[1])) for p in points])
+    pts = np.asarray(points, float).reshape(len(points), -1)
+    along = shapely.line_locate_point(line, shapely.points(pts[:, 0], pts[:, 1])) if len(pts) else np.zeros(0)
     coords = np.asarray(line.coords, float)
-    bends = [(line.project(Point(c[0], c[1])), c) for c in coords[1:-1]]
+    inner = coords[1:-1]
+    bends = list(zip(shapely.line_locate_point(line, shapely.points(inner[:, 0], inner[:, 1])).tolist()
+                     if len(inner) else [], inner))
     rows, poi = [], []
     k = 0
     for i, p in enumerate(points):

@@ -352,17 +352,17 @@ def _plan_layers(order, layer, orig, fixed, sep, own, planner):
     cxy = np.array([c[0] for c in cols]).reshape(-1, 2)
     clo = np.array([c[1] for c in cols])
     chi = np.array([c[2] for c in cols])
-    cown = [c[3] for c in cols]
+    ids: dict = {}  # owners as small integers: one vectorised comparison per leg
+    cown = np.array([ids.setdefault(c[3], len(ids)) for c in cols], dtype=np.int64)
     fk, fs, fl = _seg_table(fixed)
     fzlo, fzhi = (fs[:, :, 2].min(axis=1), fs[:, :, 2].max(axis=1)) if len(fs) else (np.zeros(0), np.zeros(0))
-    fown = np.array([own(k) for k in fk], dtype=object)
+    fown = np.array([ids.setdefault(own(k), len(ids)) for k in fk], dtype=np.int64)[fl] if len(fs) else None
     new = {}
     for n in sorted(order, key=lambda m: -layer[m]):
         h = layer[n]
-        o = own(n)
-        cm = np.flatnonzero((clo < h + sep) & (chi > h - sep * (1 - 1e-12)) &
-                            np.array([c != o for c in cown], dtype=bool))
-        fm = np.flatnonzero((fzlo < h + sep) & (fzhi > h - sep) & (fown[fl] != o)) if len(fs) else np.zeros(0, int)
+        o = ids.setdefault(own(n), len(ids))
+        cm = np.flatnonzero((clo < h + sep) & (chi > h - sep * (1 - 1e-12)) & (cown != o))
+        fm = np.flatnonzero((fzlo < h + sep) & (fzhi > h - sep) & (fown != o)) if len(fs) else np.zeros(0, int)
         disks_c = shapely.points(cxy[cm]) if len(cm) else np.zeros(0, object)
         disks_f = _geoms2d(fs[fm]) if len(fm) else np.zeros(0, object)
         p, why = _plan_leg(planner, orig[n][0], orig[n][-1], h, np.concatenate([disks_c, disks_f]), r)
@@ -417,8 +417,12 @@ def _check_columns(cur, order, names, sep, exc, own=lambda k: k):
     overlaps). End points far apart in altitude (their altitude spans do not come within ``sep``) are fine."""
     rs = set(order)
     ends = {m: cur[m][[0, -1]] for m in names}
+    exy = np.array([ends[m][:, :2] for m in names]).reshape(-1, 2, 2)  # (names, 2 ends, xy)
     for n in order:
-        for m in names:
+        # only the leg pairs with some pair of end points closer than sep horizontally can fail (same test below)
+        close = np.flatnonzero(np.any(np.hypot(exy[:, None, :, 0] - ends[n][None, :, None, 0],
+                                               exy[:, None, :, 1] - ends[n][None, :, None, 1]) < sep, axis=(1, 2)))
+        for m in (names[i] for i in close.tolist()):
             if own(m) == own(n) or (m in rs and str(m) < str(n)):
                 continue
             for a in ends[n]:
