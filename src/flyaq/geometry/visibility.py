@@ -35,8 +35,10 @@ __all__ = ["VisibilityGraph"]
 _CHUNK = 20_000  # bounds the (segment, edge) candidate arrays: memory stays small
 #: From this many nodes on, the graph is built one fan of rays per node with an angular prefilter (fewer candidate
 #: edges per ray: O(lambda L l) instead of the bounding box's O(lambda l^2)); below, blocks of rows with STRtree
-#: bounding-box candidates have less Python overhead.
-_FAN_NODES = 1200
+#: bounding-box candidates have less Python overhead. Measured crossover ~450 nodes (benchmark obstacles: 492 nodes
+#: 0.35 s blocks / 0.29 s fans, 834 nodes 1.35 / 0.65 s; the large synthetic mission's 1113-node layer 2.25 / 0.93 s),
+#: with identical edge sets (both test each pair oriented from the lower node index, only the prefilter differs).
+_FAN_NODES = 500
 
 
 def _polys(geom):
