@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 from shapely import box
 from shapely.geometry import LineString, Point, Polygon
 
-from flyaq.geometry.cover import compass_heading, cover, decompose
+from flyaq.geometry.cover import compass_heading, cover, decompose, merge_cells
 from flyaq.geometry.minwidth import min_width
 from flyaq.geometry.types import PolygonZone, VolumeZone
 from test_geometry_helpers import segments, square_coverage, zone_with_holes
@@ -52,6 +52,74 @@ def test_decompose_hole_makes_cells():
     cells = decompose(p, 0.0)
     assert len(cells) >= 3
     assert sum(c.area for c in cells) == pytest.approx(p.area, rel=1e-9)
+
+
+def _lanes_meet_once(cell, lane_angle_deg, n=64):
+    """Every lane line (at ``n`` offsets across the cell) meets ``cell`` in at most one interval."""
+    r = shapely.affinity.rotate(cell, -lane_angle_deg, origin=(0, 0))
+    x0, y0, x1, y1 = r.bounds
+    ys = np.linspace(y0, y1, n + 2)[1:-1]
+    chords = shapely.intersection(r, shapely.linestrings([[(x0 - 1, y), (x1 + 1, y)] for y in ys]))
+    return all(len(shapely.get_parts(c)) <= 1 for c in chords)
+
+
+def test_merge_joins_stacked_cells_and_saves_lanes():
+    # a hole splits the 200 x 100 field into 4 cells 52, 16, 16 and 32 m high: rounded up one by one they need
+    # 6 + 2 + 2 + 4 = 14 lanes; the chains below + left and right + above need 7 + 5 = 12
+    p = Polygon(box(0, 0, 200, 100).exterior.coords, [Point(100, 60).buffer(8, quad_segs=8).exterior.coords])
+    cells = decompose(p, 0.0)
+    merged = merge_cells(cells, 0.0, 10.0)
+    assert len(cells) == 4 and len(merged) == 2
+    assert sum(c.area for c in merged) == pytest.approx(p.area, rel=1e-9)
+    assert all(_lanes_meet_once(c, 0.0) for c in merged)
+
+    def lanes(cs):
+        return sum(math.ceil((c.bounds[3] - c.bounds[1]) / 10.0 - 1e-9) for c in cs)
+    assert (lanes(cells), lanes(merged)) == (14, 12)
+    w = cover([0, 0, 0], PolygonZone(p, 10.0), 10.0)
+    length = np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1).sum()
+    assert length <= 1.15 * p.area / 10.0  # 1.244 A/d with the four cells swept apart
+    assert square_coverage(w, p, 10.0) >= 0.995
+    assert shapely.covers(p.buffer(1e-6), segments(w)).all()
+
+
+def test_twenty_holes_path_within_target():
+    # the benchmark's "Cover 1 km2, 20 holes, d=10" case (benchmarks/geometry.py): 1.202 A/d before cells were merged
+    rng = np.random.default_rng(3)
+    holes = []
+    while len(holes) < 20:
+        h = Point(rng.random(2) * 900 + 50).buffer(rng.uniform(10, 30), quad_segs=8)
+        if all(h.distance(o) > 20 for o in holes):
+            holes.append(h)
+    z = Polygon(box(0, 0, 1000, 1000).exterior.coords, [h.exterior.coords for h in holes])
+    w = cover([0, 0, 0], PolygonZone(z, 30.0), 10.0)
+    length = np.linalg.norm(np.diff(w[:, :3], axis=0), axis=1).sum()
+    assert length <= 1.20 * z.area / 10.0
+    assert square_coverage(w, z, 10.0) >= 0.995
+    tol = z.buffer(1e-6)
+    assert shapely.covers(tol, shapely.points(w[:, :2])).all() and shapely.covers(tol, segments(w)).all()
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(6.0, 20.0), st.integers(0, 5))
+def test_merged_cells_partition_zone_into_monotone_cells(seed, d, n_holes):
+    from flyaq.geometry.cover import _rot, _sweep_length
+
+    rng = np.random.default_rng(seed)
+    area = zone_with_holes(rng, n_holes=n_holes)
+    _, base = min_width(area)
+    cells = decompose(area, base)
+    merged = merge_cells(cells, base, d)
+    assert 1 <= len(merged) <= len(cells)
+    assert all(c.geom_type == "Polygon" and not c.interiors for c in merged)
+    # inside the zone, no overlaps, nothing missing (GEOS's symmetric difference is not robust on these cut lines)
+    assert shapely.covers(area.buffer(1e-6), merged).all()
+    assert sum(c.area for c in merged) == pytest.approx(area.area, rel=1e-9)
+    assert shapely.union_all(merged).area == pytest.approx(area.area, rel=1e-9)
+    assert all(_lanes_meet_once(c, base) for c in merged)  # each merged cell can still be swept lane by lane
+    b = math.radians(base)
+    before = sum(_sweep_length(_rot(c, b), d) for c in cells)
+    assert sum(_sweep_length(_rot(c, b), d) for c in merged) <= before * (1 + 1e-9)  # merging never lengthens it
 
 
 def test_transits_go_around_holes():

@@ -5,13 +5,15 @@
 * polygon (holes allowed): boustrophedon cellular decomposition (Choset, "Coverage of known spaces: the
   boustrophedon cellular decomposition", Autonomous Robots 2000; the paper's [24] builds on it): the free area is cut
   along the lane direction through every critical (lane-direction extremal, reflex) vertex, so every cell meets each
-  lane in one interval. Each cell is swept in its own minimum-width direction when it is monotone in it (fewest
-  lanes, Huang 2001), else in the decomposition direction. Lanes are ``<= d`` apart and ``<= d/2`` from the cell's
-  boundary, waypoints ``<= d`` apart along each lane with the lane ends included. A waypoint is the centre of its
-  ``d x d`` column box; where a box meets the boundary the waypoint moves to the centre of the part of the box inside
-  the zone (or the nearest point of it), so the ``d x d`` squares (aligned with the lane) cover the zone.
-  Cells are visited in an open tour from ``start`` (nearest neighbour, then 2-opt moves alternated with an exact
-  dynamic programme over the corner each cell is entered by); any transit leaving the zone is replaced by the shortest path *inside* the zone
+  lane in one interval. Cells stacked across a cut are then joined into chains wherever the chain's sweep is shorter
+  than its cells' sweeps apart (:func:`merge_cells`: each cell rounds its lane count up, a chain rounds once). Each
+  cell is swept in its own minimum-width direction when it is monotone in it (fewest lanes, Huang 2001), else in the
+  decomposition direction. Lanes are ``<= d`` apart and ``<= d/2`` from the cell's boundary, waypoints ``<= d``
+  apart along each lane with the lane ends included. A waypoint is the centre of its ``d x d`` column box; where a
+  box meets the boundary the waypoint moves to the centre of the part of the box inside the zone (or the nearest
+  point of it), so the ``d x d`` squares (aligned with the lane) cover the zone. Cells are visited in an open tour
+  from ``start`` (nearest neighbour, then 2-opt moves alternated with an exact dynamic programme over the corner each
+  cell is entered by); any transit leaving the zone is replaced by the shortest path *inside* the zone
   (:class:`~flyaq.geometry.visibility.VisibilityGraph` on the zone's complement, in a growing window), so no transit
   crosses a hole;
 * volume: ``ceil(h / d)`` horizontal layers centred in equal slabs (the paper's h/d planes), each covered like the
@@ -44,7 +46,7 @@ from .registry import register
 from .types import PolygonZone, VolumeZone
 from .visibility import VisibilityGraph
 
-__all__ = ["cover", "cover_polygon", "decompose", "compass_heading"]
+__all__ = ["cover", "cover_polygon", "decompose", "merge_cells", "compass_heading"]
 
 
 def compass_heading(dx, dy):
@@ -114,6 +116,104 @@ def _monotone(cell: Polygon, ang: float) -> bool:
     dy = np.diff(np.concatenate([y, y[:1]]))
     s = np.sign(dy[np.abs(dy) > 1e-9 * (1.0 + np.ptp(y))])
     return len(s) == 0 or np.count_nonzero(s != np.roll(s, 1)) <= 2
+
+
+# -- merging cells across cuts -------------------------------------------------------------------------------------
+
+def _band_extents(cell_r: Polygon, d: float):
+    """Extent along the lanes of each band of :func:`_cell_lanes` (``ceil(height / d)`` equal strips, one lane
+    each) in a cell in its lane frame: ``(y centre, x low, x high)`` per strip. The extent of a polygon within a
+    strip is reached at a vertex inside the strip or where an edge crosses one of its two lines, so numpy on the
+    ring vertices gives it exactly, without the polygon intersections that laying the lanes takes."""
+    xy = np.concatenate([np.asarray(r.coords)[:, :2] for r in [cell_r.exterior, *cell_r.interiors]])
+    a, b = xy[:-1], xy[1:]
+    ring_end = np.cumsum([len(r.coords) for r in [cell_r.exterior, *cell_r.interiors]])[:-1] - 1
+    a, b = np.delete(a, ring_end, axis=0), np.delete(b, ring_end, axis=0)  # no edge from one ring to the next
+    miny, maxy = xy[:, 1].min(), xy[:, 1].max()
+    nl = max(1, math.ceil((maxy - miny) / d - 1e-9))
+    lines = np.append(miny + np.arange(nl) * ((maxy - miny) / nl), maxy)
+    # where each edge crosses each strip line (NaN if it does not reach it; a vertex is the start of an edge)
+    dy = b[:, 1] - a[:, 1]
+    t = (lines[:, None] - a[:, 1]) / np.where(dy != 0, dy, np.inf)
+    reach = (lines[:, None] >= np.minimum(a[:, 1], b[:, 1])) & (lines[:, None] <= np.maximum(a[:, 1], b[:, 1]))
+    cx = np.where(reach, a[:, 0] + t * (b[:, 0] - a[:, 0]), np.nan)
+    line_lo, line_hi = np.fmin.reduce(cx, axis=1, initial=np.inf), np.fmax.reduce(cx, axis=1, initial=-np.inf)
+    # vertices inside each strip
+    k = np.clip(np.searchsorted(lines, xy[:, 1], side="right") - 1, 0, nl - 1)
+    lo, hi = np.minimum(line_lo[:-1], line_lo[1:]), np.maximum(line_hi[:-1], line_hi[1:])
+    np.minimum.at(lo, k, xy[:, 0])
+    np.maximum.at(hi, k, xy[:, 0])
+    return (lines[:-1] + lines[1:]) / 2, lo, hi
+
+
+def _sweep_length(cell_r: Polygon, d: float) -> float:
+    """Length of the boustrophedon sweep :func:`_cell_lanes` lays in a cell in its lane frame: its lanes plus the
+    straight steps between them, for the cheaper of the two lane parities (the tour picks the corner a cell is
+    entered by). Each lane runs between the centres of its first and last column (the boundary waypoints, which move
+    into the cell, are not placed: an estimate, for a fraction of the cost of laying the lanes)."""
+    y, x0, x1 = _band_extents(cell_r, d)
+    width = np.maximum(x1 - x0, 0.0)
+    half = width / np.maximum(1, np.ceil(width / d - 1e-9)) / 2  # half a column: lane ends are column centres
+    lo, hi = x0 + half, x1 - half
+    lanes = float((hi - lo).sum())
+    if len(y) == 1:
+        return lanes
+    # parity 0: lanes 0, 2, ... flown towards +x, so lane k -> k+1 steps at the high end for even k, low end for odd
+    even = np.arange(len(y) - 1) % 2 == 0
+    dy = np.diff(y)
+    step_hi = np.hypot(np.diff(hi), dy)
+    step_lo = np.hypot(np.diff(lo), dy)
+    steps = min(float(np.where(even, step_hi, step_lo).sum()), float(np.where(even, step_lo, step_hi).sum()))
+    return lanes + steps
+
+
+def merge_cells(cells: list[Polygon], lane_angle_deg: float, d: float) -> list[Polygon]:
+    """Joins boustrophedon cells across their cuts wherever that shortens the sweep.
+
+    Each cell rounds its lane count up on its own, wasting up to one lane per cell (on the 20-hole benchmark, 31
+    lanes over 61 cells: 0.16 A/d). Two cells stacked across a cut (one entirely below it, the other entirely
+    above, in the lane frame of ``lane_angle_deg``) form a polygon that every lane line still meets in one
+    interval, so it can be swept as one cell with its lanes rounded once; a chain of such cells likewise. Merging
+    can also cost: where the cells' extents along the cut differ, the step from the last lane below to the first
+    lane above is long. So chains are grown greedily, pairs sharing the longest cut first, and a pair of chains is
+    joined only if the sweep of the union (:func:`_sweep_length`) is no longer than the two sweeps apart (the
+    transit between them that the union also saves is not counted, so merging errs on the side of not merging).
+    Sweeps are measured in the decomposition direction; :func:`cover_polygon` may still sweep a merged cell in its
+    own minimum-width direction (measuring in that direction instead gave the same benchmark paths, more slowly)."""
+    if len(cells) < 2:
+        return list(cells)
+    base = math.radians(lane_angle_deg)
+    rc = np.array([_rot(c, base) for c in cells])
+    b = shapely.bounds(rc)
+    tol = 1e-9 * (1.0 + np.abs(b).max())
+    ii, jj = shapely.STRtree(rc).query(rc, predicate="touches")
+    stacked = b[ii, 3] <= b[jj, 1] + tol  # i entirely below the cut, j entirely above it
+    ii, jj = ii[stacked], jj[stacked]
+    shared = shapely.length(shapely.intersection(shapely.boundary(rc[ii]), shapely.boundary(rc[jj])))
+    keep = np.flatnonzero(shared > tol)  # a common stretch of cut, not a single point
+    keep = keep[np.argsort(-shared[keep], kind="stable")]
+    # chains, keyed by their bottom cell: geometry, sweep length, member cells, top cell
+    geom = dict(enumerate(cells))
+    cost = {k: _sweep_length(c, d) for k, c in enumerate(rc)}
+    members = {k: [k] for k in geom}
+    top = list(range(len(cells)))
+    chain_of = list(range(len(cells)))
+    for i, j in zip(ii[keep], jj[keep]):
+        a, c = chain_of[i], chain_of[j]
+        if top[a] != i or c != j:
+            continue  # only the top cell of one chain joins the bottom cell of another: chains stay stacked
+        u = shapely.union(geom[a], geom[c])
+        if u.geom_type != "Polygon" or len(u.interiors):
+            continue
+        cu = _sweep_length(_rot(u, base), d)
+        if cu > cost[a] + cost[c]:
+            continue
+        geom[a], cost[a], top[a] = orient(u, 1.0), cu, top[c]
+        for k in members[c]:
+            chain_of[k] = a
+        members[a] += members.pop(c)
+        del geom[c], cost[c]
+    return list(geom.values())
 
 
 # -- lanes of one cell ----------------------------------------------------------------------------------------------
@@ -229,7 +329,7 @@ def cover_polygon(start, poly: Polygon, d: float):
     if poly.geom_type != "Polygon":
         poly = max(_polys(poly), key=lambda p: p.area)
     _, base = min_width(poly)
-    cells = decompose(poly, base)
+    cells = merge_cells(decompose(poly, base), base, d)
     plans = []
     for cell in cells:
         _, a = min_width(cell)
