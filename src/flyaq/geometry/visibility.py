@@ -159,6 +159,45 @@ class _EdgeIndex:
         return out
 
 
+class _LazyAdjacency:
+    """Neighbour lists ``(j, length)`` of a :class:`VisibilityGraph`, each computed on first access."""
+
+    def __init__(self, g):
+        self.g = g
+        self.lists = [None] * len(g.nodes)
+        self.sets = {}  # expanded node -> set of its neighbours
+
+    def __getitem__(self, u):
+        lst = self.lists[u]
+        if lst is None:
+            lst = self.lists[u] = self._expand(u)
+        return lst
+
+    def _expand(self, u):
+        g = self.g
+        nodes = g.nodes
+        n = len(nodes)
+        j = np.concatenate([np.arange(u + 1, n), np.arange(u)])  # higher neighbours first, as _adjacency has them
+        keep = g._tangent(np.full(len(j), u), nodes[j]) & g._tangent(j, nodes[u])  # bitangents only
+        j = j[keep]
+        vis = np.ones(len(j), dtype=bool)
+        if g._mid_tree is not None and len(j):
+            hi = j > u
+            if hi.any():
+                vis[hi] = ~g._mid_tree.hits_from(nodes[u], nodes[j[hi]])
+            lo = ~hi
+            if lo.any():
+                vis[lo] = ~g._mid_tree.hits(nodes[j[lo]], np.broadcast_to(nodes[u], (int(lo.sum()), 2)))
+        for k, v in enumerate(j.tolist()):
+            known = self.sets.get(v)
+            if known is not None:
+                vis[k] = u in known
+        j = j[vis]
+        self.sets[u] = set(j.tolist())
+        w = np.maximum(np.hypot(*(nodes[j] - nodes[u]).T), 1e-300)
+        return list(zip(j.tolist(), w.tolist()))
+
+
 def _edge_tree(polys):
     segs = []
     for ring in _rings(polys):
@@ -200,6 +239,7 @@ class VisibilityGraph:
         self.nodes, self._prev, self._next = cat(pts), cat(prv), cat(nxt)
         self._edge_arrays = None if lazy else self._build_edges()
         self._adj = None  # neighbour lists for the searches, built on the first query
+        self._lazy = None  # or computed node by node (lazy graphs, see _lazy_adjacency)
 
     @property
     def _edges(self):
@@ -303,6 +343,19 @@ class VisibilityGraph:
             self._adj = [list(zip(dst[ptr[i]:ptr[i + 1]], w[ptr[i]:ptr[i + 1]])) for i in range(n)]
         return self._adj
 
+    def _lazy_adjacency(self):
+        """For a ``lazy`` graph whose edges are not built: a list-like ``adj`` that computes node ``u``'s neighbour
+        list when the search first expands it (A* expands few nodes: 18 of 1113 on the large benchmark mission's
+        busiest layer). Each pair is tested as :meth:`_build_edges` tests it - the bitangent filter, then the
+        segment oriented from the lower node index to the higher against the ``margin / 2`` obstacles (a fan from
+        ``u`` towards its higher neighbours, as the fan build does; bounding-box candidates towards its lower ones,
+        as the block build does) - and a pair already decided from its other end keeps that answer."""
+        if self._adj is not None or self._edge_arrays is not None:
+            return self._adjacency()
+        if self._lazy is None:
+            self._lazy = _LazyAdjacency(self)
+        return self._lazy
+
     def _search(self, seeds, seed_len, targets):
         """Distances from a virtual source (index ``n``) joined to nodes ``seeds`` by edges ``seed_len``, as far as
         the goals need them: A* (Hart, Nilsson & Raphael 1968) over the node graph with the heuristic ``h(v) = (1 -
@@ -335,7 +388,7 @@ class VisibilityGraph:
         track = [k for k, t in enumerate(targets) if len(t[1])]  # goals the search can improve
         bound = max(best[k] for k in track)
         h = (h * (1.0 - 1e-9)).tolist()
-        adj = self._adjacency()
+        adj = self._lazy_adjacency()
         heap = []
         for v, d in zip(seeds.tolist(), np.maximum(seed_len, 1e-300).tolist()):
             if d < dist[v]:
