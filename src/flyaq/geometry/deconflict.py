@@ -358,13 +358,16 @@ def _plan_layers(order, layer, orig, fixed, sep, own, planner):
     fzlo, fzhi = (fs[:, :, 2].min(axis=1), fs[:, :, 2].max(axis=1)) if len(fs) else (np.zeros(0), np.zeros(0))
     fown = np.array([ids.setdefault(own(k), len(ids)) for k in fk], dtype=np.int64)[fl] if len(fs) else None
     new = {}
+    fgeo = None
     for n in sorted(order, key=lambda m: -layer[m]):
         h = layer[n]
         o = ids.setdefault(own(n), len(ids))
         cm = np.flatnonzero((clo < h + sep) & (chi > h - sep * (1 - 1e-12)) & (cown != o))
         fm = np.flatnonzero((fzlo < h + sep) & (fzhi > h - sep) & (fown != o)) if len(fs) else np.zeros(0, int)
         disks_c = shapely.points(cxy[cm]) if len(cm) else np.zeros(0, object)
-        disks_f = _geoms2d(fs[fm]) if len(fm) else np.zeros(0, object)
+        if len(fm) and fgeo is None:
+            fgeo = _geoms2d(fs)  # once: the same geometries as per leg, without re-creating them for every leg
+        disks_f = fgeo[fm] if len(fm) else np.zeros(0, object)
         p, why = _plan_leg(planner, orig[n][0], orig[n][-1], h, np.concatenate([disks_c, disks_f]), r)
         if p is None:
             return new, (n, why)
