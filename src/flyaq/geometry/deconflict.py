@@ -138,8 +138,11 @@ def conflicts(paths: dict, others: dict, min_separation: float, owner=None) -> l
     out = set()
     step = 4096
     for s0 in range(0, len(ps), step):
-        q = _geoms2d(ps[s0:s0 + step])
-        i, j = tree.query(q, predicate="dwithin", distance=sep)
+        # candidates: plane bounding boxes within sep (a superset of the plane dwithin pairs, which contain every
+        # pair closer than sep in 3D); segment_distances below decides exactly, as before
+        b = ps[s0:s0 + step, :, :2]
+        lo, hi = b.min(axis=1) - sep, b.max(axis=1) + sep
+        i, j = tree.query(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
         i = i + s0
         li, lj = lab[i], lab[j]
         keep = (li != lj) & (owners[li] != owners[lj])
