@@ -161,6 +161,30 @@ def test_cover_inside_and_covers(seed, d, n_holes):
     assert square_coverage(w, area, d) >= 0.995
 
 
+@settings(max_examples=500, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 5))
+def test_transit_route_is_shortest_in_whole_zone(seed, n_holes):
+    # the windowed search stops early only when no path leaving the window can be shorter: same length as a search
+    # over the whole zone
+    from flyaq.geometry.cover import _route
+    from flyaq.geometry.visibility import VisibilityGraph
+
+    rng = np.random.default_rng(seed)
+    area = zone_with_holes(rng, n_holes=n_holes)
+    inner = area.buffer(-1e-3)
+    pts = [c for c in rng.uniform(-220, 220, (400, 2)) if inner.contains(Point(c))]
+    pairs = [(a, b) for a, b in zip(pts[:-1:2], pts[1::2]) if not area.covers(LineString([a, b]))]
+    p, q = pairs[0] if pairs else (pts[0], pts[1])  # a pair whose straight segment leaves the zone, if any
+    path = _route(area, p, q)
+    assert np.allclose(path[0], p) and np.allclose(path[-1], q)
+    assert shapely.covers(area.buffer(1e-6), segments(path)).all()
+    zb = area.bounds
+    frame = box(zb[0] - 2, zb[1] - 2, zb[2] + 2, zb[3] + 2)
+    length = float(np.hypot(*(q - p)))
+    exact, _ = VisibilityGraph([shapely.difference(frame, area)], margin=1e-7 * (1.0 + length)).shortest(p, [q])[0]
+    assert np.hypot(*np.diff(path, axis=0).T).sum() <= exact * (1 + 1e-9) + 1e-6
+
+
 @settings(max_examples=30, deadline=None)
 @given(st.integers(0, 2**32 - 1))
 def test_cell_tour_no_longer_than_greedy(seed):

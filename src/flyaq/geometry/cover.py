@@ -280,10 +280,16 @@ def _sweep(lanes, first_rev: bool, flip: bool):
 # -- transits inside the zone ---------------------------------------------------------------------------------------
 
 def _route(zone: Polygon, p, q):
-    """Shortest path from p to q inside ``zone`` (within a growing window around the segment)."""
+    """Shortest path from p to q inside ``zone``, searched in growing windows around the segment.
+
+    Every point outside the window of margin ``r`` is more than ``r`` from the segment, so a path through one is at
+    least ``sqrt(L^2 + 4 r^2)`` long (L = |pq|): a path found in the window that is no longer is the shortest in the
+    whole zone, and the search stops there. Small margins come first because the visibility graph's cost grows with
+    the holes in the window (a 800 m transit past one hole: 0.3 s in a window of margin L/2)."""
     length = float(np.hypot(*(q - p)))
     zb = zone.bounds
-    for f in (0.5, 2.0, None):
+    best, best_len = None, np.inf
+    for f in (0.1, 0.5, 2.0, None):
         if f is None:
             win = shapely.box(zb[0] - 1, zb[1] - 1, zb[2] + 1, zb[3] + 1)
         else:
@@ -294,9 +300,11 @@ def _route(zone: Polygon, p, q):
         frame = shapely.box(wb[0] - 1, wb[1] - 1, wb[2] + 1, wb[3] + 1)
         g = VisibilityGraph([shapely.difference(frame, free)], margin=1e-7 * (1.0 + length))
         res, path = g.shortest(p, [q])[0]
-        if path is not None:
-            return path
-    return np.array([p, q])
+        if path is not None and res < best_len:
+            best, best_len = path, res
+        if f is None or best_len <= math.sqrt(length * length + 4.0 * r * r):
+            break
+    return best if best is not None else np.array([p, q])
 
 
 def _fix_transits(zone: Polygon, xy: np.ndarray, head: np.ndarray):
