@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 from shapely import box
 from shapely.geometry import LineString, Point, Polygon
 
-from flyaq.geometry.cover import compass_heading, cover, decompose, merge_cells
+from flyaq.geometry.cover import compass_heading, cover, cover_polygon, decompose, merge_cells
 from flyaq.geometry.minwidth import min_width
 from flyaq.geometry.types import PolygonZone, VolumeZone
 from test_geometry_helpers import segments, square_coverage, zone_with_holes
@@ -219,3 +219,12 @@ def test_cell_tour_no_longer_than_greedy(seed):
         todo.discard(best[1])
         p = _sweep(plans[best[1]][1], best[2] in (1, 3), best[2] in (2, 3))[0][-1]
     assert length(seq) <= length(greedy) * (1 + 1e-9)
+
+
+def test_cells_whose_union_geos_cannot_compute_are_swept_apart():
+    # a zone of the large synthetic benchmark (one hole): two cells of its decomposition share a cut only up to
+    # rounding, and GEOS's union raised "side location conflict"; Cover must not fail on it
+    zone = shapely.from_wkb(bytes.fromhex("01030000000200000005000000897A830DB02787C0925B49C2471683C000F94ED38E298EC0B2AF8DCF061683C097E1654CA3D78FC08D44850D335A89C0167D7021EA2787C0831B598F835A89C0897A830DB02787C0925B49C2471683C00500000033985228368C8EC0060CFAE115B587C05330724236348FC0557CDACC0FB587C04101642D30348FC0835FB7B20F0D87C07B7A4413308C8EC04D63D6C7150D87C033985228368C8EC0060CFAE115B587C0"))
+    out, _ = cover_polygon(np.array([-998.52649392, -758.63271495, 30.0]), zone, 10.0)
+    assert len(out) > 100
+    assert shapely.contains_xy(zone.buffer(1e-6), out[:, 0], out[:, 1]).all()

@@ -202,7 +202,12 @@ def merge_cells(cells: list[Polygon], lane_angle_deg: float, d: float) -> list[P
         a, c = chain_of[i], chain_of[j]
         if top[a] != i or c != j:
             continue  # only the top cell of one chain joins the bottom cell of another: chains stay stacked
-        u = shapely.union(geom[a], geom[c])
+        try:
+            u = shapely.union(geom[a], geom[c])
+        except shapely.errors.GEOSException:
+            # cells of a decomposition can share a cut only up to rounding (a side location conflict): not merging
+            # them is always correct, the two cells are swept apart as before
+            continue
         if u.geom_type != "Polygon" or len(u.interiors):
             continue
         cu = _sweep_length(_rot(u, base), d)
