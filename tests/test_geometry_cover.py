@@ -228,3 +228,15 @@ def test_cells_whose_union_geos_cannot_compute_are_swept_apart():
     out, _ = cover_polygon(np.array([-998.52649392, -758.63271495, 30.0]), zone, 10.0)
     assert len(out) > 100
     assert shapely.contains_xy(zone.buffer(1e-6), out[:, 0], out[:, 1]).all()
+
+
+def test_cells_with_a_spike_along_a_hole_keep_their_lanes_inside_the_zone():
+    # a zone of the 50-drone synthetic benchmark: a cut's overshoot along the hole's side left a zero-width spike in
+    # one decomposition cell (an invalid ring) whose lanes were laid into the enlarged obstacle; the last of those
+    # points was where the drone's way home started
+    zone = shapely.from_wkb(bytes.fromhex("01030000000200000005000000C78FE13961E497C0E237F0C7689285C0F609A237CC4595C00D531A9CAF9285C04AA2E3C48C4595C0D424BE28BA5F78C0152B23C721E497C095384B812C5F78C0C78FE13961E497C0E237F0C7689285C005000000F0A7014D132797C01FF18158AB5F7DC048C6FC59137B97C0DD8DCA99995F7DC001EF56EA0E7B97C0B169AD65990F7CC065225CDD0E2797C0E8A76524AB0F7CC0F0A7014D132797C01FF18158AB5F7DC0"))
+    assert all(c.is_valid for c in decompose(zone, min_width(zone)[1]))
+    out, _ = cover_polygon(np.array([-1524.094942468, -690.302194076, 30.0]), zone, 10.0)
+    free = zone.buffer(1e-6)
+    assert shapely.contains_xy(free, out[:, 0], out[:, 1]).all()
+    assert shapely.covered_by(shapely.linestrings(np.stack([out[:-1], out[1:]], axis=1)), free).all()

@@ -224,7 +224,8 @@ class ModelSet:
             raise ModelError(f"{path}: {_explain_load_error(path, exc)}") from None
         if not res.contents:
             raise ModelError(f"{path}: the model is empty")
-        self._check_references(path, res)
+        with paused_gc():
+            self._check_references(path, res)
         return res.contents[0]
 
     def _read_fast(self, path, uri):

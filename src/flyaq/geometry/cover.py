@@ -105,7 +105,16 @@ def decompose(poly: Polygon, lane_angle_deg: float) -> list[Polygon]:
     faces = _polys(shapely.polygonize(shapely.get_parts(lines)))
     shapely.prepare(pr)
     faces = [f for f in faces if f.area > 1e-10 * area and pr.contains(f.representative_point())]
-    return [orient(_rot(f, -ang), 1.0) for f in faces]
+    cells = []
+    for f in faces:
+        f = _rot(f, -ang)
+        # a hole-free face can carry a zero-width spike where a cut's overshoot runs along a hole's side; such a
+        # ring is invalid, and its lanes were laid outside it (into the hole): keep only its polygonal parts.
+        # (A face around an uncut hole is invalid too, and swept correctly: left as it is.)
+        spiked = not f.is_valid and not len(f.interiors)
+        parts = [g for g in _polys(shapely.make_valid(f)) if g.area > 1e-10 * area] if spiked else [f]
+        cells.extend(orient(g, 1.0) for g in parts)
+    return cells
 
 
 def _monotone(cell: Polygon, ang: float) -> bool:
