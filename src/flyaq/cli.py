@@ -78,17 +78,12 @@ def validate(mission, extensions):
     console.print(f"[green]valid[/green]: {summarize(root)}")
 
 
-def _drone_speeds(mission):
-    return {d.name: ((d.model.cruiseSpeed if d.model else 5.0), (d.model.climbRate if d.model else 2.5))
-            for d in mission.swarm.drones}
-
-
 def print_plan_table(result):
     from rich.table import Table
 
-    from .summary import summarize_qbl
+    from .summary import drone_speeds, summarize_qbl
 
-    rows = summarize_qbl(result.qbl, _drone_speeds(result.mission))
+    rows = summarize_qbl(result.qbl, drone_speeds(result.mission))
     table = Table(title=f"Plan of mission '{result.mission.name}'")
     for col in ("drone", "states", "transitions", "movements", "actions", "distance (m)", "est. time (s)",
                 "tasks"):
@@ -117,11 +112,11 @@ def transform(mission, out_dir, flavor, no_scripts, extensions):
 
     ws = _workspace(extensions)
     result = run_transform(ws, mission, out_dir, flavor=flavor, scripts=not no_scripts)
-    print_plan_table(result)
+    rows = print_plan_table(result)
     from .export.stats import plan_statistics, statistics_lines
 
     # survey statistics, as a ground station shows them: area, photos, spacings, makespan
-    for line in statistics_lines(plan_statistics(ws, (result.mission, result.qbl))):
+    for line in statistics_lines(plan_statistics(ws, (result.mission, result.qbl), summaries=rows)):
         console.print(line, markup=False)
     console.print(f"wrote {len(result.files)} files into {result.out_dir}")
 

@@ -179,6 +179,16 @@ def _fixed_point(qbl, speeds):
     return walks, release
 
 
+def drone_speeds(mission) -> dict:
+    """Drone name -> (cruise speed m/s, climb rate m/s) from the mission's drone models; 5 and 2.5 where unset."""
+    speeds = {}
+    for d in mission.swarm.drones:
+        m = d.model
+        speeds[d.name] = (float(m.cruiseSpeed if m is not None and m.cruiseSpeed else 5.0),
+                          float(m.climbRate if m is not None and m.climbRate else 2.5))
+    return speeds
+
+
 def summarize_qbl(qbl, speeds: dict | None = None) -> list[DroneSummary]:
     """``speeds`` maps drone name -> (cruise speed m/s, climb rate m/s); defaults 5 and 2.5.
 

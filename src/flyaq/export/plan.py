@@ -16,7 +16,7 @@ from pathlib import Path
 
 from ..ecoreutil import is_a
 from ..errors import FlyaqError
-from ..summary import summarize_qbl
+from ..summary import drone_speeds, summarize_qbl
 from ..workspace import is_null_action
 
 __all__ = ["PlanData", "DroneData", "Zone", "PathRun", "Photo", "load_plan_data", "plan_data", "path_runs",
@@ -129,14 +129,13 @@ def load_plan_data(ws, folder) -> PlanData:
     return data
 
 
-def plan_data(ws, mission, qbl) -> PlanData:
-    models = {d.name: d for d in mission.swarm.drones}
-    speeds = {}
-    for name, d in models.items():
-        m = d.model
-        speeds[name] = (float(m.cruiseSpeed if m is not None and m.cruiseSpeed else 5.0),
-                        float(m.climbRate if m is not None and m.climbRate else 2.5))
-    summaries = {s.drone: s for s in summarize_qbl(qbl, speeds)}
+def plan_data(ws, mission, qbl, summaries=None) -> PlanData:
+    """``summaries``: :func:`flyaq.summary.summarize_qbl` of ``qbl`` with :func:`~flyaq.summary.drone_speeds`,
+    when the caller has them already."""
+    speeds = drone_speeds(mission)
+    if summaries is None:
+        summaries = summarize_qbl(qbl, speeds)
+    summaries = {s.drone: s for s in summaries}
     drones = []
     for i, dbs in enumerate(qbl.behaviours):
         name = dbs.drone.name

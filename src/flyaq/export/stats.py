@@ -73,14 +73,15 @@ def _lane_spacing(lanes):
     return st.median(gaps) if gaps else None
 
 
-def plan_statistics(ws, source) -> dict:
-    """``source`` is a plan folder or a (mission, qbl) pair. Returns {mission, makespan, tasks: [...],
-    drones: [...]}; distances in metres, times in seconds, areas in square metres."""
+def plan_statistics(ws, source, summaries=None) -> dict:
+    """``source`` is a plan folder or a (mission, qbl) pair (``summaries``: that plan's summaries, if computed
+    already). Returns {mission, makespan, tasks: [...], drones: [...]}; distances in metres, times in seconds,
+    areas in square metres."""
     if isinstance(source, (str, Path)):
         plan = load_plan_data(ws, source)
     else:
         mission, qbl = source
-        plan = plan_data(ws, mission, qbl)
+        plan = plan_data(ws, mission, qbl, summaries)
     tasks = []
     for z in plan.tasks:
         row = {"task": z.name, "zone": z.kind, "strategy": z.strategy, "gridSize": z.grid,
