@@ -309,8 +309,12 @@ def _route(zone: Polygon, p, q):
         else:
             r = f * length + 1.0
             win = shapely.box(min(p[0], q[0]) - r, min(p[1], q[1]) - r, max(p[0], q[0]) + r, max(p[1], q[1]) + r)
-        free = shapely.intersection(zone, win)
         wb = win.bounds
+        # a rectangle clip is several times cheaper than a general intersection; it may return an invalid polygon
+        # where a hole touches the window's side, and then the exact intersection is taken instead
+        free = shapely.clip_by_rect(zone, *wb)
+        if not free.is_valid:
+            free = shapely.intersection(zone, win)
         frame = shapely.box(wb[0] - 1, wb[1] - 1, wb[2] + 1, wb[3] + 1)
         g = VisibilityGraph([shapely.difference(frame, free)], margin=1e-7 * (1.0 + length))
         res, path = g.shortest(p, [q])[0]
