@@ -162,16 +162,13 @@ def set_fresh(obj, plan: FeaturePlan, value) -> bool:
                        "is_cont": plan.containment, "generic_type": None, "_value": value}
     slots[name] = holder
     obj._isset[feature] = None
-    if kind == "reference":
-        if plan.containment:
-            value._container = obj
-            value._containment_feature = feature
-        # pyecore records the inverse relation of every reference with no eOpposite, containments included
-        value._inverse_rels.add((obj, feature))
+    _attach(obj, plan, value)
     return True
 
 
 def _attach(obj, plan, value):
+    """What pyecore does to the value of a reference: its container for a containment and, for every reference
+    with no eOpposite (containments included), the inverse relation."""
     if plan.kind != "reference":
         return
     if plan.containment:

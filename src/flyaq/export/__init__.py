@@ -9,9 +9,8 @@ All writes are atomic; bad input raises :class:`flyaq.errors.FlyaqError`.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from importlib import import_module
+from pathlib import Path
 
 from ..errors import FlyaqError
 
@@ -22,6 +21,7 @@ _WHERE = {"feature_collection": "geojson", "write_geojson": "geojson", "Item": "
           "load_plan_data": "plan", "path_runs": "plan", "photo_points": "plan", "plan_data": "plan",
           "plan_document": "qgc", "write_plans": "qgc", "plan_statistics": "stats", "statistics_lines": "stats",
           "waypoints_text": "wpl", "write_waypoints": "wpl"}
+__all__ = ["FORMATS", "export_plan", *_WHERE]
 
 
 def __getattr__(name):
@@ -32,10 +32,6 @@ def __getattr__(name):
     globals()[name] = value
     return value
 
-__all__ = ["FORMATS", "export_plan", "load_plan_data", "plan_data", "PlanData", "DroneData", "Item",
-           "mission_items", "plan_document", "write_plans", "waypoints_text", "write_waypoints",
-           "feature_collection", "write_geojson", "kml_document", "write_kml", "plan_statistics",
-           "statistics_lines", "path_runs", "photo_points"]
 
 FORMATS = ("plan", "waypoints", "geojson", "kml")
 
