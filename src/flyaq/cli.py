@@ -5,6 +5,7 @@ Exit status: 0 success, 1 "ran and found violations" (check), 2 bad input (one c
 
 from __future__ import annotations
 
+import gc
 import sys
 from pathlib import Path
 
@@ -108,16 +109,19 @@ def transform(mission, out_dir, flavor, no_scripts, extensions):
 
     Writes mission.qbl.xmi, divide.xmi, appr.xmi, cover.xmi, trace.xmi (and scripts/, swarm.json) atomically.
     """
+    from .export.stats import plan_statistics, statistics_lines
+    from .fresh import paused_gc
     from .transform import transform as run_transform
 
     ws = _workspace(extensions)
-    result = run_transform(ws, mission, out_dir, flavor=flavor, scripts=not no_scripts)
-    rows = print_plan_table(result)
-    from .export.stats import plan_statistics, statistics_lines
-
-    # survey statistics, as a ground station shows them: area, photos, spacings, makespan
-    for line in statistics_lines(plan_statistics(ws, (result.mission, result.qbl), summaries=rows)):
-        console.print(line, markup=False)
+    # the models of a large mission are a million objects in reference cycles, all kept to the end: a cyclic
+    # collection could free nothing of them and would take seconds each (see paused_gc)
+    with paused_gc():
+        result = run_transform(ws, mission, out_dir, flavor=flavor, scripts=not no_scripts)
+        rows = print_plan_table(result)
+        # survey statistics, as a ground station shows them: area, photos, spacings, makespan
+        for line in statistics_lines(plan_statistics(ws, (result.mission, result.qbl), summaries=rows)):
+            console.print(line, markup=False)
     console.print(f"wrote {len(result.files)} files into {result.out_dir}")
 
 
@@ -127,11 +131,13 @@ def transform(mission, out_dir, flavor, no_scripts, extensions):
               help="Template set: plain pymavlink, or the DroneKit API.")
 def generate(plan_dir, flavor):
     """Write one MAVLink script per drone (PLAN_DIR/scripts/) and PLAN_DIR/swarm.json from PLAN_DIR/mission.qbl.xmi."""
+    from .fresh import paused_gc
     from .generate import generate_dir
 
     if not (plan_dir / "mission.qbl.xmi").is_file():
         raise FlyaqError(f"{plan_dir}: no mission.qbl.xmi (run flyaq transform first)")
-    paths = generate_dir(plan_dir, flavor=flavor)
+    with paused_gc():
+        paths = generate_dir(plan_dir, flavor=flavor)
     console.print(f"wrote {len(paths)} files into {plan_dir}")
 
 
@@ -149,14 +155,17 @@ def check(plan_dir, telemetry, extensions):
     ws = _workspace(extensions)
     if not plan_dir.is_dir():
         raise FlyaqError(f"{plan_dir}: no such plan folder")
-    if telemetry:
-        from .check.telemetry import run_telemetry_check
+    from .fresh import paused_gc
 
-        code = run_telemetry_check(ws, plan_dir)
-    else:
-        from .check import run_check
+    with paused_gc():
+        if telemetry:
+            from .check.telemetry import run_telemetry_check
 
-        code = run_check(ws, plan_dir)
+            code = run_telemetry_check(ws, plan_dir)
+        else:
+            from .check import run_check
+
+            code = run_check(ws, plan_dir)
     if code:
         raise click.exceptions.Exit(code)
 
@@ -196,24 +205,29 @@ def main(argv=None):
         for line in exc.problems:
             err_console.print(f"error: {line}", markup=False, soft_wrap=True)
         err_console.print(f"{len(exc.problems)} problem(s); nothing written.", markup=False)
-        return _exit(2)
+        return _exit(2, argv is None)
     except FlyaqError as exc:
         err_console.print(f"error: {exc}", markup=False, soft_wrap=True)
-        return _exit(exc.exit_code)
+        return _exit(exc.exit_code, argv is None)
     except click.exceptions.Abort:
         err_console.print("aborted", markup=False)
-        return _exit(130)
+        return _exit(130, argv is None)
     except click.ClickException as exc:
         exc.show()
-        return _exit(2)
+        return _exit(2, argv is None)
     except click.exceptions.Exit as exc:
-        return _exit(exc.exit_code)
+        return _exit(exc.exit_code, argv is None)
     except KeyboardInterrupt:
-        return _exit(130)
-    return _exit(code if isinstance(code, int) else 0)
+        return _exit(130, argv is None)
+    return _exit(code if isinstance(code, int) else 0, argv is None)
 
 
-def _exit(code):
+def _exit(code, leaving=False):
+    if leaving:
+        # The process ends now. Left to the collector, the models it made (a million elements for a large mission,
+        # every one in a container <-> contents cycle) would be collected and freed one by one at interpreter
+        # exit: 8 s after a 100-drone transform. Frozen, they are left to the operating system like the rest.
+        gc.freeze()
     sys.exit(code)
 
 

@@ -25,9 +25,9 @@ from contextlib import contextmanager
 
 from pyecore.ecore import EDataType, EEnum, EObject
 from pyecore.innerutils import InternalSet
-from pyecore.valuecontainer import ECollection, EList, EOrderedSet, EValue
+from pyecore.valuecontainer import ECollection, EList, EOrderedSet, EValue, PyEcoreValue
 
-__all__ = ["new_element", "FeaturePlan", "class_table", "plan_for", "set_fresh", "extend_fresh", "is_fresh",
+__all__ = ["new_element", "FeaturePlan", "FreshValue", "class_table", "plan_for", "set_fresh", "extend_fresh", "is_fresh",
            "paused_gc"]
 
 _PLAIN_TYPES = (float, int, str, bool)
@@ -42,9 +42,9 @@ def new_element(eclass):
     if eclass.abstract:
         return eclass()  # pyecore's own error
     obj = object.__new__(eclass.python_class)
-    obj.__dict__.update(_internal_id=None, _isset=InternalSet(), _container=None, _containment_feature=None,
-                        _eresource=None, listeners=[], _eternal_listener=[], _inverse_rels=set(),
-                        _staticEClass=False, dyn_inst=obj)
+    obj.__dict__ = {"_internal_id": None, "_isset": InternalSet(), "_container": None, "_containment_feature": None,
+                    "_eresource": None, "listeners": [], "_eternal_listener": [], "_inverse_rels": set(),
+                    "_staticEClass": False, "dyn_inst": obj}
     _ALL_INSTANCES.add(obj)  # EClass.allInstances() finds it, as any element
     return obj
 
@@ -138,7 +138,30 @@ def plan_for(eclass, name) -> FeaturePlan | None:
     return class_table(eclass).get(name)
 
 
-_new_value = EValue.__new__
+class FreshValue:
+    """The holder of a single-valued feature, as pyecore's ``EValue``, in four times less memory.
+
+    pyecore keeps every single-valued feature of an element in an ``EValue`` (owner, feature, value and three flags
+    in a ``__dict__`` of its own: 330 bytes). A plan of 100 drones holds about a million of them. This holder keeps
+    the same six fields in slots (80 bytes) and *is* an EValue for pyecore: its methods are EValue's own functions,
+    so every later get, set, unset, containment move or delete runs pyecore's code unchanged, and pyecore never asks
+    a holder for its class (it calls ``_get`` / ``_set`` / ``remove_or_unset`` on whatever the slot holds)."""
+
+    __slots__ = ("owner", "feature", "is_ref", "is_cont", "generic_type", "_value")
+
+    check = PyEcoreValue.check
+    _update_container = PyEcoreValue._update_container
+    _get = EValue._get
+    _set = EValue._set
+    remove_or_unset = EValue.remove_or_unset
+
+    def __init__(self, owner, feature, is_ref, is_cont, value):
+        self.owner = owner
+        self.feature = feature
+        self.is_ref = is_ref
+        self.is_cont = is_cont
+        self.generic_type = None
+        self._value = value
 
 
 def set_fresh(obj, plan: FeaturePlan, value) -> bool:
@@ -149,18 +172,22 @@ def set_fresh(obj, plan: FeaturePlan, value) -> bool:
             if not (plan.real and value.__class__ is int):
                 return False
             value = float(value)
-    elif value is None or plan.many or not plan.accepts(value):
+        slots = obj.__dict__
+        name = plan.name
+        if name in slots:
+            return False
+        feature = plan.feature
+        slots[name] = FreshValue(obj, feature, False, False, value)
+        obj._isset[feature] = None
+        return True
+    if value is None or plan.many or not plan.accepts(value):
         return False
-    name = plan.name
     slots = obj.__dict__
+    name = plan.name
     if name in slots:
         return False
     feature = plan.feature
-    # the holder pyecore's setter would make (EValue.__init__ minus its default-value lookup), then the value
-    holder = _new_value(EValue)
-    holder.__dict__ = {"owner": obj, "feature": feature, "is_ref": kind == "reference",
-                       "is_cont": plan.containment, "generic_type": None, "_value": value}
-    slots[name] = holder
+    slots[name] = FreshValue(obj, feature, kind == "reference", plan.containment, value)
     obj._isset[feature] = None
     _attach(obj, plan, value)
     return True

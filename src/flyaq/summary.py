@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
 from pyproj import Geod
 
 __all__ = ["DroneSummary", "Segment", "summarize_qbl", "release_times", "STOP_S", "ACTION_S"]
@@ -72,11 +73,6 @@ class DroneSummary:
     waiting: float = 0.0
 
 
-def _dist(a, b):
-    _, _, d = _GEOD.inv(a[0], a[1], b[0], b[1])
-    return d, abs(b[2] - a[2])
-
-
 def _commands(action):
     out = []
     for c in action.commands:
@@ -87,28 +83,57 @@ def _commands(action):
     return tuple(out)
 
 
-def _walk(dbs, cruise, climb, release):
+_MOVES = ("GoTo", "TakeOff", "Land", "HeadTo")
+
+
+@dataclass
+class _Route:
+    """What a drone's walk is, independent of any message's release time: its steps in order, each with the
+    time it takes without waiting (``base``); the waits are added by :func:`_timed`."""
+
+    steps: list  # (transition, op, state, target, task, phase, frm, to, heading, action, action_phase, commands)
+    base: list  # seconds of each step's flight and stop, without waiting and without its action
+    lengths: list  # metres of each step (3D: hypot of the horizontal geodesic and the vertical distance)
+    waits: list  # (step index, ((message name, is a done message), ...)) of the Hovers on messages
+    sends: list  # (step index, message name) of the Notifys
+    tasks: list
+    photos: list
+
+
+def _state_info(state, memo):
+    info = memo.get(id(state))
+    if info is None:
+        info = memo[id(state)] = (state.name, state.task or "", getattr(state.phase, "name", str(state.phase)))
+    return info
+
+
+def _route(dbs, cruise, climb) -> _Route:
     outgoing = {}
     for t in dbs.transitions:
         outgoing.setdefault(id(t.source), []).append(t)
     home = dbs.drone.home
     pos = (home.longitude, home.latitude, 0.0)
-    s, seen, clock, dist, waiting = dbs.initialState, set(), 0.0, 0.0, 0.0
-    segments, photos, tasks, sent = [], [], [], {}
-    while s is not None and id(s) not in seen and s is not dbs.finalState:
+    s, seen = dbs.initialState, set()
+    final = dbs.finalState
+    actions, states = {}, {}
+    goto_heading = None  # the GoTo class's heading feature (looked up once: eIsSet by name searches the class)
+    steps, stop_extra, waits, sends, tasks, photos = [], [], [], [], [], []
+    while s is not None and id(s) not in seen and s is not final:
         seen.add(id(s))
-        outs = outgoing.get(id(s), [])
+        outs = outgoing.get(id(s))
         if not outs:
             break
         # prefer the transition that leaves the loop (NotifyTrack's m' branch) when the first one loops back
         t = next((o for o in outs if id(o.target) not in seen), outs[0])
         oper = t.operation
         op = oper.eClass.name
-        new, heading, messages, wait, blocked, sends = pos, None, (), 0.0, False, None
+        new, heading = pos, None
         if op == "GoTo":
             p = oper.position
             new = (p.longitude, p.latitude, p.altitude or 0.0)
-            if oper.eIsSet("heading") and oper.heading is not None:
+            if goto_heading is None:
+                goto_heading = oper.eClass.findEStructuralFeature("heading")
+            if oper.eIsSet(goto_heading) and oper.heading is not None:
                 heading = float(oper.heading)
         elif op == "TakeOff":
             new = (pos[0], pos[1], oper.altitude)
@@ -116,44 +141,95 @@ def _walk(dbs, cruise, climb, release):
             new = (pos[0], pos[1], 0.0)
         elif op == "HeadTo":
             heading = float(oper.angle)
-        h, v = _dist(pos, new)
-        dt = h / cruise + v / climb
-        if not t.fluid and op in ("GoTo", "TakeOff", "Land", "HeadTo"):
-            dt += STOP_S
-        if op == "Hover" and len(oper.messages):
-            messages = tuple(m.name for m in oper.messages)
-            times = [release.get(m.name, 0.0) if m.eClass.name != "Done" else release.get(m.name, math.inf)
-                     for m in oper.messages]
-            until = max(times)
-            if math.isinf(until):
-                blocked = True
-            else:
-                wait = max(0.0, until - clock)
-                dt += wait
+        elif op == "Hover":
+            if len(oper.messages):
+                waits.append((len(steps), tuple((m.name, m.eClass.name == "Done") for m in oper.messages)))
         elif op == "Notify" and oper.message is not None:
-            sends = oper.message.name
+            sends.append((len(steps), oper.message.name))
+        fluid = bool(t.fluid)
+        extra = STOP_S if (not fluid and op in _MOVES) else 0.0
         act, act_phase, cmds = None, None, ()
-        if t.action is not None:
-            act = t.action.name
-            act_phase = getattr(t.action.phase, "name", str(t.action.phase))
-            cmds = _commands(t.action)
-            dt += ACTION_S
+        action = t.action
+        if action is not None:
+            # a DBS holds each action once and many transitions share it
+            known = actions.get(id(action))
+            if known is None:
+                known = actions[id(action)] = (action.name, getattr(action.phase, "name", str(action.phase)),
+                                               _commands(action))
+            act, act_phase, cmds = known
             photos.append(new)
-        task = t.source.task or ""
+        name, task, phase = _state_info(s, states)
         if task and task not in tasks:
             tasks.append(task)
-        phase = getattr(t.source.phase, "name", str(t.source.phase))
-        segments.append(Segment(t.source.name, t.target.name, op, task, phase, clock, clock + dt,
-                                math.hypot(h, v), pos, new, act, messages, wait, blocked, sends, heading,
-                                bool(t.fluid), act_phase, cmds))
-        if sends is not None:
-            sent.setdefault(sends, clock + dt)
-        clock += dt
-        dist += math.hypot(h, v)
-        waiting += wait
+        target = t.target
+        steps.append((t, op, name, _state_info(target, states)[0], task, phase, pos, new, heading, act, act_phase,
+                      cmds, fluid))
+        stop_extra.append(extra)
         pos = new
         s = t.target
-    return segments, photos, tasks, clock, dist, waiting, sent
+    # every step's geodesic distance in one call (the same values, one call per step would cost 10x more)
+    if steps:
+        frm = np.array([st[6] for st in steps], float)
+        to = np.array([st[7] for st in steps], float)
+        _, _, horiz = _GEOD.inv(frm[:, 0], frm[:, 1], to[:, 0], to[:, 1])
+        horiz = np.asarray(horiz, float).tolist()
+        vert = np.abs(to[:, 2] - frm[:, 2]).tolist()
+    else:
+        horiz = vert = []
+    base = [h / cruise + v / climb + e for h, v, e in zip(horiz, vert, stop_extra)]
+    lengths = [math.hypot(h, v) for h, v in zip(horiz, vert)]
+    return _Route(steps, base, lengths, waits, sends, tasks, photos)
+
+
+def _step_time(route, i, wait):
+    # summed in the order a stopwatch would: the flight, the wait, then the action
+    dt = route.base[i] + wait
+    if route.steps[i][9] is not None:
+        dt += ACTION_S
+    return dt
+
+
+def _timed(route: _Route, release: dict):
+    """The waits of the route's Hovers under ``release`` (step index -> (wait, blocked)) and the first time each
+    message is sent."""
+    hovers = dict(route.waits)
+    notifies = dict(route.sends)
+    waits, sent = {}, {}
+    clock = 0.0
+    for i in range(len(route.base)):
+        wait = 0.0
+        what = hovers.get(i)
+        if what is not None:
+            until = max(release.get(name, math.inf if is_done else 0.0) for name, is_done in what)
+            if math.isinf(until):
+                waits[i] = (0.0, True)
+            else:
+                wait = max(0.0, until - clock)
+                waits[i] = (wait, False)
+        end = clock + _step_time(route, i, wait)
+        name = notifies.get(i)
+        if name is not None:
+            sent.setdefault(name, end)
+        clock = end
+    return waits, sent
+
+
+def _segments(route: _Route, waits: dict):
+    segments, clock, dist, waiting = [], 0.0, 0.0, 0.0
+    for i, (st, length) in enumerate(zip(route.steps, route.lengths)):
+        t, op, state, target, task, phase, frm, to, heading, act, act_phase, cmds, fluid = st
+        wait, blocked = waits.get(i, (0.0, False))
+        messages = ()
+        if op == "Hover" and len(t.operation.messages):
+            messages = tuple(m.name for m in t.operation.messages)
+        sends = t.operation.message.name if op == "Notify" and t.operation.message is not None else None
+        end = clock + _step_time(route, i, wait)
+        segments.append(Segment(state, target, op, task, phase, clock, end, length, frm, to, act, messages, wait,
+                                blocked, sends, heading, fluid, act_phase, cmds))
+        clock = end
+        dist += length
+        waiting += wait
+    return segments, clock, dist, waiting
 
 
 def release_times(qbl, speeds: dict | None = None) -> dict:
@@ -162,21 +238,24 @@ def release_times(qbl, speeds: dict | None = None) -> dict:
 
 
 def _fixed_point(qbl, speeds):
+    """Each drone's route is walked once; only the waits are repeated until the release times settle."""
+    routes = {}
+    for dbs in qbl.behaviours:
+        cruise, climb = speeds.get(dbs.drone.name, (5.0, 2.5))
+        routes[id(dbs)] = _route(dbs, cruise, climb)
     release: dict = {}
-    walks = {}
+    timed = {}
     for _ in range(len(qbl.messages) + 2):
-        sent_all, walks = {}, {}
+        sent_all, timed = {}, {}
         for dbs in qbl.behaviours:
-            cruise, climb = speeds.get(dbs.drone.name, (5.0, 2.5))
-            w = _walk(dbs, cruise, climb, release)
-            walks[id(dbs)] = w
-            for m, when in w[6].items():
+            waits, sent = timed[id(dbs)] = _timed(routes[id(dbs)], release)
+            for m, when in sent.items():
                 sent_all[m] = min(when, sent_all.get(m, math.inf))
         if all(abs(sent_all.get(k, math.inf) - release.get(k, math.inf)) < 1e-9
                for k in set(sent_all) | set(release)):
             break
         release = sent_all
-    return walks, release
+    return {key: (routes[key], timed[key][0]) for key in routes}, release
 
 
 def drone_speeds(mission) -> dict:
@@ -196,9 +275,14 @@ def summarize_qbl(qbl, speeds: dict | None = None) -> list[DroneSummary]:
     walks, _ = _fixed_point(qbl, speeds or {})
     out = []
     for dbs in qbl.behaviours:
-        segments, photos, tasks, clock, dist, waiting, _sent = walks[id(dbs)]
-        movements = sum(1 for t in dbs.transitions if t.operation.eClass.name in ("GoTo", "TakeOff", "Land", "HeadTo"))
-        actions = sum(1 for t in dbs.transitions if t.action is not None)
+        route, waits = walks[id(dbs)]
+        segments, clock, dist, waiting = _segments(route, waits)
+        movements = actions = 0
+        for t in dbs.transitions:
+            if t.operation.eClass.name in _MOVES:
+                movements += 1
+            if t.action is not None:
+                actions += 1
         out.append(DroneSummary(dbs.drone.name, len(dbs.states), len(dbs.transitions), movements, actions, dist,
-                                clock, tasks, segments, photos, waiting))
+                                clock, route.tasks, segments, route.photos, waiting))
     return out
