@@ -24,11 +24,9 @@ def _same(c, pos):
         abs(c.altitude - pos[2]) <= EPS_ALT
 
 
-def _drop_self_messages(dbs):
+def _drop_self_messages(dbs, rows):
     me = dbs.drone
-    for t in dbs.transitions:
-        op = t.operation
-        name = op.eClass.name
+    for _t, _src, _tgt, op, name in rows:
         if name == "Notify" and me in op.drones:
             op.drones.remove(me)
         elif name == "Hover":
@@ -37,11 +35,9 @@ def _drop_self_messages(dbs):
                     op.messages.remove(m)
 
 
-def _is_noop(t, pos):
+def _is_noop(t, op, name, pos):
     if t.action is not None:
         return False
-    op = t.operation
-    name = op.eClass.name
     if name == "NoOp":
         return True
     if name == "Hover":
@@ -60,8 +56,12 @@ def minimise(dbs) -> int:
     transitions (s had only the removed one), does not move the drone, and so never makes another transition
     removable: the first removable transition of the pass is the one a restart from the top would find, and the
     result is that of removing them one at a time."""
-    _drop_self_messages(dbs)
-    transitions = list(dbs.transitions)
+    # each transition's ends and operation read once (a model read costs a microsecond; a DBS has thousands)
+    rows = []
+    for t in dbs.transitions:
+        op = t.operation
+        rows.append((t, t.source, t.target, op, op.eClass.name))
+    _drop_self_messages(dbs, rows)
     rep = {}  # id(merged state) -> the state it was merged into
 
     def find(state):
@@ -69,22 +69,24 @@ def minimise(dbs) -> int:
             state = rep[id(state)]
         return state
 
-    out_degree, incoming = {}, {}
-    for t in transitions:
-        out_degree[id(t.source)] = out_degree.get(id(t.source), 0) + 1
-        incoming.setdefault(id(t.target), []).append(t)
-    pos = _positions(dbs, transitions, out_degree)
-    initial, removed, gone_states = dbs.initialState, set(), []
-    for t in transitions:
-        src, tgt = find(t.source), find(t.target)
+    out_degree, incoming, outgoing = {}, {}, {}
+    for row in rows:
+        t, src, tgt = row[0], row[1], row[2]
+        out_degree[id(src)] = out_degree.get(id(src), 0) + 1
+        incoming.setdefault(id(tgt), []).append(t)
+        outgoing.setdefault(id(src), []).append(row)
+    pos = _positions(dbs, outgoing, out_degree)
+    initial, final, removed, gone_states = dbs.initialState, dbs.finalState, set(), []
+    for t, t_src, t_tgt, op, name in rows:
+        src, tgt = find(t_src), find(t_tgt)
         if out_degree.get(id(src), 0) != 1 or tgt is initial or src is tgt:
             continue
-        if not _is_noop(t, pos.get(id(src))):
+        if not _is_noop(t, op, name, pos.get(id(src))):
             continue
-        if tgt is dbs.finalState and src is initial:
+        if tgt is final and src is initial:
             continue
         # a removed non-fluid GoTo still meant "stop here": the move that arrives here becomes non-fluid
-        if t.operation.eClass.name == "GoTo" and not t.fluid:
+        if name == "GoTo" and not t.fluid:
             for t_in in incoming.get(id(src), []):
                 if id(t_in) not in removed:
                     t_in.fluid = False
@@ -94,29 +96,35 @@ def minimise(dbs) -> int:
         out_degree[id(src)] = out_degree.get(id(tgt), 0)
         incoming[id(src)] = incoming.get(id(src), []) + [x for x in incoming.get(id(tgt), []) if x is not t]
         _relabel(dbs, keep=src, gone=tgt)
+        final = dbs.finalState
         gone_states.append(tgt)
     if not removed:
         return 0
-    for t in transitions:
-        if id(t) in removed:
+    # only transitions that start or end at a merged state change ends
+    touched = {}
+    for gone in gone_states:
+        for row in outgoing.get(id(gone), []):
+            touched[id(row[0])] = row
+        for t in incoming.get(id(gone), []):
+            touched[id(t)] = None
+    for row in rows:
+        t = row[0]
+        if id(t) in removed or id(t) not in touched:
             continue
-        if id(t.source) in rep:
-            t.source = find(t.source)
-        if id(t.target) in rep:
-            t.target = find(t.target)
-    for t in transitions:
-        if id(t) in removed:
-            dbs.transitions.remove(t)
+        if id(row[1]) in rep:
+            t.source = find(row[1])
+        if id(row[2]) in rep:
+            t.target = find(row[2])
+    for row in rows:
+        if id(row[0]) in removed:
+            dbs.transitions.remove(row[0])
     for s in gone_states:
         dbs.states.remove(s)
     return len(removed)
 
 
-def _positions(dbs, transitions, out_degree):
+def _positions(dbs, outgoing, out_degree):
     """Positions along the linear chain from the initial state (none where the walk branches or loops)."""
-    outgoing = {}
-    for t in transitions:
-        outgoing.setdefault(id(t.source), t)
     pos = {}
     home = dbs.drone.home
     p = (home.longitude, home.latitude, 0.0)
@@ -125,16 +133,15 @@ def _positions(dbs, transitions, out_degree):
         pos[id(s)] = p
         if out_degree.get(id(s), 0) != 1:
             break
-        t = outgoing[id(s)]
-        op = t.operation
-        name = op.eClass.name
+        t, _src, tgt, op, name = outgoing[id(s)][0]
         if name == "GoTo":
-            p = (op.position.longitude, op.position.latitude, op.position.altitude)
+            c = op.position
+            p = (c.longitude, c.latitude, c.altitude)
         elif name == "TakeOff":
             p = (p[0], p[1], op.altitude)
         elif name == "Land":
             p = (p[0], p[1], 0.0)
-        s = t.target
+        s = tgt
     return pos
 
 

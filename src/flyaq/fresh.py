@@ -23,11 +23,11 @@ from __future__ import annotations
 import gc
 from contextlib import contextmanager
 
-from pyecore.ecore import EDataType, EEnum, EObject
+from pyecore.ecore import EClass, EDataType, EEnum, EObject
 from pyecore.innerutils import InternalSet
 from pyecore.valuecontainer import ECollection, EList, EOrderedSet, EValue, PyEcoreValue
 
-__all__ = ["new_element", "FeaturePlan", "FreshValue", "class_table", "plan_for", "set_fresh", "extend_fresh", "is_fresh",
+__all__ = ["new_element", "create_fresh", "FeaturePlan", "FreshValue", "class_table", "plan_for", "set_fresh", "extend_fresh", "is_fresh",
            "paused_gc"]
 
 _PLAIN_TYPES = (float, int, str, bool)
@@ -66,7 +66,8 @@ def _conforms(eclass, etype, cache={}) -> bool:  # noqa: B006 - a process-wide m
 class FeaturePlan:
     """How to set one feature of one EClass on a fresh element (computed once per class and feature)."""
 
-    __slots__ = ("feature", "name", "kind", "ptype", "real", "etype", "many", "collection", "containment")
+    __slots__ = ("feature", "name", "kind", "ptype", "real", "etype", "many", "collection", "containment",
+                 "by_type")
 
     def __init__(self, feature):
         self.feature = feature
@@ -78,6 +79,7 @@ class FeaturePlan:
         self.ptype = None
         self.containment = False
         self.collection = None
+        self.by_type = {}  # Python class of a value -> it may be referenced here (see reference_ok)
         if feature.derived or etype is None:
             self.kind = "slow"
         elif feature.is_attribute:
@@ -114,6 +116,17 @@ class FeaturePlan:
                 return False
             return not self.containment or is_fresh(value)
         return False
+
+    def reference_ok(self, value) -> bool:
+        """``accepts`` of a reference, memoised on the value's Python class (a dynamic EClass's class carries
+        its EClass; anything else, EProxy included, is never memoised and takes pyecore's path)."""
+        cls = value.__class__
+        ok = self.by_type.get(cls)
+        if ok is None:
+            ec = cls.__dict__.get("eClass")
+            ok = self.by_type[cls] = (isinstance(ec, EClass) and issubclass(cls, EObject)
+                                      and getattr(ec, "python_class", None) is cls and _conforms(ec, self.etype))
+        return ok and (not self.containment or is_fresh(value))
 
     def coerce(self, value):
         # a pythonic API: 10 means 10.0 for a real-valued attribute
@@ -191,6 +204,56 @@ def set_fresh(obj, plan: FeaturePlan, value) -> bool:
     obj._isset[feature] = None
     _attach(obj, plan, value)
     return True
+
+
+def create_fresh(eclass, features: dict):
+    """``eclass(**features)`` for a new element: single-valued features set directly (as :func:`set_fresh`),
+    lists appended (as :func:`extend_fresh`); what this path cannot take goes through pyecore's setters, which also
+    raise pyecore's errors (an unknown feature, a value of a wrong type)."""
+    obj = new_element(eclass)
+    if not features:
+        return obj
+    table = class_table(eclass)
+    slots = obj.__dict__
+    isset = obj._isset
+    for key, value in features.items():
+        plan = table.get(key)
+        if plan is None:
+            setattr(obj, key, value)  # pyecore's error for an unknown feature
+            continue
+        kind = plan.kind
+        if not plan.many:
+            if key in slots:
+                pass  # a feature named like pyecore's own state: pyecore's setter decides
+            elif kind == "attribute":
+                if value.__class__ is not plan.ptype and plan.real and value.__class__ is int:
+                    value = float(value)
+                if value.__class__ is plan.ptype:
+                    feature = plan.feature
+                    slots[key] = FreshValue(obj, feature, False, False, value)
+                    isset[feature] = None
+                    continue
+            elif kind == "enum" and getattr(value, "eEnum", None) is plan.etype:
+                feature = plan.feature
+                slots[key] = FreshValue(obj, feature, False, False, value)
+                isset[feature] = None
+                continue
+            elif kind == "reference" and value is not None and plan.reference_ok(value):
+                feature = plan.feature
+                slots[key] = FreshValue(obj, feature, True, plan.containment, value)
+                isset[feature] = None
+                if plan.containment:
+                    value._container = obj
+                    value._containment_feature = feature
+                value._inverse_rels.add((obj, feature))
+                continue
+            setattr(obj, key, plan.coerce(value))
+        elif isinstance(value, (list, tuple)):
+            if not extend_fresh(obj, plan, value):
+                getattr(obj, key).extend([plan.coerce(v) for v in value])
+        else:
+            setattr(obj, key, value)
+    return obj
 
 
 def _attach(obj, plan, value):

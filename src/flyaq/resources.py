@@ -24,7 +24,7 @@ from pyecore.resources.xmi import XMIOptions
 
 from . import xmiread
 from .errors import ModelError
-from .fresh import class_table, extend_fresh, new_element, paused_gc, plan_for, set_fresh
+from .fresh import create_fresh, extend_fresh, paused_gc, plan_for
 
 __all__ = [
     "CORE_METAMODELS",
@@ -178,24 +178,7 @@ class ModelSet:
 
         The element is new, so most assignments take :mod:`flyaq.fresh`'s direct path; the rest (and every value
         of a wrong type, which pyecore then refuses with its own error) go through pyecore's setters."""
-        eclass = self.eclass(package, class_name)
-        obj = new_element(eclass)
-        if not features:
-            return obj
-        table = class_table(eclass)
-        for key, value in features.items():
-            plan = table.get(key)
-            if plan is None:
-                setattr(obj, key, value)  # pyecore's error for an unknown feature
-            elif not plan.many:
-                if not set_fresh(obj, plan, value):
-                    setattr(obj, key, plan.coerce(value))
-            elif isinstance(value, (list, tuple)):
-                if not extend_fresh(obj, plan, value):
-                    getattr(obj, key).extend([plan.coerce(v) for v in value])
-            else:
-                setattr(obj, key, value)
-        return obj
+        return create_fresh(self.eclass(package, class_name), features)
 
     def extend(self, obj, feature: str, values):
         """``getattr(obj, feature).extend(values)``, directly while no listener can see ``obj``."""
