@@ -15,7 +15,7 @@ from importlib import resources as importlib_resources
 from pathlib import Path
 
 from lxml import etree
-from pyecore.ecore import EPackage
+from pyecore.ecore import EDataType, EPackage
 from pyecore.valuecontainer import EValue
 from pyecore.resources import ResourceSet, URI
 from pyecore.resources import resource as pyecore_resource
@@ -24,7 +24,7 @@ from pyecore.resources.xmi import XMIOptions
 
 from . import xmiread
 from .errors import ModelError
-from .fresh import create_fresh, extend_fresh, paused_gc, plan_for
+from .fresh import FreshValue, create_fresh, extend_fresh, paused_gc, plan_for
 
 __all__ = [
     "CORE_METAMODELS",
@@ -398,6 +398,10 @@ def _feature_plan(feat):
     if hasattr(etype, "eType") and etype.eType is dict:
         raise _NotFast
     if feat.is_attribute:
+        if (not feat.many and getattr(etype, "eType", None) in (float, int)
+                and getattr(etype.to_string, "__func__", None) is EDataType.to_string):
+            # a number written as str(value): no character of it needs an escape
+            return ("num", name, False, etype.to_string)
         return ("attr", name, feat.many, etype.to_string)
     if feat.eOpposite and feat.eOpposite.containment:
         return ("skip", None, False, None)
@@ -492,10 +496,19 @@ def _write_fast(res):
             holder = od.get(name)
             if holder is None:
                 value = getattr(obj, name)
-            elif holder.__class__ is EValue:
+            elif holder.__class__ is FreshValue or holder.__class__ is EValue:
                 value = holder._value
             else:
                 value = holder._get()
+            if kind == "num":
+                cls = value.__class__
+                if cls is float or cls is int:
+                    emit(f' {name}="{value!s}"')
+                    continue
+                if value is not None:
+                    text = extra(value)
+                    emit(f' {name}="{_attr_text(text) if text.__class__ is str else text}"')
+                    continue
             # _forget_empty_features: an emptied list or None is unset, not written
             if value is None or (many and not len(value)):
                 del isset[feat]
