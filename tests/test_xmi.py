@@ -89,3 +89,19 @@ def test_atomic_write_failure_keeps_the_old_file(tmp_path):
         atomic_write(target, "not bytes")
     assert target.read_bytes() == b"old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.txt"]
+
+
+def test_written_files_get_the_mode_of_any_new_file_not_a_private_temporary(tmp_path):
+    # the temporary file a save renames into place is made private by mkstemp; the plan a team shares is not
+    import os
+    import stat
+
+    ws = Workspace()
+    mission = ws.load_mission(EXAMPLES[0][0])
+    target = tmp_path / "copy.xmi"
+    ws.models.save(mission, target)
+    atomic_write(tmp_path / "notes.txt", b"x")
+    mask = os.umask(0o022)
+    os.umask(mask)
+    for path in (target, tmp_path / "notes.txt"):
+        assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~mask, path
