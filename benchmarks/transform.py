@@ -1,5 +1,6 @@
 """Benchmark of ``flyaq transform``: the public-event example (wall, start-up included) and large synthetic
-missions (time per stage, peak memory, growth with drones, tasks and waypoints).
+missions (the command's wall time as a user sees it, its stages, peak memory, growth with drones, tasks and
+waypoints).
 
 Run: ``python benchmarks/transform.py`` (or ``python benchmarks/run.py transform``). Prints a table; medians.
 """
@@ -13,7 +14,6 @@ import sys
 import tempfile
 import time
 import json
-import resource
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -41,45 +41,51 @@ def public_event_wall(repeats=5):
     return statistics.median(times)
 
 
-def large(drones, tasks, obstacles, waypoints, write=True):
-    from flyaq.transform import build_models
-    from flyaq.validate import validate_mission
+def _run_measured(cmd, env=None):
+    """Wall seconds and peak resident memory (MiB) of one command, from the kernel's accounting of that process."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    out, err = proc.stdout.read().decode(), proc.stderr.read().decode()
+    proc.stdout.close()
+    proc.stderr.close()
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(map(str, cmd))}: exit {proc.returncode}: {err.strip()[-300:]}")
+    return wall, usage.ru_maxrss / 1024, out
+
+
+def large(drones, tasks, obstacles, waypoints, repeats=3, scripts=False):
+    """``flyaq transform`` of a generated mission as a user runs it (a new process: start-up, loading, validation,
+    planning, MML2QBL, minimisation, writing, the plan table, exit), median wall of ``repeats`` runs, with the
+    stage times that command prints (``--timings``) of the median run."""
     from flyaq.workspace import Workspace
 
-    ws = Workspace()
-    mission = large_mission(ws, drones=drones, tasks=tasks, obstacles=obstacles, waypoints=waypoints)
-    t0 = time.perf_counter()
-    problems = validate_mission(ws, mission)
-    if problems:
-        raise SystemExit(f"synthetic mission invalid: {problems[:3]}")
-    t1 = time.perf_counter()
-    models = build_models(ws, mission)
-    t2 = time.perf_counter()
-    n_goto = sum(1 for b in models.qbl.behaviours for t in b.transitions if t.operation.eClass.name == "GoTo")
-    t_write = t_load = 0.0
-    if write:
-        with tempfile.TemporaryDirectory() as tmp:
-            t3 = time.perf_counter()
-            for root, name in ((mission, "mission.xmi"), (models.qbl, "mission.qbl.xmi"),
-                               (models.divide, "divide.xmi"), (models.appr, "appr.xmi"),
-                               (models.cover, "cover.xmi")):
-                ws.models.save(root, Path(tmp) / name)
-            # flyaq transform writes the trace too
-            trace = models.context.trace.to_model(ws.models, "mml2qbl", "mission.xmi", "mission.qbl.xmi")
-            ws.models.save(trace, Path(tmp) / "trace.xmi")
-            t_write = time.perf_counter() - t3
-            # peak resident memory of the transform (max RSS so far; each size runs in its own process, see main).
-            # tracemalloc is not used: it slows every allocation several times over
-            peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-            # what flyaq check and flyaq generate pay first (not part of the target; a second copy of the model)
-            t4 = time.perf_counter()
-            Workspace().models.load(Path(tmp) / "mission.qbl.xmi")
-            t_load = time.perf_counter() - t4
-    if not write:
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    return {"drones": drones, "tasks": tasks, "obstacles": obstacles, "gotos": n_goto,
-            "validate_s": t1 - t0, "plan+qbl_s": t2 - t1, "write_s": t_write,
-            "total_s": (t2 - t0) + t_write, "peak_MiB": peak / 2**20, "load_qbl_s": t_load}
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    with tempfile.TemporaryDirectory() as tmp:
+        ws = Workspace()
+        mission = large_mission(ws, drones=drones, tasks=tasks, obstacles=obstacles, waypoints=waypoints)
+        path = Path(tmp) / "mission.xmi"
+        ws.models.save(mission, path)
+        cmd = [sys.executable, "-m", "flyaq", "transform", str(path), "-o", str(Path(tmp) / "out"), "--timings"]
+        if not scripts:
+            cmd.append("--no-scripts")
+        runs = []
+        for _ in range(repeats):
+            wall, peak, out = _run_measured(cmd, env)
+            line = [x for x in out.splitlines() if x.startswith("timings (s): ")][-1]
+            stages = {k: float(v) for k, v in (item.rsplit(" ", 1) for item in line[len("timings (s): "):].split(", "))}
+            runs.append((wall, peak, stages))
+        qbl = Workspace().models.load(Path(tmp) / "out" / "mission.qbl.xmi")
+        n_goto = sum(1 for b in qbl.behaviours for t in b.transitions if t.operation.eClass.name == "GoTo")
+    runs.sort(key=lambda r: r[0])
+    wall, peak, stages = runs[len(runs) // 2]
+    return {"drones": drones, "tasks": tasks, "obstacles": obstacles, "gotos": n_goto, "scripts": scripts,
+            "wall_s": wall, "walls": [r[0] for r in runs], "peak_MiB": max(r[1] for r in runs), "stages": stages}
+
+
+STAGES = ("load", "validate", "plan", "record", "rules", "minimise", "write", "scripts", "report")
 
 
 def main(quick=False):
@@ -87,36 +93,38 @@ def main(quick=False):
     pe = public_event_wall(3 if quick else 5)
     print(f"public_event: flyaq transform, wall with start-up, median of {3 if quick else 5}: {pe:.2f} s "
           f"(target <= 1 s)")
-    sizes = [(25, 5, 50, 12_500), (50, 10, 100, 25_000), (100, 20, 200, 50_000)]
+    sizes = [(25, 5, 50, 12_500, False), (50, 10, 100, 25_000, False), (100, 20, 200, 50_000, False),
+             (100, 20, 200, 50_000, True)]
     if quick:
         sizes = sizes[:1]
-    for d, t, o, w in sizes:
-        # each size in its own process: its peak memory is its own
-        proc = subprocess.run([sys.executable, __file__, "--one", str(d), str(t), str(o), str(w)],
-                              capture_output=True, text=True)
-        if proc.returncode != 0:
+    for d, t, o, w, scripts in sizes:
+        try:
+            rows.append(large(d, t, o, w, repeats=1 if quick or scripts else 3, scripts=scripts))
+        except RuntimeError as exc:
             # e.g. deconfliction that cannot separate the transits: say so and measure the other sizes
-            print(f"{d} drones, {t} tasks, {o} obstacles: failed: {proc.stderr.strip()[-300:]}")
-            continue
-        rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
-    hdr = f"{'drones':>6} {'tasks':>5} {'obst':>5} {'GoTos':>7} {'validate':>9} {'plan+QBL':>9} {'write':>7} " \
-          f"{'total':>7} {'peak MiB':>9} {'load QBL':>9}"
+            print(f"{d} drones, {t} tasks, {o} obstacles: failed: {exc}")
+    print("flyaq transform MISSION -o OUT (a new process each run; wall of the median run, its stages from "
+          "--timings; peak = max RSS)")
+    hdr = f"{'drones':>6} {'tasks':>5} {'obst':>5} {'GoTos':>7} {'scripts':>7} " + \
+        " ".join(f"{s:>8}" for s in STAGES) + f" {'wall':>7} {'peak MiB':>9}"
     print(hdr)
     for r in rows:
-        print(f"{r['drones']:>6} {r['tasks']:>5} {r['obstacles']:>5} {r['gotos']:>7} {r['validate_s']:>8.2f}s "
-              f"{r['plan+qbl_s']:>8.2f}s {r['write_s']:>6.2f}s {r['total_s']:>6.2f}s {r['peak_MiB']:>9.0f} "
-              f"{r['load_qbl_s']:>8.2f}s")
-    if len(rows) > 1:
-        for a, b in zip(rows, rows[1:]):
-            print(f"x{b['gotos'] / a['gotos']:.1f} waypoints, x{b['drones'] / a['drones']:.1f} drones -> "
-                  f"x{b['total_s'] / a['total_s']:.2f} time")
-    print("targets: 100 drones / 20 tasks / 200 obstacles / >= 50,000 waypoints in <= 10 s and <= 1024 MiB")
+        st = r["stages"]
+        print(f"{r['drones']:>6} {r['tasks']:>5} {r['obstacles']:>5} {r['gotos']:>7} {'yes' if r['scripts'] else 'no':>7} "
+              + " ".join(f"{st.get(s, 0.0):>7.2f}s" for s in STAGES)
+              + f" {r['wall_s']:>6.2f}s {r['peak_MiB']:>9.0f}")
+    models_only = [r for r in rows if not r["scripts"]]
+    for a, b in zip(models_only, models_only[1:]):
+        print(f"x{b['gotos'] / a['gotos']:.1f} waypoints, x{b['drones'] / a['drones']:.1f} drones, "
+              f"x{b['tasks'] / a['tasks']:.1f} tasks -> x{b['wall_s'] / a['wall_s']:.2f} time")
+    print("targets: 100 drones / 20 tasks / 200 obstacles / >= 50,000 waypoints in <= 10 s and <= 1024 MiB "
+          "(the models: --no-scripts)")
     return [{"public_event_wall_s": pe}, *rows]
 
 
 if __name__ == "__main__":
     if "--one" in sys.argv:
         k = sys.argv.index("--one")
-        print(json.dumps(large(*[int(x) for x in sys.argv[k + 1:k + 5]])))
+        print(json.dumps(large(*[int(x) for x in sys.argv[k + 1:k + 5]], scripts="--scripts" in sys.argv)))
     else:
         main(quick="--quick" in sys.argv)

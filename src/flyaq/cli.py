@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import gc
 import sys
+import time
 from pathlib import Path
 
 import click
@@ -103,8 +104,9 @@ def print_plan_table(result):
 @click.option("--flavor", type=click.Choice(["pymavlink", "dronekit"]), default="pymavlink", show_default=True,
               help="Template set for the per-drone scripts.")
 @click.option("--no-scripts", is_flag=True, help="Write the models only.")
+@click.option("--timings", is_flag=True, help="Print the seconds each stage took (wall), on the last line.")
 @EXTENSION_OPTION
-def transform(mission, out_dir, flavor, no_scripts, extensions):
+def transform(mission, out_dir, flavor, no_scripts, timings, extensions):
     """Turn MISSION.xmi into one drone behaviour specification per drone (QBL) and per-drone scripts.
 
     Writes mission.qbl.xmi, divide.xmi, appr.xmi, cover.xmi, trace.xmi (and scripts/, swarm.json) atomically.
@@ -116,13 +118,20 @@ def transform(mission, out_dir, flavor, no_scripts, extensions):
     ws = _workspace(extensions)
     # the models of a large mission are a million objects in reference cycles, all kept to the end: a cyclic
     # collection could free nothing of them and would take seconds each (see paused_gc)
+    stages = {} if timings else None
     with paused_gc():
-        result = run_transform(ws, mission, out_dir, flavor=flavor, scripts=not no_scripts)
+        result = run_transform(ws, mission, out_dir, flavor=flavor, scripts=not no_scripts, timings=stages)
+        t0 = time.perf_counter()
         rows = print_plan_table(result)
         # survey statistics, as a ground station shows them: area, photos, spacings, makespan
         for line in statistics_lines(plan_statistics(ws, (result.mission, result.qbl), summaries=rows)):
             console.print(line, markup=False)
+        report = time.perf_counter() - t0
     console.print(f"wrote {len(result.files)} files into {result.out_dir}")
+    if stages is not None:
+        stages["report"] = report
+        console.print("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in stages.items()), markup=False,
+                      soft_wrap=True)
 
 
 @cli.command()

@@ -6,6 +6,8 @@ import os
 import re
 import shutil
 import tempfile
+import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -89,41 +91,67 @@ class Models:
     qbl: object
 
 
-def build_models(ws, mission, *, algorithms=None, minimised=True) -> Models:
+@contextmanager
+def _stage(timings, name):
+    """Adds the seconds (wall) the block takes to ``timings[name]``; ``timings`` None: nothing measured."""
+    if timings is None:
+        yield
+        return
+    t0 = time.perf_counter()
+    try:
+        yield
+    finally:
+        timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
+
+
+def build_models(ws, mission, *, algorithms=None, minimised=True, timings=None) -> Models:
     """The in-memory pipeline, without validation or files: complete the graph, run Divide/Appr/Cover and record
-    them, run MML2QBL over the mission and those records, minimise each DBS."""
+    them, run MML2QBL over the mission and those records, minimise each DBS.
+
+    ``timings``: a dict that receives the seconds of each stage (plan, record, rules, minimise)."""
     with paused_gc():
-        return _build_models(ws, mission, algorithms=algorithms, minimised=minimised)
+        return _build_models(ws, mission, algorithms=algorithms, minimised=minimised, timings=timings)
 
 
-def _build_models(ws, mission, *, algorithms, minimised) -> Models:
+def _build_models(ws, mission, *, algorithms, minimised, timings) -> Models:
     from flyaq.engine import TransformationError
     from flyaq.transformations.minimise import minimise
     from flyaq.transformations.mml2qbl import mml2qbl
 
-    complete_graph(ws, mission)
-    plan = plan_mission(ws, mission, algorithms=algorithms)
-    div, appr, cov = record_plan(ws.models, plan)
-    try:
-        ctx = mml2qbl.run(ws.models, [mission], workspace=ws, graph=plan.graph, divide=div, appr=appr, cover=cov)
-    except TransformationError as exc:
-        # a rule failing is a defect of flyaq or of an extension, reported as one line naming the rule
-        raise FlyaqError(f"transformation failed: {exc}") from None
-    qbl = ctx.resolve(mission)
-    _check_contained(ctx, qbl)
+    with _stage(timings, "plan"):
+        complete_graph(ws, mission)
+        plan = plan_mission(ws, mission, algorithms=algorithms)
+    with _stage(timings, "record"):
+        div, appr, cov = record_plan(ws.models, plan)
+    with _stage(timings, "rules"):
+        try:
+            ctx = mml2qbl.run(ws.models, [mission], workspace=ws, graph=plan.graph, divide=div, appr=appr,
+                              cover=cov)
+        except TransformationError as exc:
+            # a rule failing is a defect of flyaq or of an extension, reported as one line naming the rule
+            raise FlyaqError(f"transformation failed: {exc}") from None
+        qbl = ctx.resolve(mission)
+        _check_contained(ctx, qbl)
     if minimised:
-        for dbs in qbl.behaviours:
-            minimise(dbs)
+        with _stage(timings, "minimise"):
+            for dbs in qbl.behaviours:
+                minimise(dbs)
     return Models(plan, div, appr, cov, ctx, qbl)
 
 
-def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavlink", scripts=True):
-    """Validate, plan, transform and write every output model (and the scripts) into ``out_dir``."""
+def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavlink", scripts=True,
+              timings=None):
+    """Validate, plan, transform and write every output model (and the scripts) into ``out_dir``.
+
+    ``timings``: a dict that receives the seconds of each stage (load, validate, the stages of
+    :func:`build_models`, write, scripts)."""
     from .validate import validate_mission
 
     mission_path = Path(mission_path)
-    mission = ws.load_mission(mission_path)
-    problems = validate_mission(ws, mission)
+    with _stage(timings, "load"):
+        mission = ws.load_mission(mission_path)
+    with _stage(timings, "validate"):
+        problems = validate_mission(ws, mission)
     if problems:
         raise ValidationFailed(problems)
     out_dir = Path(out_dir) if out_dir is not None else default_output_dir(mission_path, mission)
@@ -133,7 +161,7 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
     if out_dir.exists() and not out_dir.is_dir():
         raise FlyaqError(f"{out_dir}: exists and is not a folder")
 
-    models = build_models(ws, mission, algorithms=algorithms)
+    models = build_models(ws, mission, algorithms=algorithms, timings=timings)
     plan, div, appr, cov, ctx, qbl = (models.plan, models.divide, models.appr, models.cover, models.context,
                                       models.qbl)
     ms = ws.models
@@ -142,16 +170,18 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
     try:
-        ms.save(mission, tmp / "mission.xmi")
-        ms.save(qbl, tmp / "mission.qbl.xmi")
-        ms.save(div, tmp / "divide.xmi")
-        ms.save(appr, tmp / "appr.xmi")
-        ms.save(cov, tmp / "cover.xmi")
-        trace = ctx.trace.to_model(ms, "mml2qbl", "mission.xmi", "mission.qbl.xmi")
-        ms.save(trace, tmp / "trace.xmi")
+        with _stage(timings, "write"):
+            ms.save(mission, tmp / "mission.xmi")
+            ms.save(qbl, tmp / "mission.qbl.xmi")
+            ms.save(div, tmp / "divide.xmi")
+            ms.save(appr, tmp / "appr.xmi")
+            ms.save(cov, tmp / "cover.xmi")
+            trace = ctx.trace.to_model(ms, "mml2qbl", "mission.xmi", "mission.qbl.xmi")
+            ms.save(trace, tmp / "trace.xmi")
         written = list(OUTPUT_FILES)
         if scripts:
-            written += _generate(qbl, tmp, flavor)
+            with _stage(timings, "scripts"):
+                written += _generate(qbl, tmp, flavor)
         out_dir.mkdir(parents=True, exist_ok=True)
         for name in written:
             src, dst = tmp / name, out_dir / name
@@ -177,7 +207,7 @@ def _check_contained(ctx, root):
         chain = []
         while id(obj) not in placed:
             chain.append(obj)
-            obj = obj.eContainer()
+            obj = obj._container  # eContainer(), without a method call per element of a large model
             if obj is None:
                 break
         verdict = obj is not None and placed[id(obj)]
@@ -185,7 +215,7 @@ def _check_contained(ctx, root):
             placed[id(o)] = verdict
         return verdict
 
-    orphans = [o for o in ctx.created if not is_placed(o)]
+    orphans = [o for o in ctx.created if id(o) not in placed and not is_placed(o)]
     if orphans:
         raise FlyaqError(f"internal error: {len(orphans)} QBL element(s) were created but not placed in the model "
                          f"(first: {orphans[0].eClass.name})")
