@@ -27,7 +27,7 @@ from pyecore.ecore import EClass, EDataType, EEnum, EObject
 from pyecore.innerutils import InternalSet
 from pyecore.valuecontainer import ECollection, EList, EOrderedSet, EValue, PyEcoreValue
 
-__all__ = ["new_element", "create_fresh", "FeaturePlan", "FreshValue", "class_table", "plan_for", "set_fresh", "extend_fresh", "is_fresh",
+__all__ = ["new_element", "create_fresh", "value_of", "FeaturePlan", "FreshValue", "class_table", "plan_for", "set_fresh", "extend_fresh", "is_fresh",
            "paused_gc"]
 
 _PLAIN_TYPES = (float, int, str, bool)
@@ -175,6 +175,17 @@ class FreshValue:
         self.is_cont = is_cont
         self.generic_type = None
         self._value = value
+
+
+def value_of(obj, name):
+    """``getattr(obj, name)`` of a model element, for walks over large models: a single-valued feature's holder
+    (``FreshValue`` or pyecore's ``EValue``, whose ``_get`` is ``return self._value``) is read directly, a third
+    of the cost of pyecore's descriptor; anything else (a list, an unset feature, a proxy) through getattr."""
+    holder = obj.__dict__.get(name)
+    cls = holder.__class__
+    if cls is FreshValue or cls is EValue:
+        return holder._value
+    return getattr(obj, name)
 
 
 def set_fresh(obj, plan: FeaturePlan, value) -> bool:

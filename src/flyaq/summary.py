@@ -22,6 +22,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pyproj import Geod
 
+from .fresh import value_of
+
 __all__ = ["DroneSummary", "Segment", "summarize_qbl", "release_times", "STOP_S", "ACTION_S"]
 
 STOP_S = 1.0
@@ -103,14 +105,17 @@ class _Route:
 def _state_info(state, memo):
     info = memo.get(id(state))
     if info is None:
-        info = memo[id(state)] = (state.name, state.task or "", getattr(state.phase, "name", str(state.phase)))
+        phase = value_of(state, "phase")
+        info = memo[id(state)] = (value_of(state, "name"), value_of(state, "task") or "",
+                                  getattr(phase, "name", str(phase)))
     return info
 
 
 def _route(dbs, cruise, climb) -> _Route:
+    # the walk reads a few features of every transition of a DBS of thousands: value_of reads them directly
     outgoing = {}
     for t in dbs.transitions:
-        outgoing.setdefault(id(t.source), []).append(t)
+        outgoing.setdefault(id(value_of(t, "source")), []).append(t)
     home = dbs.drone.home
     pos = (home.longitude, home.latitude, 0.0)
     s, seen = dbs.initialState, set()
@@ -124,17 +129,22 @@ def _route(dbs, cruise, climb) -> _Route:
         if not outs:
             break
         # prefer the transition that leaves the loop (NotifyTrack's m' branch) when the first one loops back
-        t = next((o for o in outs if id(o.target) not in seen), outs[0])
-        oper = t.operation
+        if len(outs) == 1:
+            t = outs[0]
+        else:
+            t = next((o for o in outs if id(value_of(o, "target")) not in seen), outs[0])
+        oper = value_of(t, "operation")
         op = oper.eClass.name
         new, heading = pos, None
         if op == "GoTo":
-            p = oper.position
-            new = (p.longitude, p.latitude, p.altitude or 0.0)
+            p = value_of(oper, "position")
+            new = (value_of(p, "longitude"), value_of(p, "latitude"), value_of(p, "altitude") or 0.0)
             if goto_heading is None:
                 goto_heading = oper.eClass.findEStructuralFeature("heading")
-            if oper.eIsSet(goto_heading) and oper.heading is not None:
-                heading = float(oper.heading)
+            if oper.eIsSet(goto_heading):
+                h = value_of(oper, "heading")
+                if h is not None:
+                    heading = float(h)
         elif op == "TakeOff":
             new = (pos[0], pos[1], oper.altitude)
         elif op == "Land":
@@ -146,10 +156,10 @@ def _route(dbs, cruise, climb) -> _Route:
                 waits.append((len(steps), tuple((m.name, m.eClass.name == "Done") for m in oper.messages)))
         elif op == "Notify" and oper.message is not None:
             sends.append((len(steps), oper.message.name))
-        fluid = bool(t.fluid)
+        fluid = bool(value_of(t, "fluid"))
         extra = STOP_S if (not fluid and op in _MOVES) else 0.0
         act, act_phase, cmds = None, None, ()
-        action = t.action
+        action = value_of(t, "action")
         if action is not None:
             # a DBS holds each action once and many transitions share it
             known = actions.get(id(action))
@@ -161,12 +171,12 @@ def _route(dbs, cruise, climb) -> _Route:
         name, task, phase = _state_info(s, states)
         if task and task not in tasks:
             tasks.append(task)
-        target = t.target
+        target = value_of(t, "target")
         steps.append((t, op, name, _state_info(target, states)[0], task, phase, pos, new, heading, act, act_phase,
                       cmds, fluid))
         stop_extra.append(extra)
         pos = new
-        s = t.target
+        s = target
     # every step's geodesic distance in one call (the same values, one call per step would cost 10x more)
     if steps:
         frm = np.array([st[6] for st in steps], float)
