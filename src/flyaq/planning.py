@@ -188,21 +188,28 @@ def _with_bends(points, line):
     inner = coords[1:-1]
     bends = list(zip(shapely.line_locate_point(line, shapely.points(inner[:, 0], inner[:, 1])).tolist()
                      if len(inner) else [], inner))
+    # A walk along the points takes the bends in order, each at the first point (from where the previous one was
+    # taken) lying more than 1e-6 beyond it, and inserts it there unless the point before lies less than 1e-6 before
+    # it; a bend no later point passes ends the walk. Done bend by bend (a few dozen) instead of point by point.
+    past = along - 1e-6
     rows, poi = [], []
-    k = 0
-    for i, p in enumerate(points):
-        while k < len(bends) and bends[k][0] < along[i] - 1e-6:
-            s_k, c = bends[k]
-            if i > 0 and s_k > along[i - 1] + 1e-6:
-                z = c[2] if len(c) > 2 else p[2]
-                dx, dy = p[0] - c[0], p[1] - c[1]
-                heading = (np.degrees(np.arctan2(dx, dy)) + 360.0) % 360.0
-                rows.append([c[0], c[1], z, heading])
-                poi.append(False)
-            k += 1
-        rows.append(list(p[:4]))
-        poi.append(True)
-    return np.asarray(rows, float), np.asarray(poi, bool)
+    i = last = 0
+    for s_k, c in bends:
+        later = np.flatnonzero(s_k < past[i:])
+        if len(later) == 0:
+            break
+        i += int(later[0])
+        if i > 0 and s_k > along[i - 1] + 1e-6:
+            p = pts[i]
+            z = c[2] if len(c) > 2 else p[2]
+            dx, dy = p[0] - c[0], p[1] - c[1]
+            heading = (np.degrees(np.arctan2(dx, dy)) + 360.0) % 360.0  # scalar, as the bend rows always were
+            rows += [pts[last:i, :4], np.array([[c[0], c[1], z, heading]], float)]
+            poi += [np.ones(i - last, bool), np.zeros(1, bool)]
+            last = i
+    rows.append(pts[last:, :4])
+    poi.append(np.ones(len(pts) - last, bool))
+    return np.concatenate(rows), np.concatenate(poi)
 
 
 def _separate_line_joints(parts, min_sep):

@@ -118,15 +118,29 @@ def _geoms2d(segs):
     return out
 
 
+def _index(paths: dict):
+    """:func:`_seg_table` of ``paths`` with the plane geometries of the segments and their STRtree. Deconfliction
+    builds it once for the fixed paths (the drones' cover paths: ~50 000 segments for 100 drones, ~0.15 s), which
+    every conflict search and every round's layer assignment and planning use unchanged."""
+    keys, segs, lab = _seg_table(paths)
+    geoms = _geoms2d(segs)
+    return keys, segs, lab, geoms, STRtree(geoms)
+
+
 def conflicts(paths: dict, others: dict, min_separation: float, owner=None) -> list:
     """Sorted pairs ``(key, other)`` of different owners closer than ``min_separation`` in 3D (exact, up to 1e-9
     relative); ``other`` is a key of ``paths`` (then ``key < other``) or of ``others``. Candidate segment pairs come
     from an STRtree query in the plane (``dwithin``), then :func:`segment_distances` decides."""
-    own = owner or (lambda k: k)
+    return _conflicts(paths, _index({k: np.asarray(v, float)[:, :3] for k, v in others.items()}), min_separation,
+                      owner or (lambda k: k))
+
+
+def _conflicts(paths: dict, others_index, min_separation: float, own) -> list:
+    """:func:`conflicts` against the :func:`_index` of ``others``."""
     sep = float(min_separation)
     tol = sep * (1 - 1e-9)
     pk, ps, pl = _seg_table({k: np.asarray(v, float)[:, :3] for k, v in paths.items()})
-    ok, os_, ol = _seg_table({k: np.asarray(v, float)[:, :3] for k, v in others.items()})
+    ok, os_, ol, _, otree = others_index
     if len(ps) == 0:
         return []
     keys = pk + ok
@@ -134,16 +148,20 @@ def conflicts(paths: dict, others: dict, min_separation: float, owner=None) -> l
     lab = np.concatenate([pl, ol + len(pk)])
     ids: dict = {}
     owners = np.array([ids.setdefault(own(k), len(ids)) for k in keys])
-    tree = STRtree(_geoms2d(segs))
+    ptree = STRtree(_geoms2d(ps))
     out = set()
     step = 4096
     for s0 in range(0, len(ps), step):
         # candidates: plane bounding boxes within sep (a superset of the plane dwithin pairs, which contain every
-        # pair closer than sep in 3D); segment_distances below decides exactly, as before
+        # pair closer than sep in 3D); segment_distances below decides exactly, as before. Two trees (the paths',
+        # the fixed one of others) give the same pairs as one tree over both: a pair is a candidate when its boxes
+        # meet, whatever tree holds it.
         b = ps[s0:s0 + step, :, :2]
         lo, hi = b.min(axis=1) - sep, b.max(axis=1) + sep
-        i, j = tree.query(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
-        i = i + s0
+        q = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
+        (ip, jp), (io, jo) = ptree.query(q), otree.query(q)
+        i = np.concatenate([ip, io]) + s0
+        j = np.concatenate([jp, jo + len(ps)])
         li, lj = lab[i], lab[j]
         keep = (li != lj) & (owners[li] != owners[lj])
         keep &= (lj >= len(pk)) | (li < lj)
@@ -178,7 +196,8 @@ def deconflict(paths: dict, others: dict, min_separation: float, planner, *, own
     orig = {n: np.asarray(paths[n], dtype=float)[:, :3] for n in names}
     cur = dict(orig)
     others = {k: np.asarray(v, dtype=float)[:, :3] for k, v in others.items()}
-    bad = conflicts(cur, others, sep, own)
+    oidx = _index(others)
+    bad = _conflicts(cur, oidx, sep, own)
     if not bad:
         return cur
     replan: set = set()
@@ -202,7 +221,7 @@ def deconflict(paths: dict, others: dict, min_separation: float, planner, *, own
         replan |= involved
         order = sorted(replan, key=str)
         _check_columns(orig, order, names, sep, Unreachable, own)
-        fixed = {**others, **{n: cur[n] for n in names if n not in replan}}
+        fixed = _fixed_table(others, oidx, {n: cur[n] for n in names if n not in replan})
         if any(n not in proj for n in order):
             guess = max(float(max(orig[n][0, 2], orig[n][-1, 2])) for n in order) + sep
             for n in order:
@@ -222,10 +241,22 @@ def deconflict(paths: dict, others: dict, min_separation: float, planner, *, own
             continue
         cur.update(new)
         proj.update({n: _proj_line(p) for n, p in new.items()})
-        bad = conflicts(cur, others, sep, own)
+        bad = _conflicts(cur, oidx, sep, own)
         if not bad:
             return cur
     raise Unreachable("deconfliction did not converge for drones " + ", ".join(map(repr, sorted(replan))))
+
+
+def _fixed_table(others: dict, others_index, rest: dict):
+    """``(keys, segs, labels, plane geometries)`` of the paths ``{**others, **rest}`` (what :func:`_seg_table` and
+    :func:`_geoms2d` give for them), reusing the index of ``others``: only the few legs of ``rest`` are new."""
+    if others.keys() & rest.keys():  # a leg replaces a path of others: the merged dict, from scratch
+        keys, segs, lab, geoms, _ = _index({**others, **rest})
+        return keys, segs, lab, geoms
+    ok, os_, ol, ogeo, _ = others_index
+    rk, rs, rl = _seg_table(rest)
+    return (ok + rk, np.concatenate([os_, rs]), np.concatenate([ol, rl + len(ok)]),
+            np.concatenate([ogeo, _geoms2d(rs)]))
 
 
 def dsatur_colouring(nodes, adj) -> dict:
@@ -303,10 +334,10 @@ def _assign_layers(order, proj, forced, lifted, orig, fixed, sep, own, ceiling, 
         if a in adj and b in adj:
             edge(a, b)
     # fixed segments near each leg raise its component's base
-    fk, fs, fl = _seg_table(fixed)
+    fk, fs, fl, fgeo = fixed
     zfix = np.zeros(len(order))
     if len(fs):
-        ftree = STRtree(_geoms2d(fs))
+        ftree = STRtree(fgeo)
         fown = [own(k) for k in fk]
         li, si = ftree.query(lines, predicate="dwithin", distance=sep)
         ztop = fs[:, :, 2].max(axis=1)
@@ -357,19 +388,16 @@ def _plan_layers(order, layer, orig, fixed, sep, own, planner):
     chi = np.array([c[2] for c in cols])
     ids: dict = {}  # owners as small integers: one vectorised comparison per leg
     cown = np.array([ids.setdefault(c[3], len(ids)) for c in cols], dtype=np.int64)
-    fk, fs, fl = _seg_table(fixed)
+    fk, fs, fl, fgeo = fixed
     fzlo, fzhi = (fs[:, :, 2].min(axis=1), fs[:, :, 2].max(axis=1)) if len(fs) else (np.zeros(0), np.zeros(0))
     fown = np.array([ids.setdefault(own(k), len(ids)) for k in fk], dtype=np.int64)[fl] if len(fs) else None
     new = {}
-    fgeo = None
     for n in sorted(order, key=lambda m: -layer[m]):
         h = layer[n]
         o = ids.setdefault(own(n), len(ids))
         cm = np.flatnonzero((clo < h + sep) & (chi > h - sep * (1 - 1e-12)) & (cown != o))
         fm = np.flatnonzero((fzlo < h + sep) & (fzhi > h - sep) & (fown != o)) if len(fs) else np.zeros(0, int)
         disks_c = shapely.points(cxy[cm]) if len(cm) else np.zeros(0, object)
-        if len(fm) and fgeo is None:
-            fgeo = _geoms2d(fs)  # once: the same geometries as per leg, without re-creating them for every leg
         disks_f = fgeo[fm] if len(fm) else np.zeros(0, object)
         p, why = _plan_leg(planner, orig[n][0], orig[n][-1], h, np.concatenate([disks_c, disks_f]), r)
         if p is None:
@@ -390,7 +418,8 @@ def _plan_leg(planner, s, g, h, keep_out, r):
         return p, why
     blocking = sorted(planner.blocking(h))
     obs = [planner.enlarged[i].footprint for i in blocking]
-    cores = np.array([planner._core[i] for i in blocking], dtype=object)
+    # the planner's object array, indexed: np.array over a list of geometries probes every one of them (~1 ms)
+    cores = planner._core_arr[np.array(blocking, dtype=np.intp)]
     disks = [None] * len(keep_out)
     act_d: set = set()
     act_o: set = set()

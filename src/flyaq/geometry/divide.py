@@ -78,9 +78,9 @@ def free_area(area: Polygon, obstacles, clearance: float, zlo: float, zhi: float
     """
     zhi = zlo if zhi is None else zhi
     area = shapely.make_valid(area)
-    big = enlarge(obstacles, clearance)
+    big = enlarge(obstacles, clearance)  # cached: the same obstacle objects for every zone of a mission
     cut = [o.footprint for o in big if o.kind == "nofly" or (o.bottom <= zhi and o.top >= zlo)]
-    free = shapely.difference(area, shapely.union_all(cut)) if cut else area
+    free = shapely.difference(area, _union(cut)) if cut else area
     total = max(area.area, 1e-300)
     pieces = [p for p in _polys(free) if p.area > 1e-9 * total]
     if not pieces:
@@ -88,6 +88,24 @@ def free_area(area: Polygon, obstacles, clearance: float, zlo: float, zhi: float
     if len(pieces) > 1:
         raise FlyaqError(f"zone: obstacles or no-fly zones cut the free area into {len(pieces)} disconnected pieces")
     return orient(pieces[0], 1.0)
+
+
+#: The last few unions of :func:`free_area`: the zones of a mission at one altitude (and clearance) remove the same
+#: enlarged footprints (200 obstacles: ~25 ms a union). Keyed on the footprints' identity (an entry holds them, so
+#: their ids cannot be reused while it lives; shapely geometries are immutable).
+_UNIONS: dict = {}
+_UNIONS_SIZE = 8
+
+
+def _union(geoms):
+    key = tuple(map(id, geoms))
+    hit = _UNIONS.get(key)
+    if hit is None:
+        hit = (tuple(geoms), shapely.union_all(geoms))
+        if len(_UNIONS) >= _UNIONS_SIZE:
+            del _UNIONS[next(iter(_UNIONS))]  # the oldest entry
+        _UNIONS[key] = hit
+    return hit[1]
 
 
 # -- equal-area partition -------------------------------------------------------------------------------------------
@@ -123,9 +141,11 @@ class _Sweep:
 
     def area_left(self, t):
         # Green: area = -∮ y dx; the cut line x = t itself has dx = 0 and contributes nothing.
-        c = np.clip(t, self.lo, self.hi)
-        yc = self.ylo + (c - self.lo) * self.slope
-        return -float(np.sum(self.sgn * (c - self.lo) * (self.ylo + yc) * 0.5))
+        # (the same arithmetic as np.clip / np.sum, without their Python wrappers: root finding calls this ~100
+        # times per cut)
+        dc = np.minimum(np.maximum(t, self.lo), self.hi) - self.lo
+        yc = self.ylo + dc * self.slope
+        return -float(np.add.reduce(self.sgn * dc * (self.ylo + yc) * 0.5))
 
     def section(self, t):
         """(number of intervals, total length) of the cut line x = t inside the polygon."""
@@ -162,8 +182,8 @@ def _cut(poly, frac):
     thetas = [base, base + math.pi / 2] + [base + k * math.pi / 12 for k in range(1, 12) if k != 6]
     cands = []
     for th in thetas:
+        sw = _Sweep(edges, th)  # one per direction: both area fractions are roots of the same sweep
         for f in {frac, 1.0 - frac}:
-            sw = _Sweep(edges, th)
             target = f * area
             span = sw.xmax - sw.xmin
             t = _root(lambda s: sw.area_left(s) - target, sw.xmin, sw.xmax, xtol=1e-13 * span + 1e-12,

@@ -104,12 +104,33 @@ def buffer_containing(geom, r: float, join: str = "mitre", quad_segs: int = QUAD
     raise ValueError(f"join must be 'mitre' or 'round', not {join!r}")
 
 
+#: The last few :func:`enlarge` results: a mission plan enlarges the same obstacles by the same few clearances in
+#: every Divide call and every Appr planner (200 obstacles: ~20 ms a time). Keyed on the identity of the obstacles
+#: (an entry holds them, so their ids cannot be reused while it lives; obstacles are frozen, shapely geometries
+#: immutable) and on the exact value and type of ``r`` (``-0.0`` and ``0.0``, or a numpy float, give other bounds).
+_ENLARGED: dict = {}
+_ENLARGED_SIZE = 8
+
+
 def enlarge(obstacles, r: float, join: str = "mitre", quad_segs: int = QUAD_SEGS) -> list[Obstacle]:
     """Every obstacle replaced by a prism containing its 3D Minkowski sum with a ball of radius ``r``.
 
     Horizontally: :func:`buffer_containing`; vertically ``[bottom - r, top + r]`` (a no-fly zone stays infinite).
-    The prism over-approximates the ball sum (a cylinder sum), which is the safe direction.
+    The prism over-approximates the ball sum (a cylinder sum), which is the safe direction. Returns a new list (of
+    shared, immutable obstacles): a repeated call with the same obstacles and arguments is answered from a cache.
     """
+    obstacles = tuple(obstacles)
+    key = (tuple(map(id, obstacles)), type(r), float(r).hex(), join, type(quad_segs), quad_segs)
+    hit = _ENLARGED.get(key)
+    if hit is None:
+        hit = (obstacles, tuple(_enlarge(obstacles, r, join, quad_segs)))
+        if len(_ENLARGED) >= _ENLARGED_SIZE:
+            del _ENLARGED[next(iter(_ENLARGED))]  # the oldest entry
+        _ENLARGED[key] = hit
+    return list(hit[1])
+
+
+def _enlarge(obstacles, r, join, quad_segs):
     out = []
     for ob in obstacles:
         fp = buffer_containing(ob.footprint, r, join, quad_segs)
