@@ -140,3 +140,27 @@ def test_every_example_flies_and_its_flight_checks_clean(tmp_path, example, exte
     swarm = json.loads((out / "swarm.json").read_text())
     done = [e for e in events if e["drone"] == "ground" and e["kind"] == "received" and e["detail"].startswith("done")]
     assert len(done) >= len(swarm["drones"])
+
+
+@pytest.mark.parametrize("speedup, scenario_timeouts, expected", [
+    (10.0, {}, 5.0),  # 0.5 s of wall time at 10x: the configured 5 s already covers it
+    (40.0, {}, 20.0),  # a 0.15 s stall of the simulator would be 6 s of silence: raised to 0.5 s of wall time
+    (40.0, {"heartbeat_loss_s": 3.0}, 3.0),  # a scenario that sets it is obeyed as given
+])
+def test_scripts_heartbeat_timeout_covers_half_a_second_of_wall_time(plan_factory, speedup, scenario_timeouts,
+                                                                     expected):
+    from types import SimpleNamespace
+
+    from flyaq.simulate.run import _Run
+    from flyaq.simulate.scenario import parse_scenario
+
+    out = plan_factory("join")
+    sc = parse_scenario({"timeouts": scenario_timeouts}, ["d1", "d2"])
+    run = _Run(out, speedup, sc, (), 60.0, 0.5, None, False, None)
+    run.log_lines, run.live_active = [], False
+    for d in run.drones:
+        d.link = SimpleNamespace(endpoint="127.0.0.1:1")
+    run.prepare()
+    swarm = json.loads((out / "sim" / "swarm.json").read_text())
+    assert swarm["timeouts"]["heartbeat_loss_s"] == expected
+    assert (expected > 5.0) == any("heartbeat-loss timeout" in line for line in run.log_lines)

@@ -178,6 +178,9 @@ def _fmt(x, nd):
     return f"{x:.{nd}f}"
 
 
+MIN_WALL_SILENCE_S = 0.5  # the shortest wall-clock silence of a simulated vehicle a script takes as a link loss
+
+
 class _Run:
     def __init__(self, plan_dir, speedup, scenario, connect, timeout, sample, console, live, telemetry_cap_hz):
         self.dir = Path(plan_dir).resolve()
@@ -276,6 +279,17 @@ class _Run:
         data["ground_station"] = dict(data.get("ground_station") or {}, endpoint=f"127.0.0.1:{_free_port()}")
         timeouts = dict(data.get("timeouts") or {})
         timeouts.update(self.scenario.timeouts)
+        if not self.connect and "heartbeat_loss_s" not in self.scenario.timeouts:
+            # At K times real time, a simulator the operating system leaves unscheduled for 0.15 s of wall time is
+            # 6 s of vehicle silence at 40x: the scripts would declare a heartbeat loss the simulation did not
+            # have. Their timeout covers at least MIN_WALL_SILENCE_S of wall time (unchanged up to 10x; a scenario
+            # that sets heartbeat_loss_s is obeyed as given).
+            configured = float(timeouts.get("heartbeat_loss_s", 5.0))
+            floor = MIN_WALL_SILENCE_S * self.speedup
+            if floor > configured:
+                timeouts["heartbeat_loss_s"] = floor
+                self.say(f"heartbeat-loss timeout {floor:g} s of vehicle time (configured {configured:g} s): "
+                         f"{MIN_WALL_SILENCE_S:g} s of wall time at {self.speedup:g}x")
         data["timeouts"] = timeouts
         for d, entry in zip(self.drones, data["drones"]):
             entry["endpoint"] = f"127.0.0.1:{_free_port()}"
