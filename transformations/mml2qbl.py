@@ -141,20 +141,32 @@ class DBSBuilder:
         self.approach_start = None
         self.states, self.transitions, self.guards = [], [], []
         self._not_found = {}  # search target -> the shared guard ¬found(target)
+        self._task, self._task_name, self._phases = None, "", {}
 
     def state(self, task=None, phase="task", name=None):
-        s = self.ctx.create("State", name=name or f"s{self.count}", task=task.name if task is not None else "",
+        s = self.ctx.create("State", name=name or f"s{self.count}", task=self.task_name(task),
                             phase=self.phase(phase))
         if name is None:
             self.count += 1
         self.states.append(s)
         return s
 
+    def task_name(self, task):
+        # asked for every state: the task's name read from the mission once per task
+        if task is None:
+            return ""
+        if task is not self._task:
+            self._task, self._task_name = task, task.name
+        return self._task_name
+
     def phase(self, name):
-        return _literal(self.ctx, "State", "phase", name)
+        lit = self._phases.get(name)
+        if lit is None:
+            lit = self._phases[name] = _literal(self.ctx, "State", "phase", name)
+        return lit
 
     def label(self, state, task, phase):
-        state.task = task.name if task is not None else ""
+        state.task = self.task_name(task)
         state.phase = self.phase(phase)
 
     def transition(self, source, op, target, *, action=None, fluid=False, guard=None):

@@ -218,7 +218,12 @@ class Context:
         return call
 
 
+_PLAIN = frozenset({str, int, float, bool, type(None)})
+
+
 def _hashable(x):
+    if x.__class__ in _PLAIN:  # the common keys of unique lazy rules, decided without a lookup
+        return True
     if hasattr(x, "eClass"):
         return False
     try:
