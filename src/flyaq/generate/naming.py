@@ -10,6 +10,7 @@ becomes code, only a sanitised label derived from it does.
 
 from __future__ import annotations
 
+import functools
 import keyword
 import re
 import unicodedata
@@ -46,6 +47,12 @@ def safe_name(name: str, used: set, default: str = "drone") -> str:
 
 def comment_label(name, limit: int = 48) -> str:
     """A short label for a code comment: letters, digits, ``_ . -`` only (the exact name is in a literal)."""
+    if type(name) is str and type(limit) is int:  # state, task, target names repeat: one computation per name
+        return _cached_label(name, limit)
+    return _comment_label(name, limit)
+
+
+def _comment_label(name, limit: int = 48) -> str:
     if name is None or name == "":
         return "-"
     text = unicodedata.normalize("NFKD", str(name)).encode("ascii", "ignore").decode("ascii")
@@ -53,3 +60,6 @@ def comment_label(name, limit: int = 48) -> str:
     if len(text) > limit:
         text = text[: limit - 3] + "..."
     return text or "_"
+
+
+_cached_label = functools.lru_cache(maxsize=1 << 16)(_comment_label)

@@ -36,9 +36,19 @@ class Code(str):
     """Text the generator made (rendered fragments, literals, sanitised labels): the only thing templates print."""
 
 
+_PLAIN = frozenset((type(None), bool, int, str))
+
+
 def _check_literal(value, depth=0):
     if depth > 50:
         raise FlyaqError("value nested too deeply for a literal")
+    tp = type(value)
+    if tp in _PLAIN:  # the common leaves first (exact types; subclasses take the isinstance path below)
+        return
+    if tp is float:
+        if not math.isfinite(value):
+            raise FlyaqError(f"non-finite number {value!r} cannot be generated")
+        return
     if value is None or isinstance(value, (bool, int, str)):
         return
     if isinstance(value, float):
@@ -60,6 +70,13 @@ def _check_literal(value, depth=0):
 
 def py_literal(value) -> Code:
     """An ASCII-only Python literal for plain data (``ast.literal_eval`` gives ``value`` back)."""
+    tp = type(value)
+    if tp is float:
+        if not math.isfinite(value):
+            _check_literal(value)  # raises
+        return Code(ascii(value))
+    if tp is str or tp is int:
+        return Code(ascii(value))
     _check_literal(value)
     if isinstance(value, bool) or value is None:
         return Code(repr(value))
@@ -119,24 +136,72 @@ def make_environment(flavor: str) -> jinja2.Environment:
     return env
 
 
-def _render(env, name, **ctx) -> Code:
-    return Code(env.get_template(name).render(**ctx).rstrip("\n"))
+class _Renderer:
+    """Renders the construct templates of one environment for one :func:`generate` call.
+
+    Each template is loaded once (``env.get_template`` checks the file's date on every call) and called through its
+    compiled render function with a context built as ``Template.render`` builds it, minus the per-call copy of the
+    environment's globals ``ChainMap``. An operation or action template sees only its item (``op`` / ``a``), so its
+    text is a function of that item alone and is rendered once per distinct item: items are plain-data dataclasses
+    whose ``repr`` shows every field exactly (types, ``-0.0``), which makes it the memo key. GoTo operations are the
+    exception: each carries its own waypoint, so memoising them would only cost the key."""
+
+    def __init__(self, env):
+        self.env = env
+        self._templates = {}
+        self._memo = {}
+        self._context = env.context_class
+
+    def template(self, name):
+        entry = self._templates.get(name)
+        if entry is None:
+            tmpl = self.env.get_template(name)
+            entry = self._templates[name] = (tmpl, dict(tmpl.globals))
+        return entry
+
+    def render(self, name, ctx) -> str:
+        tmpl, glob = self.template(name)
+        parent = glob.copy()
+        parent.update(ctx)
+        env = self.env
+        try:
+            return env.concat(tmpl.root_render_func(self._context(env, parent, tmpl.name, tmpl.blocks)))
+        except Exception:
+            env.handle_exception()
+
+    def item(self, name, var, item) -> Code:
+        """The code of one operation or action: ``name`` rendered with ``var`` = ``item`` and nothing else."""
+        key = (name, repr(item))
+        code = self._memo.get(key)
+        if code is None:
+            code = self._memo[key] = Code(self.render(name, {var: item}).rstrip("\n"))
+        return code
+
+    def script(self, script) -> str:
+        """One drone script: each operation and action through its own template, then states, then the script."""
+        item = self.item
+        render = self.render
+        state_codes = []
+        for s in script.states:
+            parts = []
+            for t in s.transitions:
+                op = t.op
+                if op.kind == "goto":
+                    op_code = Code(render(op.template, {"op": op}).rstrip("\n"))
+                else:
+                    op_code = item(op.template, "op", op)
+                act_code = item(t.action.template, "a", t.action) if t.action is not None else None
+                parts.append({"t": t, "op_code": op_code, "act_code": act_code})
+            state_codes.append(Code(render(s.template, {"s": s, "parts": parts}).rstrip("\n")))
+        text = render("script.py.j2", {"script": script, "drone": script.drone, "states": state_codes,
+                                       "views": script.states})
+        compile(text, script.file_name, "exec")  # a template bug must not produce a broken script
+        return text
 
 
 def render_script(env, script) -> str:
     """One drone script: each operation and action through its own template, then states, then the script."""
-    state_codes = []
-    for s in script.states:
-        parts = []
-        for t in s.transitions:
-            op_code = _render(env, t.op.template, op=t.op, t=t, s=s)
-            act_code = _render(env, t.action.template, a=t.action, t=t, s=s) if t.action is not None else None
-            parts.append({"t": t, "op_code": op_code, "act_code": act_code})
-        state_codes.append(_render(env, s.template, s=s, parts=parts))
-    text = env.get_template("script.py.j2").render(script=script, drone=script.drone, states=state_codes,
-                                                   views=script.states)
-    compile(text, script.file_name, "exec")  # a template bug must not produce a broken script
-    return text
+    return _Renderer(env).script(script)
 
 
 def runtime_source() -> str:
@@ -150,7 +215,8 @@ def generate(qbl_root, out_dir, *, flavor: str = "pymavlink", swarm: dict | None
     view = build(qbl_root, swarm)
     out = Path(out_dir)
     scripts_dir = out / "scripts"
-    rendered = [(scripts_dir / s.file_name, render_script(env, s)) for s in view.scripts]
+    renderer = _Renderer(env)
+    rendered = [(scripts_dir / s.file_name, renderer.script(s)) for s in view.scripts]
     written = []
     for path, text in rendered:
         atomic_write_text(path, text)

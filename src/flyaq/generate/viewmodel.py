@@ -158,6 +158,8 @@ def _err(obj, text):
 
 
 def _float(obj, value, what):
+    if type(value) is float and math.isfinite(value):  # what float() below returns (the same object)
+        return value
     try:
         f = float(value)
     except (TypeError, ValueError):
@@ -200,23 +202,39 @@ def compile_guard(f):
     raise _err(f, f"unknown formula {cls}")
 
 
-def _coord(obj, c, what):
+class _Features(dict):
+    """EStructuralFeature objects by (EClass, name), so ``eIsSet`` is not a search of the class's features each time."""
+
+    def __missing__(self, key):
+        feature = self[key] = key[0].findEStructuralFeature(key[1])
+        return feature
+
+    def is_set(self, obj, name) -> bool:
+        feature = self[obj.eClass, name]
+        return obj.eIsSet(name if feature is None else feature)
+
+
+def _coord(obj, c, what, features=None):
     if c is None:
         raise _err(obj, f"{what} has no position")
     lat = _float(c, c.latitude, "latitude")
     lon = _float(c, c.longitude, "longitude")
     if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
         raise _err(c, "coordinate out of range")
-    alt = _float(c, c.altitude, "altitude") if c.eIsSet("altitude") else None
+    is_set = c.eIsSet("altitude") if features is None else features.is_set(c, "altitude")
+    alt = _float(c, c.altitude, "altitude") if is_set else None
     return lat, lon, alt
 
 
-def _op(t, drone_ids) -> OpView:
+def _op(t, drone_ids, fluid=None, features=None) -> OpView:
     op = t.operation
     if op is None:
         raise _err(t, "transition has no operation")
     cls = op.eClass.name
-    fluid = bool(t.fluid)
+    if fluid is None:
+        fluid = bool(t.fluid)
+    if features is None:
+        features = _Features()
     if cls == "NoOp":
         return OpView("noop.j2", "noop")
     if cls == "TakeOff":
@@ -235,8 +253,8 @@ def _op(t, drone_ids) -> OpView:
         angle = int(op.angle or 0) % 360
         return OpView("headto.j2", "headto", angle=angle)
     if cls == "GoTo":
-        lat, lon, alt = _coord(op, op.position, "GoTo")
-        heading = _float(op, op.heading, "heading") % 360.0 if op.eIsSet("heading") else None
+        lat, lon, alt = _coord(op, op.position, "GoTo", features)
+        heading = _float(op, op.heading, "heading") % 360.0 if features.is_set(op, "heading") else None
         return OpView("goto.j2", "goto", latitude=lat, longitude=lon, altitude=alt, heading=heading, fluid=fluid)
     if cls == "Notify":
         if op.message is None:
@@ -267,7 +285,8 @@ def _action(a) -> ActionView | None:
     phase = _enum(a.phase, "instant")
     commands = []
     photo = False
-    for c in a.commands:
+    model_commands = a.commands
+    for c in model_commands:
         cls = c.eClass.name
         if cls == "MavCommand":
             params = [_float(c, p, "parameter") for p in c.params][:7]
@@ -280,7 +299,7 @@ def _action(a) -> ActionView | None:
             commands.append(("report", _str(c.text)))
         else:
             raise _err(c, f"no template for command {cls}")
-    if not a.commands:
+    if not model_commands:
         default = DEFAULT_ACTIONS.get((name.strip().lower(), phase))
         if default is not None:
             commands = [("mav", cid, tuple(float(x) for x in p)) for _, cid, p in default]
@@ -289,11 +308,12 @@ def _action(a) -> ActionView | None:
 
 
 def _state_template(source, outgoing, final):
+    """``outgoing``: (transition, target) pairs."""
     if source is final:
         return "final.j2"
     if len(outgoing) == 1:
         return "state.j2"
-    if outgoing and all(t.operation is not None and t.operation.eClass.name == "Hover" for t in outgoing):
+    if outgoing and all(t.operation is not None and t.operation.eClass.name == "Hover" for t, _ in outgoing):
         return "choice.j2"
     if not outgoing:
         raise _err(source, "state has no outgoing transition and is not the final state")
@@ -310,18 +330,22 @@ def _script(dbs, drone: DroneView, mission: str, drone_ids) -> ScriptView:
             raise _err(dbs, f"the {what} state is missing or not among the states")
     outgoing = {i: [] for i in range(len(states))}
     for t in dbs.transitions:
-        if t.source is None or t.target is None or id(t.source) not in index or id(t.target) not in index:
+        source, target = t.source, t.target
+        if source is None or target is None or id(source) not in index or id(target) not in index:
             raise _err(t, "transition source or target is not a state of this behaviour")
-        outgoing[index[id(t.source)]].append(t)
+        outgoing[index[id(source)]].append((t, target))
+    features = _Features()
+    final_state = dbs.finalState
     views = []
     counts = {"goto": 0, "headto": 0, "hover": 0, "notify": 0, "takeoff": 0, "land": 0, "noop": 0, "photo": 0,
               "action": 0, "choice": 0}
     for i, s in enumerate(states):
         outs = outgoing[i]
-        template = _state_template(s, outs, dbs.finalState)
+        template = _state_template(s, outs, final_state)
         tviews = []
-        for t in outs:
-            op = _op(t, drone_ids)
+        for t, target in outs:
+            fluid = bool(t.fluid)
+            op = _op(t, drone_ids, fluid, features)
             act = _action(t.action)
             counts[op.kind] += 1
             if act is not None:
@@ -329,8 +353,8 @@ def _script(dbs, drone: DroneView, mission: str, drone_ids) -> ScriptView:
                 counts["photo"] += int(act.photo and act.phase == "instant")
             og, ag = compile_guard(t.operationGuard), compile_guard(t.actionGuard)
             tviews.append(TransitionView(
-                target=index[id(t.target)], target_label=comment_label(t.target.name), op=op, action=act,
-                fluid=bool(t.fluid), op_guard=None if og == ("true",) else og,
+                target=index[id(target)], target_label=comment_label(target.name), op=op, action=act,
+                fluid=fluid, op_guard=None if og == ("true",) else og,
                 act_guard=None if ag == ("true",) else ag))
         alternatives = []
         if template == "choice.j2":
@@ -338,9 +362,10 @@ def _script(dbs, drone: DroneView, mission: str, drone_ids) -> ScriptView:
             counts["choice"] += 1
             alternatives = [list(tv.op.messages) for tv in tviews]
         phase = _enum(s.phase, "task")
+        name, task = s.name, s.task
         views.append(StateView(
-            index=i, func=f"state_{i}", name=_str(s.name), task=_str(s.task), phase=phase,
-            label=comment_label(s.name), task_label=comment_label(s.task), template=template,
+            index=i, func=f"state_{i}", name=_str(name), task=_str(task), phase=phase,
+            label=comment_label(name), task_label=comment_label(task), template=template,
             transitions=tviews, alternatives=alternatives))
     return ScriptView(drone=drone, mission=mission, states=views, initial=index[id(dbs.initialState)],
                       final=index[id(dbs.finalState)], file_name=f"{drone.id}.py", counts=counts)
