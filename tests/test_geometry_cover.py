@@ -240,3 +240,25 @@ def test_cells_with_a_spike_along_a_hole_keep_their_lanes_inside_the_zone():
     free = zone.buffer(1e-6)
     assert shapely.contains_xy(free, out[:, 0], out[:, 1]).all()
     assert shapely.covered_by(shapely.linestrings(np.stack([out[:-1], out[1:]], axis=1)), free).all()
+
+
+def test_compass_heading_does_not_depend_on_the_arrays_memory_layout():
+    # numpy's vectorised arctan2 may differ in the last bit between strided, offset and contiguous inputs; the
+    # same mission must give the same headings, so every layout gives the C library's value exactly
+    import math
+
+    import numpy as np
+
+    from flyaq.geometry.cover import compass_heading
+
+    rng = np.random.default_rng(7)
+    table = rng.normal(size=(5001, 3))
+    dx, dy = table[:, 0], table[:, 1]  # strided columns
+    expected = [(90.0 - math.degrees(math.atan2(y, x))) % 360.0 for x, y in zip(dx.tolist(), dy.tolist())]
+    for a, b in ((dx, dy), (dx.copy(), dy.copy()), (table[1:, 0], table[1:, 1])):
+        got = compass_heading(a, b)
+        ref = expected if len(a) == len(expected) else expected[1:]
+        assert got.tolist() == [np.mod(90.0 - np.degrees(math.atan2(y, x)), 360.0) for x, y in
+                                zip(a.tolist(), b.tolist())]
+        assert np.allclose(got, ref, atol=1e-9)
+    assert compass_heading(0.0, 1.0) == 0.0 and compass_heading(1.0, 0.0) == 90.0

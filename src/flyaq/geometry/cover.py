@@ -50,8 +50,16 @@ __all__ = ["cover", "cover_polygon", "decompose", "merge_cells", "compass_headin
 
 
 def compass_heading(dx, dy):
-    """Degrees clockwise from North of the direction (dx east, dy north), in [0, 360)."""
-    return np.mod(90.0 - np.degrees(np.arctan2(dy, dx)), 360.0)
+    """Degrees clockwise from North of the direction (dx east, dy north), in [0, 360).
+
+    The angle comes from the C library's atan2, one value at a time: numpy's vectorised arctan2 can differ in the
+    last bit with the memory layout of its input (strided or not, aligned or not), which made the same mission give
+    headings one ulp apart from one run to the next; a plan must not depend on where its arrays happen to live."""
+    dx_a, dy_a = np.broadcast_arrays(np.asarray(dx, float), np.asarray(dy, float))
+    ang = np.array([math.atan2(y, x) for x, y in zip(dx_a.ravel().tolist(), dy_a.ravel().tolist())],
+                   float).reshape(dx_a.shape)
+    out = np.mod(90.0 - np.degrees(ang), 360.0)
+    return out if out.ndim else out[()]
 
 
 def _rot(geom, ang):
