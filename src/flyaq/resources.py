@@ -477,6 +477,13 @@ def _write_fast(res):
     # the document as a list of strings and, for references, (target or targets, many) to resolve at the end
     out = []
     emit = out.append
+    id_attrs = {}
+
+    def has_id_attribute(eclass):
+        has_id = id_attrs.get(eclass)
+        if has_id is None:
+            has_id = id_attrs[eclass] = pyecore_resource.Resource.get_id_attribute(eclass) is not None
+        return has_id
 
     def element(obj, frag, indent, open_tag):
         """Append ``obj``'s element: ``open_tag`` is ``'<name'`` (with its xsi:type) at ``indent`` (None: the
@@ -532,14 +539,21 @@ def _write_fast(res):
                 text = extra(value)
                 emit(f' {name}="{_attr_text(text) if text.__class__ is str else text}"')
             elif kind == "ref":
-                emit(f' {name}="')
-                emit((value, many))
-                emit('"')
+                # a target already written (a transition's states, a hover's messages) is resolved at once,
+                # the others once the whole document is known
+                target_frag = None if many else fragments.get(id(value))
+                if target_frag is not None and not has_id_attribute(value.eClass):
+                    emit(f' {name}="{target_frag}"')
+                else:
+                    emit(f' {name}="')
+                    emit((value, many))
+                    emit('"')
             else:
                 items = value if many else (value,)
                 for i, child in enumerate(items):
                     ceclass = child.eClass
-                    tag = f'<{name} xsi:type="{xsi_type(ceclass)}"' if extra != ceclass else f"<{name}"
+                    same = extra is ceclass or extra == ceclass
+                    tag = f"<{name}" if same else f'<{name} xsi:type="{xsi_type(ceclass)}"'
                     cfrag = f"{frag}/@{name}.{i}" if many else f"{frag}/@{name}"
                     fragments[id(child)] = cfrag
                     children.append(("obj", child, cfrag, tag, name))
@@ -563,17 +577,12 @@ def _write_fast(res):
     uri_tag = root_pkg.nsURI
     root_name = f"{root_pkg.nsPrefix}:{root.eClass.name}" if uri_tag else root.eClass.name
     root_closed = element(root, "/", None, None)
-    id_attrs = {}
 
     def path_of(target):
         f = fragments.get(id(target))
         if f is None:
             raise _NotFast  # outside this resource, a proxy, a class: pyecore's business
-        eclass = target.eClass
-        has_id = id_attrs.get(eclass)
-        if has_id is None:
-            has_id = id_attrs[eclass] = pyecore_resource.Resource.get_id_attribute(eclass) is not None
-        if has_id:
+        if has_id_attribute(target.eClass):
             raise _NotFast
         return f
 
