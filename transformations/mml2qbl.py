@@ -20,6 +20,7 @@ from __future__ import annotations
 from flyaq.ecoreutil import is_a
 from flyaq.engine import Transformation
 from flyaq.extensions import Search, Track
+from flyaq.fresh import value_of
 from flyaq.workspace import is_null_action
 
 __all__ = ["mml2qbl", "TOLERANCE_DEG"]
@@ -85,7 +86,9 @@ def cover(ctx, drone, task, start):
     """The enriched points (lon, lat, alt, heading) of ``drone`` in ``task``, the visit starting at ``start``."""
     for m in _records(ctx, "cover", lambda i: (i.drone, i.task)).get((drone.name, task.name), ()):
         if m.input.drone == drone.name and m.input.task == task.name and same_coordinates(m.input.start, start):
-            return [(p.longitude, p.latitude, p.altitude, p.heading, p.pointOfInterest) for p in m.output.points]
+            # thousands of points per drone: their five features read directly (value_of), not one descriptor each
+            return [(value_of(p, "longitude"), value_of(p, "latitude"), value_of(p, "altitude"),
+                     value_of(p, "heading"), value_of(p, "pointOfInterest")) for p in m.output.points]
     raise LookupError(f"no Cover record for drone '{drone.name}' in task '{task.name}' from {start}")
 
 

@@ -80,7 +80,8 @@ def validate(mission, extensions):
     console.print(f"[green]valid[/green]: {summarize(root)}")
 
 
-def print_plan_table(result):
+def plan_table(result):
+    """The per-drone table of a transform result (a rich Table) and its summary rows."""
     from rich.table import Table
 
     from .summary import drone_speeds, summarize_qbl
@@ -93,6 +94,11 @@ def print_plan_table(result):
     for r in rows:
         table.add_row(r.drone, str(r.states), str(r.transitions), str(r.movements), str(r.actions),
                       f"{r.distance:,.0f}", f"{r.time:,.0f}", ", ".join(r.tasks))
+    return table, rows
+
+
+def print_plan_table(result):
+    table, rows = plan_table(result)
     console.print(table)
     return rows
 
@@ -118,18 +124,25 @@ def transform(mission, out_dir, flavor, no_scripts, timings, extensions):
     ws = _workspace(extensions)
     # the models of a large mission are a million objects in reference cycles, all kept to the end: a cyclic
     # collection could free nothing of them and would take seconds each (see paused_gc)
+    def report(result):
+        # computed while the QBL file is being written; printed once every file is in place
+        table, rows = plan_table(result)
+        # survey statistics, as a ground station shows them: area, photos, spacings, makespan
+        return table, statistics_lines(plan_statistics(ws, (result.mission, result.qbl), summaries=rows))
+
     stages = {} if timings else None
     with paused_gc():
-        result = run_transform(ws, mission, out_dir, flavor=flavor, scripts=not no_scripts, timings=stages)
+        result = run_transform(ws, mission, out_dir, flavor=flavor, scripts=not no_scripts, timings=stages,
+                               while_writing=report)
         t0 = time.perf_counter()
-        rows = print_plan_table(result)
-        # survey statistics, as a ground station shows them: area, photos, spacings, makespan
-        for line in statistics_lines(plan_statistics(ws, (result.mission, result.qbl), summaries=rows)):
+        table, lines = result.report
+        console.print(table)
+        for line in lines:
             console.print(line, markup=False)
-        report = time.perf_counter() - t0
+        shown = time.perf_counter() - t0
     console.print(f"wrote {len(result.files)} files into {result.out_dir}")
     if stages is not None:
-        stages["report"] = report
+        stages["print"] = shown
         console.print("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in stages.items()), markup=False,
                       soft_wrap=True)
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from .ecoreutil import is_a
 from .errors import FlyaqError, ValidationFailed
+from .background import can_fork, save_in_background
 from .fresh import paused_gc
 from .planning import plan_mission, record_plan
 
@@ -28,6 +29,7 @@ class TransformResult:
     plan: object
     out_dir: Path
     files: list
+    report: object = None  # what transform's while_writing returned
 
 
 
@@ -139,12 +141,18 @@ def _build_models(ws, mission, *, algorithms, minimised, timings) -> Models:
     return Models(plan, div, appr, cov, ctx, qbl)
 
 
+BACKGROUND_SAVE_MIN_ELEMENTS = 20_000  # below this a QBL is saved in a fraction of a second: no process for it
+
+
 def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavlink", scripts=True,
-              timings=None):
+              timings=None, while_writing=None):
     """Validate, plan, transform and write every output model (and the scripts) into ``out_dir``.
 
     ``timings``: a dict that receives the seconds of each stage (load, validate, the stages of
-    :func:`build_models`, write, scripts)."""
+    :func:`build_models`, write, scripts, report, wait). ``while_writing(result)``: called once the models are
+    built, while the QBL file is still being written (by a background process for a large plan, see
+    :mod:`flyaq.background`); its value is the result's ``report``. The files are in place only when this
+    function returns."""
     from .validate import validate_mission
 
     mission_path = Path(mission_path)
@@ -165,14 +173,19 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
     plan, div, appr, cov, ctx, qbl = (models.plan, models.divide, models.appr, models.cover, models.context,
                                       models.qbl)
     ms = ws.models
+    result = TransformResult(mission, qbl, plan, out_dir, [])
 
     # write everything into a fresh temporary folder beside the output, then rename each file into place
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    job = None
     try:
         with _stage(timings, "write"):
+            if len(ctx.created) >= BACKGROUND_SAVE_MIN_ELEMENTS and can_fork():
+                job = save_in_background(ms, qbl, tmp / "mission.qbl.xmi")
             ms.save(mission, tmp / "mission.xmi")
-            ms.save(qbl, tmp / "mission.qbl.xmi")
+            if job is None:
+                ms.save(qbl, tmp / "mission.qbl.xmi")
             ms.save(div, tmp / "divide.xmi")
             ms.save(appr, tmp / "appr.xmi")
             ms.save(cov, tmp / "cover.xmi")
@@ -182,14 +195,23 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
         if scripts:
             with _stage(timings, "scripts"):
                 written += _generate(qbl, tmp, flavor)
+        if while_writing is not None:
+            with _stage(timings, "report"):
+                result.report = while_writing(result)
+        if job is not None:
+            with _stage(timings, "wait"):
+                job.wait()
         out_dir.mkdir(parents=True, exist_ok=True)
         for name in written:
             src, dst = tmp / name, out_dir / name
             dst.parent.mkdir(parents=True, exist_ok=True)
             os.replace(src, dst)
     finally:
+        if job is not None:
+            job.cancel()
         shutil.rmtree(tmp, ignore_errors=True)
-    return TransformResult(mission, qbl, plan, out_dir, [out_dir / n for n in written])
+    result.files = [out_dir / n for n in written]
+    return result
 
 
 def _generate(qbl, tmp: Path, flavor: str) -> list[str]:

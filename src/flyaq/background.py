@@ -1,0 +1,100 @@
+"""Saving one large model in a forked process while this one goes on (POSIX, two cores or more).
+
+``flyaq transform`` of 100 drones writes a 21 MB QBL file: 1.3 s of one core, spent serialising ~200,000 elements,
+while the other core idles. A forked child has the whole model already (copy-on-write: it copies only the pages it
+touches, ~300 MB for that model) and writes the file while the parent writes the other models, generates the
+scripts and computes the plan table. The parent then waits for it; a failure of the child (its one-line error sent
+through a pipe, or its death) becomes the parent's error, so nothing is renamed into place.
+
+Used only where it cannot go wrong: a fork start method (Linux, BSD, macOS' os.fork), at least two usable cores, no
+other thread in the process (a thread holding a lock at the fork would leave the child stuck), and a model big
+enough to be worth a process (smaller ones are saved in place: the same bytes either way).
+
+>>> job = save_in_background(ms, qbl, tmp / "mission.qbl.xmi")    # doctest: +SKIP
+>>> ...                                                          # other work
+>>> job.wait()                                                   # raises FlyaqError if the child failed
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+
+from .errors import FlyaqError
+
+__all__ = ["BackgroundSave", "save_in_background", "can_fork"]
+
+
+def _usable_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def can_fork() -> bool:
+    return hasattr(os, "fork") and _usable_cores() >= 2 and threading.active_count() == 1
+
+
+class BackgroundSave:
+    """A child process saving ``root`` to ``path`` with ``ms.save``; :meth:`wait` joins it."""
+
+    def __init__(self, ms, root, path):
+        self.path = path
+        self.done = False
+        read_end, write_end = os.pipe()
+        # buffered output would be written twice (by the parent and by the child's exit)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:  # the child: save, report, leave without running the parent's exit handlers
+            code = 1
+            try:
+                os.close(read_end)
+                signal.signal(signal.SIGINT, signal.SIG_DFL)
+                ms.save(root, path)
+                code = 0
+            except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent as one line
+                try:
+                    os.write(write_end, f"{exc}".encode("utf-8", "replace")[:4000])
+                except Exception:  # noqa: BLE001
+                    pass
+            finally:
+                os._exit(code)
+        os.close(write_end)
+        self.pid, self._read_end = pid, read_end
+
+    def wait(self):
+        """Wait for the child; FlyaqError naming the file if it did not save it."""
+        if self.done:
+            return
+        with os.fdopen(self._read_end, "rb") as pipe:
+            message = pipe.read().decode("utf-8", "replace").strip()
+        _, status = os.waitpid(self.pid, 0)
+        self.done = True
+        code = os.waitstatus_to_exitcode(status)
+        if code != 0 or not os.path.exists(self.path):
+            why = message or (f"the writing process was killed by signal {-code}" if code < 0
+                              else f"the writing process exited with status {code}")
+            raise FlyaqError(f"{os.path.basename(self.path)}: not written: {why}")
+
+    def cancel(self):
+        """Stop the child (an error elsewhere, Ctrl-C) and reap it."""
+        if self.done:
+            return
+        try:
+            os.kill(self.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        try:
+            os.close(self._read_end)
+        except OSError:
+            pass
+        os.waitpid(self.pid, 0)
+        self.done = True
+
+
+def save_in_background(ms, root, path) -> BackgroundSave:
+    return BackgroundSave(ms, root, path)

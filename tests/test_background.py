@@ -1,0 +1,95 @@
+"""The QBL of a large plan saved by a forked process (flyaq.background): the same bytes, and a failure of that
+process is an error that leaves nothing written."""
+
+import os
+import signal
+
+import pytest
+
+from conftest import EXAMPLES
+
+import flyaq.transform as T
+from flyaq.errors import FlyaqError
+from flyaq.resources import ModelSet
+from flyaq.workspace import Workspace
+
+pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
+
+MISSION = EXAMPLES / "public_event" / "mission.xmi"
+
+
+@pytest.fixture()
+def forced(monkeypatch):
+    """Every transform saves its QBL in the background (the example is small; pytest may run other threads)."""
+    jobs = []
+    real = T.save_in_background
+
+    def recording(*args):
+        job = real(*args)
+        jobs.append(job)
+        return job
+
+    monkeypatch.setattr(T, "BACKGROUND_SAVE_MIN_ELEMENTS", 0)
+    monkeypatch.setattr(T, "can_fork", lambda: True)
+    monkeypatch.setattr(T, "save_in_background", recording)
+    return jobs
+
+
+def test_background_save_writes_the_bytes_of_the_in_place_save(tmp_path, forced, monkeypatch):
+    reports = []
+    res = T.transform(Workspace(), MISSION, tmp_path / "bg", scripts=False,
+                      while_writing=lambda r: reports.append(r.qbl.mission) or "report")
+    assert len(forced) == 1 and forced[0].done
+    assert res.report == "report" and reports == ["public_event"]
+    monkeypatch.setattr(T, "can_fork", lambda: False)
+    T.transform(Workspace(), MISSION, tmp_path / "here", scripts=False)
+    assert len(forced) == 1
+    for name in T.OUTPUT_FILES:
+        assert (tmp_path / "bg" / name).read_bytes() == (tmp_path / "here" / name).read_bytes(), name
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bg", "here"]  # no temporary folder left
+
+
+def test_a_failing_background_save_is_an_error_and_nothing_is_written(tmp_path, forced, monkeypatch):
+    real_save = ModelSet.save
+
+    def failing(self, root, path, *a, **k):
+        if path.name == "mission.qbl.xmi":
+            raise OSError("disk full (test)")
+        return real_save(self, root, path, *a, **k)
+
+    monkeypatch.setattr(ModelSet, "save", failing)  # the forked child inherits it
+    out = tmp_path / "out"
+    with pytest.raises(FlyaqError, match=r"mission\.qbl\.xmi: not written: disk full \(test\)"):
+        T.transform(Workspace(), MISSION, out, scripts=False)
+    assert len(forced) == 1 and forced[0].done
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_a_killed_background_save_is_an_error_and_nothing_is_written(tmp_path, forced, monkeypatch):
+    real_save = ModelSet.save
+
+    def dying(self, root, path, *a, **k):
+        if path.name == "mission.qbl.xmi":
+            os.kill(os.getpid(), signal.SIGKILL)  # the writing process dies (out of memory, killed)
+        return real_save(self, root, path, *a, **k)
+
+    monkeypatch.setattr(ModelSet, "save", dying)
+    out = tmp_path / "out"
+    with pytest.raises(FlyaqError, match=r"mission\.qbl\.xmi: not written: the writing process was killed by "
+                                         r"signal 9"):
+        T.transform(Workspace(), MISSION, out, scripts=False)
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_an_error_while_the_background_save_runs_stops_it(tmp_path, forced):
+    def boom(result):
+        raise RuntimeError("report failed (test)")
+
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError, match="report failed"):
+        T.transform(Workspace(), MISSION, out, scripts=False, while_writing=boom)
+    job = forced[0]
+    assert job.done
+    with pytest.raises(ChildProcessError):
+        os.waitpid(job.pid, os.WNOHANG)  # reaped: no zombie left
+    assert not out.exists() and list(tmp_path.iterdir()) == []
