@@ -136,6 +136,72 @@ def make_environment(flavor: str) -> jinja2.Environment:
     return env
 
 
+# The syntax check of a script (see _check_script). A fragment may stand in it as a one-line placeholder when its
+# lines are flat (printable ASCII without a leading blank: no tab, form feed, carriage return or other line break).
+_FRAGMENT_LINE = re.compile(r"[\x21-\x7e][\x20-\x7e]*\Z")
+_MARK = "_flyaq_fragment_"
+_DECLARATION = re.compile(r"\b(?:global|nonlocal)\b")
+_CO_VARARGS, _CO_VARKEYWORDS = 0x04, 0x08
+
+
+def _fragment_pattern(code):
+    """For a fragment that compiles on its own as a function body: the regex of its lines as ``block`` indents them
+    (whole lines, any one indent); None when the fragment cannot be checked apart."""
+    lines = code.split("\n")
+    if not all(_FRAGMENT_LINE.match(line) for line in lines):
+        return None
+    try:
+        compile("def _(m):\n" + "\n".join("    " + line for line in lines) + "\n", "<fragment>", "exec")
+    except Exception:  # SyntaxError above all: the fragment is then only checked within the script
+        return None
+    return re.compile("^(?P<pad> *)" + "\n(?P=pad)".join(re.escape(line) for line in lines) + "$", re.M)
+
+
+def _locals(module):
+    """Local variables (not parameters) of the module's top-level functions."""
+    out = set()
+    for const in module.co_consts:
+        if hasattr(const, "co_varnames"):
+            nargs = (const.co_argcount + const.co_kwonlyargcount + bool(const.co_flags & _CO_VARARGS)
+                     + bool(const.co_flags & _CO_VARKEYWORDS))
+            out.update(const.co_varnames[nargs:])
+    return out
+
+
+def _check_script(text, file_name, patterns):
+    """Raise SyntaxError unless ``compile(text)`` succeeds, compiling a cheaper equivalent when it can.
+
+    ``patterns`` (from :func:`_fragment_pattern`) match fragments that compiled on their own as the body of
+    ``def _(m):``, so each is one or more complete flat statements (plus comments) whose brackets and strings close
+    within it. Every whole-line occurrence of one in ``text`` is replaced by ``<indent>_flyaq_fragment_<k> =
+    0``; if that text compiles and every ``_flyaq_fragment_<k>`` is a local variable of a top-level function (so each
+    placeholder was a statement of a function body: not inside a string, brackets, a parameter list or a nested
+    function), then ``text`` compiles too: at a statement position of a function, one simple statement can be
+    replaced by any suite of complete statements at the same indent. The shortcut is taken only when ``text`` has no
+    backslash (no line continuation can join a placeholder to a neighbour), no ``global``/``nonlocal`` word and no
+    ``_flyaq_fragment_`` of its own; otherwise, or when any step fails, ``text`` itself is compiled, which gives the
+    exact error."""
+    if not patterns or "\\" in text or _MARK in text or _DECLARATION.search(text):
+        compile(text, file_name, "exec")
+        return
+    count = 0
+
+    def mark(match):
+        nonlocal count
+        count += 1
+        return f"{match.group('pad')}{_MARK}{count} = 0"
+
+    check = text
+    for pattern in patterns:
+        check = pattern.sub(mark, check)
+    try:
+        module = compile(check, file_name, "exec")
+    except Exception:  # the text itself is compiled below, for its exact error
+        module = None
+    if module is None or not count or len({f"{_MARK}{i}" for i in range(1, count + 1)} - _locals(module)):
+        compile(text, file_name, "exec")
+
+
 class _Renderer:
     """Renders the construct templates of one environment for one :func:`generate` call.
 
@@ -150,6 +216,7 @@ class _Renderer:
         self.env = env
         self._templates = {}
         self._memo = {}
+        self._patterns = {}
         self._context = env.context_class
 
     def template(self, name):
@@ -182,6 +249,7 @@ class _Renderer:
         item = self.item
         render = self.render
         state_codes = []
+        uses = {}
         for s in script.states:
             parts = []
             for t in s.transitions:
@@ -190,12 +258,26 @@ class _Renderer:
                     op_code = Code(render(op.template, {"op": op}).rstrip("\n"))
                 else:
                     op_code = item(op.template, "op", op)
-                act_code = item(t.action.template, "a", t.action) if t.action is not None else None
+                act_code = None
+                if t.action is not None:
+                    act_code = item(t.action.template, "a", t.action)
+                    uses[act_code] = uses.get(act_code, 0) + 1
                 parts.append({"t": t, "op_code": op_code, "act_code": act_code})
             state_codes.append(Code(render(s.template, {"s": s, "parts": parts}).rstrip("\n")))
         text = render("script.py.j2", {"script": script, "drone": script.drone, "states": state_codes,
                                        "views": script.states})
-        compile(text, script.file_name, "exec")  # a template bug must not produce a broken script
+        # a template bug must not produce a broken script: text must compile. Actions repeat (the same photo at every
+        # waypoint) and their literals are the costliest part of compiling: each repeated one is checked once alone
+        # and stands as a placeholder in the check of the script (at most 8 of them, each is a scan of the text).
+        patterns = []
+        for code, n in sorted(uses.items(), key=lambda kv: -kv[1])[:8]:
+            if n < 2:
+                break
+            if code not in self._patterns:
+                self._patterns[code] = _fragment_pattern(code)
+            if self._patterns[code] is not None:
+                patterns.append(self._patterns[code])
+        _check_script(text, script.file_name, patterns)
         return text
 
 
