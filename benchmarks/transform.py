@@ -12,6 +12,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import json
 from pathlib import Path
@@ -41,19 +42,60 @@ def public_event_wall(repeats=5):
     return statistics.median(times)
 
 
+def _pss_mib(pid):
+    """Proportional set size of ``pid`` and its child processes (MiB): pages shared after a fork are counted once
+    in the sum, so this is the memory the command holds; 0 when the process is gone."""
+    total, todo = 0, [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            with open(f"/proc/{p}/smaps_rollup") as fh:
+                for line in fh:
+                    if line.startswith("Pss:"):
+                        total += int(line.split()[1])
+                        break
+            with open(f"/proc/{p}/task/{p}/children") as fh:
+                todo.extend(int(x) for x in fh.read().split())
+        except (OSError, ValueError):
+            continue
+    return total / 1024
+
+
 def _run_measured(cmd, env=None):
-    """Wall seconds and peak resident memory (MiB) of one command, from the kernel's accounting of that process."""
+    """Wall seconds, peak memory (MiB: the largest sum of the command's processes' PSS, sampled every 50 ms, or
+    the kernel's max RSS of one of them where that is larger) and stdout of one command."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    peak = [0.0]
+    stop = threading.Event()
+
+    def sample():
+        while not stop.wait(0.05):
+            peak[0] = max(peak[0], _pss_mib(proc.pid))
+
+    sampler = threading.Thread(target=sample, daemon=True)
+    if os.path.exists("/proc/self/smaps_rollup"):
+        sampler.start()
+    out_chunks, err_chunks = [], []
+    readers = [threading.Thread(target=lambda s=s, b=b: b.append(s.read()), daemon=True)
+               for s, b in ((proc.stdout, out_chunks), (proc.stderr, err_chunks))]
+    for r in readers:
+        r.start()
+    # the rusage of the command's own process (and of the children it waited for: max RSS of any one of them)
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
-    out, err = proc.stdout.read().decode(), proc.stderr.read().decode()
+    stop.set()
+    for r in readers:
+        r.join()
+    if sampler.is_alive():
+        sampler.join()
+    out, err = b"".join(out_chunks).decode(), b"".join(err_chunks).decode()
     proc.stdout.close()
     proc.stderr.close()
     proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(map(str, cmd))}: exit {proc.returncode}: {err.strip()[-300:]}")
-    return wall, usage.ru_maxrss / 1024, out
+    return wall, max(peak[0], usage.ru_maxrss / 1024), out
 
 
 def large(drones, tasks, obstacles, waypoints, repeats=3, scripts=False):
@@ -85,7 +127,8 @@ def large(drones, tasks, obstacles, waypoints, repeats=3, scripts=False):
             "wall_s": wall, "walls": [r[0] for r in runs], "peak_MiB": max(r[1] for r in runs), "stages": stages}
 
 
-STAGES = ("load", "validate", "plan", "record", "rules", "minimise", "write", "scripts", "report")
+STAGES = ("load", "validate", "plan", "record", "rules", "minimise", "write", "scripts", "report", "wait",
+          "print")
 
 
 def main(quick=False):
@@ -104,7 +147,7 @@ def main(quick=False):
             # e.g. deconfliction that cannot separate the transits: say so and measure the other sizes
             print(f"{d} drones, {t} tasks, {o} obstacles: failed: {exc}")
     print("flyaq transform MISSION -o OUT (a new process each run; wall of the median run, its stages from "
-          "--timings; peak = max RSS)")
+          "--timings; peak = the largest sum of PSS of the command's processes, sampled every 50 ms)")
     hdr = f"{'drones':>6} {'tasks':>5} {'obst':>5} {'GoTos':>7} {'scripts':>7} " + \
         " ".join(f"{s:>8}" for s in STAGES) + f" {'wall':>7} {'peak MiB':>9}"
     print(hdr)

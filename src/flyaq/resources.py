@@ -389,6 +389,9 @@ class _NotFast(Exception):
     pass
 
 
+_COMPACT_EVERY = 1 << 18  # pieces of the document kept apart before they are joined
+
+
 def _feature_plan(feat):
     """How pyecore's _go_across treats ``feat``: (kind, name, many, extra)."""
     if feat.derived or feat.transient:
@@ -477,6 +480,22 @@ def _write_fast(res):
     # the document as a list of strings and, for references, (target or targets, many) to resolve at the end
     out = []
     emit = out.append
+
+    def compact():
+        # a large model is millions of small pieces: joined into one string per run between unresolved references
+        # as the document grows, they hold a fifth of the memory (out[0] is the root's tag, filled in at the end)
+        merged, run = [out[0]], []
+        for piece in out[1:]:
+            if piece.__class__ is str:
+                run.append(piece)
+            else:
+                if run:
+                    merged.append("".join(run))
+                    run = []
+                merged.append(piece)
+        if run:
+            merged.append("".join(run))
+        out[:] = merged
     id_attrs = {}
 
     def has_id_attribute(eclass):
@@ -489,6 +508,8 @@ def _write_fast(res):
         """Append ``obj``'s element: ``open_tag`` is ``'<name'`` (with its xsi:type) at ``indent`` (None: the
         root, whose tag and namespace declarations are known only at the end). True if it closed itself."""
         children = []  # ("obj", child, frag, tag) or ("text", name, text)
+        if len(out) > _COMPACT_EVERY:
+            compact()
         emit(open_tag)
         isset = obj._isset
         od = obj.__dict__
