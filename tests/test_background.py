@@ -39,11 +39,14 @@ def test_background_save_writes_the_bytes_of_the_in_place_save(tmp_path, forced,
     reports = []
     res = T.transform(Workspace(), MISSION, tmp_path / "bg", scripts=False,
                       while_writing=lambda r: reports.append(r.qbl.mission) or "report")
-    assert len(forced) == 1 and forced[0].done
+    # one child wrote Divide, Appr and Cover while MML2QBL ran, another the QBL while the report was made
+    assert [sorted(p.name for p in job.paths) for job in forced] == [["appr.xmi", "cover.xmi", "divide.xmi"],
+                                                                      ["mission.qbl.xmi"]]
+    assert all(job.done for job in forced)
     assert res.report == "report" and reports == ["public_event"]
     monkeypatch.setattr(T, "can_fork", lambda: False)
     T.transform(Workspace(), MISSION, tmp_path / "here", scripts=False)
-    assert len(forced) == 1
+    assert len(forced) == 2
     for name in T.OUTPUT_FILES:
         assert (tmp_path / "bg" / name).read_bytes() == (tmp_path / "here" / name).read_bytes(), name
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bg", "here"]  # no temporary folder left
@@ -61,7 +64,7 @@ def test_a_failing_background_save_is_an_error_and_nothing_is_written(tmp_path, 
     out = tmp_path / "out"
     with pytest.raises(FlyaqError, match=r"mission\.qbl\.xmi: not written: disk full \(test\)"):
         T.transform(Workspace(), MISSION, out, scripts=False)
-    assert len(forced) == 1 and forced[0].done
+    assert len(forced) == 2 and all(job.done for job in forced)
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
@@ -88,8 +91,23 @@ def test_an_error_while_the_background_save_runs_stops_it(tmp_path, forced):
     out = tmp_path / "out"
     with pytest.raises(RuntimeError, match="report failed"):
         T.transform(Workspace(), MISSION, out, scripts=False, while_writing=boom)
-    job = forced[0]
-    assert job.done
-    with pytest.raises(ChildProcessError):
-        os.waitpid(job.pid, os.WNOHANG)  # reaped: no zombie left
+    for job in forced:
+        assert job.done
+        with pytest.raises(ChildProcessError):
+            os.waitpid(job.pid, os.WNOHANG)  # reaped: no zombie left
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_a_failing_cover_writer_names_its_file(tmp_path, forced, monkeypatch):
+    real_save = ModelSet.save
+
+    def failing(self, root, path, *a, **k):
+        if path.name == "appr.xmi":
+            raise OSError("no space (test)")
+        return real_save(self, root, path, *a, **k)
+
+    monkeypatch.setattr(ModelSet, "save", failing)
+    out = tmp_path / "out"
+    with pytest.raises(FlyaqError, match=r"^appr\.xmi: not written: no space \(test\)$"):
+        T.transform(Workspace(), MISSION, out, scripts=False)
     assert not out.exists() and list(tmp_path.iterdir()) == []

@@ -1,4 +1,4 @@
-"""Saving one large model in a forked process while this one goes on (POSIX, two cores or more).
+"""Saving large models in a forked process while this one goes on (POSIX, two cores or more).
 
 ``flyaq transform`` of 100 drones writes a 21 MB QBL file: 1.3 s of one core, spent serialising ~200,000 elements,
 while the other core idles. A forked child has the whole model already (copy-on-write: it copies only the pages it
@@ -10,7 +10,7 @@ Used only where it cannot go wrong: a fork start method (Linux, BSD, macOS' os.f
 other thread in the process (a thread holding a lock at the fork would leave the child stuck), and a model big
 enough to be worth a process (smaller ones are saved in place: the same bytes either way).
 
->>> job = save_in_background(ms, qbl, tmp / "mission.qbl.xmi")    # doctest: +SKIP
+>>> job = save_in_background(ms, [(qbl, tmp / "mission.qbl.xmi")])   # doctest: +SKIP
 >>> ...                                                          # other work
 >>> job.wait()                                                   # raises FlyaqError if the child failed
 """
@@ -39,10 +39,10 @@ def can_fork() -> bool:
 
 
 class BackgroundSave:
-    """A child process saving ``root`` to ``path`` with ``ms.save``; :meth:`wait` joins it."""
+    """A child process saving each ``(root, path)`` of ``jobs`` with ``ms.save``; :meth:`wait` joins it."""
 
-    def __init__(self, ms, root, path):
-        self.path = path
+    def __init__(self, ms, jobs):
+        self.paths = [path for _, path in jobs]
         self.done = False
         read_end, write_end = os.pipe()
         # buffered output would be written twice (by the parent and by the child's exit)
@@ -51,14 +51,17 @@ class BackgroundSave:
         pid = os.fork()
         if pid == 0:  # the child: save, report, leave without running the parent's exit handlers
             code = 1
+            current = jobs[0][1]
             try:
                 os.close(read_end)
                 signal.signal(signal.SIGINT, signal.SIG_DFL)
-                ms.save(root, path)
+                for root, path in jobs:
+                    current = path
+                    ms.save(root, path)
                 code = 0
             except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent as one line
                 try:
-                    os.write(write_end, f"{exc}".encode("utf-8", "replace")[:4000])
+                    os.write(write_end, f"{os.path.basename(current)}\n{exc}".encode("utf-8", "replace")[:4000])
                 except Exception:  # noqa: BLE001
                     pass
             finally:
@@ -75,10 +78,13 @@ class BackgroundSave:
         _, status = os.waitpid(self.pid, 0)
         self.done = True
         code = os.waitstatus_to_exitcode(status)
-        if code != 0 or not os.path.exists(self.path):
-            why = message or (f"the writing process was killed by signal {-code}" if code < 0
-                              else f"the writing process exited with status {code}")
-            raise FlyaqError(f"{os.path.basename(self.path)}: not written: {why}")
+        missing = [p for p in self.paths if not os.path.exists(p)]
+        if code != 0 or missing:
+            name, _, why = message.partition("\n") if message else ("", "", "")
+            name = name or os.path.basename((missing or self.paths)[0])
+            why = why or (f"the writing process was killed by signal {-code}" if code < 0
+                          else f"the writing process exited with status {code}")
+            raise FlyaqError(f"{name}: not written: {why}")
 
     def cancel(self):
         """Stop the child (an error elsewhere, Ctrl-C) and reap it."""
@@ -96,5 +102,6 @@ class BackgroundSave:
         self.done = True
 
 
-def save_in_background(ms, root, path) -> BackgroundSave:
-    return BackgroundSave(ms, root, path)
+def save_in_background(ms, jobs) -> BackgroundSave:
+    """Start a child saving ``jobs`` (``[(root, path), ...]``, in order)."""
+    return BackgroundSave(ms, list(jobs))

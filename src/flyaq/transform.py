@@ -106,16 +106,19 @@ def _stage(timings, name):
         timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
 
 
-def build_models(ws, mission, *, algorithms=None, minimised=True, timings=None) -> Models:
+def build_models(ws, mission, *, algorithms=None, minimised=True, timings=None, recorded=None) -> Models:
     """The in-memory pipeline, without validation or files: complete the graph, run Divide/Appr/Cover and record
     them, run MML2QBL over the mission and those records, minimise each DBS.
 
-    ``timings``: a dict that receives the seconds of each stage (plan, record, rules, minimise)."""
+    ``timings``: a dict that receives the seconds of each stage (plan, record, rules, minimise).
+    ``recorded(plan, divide, appr, cover)``: called once the Divide, Appr and Cover models are made (MML2QBL only
+    reads them from then on)."""
     with paused_gc():
-        return _build_models(ws, mission, algorithms=algorithms, minimised=minimised, timings=timings)
+        return _build_models(ws, mission, algorithms=algorithms, minimised=minimised, timings=timings,
+                             recorded=recorded)
 
 
-def _build_models(ws, mission, *, algorithms, minimised, timings) -> Models:
+def _build_models(ws, mission, *, algorithms, minimised, timings, recorded=None) -> Models:
     from flyaq.engine import TransformationError
     from flyaq.transformations.minimise import minimise
     from flyaq.transformations.mml2qbl import mml2qbl
@@ -125,6 +128,8 @@ def _build_models(ws, mission, *, algorithms, minimised, timings) -> Models:
         plan = plan_mission(ws, mission, algorithms=algorithms)
     with _stage(timings, "record"):
         div, appr, cov = record_plan(ws.models, plan)
+    if recorded is not None:
+        recorded(plan, div, appr, cov)
     with _stage(timings, "rules"):
         try:
             ctx = mml2qbl.run(ws.models, [mission], workspace=ws, graph=plan.graph, divide=div, appr=appr,
@@ -169,26 +174,37 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
     if out_dir.exists() and not out_dir.is_dir():
         raise FlyaqError(f"{out_dir}: exists and is not a folder")
 
-    models = build_models(ws, mission, algorithms=algorithms, timings=timings)
-    plan, div, appr, cov, ctx, qbl = (models.plan, models.divide, models.appr, models.cover, models.context,
-                                      models.qbl)
     ms = ws.models
-    result = TransformResult(mission, qbl, plan, out_dir, [])
+    tmp, jobs = None, []
 
-    # write everything into a fresh temporary folder beside the output, then rename each file into place
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    job = None
+    def start_writing(plan, div, appr, cov):
+        # the Divide, Appr and Cover files of a large plan are written by a child while MML2QBL runs here; only
+        # into an existing parent folder (a plan that fails later leaves nothing behind, not even a folder)
+        nonlocal tmp
+        points = sum(len(leg.cover) for dp in plan.drones.values() for leg in dp.legs)
+        if points >= BACKGROUND_SAVE_MIN_ELEMENTS // 4 and out_dir.parent.is_dir() and can_fork():
+            tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+            jobs.append(save_in_background(ms, [(div, tmp / "divide.xmi"), (appr, tmp / "appr.xmi"),
+                                                (cov, tmp / "cover.xmi")]))
+
     try:
+        models = build_models(ws, mission, algorithms=algorithms, timings=timings, recorded=start_writing)
+        div, appr, cov, ctx, qbl = models.divide, models.appr, models.cover, models.context, models.qbl
+        result = TransformResult(mission, qbl, models.plan, out_dir, [])
+        # write everything into a fresh temporary folder beside the output, then rename each file into place
+        if tmp is None:
+            out_dir.parent.mkdir(parents=True, exist_ok=True)
+            tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
         with _stage(timings, "write"):
             if len(ctx.created) >= BACKGROUND_SAVE_MIN_ELEMENTS and can_fork():
-                job = save_in_background(ms, qbl, tmp / "mission.qbl.xmi")
+                jobs.append(save_in_background(ms, [(qbl, tmp / "mission.qbl.xmi")]))
             ms.save(mission, tmp / "mission.xmi")
-            if job is None:
+            if not any(_has(j, "mission.qbl.xmi") for j in jobs):
                 ms.save(qbl, tmp / "mission.qbl.xmi")
-            ms.save(div, tmp / "divide.xmi")
-            ms.save(appr, tmp / "appr.xmi")
-            ms.save(cov, tmp / "cover.xmi")
+            if not any(_has(j, "divide.xmi") for j in jobs):
+                ms.save(div, tmp / "divide.xmi")
+                ms.save(appr, tmp / "appr.xmi")
+                ms.save(cov, tmp / "cover.xmi")
             trace = ctx.trace.to_model(ms, "mml2qbl", "mission.xmi", "mission.qbl.xmi")
             ms.save(trace, tmp / "trace.xmi")
         written = list(OUTPUT_FILES)
@@ -198,8 +214,8 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
         if while_writing is not None:
             with _stage(timings, "report"):
                 result.report = while_writing(result)
-        if job is not None:
-            with _stage(timings, "wait"):
+        with _stage(timings, "wait"):
+            for job in jobs:
                 job.wait()
         out_dir.mkdir(parents=True, exist_ok=True)
         for name in written:
@@ -207,11 +223,16 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
             dst.parent.mkdir(parents=True, exist_ok=True)
             os.replace(src, dst)
     finally:
-        if job is not None:
+        for job in jobs:
             job.cancel()
-        shutil.rmtree(tmp, ignore_errors=True)
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
     result.files = [out_dir / n for n in written]
     return result
+
+
+def _has(job, name):
+    return any(Path(p).name == name for p in job.paths)
 
 
 def _generate(qbl, tmp: Path, flavor: str) -> list[str]:
