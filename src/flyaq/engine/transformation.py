@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from ..ecoreutil import class_lineage
+from ..fresh import create_fresh
 from .trace import Link, Trace
 
 __all__ = ["Transformation", "Rule", "Context", "TransformationError"]
@@ -123,13 +124,17 @@ class Context:
         self._unique: dict[tuple, Link] = {}
         self._helper_cache: dict = {}
         self.created: list = []
+        self._eclasses: dict = {}  # class spec -> EClass: a rule creates thousands of elements of a few classes
 
     # -- element creation ------------------------------------------------------------------------------------
     def create(self, class_spec, **features):
         """A new target element with ``features`` set (as ``ModelSet.create``: direct while it is fresh)."""
-        package, cls = class_spec if isinstance(class_spec, tuple) else (self.transformation.target_package,
-                                                                          class_spec)
-        obj = self.models.create(package, cls, **features)
+        eclass = self._eclasses.get(class_spec)
+        if eclass is None:
+            package, cls = class_spec if isinstance(class_spec, tuple) else (self.transformation.target_package,
+                                                                              class_spec)
+            eclass = self._eclasses[class_spec] = self.models.eclass(package, cls)
+        obj = create_fresh(eclass, features)
         self.created.append(obj)
         return obj
 
