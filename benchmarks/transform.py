@@ -62,7 +62,7 @@ def _pss_mib(pid):
 
 
 def _run_measured(cmd, env=None):
-    """Wall seconds, peak memory (MiB: the largest sum of the command's processes' PSS, sampled every 50 ms, or
+    """Wall seconds, peak memory (MiB: the largest sum of the command's processes' PSS, sampled every 100 ms, or
     the kernel's max RSS of one of them where that is larger) and stdout of one command."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
@@ -70,7 +70,7 @@ def _run_measured(cmd, env=None):
     stop = threading.Event()
 
     def sample():
-        while not stop.wait(0.05):
+        while not stop.wait(0.1):
             peak[0] = max(peak[0], _pss_mib(proc.pid))
 
     sampler = threading.Thread(target=sample, daemon=True)
@@ -127,12 +127,35 @@ def large(drones, tasks, obstacles, waypoints, repeats=3, scripts=False):
             "wall_s": wall, "walls": [r[0] for r in runs], "peak_MiB": max(r[1] for r in runs), "stages": stages}
 
 
+def cpu_reference(repeats=5):
+    """Median seconds of a fixed pure-Python workload (small objects with attributes in dicts and lists, as a model
+    build makes): the machine's speed at the time of the run, to compare tables taken at different times on a
+    shared machine, whose speed varies by half from hour to hour."""
+
+    class Item:
+        pass
+
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        items = []
+        for i in range(200_000):
+            it = Item()
+            it.__dict__ = {"a": i, "b": float(i), "c": [], "d": {"k": i}}
+            items.append(it)
+        total = sum(it.__dict__["b"] for it in items)
+        times.append(time.perf_counter() - t0)
+        del items, total
+    return statistics.median(times)
+
+
 STAGES = ("load", "validate", "plan", "record", "rules", "minimise", "write", "scripts", "report", "wait",
           "print")
 
 
 def main(quick=False):
     rows = []
+    ref0 = cpu_reference()
     pe = public_event_wall(3 if quick else 5)
     print(f"public_event: flyaq transform, wall with start-up, median of {3 if quick else 5}: {pe:.2f} s "
           f"(target <= 1 s)")
@@ -147,7 +170,7 @@ def main(quick=False):
             # e.g. deconfliction that cannot separate the transits: say so and measure the other sizes
             print(f"{d} drones, {t} tasks, {o} obstacles: failed: {exc}")
     print("flyaq transform MISSION -o OUT (a new process each run; wall of the median run, its stages from "
-          "--timings; peak = the largest sum of PSS of the command's processes, sampled every 50 ms)")
+          "--timings; peak = the largest sum of PSS of the command's processes, sampled every 100 ms)")
     hdr = f"{'drones':>6} {'tasks':>5} {'obst':>5} {'GoTos':>7} {'scripts':>7} " + \
         " ".join(f"{s:>8}" for s in STAGES) + f" {'wall':>7} {'peak MiB':>9}"
     print(hdr)
@@ -160,6 +183,9 @@ def main(quick=False):
     for a, b in zip(models_only, models_only[1:]):
         print(f"x{b['gotos'] / a['gotos']:.1f} waypoints, x{b['drones'] / a['drones']:.1f} drones, "
               f"x{b['tasks'] / a['tasks']:.1f} tasks -> x{b['wall_s'] / a['wall_s']:.2f} time")
+    ref1 = cpu_reference()
+    print(f"CPU reference (fixed pure-Python workload, median of 5) before / after the runs: {ref0:.3f} s / "
+          f"{ref1:.3f} s")
     print("targets: 100 drones / 20 tasks / 200 obstacles / >= 50,000 waypoints in <= 10 s and <= 1024 MiB "
           "(the models: --no-scripts)")
     return [{"public_event_wall_s": pe}, *rows]
