@@ -111,3 +111,24 @@ def test_new_element_has_the_state_pyecore_gives_an_instance(ms):
         assert a.dyn_inst is a and a in set(eclass.allInstances())
     with pytest.raises(TypeError):
         new_element(ms.eclass("qbl", "Operation"))  # abstract
+
+
+def test_paused_gc_keep_freezes_what_was_made_and_resumes_collection():
+    import gc
+
+    from flyaq.fresh import paused_gc
+
+    assert gc.isenabled()
+    before = gc.get_freeze_count()
+    try:
+        with paused_gc():
+            junk = [[i] for i in range(1000)]
+            assert not gc.isenabled()
+        assert gc.isenabled() and gc.get_freeze_count() == before  # a library call leaves nothing frozen
+        with paused_gc(keep=True):
+            junk = [[i] for i in range(1000)]
+        # a command line run: what it made is frozen (no collection walks it again), collection goes on
+        assert gc.isenabled() and gc.get_freeze_count() >= before + 1000
+        del junk
+    finally:
+        gc.unfreeze()

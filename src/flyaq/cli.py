@@ -131,7 +131,7 @@ def transform(mission, out_dir, flavor, no_scripts, timings, extensions):
         return table, statistics_lines(plan_statistics(ws, (result.mission, result.qbl), summaries=rows))
 
     stages = {} if timings else None
-    with paused_gc():
+    with paused_gc(keep=True):
         result = run_transform(ws, mission, out_dir, flavor=flavor, scripts=not no_scripts, timings=stages,
                                while_writing=report)
         t0 = time.perf_counter()
@@ -158,7 +158,7 @@ def generate(plan_dir, flavor):
 
     if not (plan_dir / "mission.qbl.xmi").is_file():
         raise FlyaqError(f"{plan_dir}: no mission.qbl.xmi (run flyaq transform first)")
-    with paused_gc():
+    with paused_gc(keep=True):
         paths = generate_dir(plan_dir, flavor=flavor)
     console.print(f"wrote {len(paths)} files into {plan_dir}")
 
@@ -179,7 +179,7 @@ def check(plan_dir, telemetry, extensions):
         raise FlyaqError(f"{plan_dir}: no such plan folder")
     from .fresh import paused_gc
 
-    with paused_gc():
+    with paused_gc(keep=True):
         if telemetry:
             from .check.telemetry import run_telemetry_check
 

@@ -324,7 +324,7 @@ def is_fresh_owner(obj) -> bool:
 
 
 @contextmanager
-def paused_gc():
+def paused_gc(keep=False):
     """No cyclic garbage collection while a large model is built, loaded or saved.
 
     Every model element is in reference cycles (container <-> contents), so each of CPython's full collections
@@ -336,5 +336,10 @@ def paused_gc():
     try:
         yield
     finally:
+        if keep:
+            # ``keep``: what was made lives until the process ends (a command line run). Objects made while the
+            # collector was off all wait in its youngest generation, so the first collection after it resumes
+            # would walk them all (a second after a 100-drone transform); frozen, no collection walks them again.
+            gc.freeze()
         if was_enabled:
             gc.enable()
