@@ -446,12 +446,17 @@ def record_plan(ms, plan: Plan):
     cov = ms.create("cover", "CoverModel")
 
     def appr_mapping(name, task_name, path):
+        path = np.asarray(path, float)
         m = ms.create("appr", "Mapping", algorithm=plan.algorithms["appr"])
         m.input = ms.create("appr", "Input", drone=name, task=task_name, context=plan.context_digest,
                             start=_coord(ms, "appr", frame, *path[0]))
         length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))) if len(path) > 1 else 0.0
+        # the whole path converted in one call (one PROJ call per point cost more than the rest of the record)
+        lons, lats = frame.to_wgs84(path[:, 0], path[:, 1])
         m.output = ms.create("appr", "Output", length=length,
-                             path=[_coord(ms, "appr", frame, *p) for p in path])
+                             path=[ms.create("appr", "Coordinate", longitude=lon, latitude=lat, altitude=z)
+                                   for lon, lat, z in zip(np.atleast_1d(lons).tolist(), np.atleast_1d(lats).tolist(),
+                                                          np.asarray(path[:, 2], float).tolist())])
         appr.mappings.append(m)
 
     for name, dp in plan.drones.items():
