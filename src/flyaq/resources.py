@@ -497,6 +497,7 @@ def _write_fast(res):
             merged.append("".join(run))
         out[:] = merged
     id_attrs = {}
+    escapes = {}  # attribute text -> its escaped form
 
     def has_id_attribute(eclass):
         has_id = id_attrs.get(eclass)
@@ -558,7 +559,16 @@ def _write_fast(res):
                         emit(f' {name}="{_attr_text(" ".join(strings))}"')
                     continue
                 text = extra(value)
-                emit(f' {name}="{_attr_text(text) if text.__class__ is str else text}"')
+                if text.__class__ is str:
+                    # state names, task names and literals repeat across thousands of elements: escaped once each
+                    escaped = escapes.get(text)
+                    if escaped is None:
+                        escaped = _attr_text(text)
+                        if len(escapes) < 65536:
+                            escapes[text] = escaped
+                    emit(f' {name}="{escaped}"')
+                else:
+                    emit(f' {name}="{text}"')
             elif kind == "ref":
                 # a target already written (a transition's states, a hover's messages) is resolved at once,
                 # the others once the whole document is known
