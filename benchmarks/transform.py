@@ -127,25 +127,27 @@ def large(drones, tasks, obstacles, waypoints, repeats=3, scripts=False):
             "wall_s": wall, "walls": [r[0] for r in runs], "peak_MiB": max(r[1] for r in runs), "stages": stages}
 
 
+_REFERENCE = """
+import time
+class Item:
+    pass
+t0 = time.perf_counter()
+items = []
+for i in range(200_000):
+    it = Item()
+    it.__dict__ = {"a": i, "b": float(i), "c": [], "d": {"k": i}}
+    items.append(it)
+total = sum(it.__dict__["b"] for it in items)
+print(time.perf_counter() - t0)
+"""
+
+
 def cpu_reference(repeats=5):
     """Median seconds of a fixed pure-Python workload (small objects with attributes in dicts and lists, as a model
-    build makes): the machine's speed at the time of the run, to compare tables taken at different times on a
-    shared machine, whose speed varies by half from hour to hour."""
-
-    class Item:
-        pass
-
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        items = []
-        for i in range(200_000):
-            it = Item()
-            it.__dict__ = {"a": i, "b": float(i), "c": [], "d": {"k": i}}
-            items.append(it)
-        total = sum(it.__dict__["b"] for it in items)
-        times.append(time.perf_counter() - t0)
-        del items, total
+    build makes), each run in a new process as the command runs (its memory fresh from the kernel): the machine's
+    speed at the time, to compare tables taken at different times on a shared machine."""
+    times = [float(subprocess.run([sys.executable, "-c", _REFERENCE], check=True, capture_output=True,
+                                  text=True).stdout) for _ in range(repeats)]
     return statistics.median(times)
 
 
@@ -184,7 +186,7 @@ def main(quick=False):
         print(f"x{b['gotos'] / a['gotos']:.1f} waypoints, x{b['drones'] / a['drones']:.1f} drones, "
               f"x{b['tasks'] / a['tasks']:.1f} tasks -> x{b['wall_s'] / a['wall_s']:.2f} time")
     ref1 = cpu_reference()
-    print(f"CPU reference (fixed pure-Python workload, median of 5) before / after the runs: {ref0:.3f} s / "
+    print(f"CPU reference (a fixed pure-Python workload in a new process, median of 5) before / after the runs: {ref0:.3f} s / "
           f"{ref1:.3f} s")
     print("targets: 100 drones / 20 tasks / 200 obstacles / >= 50,000 waypoints in <= 10 s and <= 1024 MiB "
           "(the models: --no-scripts)")
