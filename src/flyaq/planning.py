@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry.polygon import orient
 from shapely.ops import substring
 
 from .ecoreutil import is_a
@@ -249,6 +250,87 @@ def _footprint(zone):
     return zone
 
 
+def _trim_slivers(part, others, min_sep):
+    """The part without the strips narrower than ``min_sep`` that lie along another part (a cut).
+
+    Divide's straight cut can pass closer than ``min_sep`` to a hole of the free area (an enlarged obstacle):
+    m25's grid0 is cut 0.7 to 3.5 m from the enlarged mast, and the lanes of the part holding the mast flew
+    through that wedge, less than ``min_sep`` from the neighbour's lanes across the cut, where no waypoint can
+    keep ``min_sep / 2`` from the cut. Such strips (what a morphological opening of radius ``min_sep / 2``
+    removes, and that touch another part) are left out of this drone's cover: they are no wider than
+    ``min_sep <= d`` across, and the neighbour's cells across the cut reach into them. A trim that would
+    disconnect the part (or leave nothing) is not made."""
+    if others is None or others.is_empty:
+        return part
+    area = _footprint(part)
+    w = 0.5 * min_sep
+    # mitre joins: an opening with round joins would also shave every convex corner (each cut's ends), changing
+    # every part; with mitre joins convex corners come back as they were and only the narrow strips go
+    opened = area.buffer(-w, join_style="mitre").buffer(w, join_style="mitre")
+    thin = [g for g in shapely.get_parts(shapely.difference(area, opened))
+            if g.area > 0.05 * w * w and shapely.distance(g, others) < w]  # not the rounding crumbs of the opening
+    if not thin:
+        return part
+    try:
+        rest = shapely.make_valid(shapely.difference(area, shapely.union_all(thin)))
+    except shapely.errors.GEOSException:
+        return part
+    rest = [g for g in shapely.get_parts(rest) if g.geom_type == "Polygon" and g.area > 1e-9 * area.area]
+    if len(rest) != 1 or not rest[0].is_valid:
+        return part
+    rest = orient(rest[0], 1.0)
+    if isinstance(part, PolygonZone):
+        return PolygonZone(rest, part.altitude)
+    return VolumeZone(rest, part.bottom, part.top)
+
+
+def _keep_off_cuts(points, part, others, min_sep):
+    """Cover waypoints of a divided polygon / volume part moved at least ``min_sep / 2`` away from the other parts.
+
+    Cover keeps a part's waypoints inside the part, but not away from the cuts it shares with its neighbours:
+    a boundary waypoint sits at the centre of the piece of its column box inside the part, which can be a sliver
+    along an oblique cut, and where a cut passes near a hole (an enlarged obstacle) the part has a passage
+    narrower than ``min_sep`` that its lanes fly through (m25's grid0: a cut 3.5 m from the enlarged mast; two
+    drones 3.79 m apart on either side of it). A waypoint closer than ``min_sep / 2`` (plus 1 %) to another part is
+    pushed straight away from it to that distance, when the new point and its two segments stay inside the part
+    (so obstacle clearance, which the part already includes, is kept); two neighbours doing the same end up
+    ``min_sep`` apart. The d x d cell of a moved point still reaches the cut when d >= min_sep."""
+    if others is None or others.is_empty or len(points) == 0:
+        return points
+    s = 0.5 * min_sep * 1.01 + 1e-6
+    area = _footprint(part)
+    inside = area.buffer(1e-7 * (1.0 + math.sqrt(area.area)))
+    shapely.prepare(inside)
+    pts = np.array(points, float)
+    for _ in range(3):  # a pushed point can come near another stretch of cut (a corner): a few rounds
+        geo = shapely.points(pts[:, 0], pts[:, 1])
+        dist = shapely.distance(others, geo)
+        close = np.flatnonzero(dist < s - 1e-6)
+        if len(close) == 0:
+            break
+        moved = False
+        for k in close.tolist():
+            q = np.asarray(shapely.shortest_line(others, geo[k]).coords)[0]
+            u = pts[k, :2] - q
+            norm = math.hypot(u[0], u[1])
+            if norm < 1e-9:
+                c = area.representative_point()
+                u = np.array([c.x, c.y]) - q
+                norm = math.hypot(u[0], u[1])
+                if norm < 1e-9:
+                    continue
+            new = q + u / norm * s
+            ends = [pts[j, :2] for j in (k - 1, k + 1) if 0 <= j < len(pts)]
+            if not inside.covers(Point(new)) or any(
+                    not inside.covers(LineString([new, e])) for e in ends if math.dist(new, e) > 0):
+                continue
+            pts[k, :2] = new
+            moved = True
+        if not moved:
+            break
+    return pts
+
+
 def _private_edges(result, min_sep):
     """The open edges of each part without the stretches closer than ``min_sep`` to another part.
 
@@ -333,6 +415,11 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
         divisions.append((task, [d.name for d in task_drones], starts.copy(), result))
         grid = spec.strategy.grid_size
         entries = _private_edges(result, min_sep)
+
+        def others_of(i, result=result):
+            # the footprints of the task's other parts (Cover's waypoints must keep min_sep / 2 from them)
+            return shapely.union_all([_footprint(p) for j, p in enumerate(result.parts)
+                                      if j != i and isinstance(p, (PolygonZone, VolumeZone))])
         for i, d in enumerate(task_drones):
             dp = drones[d.name]
             part, edges = result.parts[i], entries[i]
@@ -348,11 +435,16 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
                     path = np.vstack([cp[d.name][None, :3], path])
             except Exception as exc:
                 raise FlyaqError(f"drone '{d.name}', task '{task.name}': no approach path: {exc}") from None
+            flown = part
+            if isinstance(part, (PolygonZone, VolumeZone)) and len(result.parts) > 1:
+                flown = _trim_slivers(part, others_of(i), min_sep)
             try:
-                points = cover(path[-1], part, grid, heading=spec.heading)
+                points = cover(path[-1], flown, grid, heading=spec.heading)
             except Exception as exc:
                 raise FlyaqError(f"drone '{d.name}', task '{task.name}': Cover failed: {exc}") from None
             points = np.asarray(points, float)
+            if isinstance(part, (PolygonZone, VolumeZone)) and len(result.parts) > 1:
+                points = _keep_off_cuts(points, flown, others_of(i), min_sep)
             poi = np.ones(len(points), dtype=bool)
             if isinstance(part, LineString):
                 points, poi = _with_bends(points, part)
