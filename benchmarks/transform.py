@@ -121,9 +121,15 @@ def large(drones, tasks, obstacles, waypoints, repeats=3, scripts=False):
             runs.append((wall, peak, stages))
         qbl = Workspace().models.load(Path(tmp) / "out" / "mission.qbl.xmi")
         n_goto = sum(1 for b in qbl.behaviours for t in b.transitions if t.operation.eClass.name == "GoTo")
+        # the independent checker's verdict on the plan just made (a fast plan must also be a safe one)
+        chk = subprocess.run([sys.executable, "-m", "flyaq", "check", str(Path(tmp) / "out")], capture_output=True,
+                             text=True, env=env)
+        verdict = next((x for x in reversed(chk.stdout.splitlines()) if x.startswith("plan is")), chk.stdout[-200:])
+        verdict = "safe" if chk.returncode == 0 else verdict.split(";")[0].replace("plan is NOT safe: ", "UNSAFE: ")
     runs.sort(key=lambda r: r[0])
     wall, peak, stages = runs[len(runs) // 2]
     return {"drones": drones, "tasks": tasks, "obstacles": obstacles, "gotos": n_goto, "scripts": scripts,
+            "check": verdict,
             "wall_s": wall, "walls": [r[0] for r in runs], "peak_MiB": max(r[1] for r in runs), "stages": stages}
 
 
@@ -174,13 +180,13 @@ def main(quick=False):
     print("flyaq transform MISSION -o OUT (a new process each run; wall of the median run, its stages from "
           "--timings; peak = the largest sum of PSS of the command's processes, sampled every 100 ms)")
     hdr = f"{'drones':>6} {'tasks':>5} {'obst':>5} {'GoTos':>7} {'scripts':>7} " + \
-        " ".join(f"{s:>8}" for s in STAGES) + f" {'wall':>7} {'peak MiB':>9}"
+        " ".join(f"{s:>8}" for s in STAGES) + f" {'wall':>7} {'peak MiB':>9}  flyaq check"
     print(hdr)
     for r in rows:
         st = r["stages"]
         print(f"{r['drones']:>6} {r['tasks']:>5} {r['obstacles']:>5} {r['gotos']:>7} {'yes' if r['scripts'] else 'no':>7} "
               + " ".join(f"{st.get(s, 0.0):>7.2f}s" for s in STAGES)
-              + f" {r['wall_s']:>6.2f}s {r['peak_MiB']:>9.0f}")
+              + f" {r['wall_s']:>6.2f}s {r['peak_MiB']:>9.0f}  {r['check']}")
     models_only = [r for r in rows if not r["scripts"]]
     for a, b in zip(models_only, models_only[1:]):
         print(f"x{b['gotos'] / a['gotos']:.1f} waypoints, x{b['drones'] / a['drones']:.1f} drones, "

@@ -59,7 +59,10 @@ def test_dronekit_canonical_flow():
             assert v.groundspeed is not None and v.heading is not None and v.battery.level < 100
             v.mode = dronekit.VehicleMode("LAND")
             until(lambda: not v.armed, what="disarm after landing")
-            assert v.location.global_relative_frame.alt < 0.1
+            # the disarm comes in a HEARTBEAT; the altitude DroneKit shows, in the next GLOBAL_POSITION_INT (at 10x
+            # on a busy machine the last one before the disarm can be from a few centimetres above the ground)
+            until(lambda: v.location.global_relative_frame.alt < 0.1, timeout=5.0, what="altitude on the ground")
+            assert not v.armed
             assert dist() < 1.5
             assert sim.vehicles[0].state.landed
         finally:
