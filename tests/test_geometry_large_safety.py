@@ -51,3 +51,41 @@ def test_lanes_either_side_of_a_cut_near_a_hole_keep_min_separation():
     p3 = wkt.loads(_P3)
     assert p3.buffer(1e-6).covers(shapely.linestrings(c3[:, :2]))
     assert p3.area - _trim_slivers(PolygonZone(p3, 30.0), wkt.loads(_P4), MIN_SEP).area.area < 10.0
+
+
+def test_step_from_the_entry_point_to_the_first_waypoint_goes_round_a_hole():
+    # m100's d49 (and m25's d3 once the lanes were aligned) flew straight from Appr's end across the mast
+    from flyaq.planning import _entry_route
+
+    area = shapely.box(0, 0, 100, 100).difference(shapely.box(40, 40, 60, 60))
+    first = np.array([[50.0, 95.0, 30.0, 0.0]])
+    lead = _entry_route(np.array([50.0, 0.0, 30.0]), first, PolygonZone(area, 30.0))
+    assert len(lead) >= 2
+    path = np.vstack([[50.0, 0.0], lead[:, :2], first[:, :2]])
+    assert area.buffer(1e-6).covers(shapely.linestrings(path))
+    assert np.all(lead[:, 2] == 30.0)
+    # a step already inside the part is left as it is
+    assert len(_entry_route(np.array([5.0, 0.0, 30.0]), np.array([[5.0, 95.0, 30.0, 0.0]]),
+                            PolygonZone(area, 30.0))) == 0
+
+
+def test_parts_of_a_divided_task_are_swept_in_one_lane_direction():
+    # m100's grid16: Divide cuts two of its five parts obliquely; they were swept along their cut (+-15 deg), the
+    # others along the task; the d x d photo squares of grids turned against one another left 1.2 % uncovered
+    from flyaq.check.coverage import _cells, lane_angle
+    from flyaq.geometry.divide import divide
+    from flyaq.geometry.minwidth import min_width
+
+    zone = shapely.Polygon([(250, 250), (250, -250), (-250, -250), (-250, 250)],
+                           [[(-102, -13), (-102, -34), (-81, -34), (-81, -13)]])
+    starts = np.array([[-310.0, -250.0 + 12 * j, 0.0] for j in range(5)])
+    res = divide(PolygonZone(zone, 30.0), starts, [], clearance=2.5)
+    ang = float(min_width(res.free_area)[1])
+
+    def covered(**kw):
+        xy = np.vstack([cover(s, p, GRID, **kw)[:, :2] for s, p in zip(starts, res.parts)])
+        cells = _cells(xy, GRID, lane_angle(xy, GRID))
+        return shapely.intersection(cells, zone).area / zone.area
+
+    assert covered() < 0.995  # the case
+    assert covered(lane_angle=ang) >= 0.995

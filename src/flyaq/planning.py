@@ -27,6 +27,7 @@ from .geometry import registry
 from .geometry.appr import ApproachPlanner
 from .geometry.deconflict import deconflict
 from .geometry.frames import LocalFrame
+from .geometry.minwidth import min_width
 from .geometry.types import Obstacle, PolygonZone, VolumeZone
 from .resources import digest
 
@@ -302,33 +303,73 @@ def _keep_off_cuts(points, part, others, min_sep):
     inside = area.buffer(1e-7 * (1.0 + math.sqrt(area.area)))
     shapely.prepare(inside)
     pts = np.array(points, float)
-    for _ in range(3):  # a pushed point can come near another stretch of cut (a corner): a few rounds
-        geo = shapely.points(pts[:, 0], pts[:, 1])
-        dist = shapely.distance(others, geo)
-        close = np.flatnonzero(dist < s - 1e-6)
-        if len(close) == 0:
-            break
-        moved = False
-        for k in close.tolist():
-            q = np.asarray(shapely.shortest_line(others, geo[k]).coords)[0]
-            u = pts[k, :2] - q
-            norm = math.hypot(u[0], u[1])
-            if norm < 1e-9:
-                c = area.representative_point()
-                u = np.array([c.x, c.y]) - q
-                norm = math.hypot(u[0], u[1])
-                if norm < 1e-9:
-                    continue
-            new = q + u / norm * s
-            ends = [pts[j, :2] for j in (k - 1, k + 1) if 0 <= j < len(pts)]
-            if not inside.covers(Point(new)) or any(
-                    not inside.covers(LineString([new, e])) for e in ends if math.dist(new, e) > 0):
-                continue
+    # where a waypoint may go: the part minus the band of min_sep / 2 along the other parts; a waypoint in that
+    # band moves to the nearest point of it (straight away from the cut; also from a point lying on the cut,
+    # where "away" has no direction of its own)
+    allowed = shapely.difference(area, others.buffer(s + 1e-6, quad_segs=16))
+    if allowed.is_empty:
+        return pts
+    shapely.prepare(allowed)
+    geo = shapely.points(pts[:, 0], pts[:, 1])
+    close = np.flatnonzero(shapely.distance(others, geo) < s - 1e-6)
+    from .geometry.cover import _route
+
+    before = {}  # row index -> transit points to fly before it (a moved point's step that would leave the part)
+    for k in close.tolist():
+        new = np.asarray(shapely.shortest_line(allowed, geo[k]).coords)[0]
+        if not inside.covers(Point(new)):
+            continue
+        via = {}
+        for j in (k - 1, k + 1):
+            if 0 <= j < len(pts) and math.dist(new, pts[j, :2]) > 0 \
+                    and not inside.covers(LineString([new, pts[j, :2]])):
+                # e.g. the step from a hole's corner (a transit of Cover) swung into the hole: route it inside
+                a, b = (pts[j, :2], new) if j < k else (new, pts[j, :2])
+                mid = np.asarray(_route(area, a, b), float)[1:-1]
+                if not inside.covers(LineString(np.vstack([a, mid, b]))):
+                    break
+                via[max(j, k)] = mid
+        else:
             pts[k, :2] = new
-            moved = True
-        if not moved:
-            break
-    return pts
+            for row, mid in via.items():
+                if len(mid):
+                    before[row] = np.column_stack([mid, np.repeat(pts[row:row + 1, 2:], len(mid), axis=0)])
+    if not before:
+        return pts
+    rows = []
+    for k in range(len(pts)):
+        if k in before:
+            rows.append(before[k])
+        rows.append(pts[k:k + 1])
+    return np.vstack(rows)
+
+
+def _entry_route(start, points, part):
+    """The way in from Appr's end to Cover's first waypoint, inside the part: rows to put before ``points``.
+
+    Cover routes its transits inside the zone but starts at its first waypoint; the straight step from the
+    entry point (on an open edge) to it was flown as it was, and could cross a hole of the part, i.e. an
+    enlarged obstacle (m100: d49 1.05 m from mast9; with aligned lanes m25's d3 through mast0). Where that step
+    leaves the part it is replaced by the shortest path inside the part (Cover's own router)."""
+    from .geometry.cover import _route, compass_heading
+
+    area = _footprint(part)
+    p, q = np.asarray(start, float)[:2], np.asarray(points[0, :2], float)
+    if math.dist(p, q) <= 0 or area.buffer(1e-6 * (1.0 + math.sqrt(area.area))).covers(LineString([p, q])):
+        return np.zeros((0, 4))
+    # the entry point lies on the part's boundary: start the search from the nearest point just inside
+    inner = area.buffer(-1e-3)
+    shapely.prepare(inner)
+    p_in = p if inner.covers(Point(p)) else np.asarray(
+        shapely.shortest_line(inner, Point(p)).coords)[0] if not inner.is_empty else p
+    mid = np.asarray(_route(area, p_in, q), float)[:-1]
+    if len(mid) and math.dist(mid[0], p) < 1e-9:
+        mid = mid[1:]
+    if len(mid) == 0:
+        return np.zeros((0, 4))
+    nxt = np.vstack([mid[1:], q[None, :]])
+    head = compass_heading(nxt[:, 0] - mid[:, 0], nxt[:, 1] - mid[:, 1])
+    return np.column_stack([mid, np.full(len(mid), points[0, 2]), np.atleast_1d(head)])
 
 
 def _private_edges(result, min_sep):
@@ -416,6 +457,13 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
         grid = spec.strategy.grid_size
         entries = _private_edges(result, min_sep)
 
+        # a divided polygon / volume: every part swept in the lane direction of the whole free area (aligned grids;
+        # see cover_polygon), when the Cover algorithm takes one
+        lanes = None
+        if (len(result.parts) > 1 and result.free_area is not None
+                and "lane_angle" in inspect.signature(cover).parameters):
+            lanes = float(min_width(result.free_area)[1])
+
         def others_of(i, result=result):
             # the footprints of the task's other parts (Cover's waypoints must keep min_sep / 2 from them)
             return shapely.union_all([_footprint(p) for j, p in enumerate(result.parts)
@@ -438,14 +486,24 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
             flown = part
             if isinstance(part, (PolygonZone, VolumeZone)) and len(result.parts) > 1:
                 flown = _trim_slivers(part, others_of(i), min_sep)
+            extra = {}
+            if lanes is not None and isinstance(part, (PolygonZone, VolumeZone)):
+                extra["lane_angle"] = lanes
             try:
-                points = cover(path[-1], flown, grid, heading=spec.heading)
+                points = cover(path[-1], flown, grid, heading=spec.heading, **extra)
             except Exception as exc:
                 raise FlyaqError(f"drone '{d.name}', task '{task.name}': Cover failed: {exc}") from None
             points = np.asarray(points, float)
             if isinstance(part, (PolygonZone, VolumeZone)) and len(result.parts) > 1:
                 points = _keep_off_cuts(points, flown, others_of(i), min_sep)
+            lead = np.zeros((0, 4))
+            if isinstance(part, (PolygonZone, VolumeZone)):
+                lead = _entry_route(path[-1], points, flown)  # the trimmed part: not through a sliver
+            if spec.heading is not None and len(lead):
+                lead[:, 3] = float(spec.heading) % 360.0
+            points = np.vstack([lead, points]) if len(lead) else points
             poi = np.ones(len(points), dtype=bool)
+            poi[:len(lead)] = False  # the way in is not a point of interest
             if isinstance(part, LineString):
                 points, poi = _with_bends(points, part)
             dp.legs.append(TaskLeg(task, path, points, part, edges, grid, poi))

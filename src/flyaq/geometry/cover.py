@@ -357,16 +357,21 @@ def _fix_transits(zone: Polygon, xy: np.ndarray, head: np.ndarray):
 
 # -- polygon cover --------------------------------------------------------------------------------------------------
 
-def cover_polygon(start, poly: Polygon, d: float):
-    """2D coverage of ``poly``: ``(xy (m,2), heading (m,))`` with NaN headings on inserted transit points."""
+def cover_polygon(start, poly: Polygon, d: float, lane_angle: float | None = None):
+    """2D coverage of ``poly``: ``(xy (m,2), heading (m,))`` with NaN headings on inserted transit points.
+
+    ``lane_angle`` (degrees): every cell is swept in that one direction instead of its own minimum-width one. The
+    planner passes the direction of the whole task area for each part of a divided task, so the parts' grids are
+    aligned: photo squares of grids turned against one another (parts cut obliquely swept along their cut, at
+    +-14 deg from the others, on m100) leave slivers between them uncovered."""
     poly = orient(shapely.make_valid(poly) if not poly.is_valid else poly, 1.0)
     if poly.geom_type != "Polygon":
         poly = max(_polys(poly), key=lambda p: p.area)
-    _, base = min_width(poly)
+    _, base = min_width(poly) if lane_angle is None else (None, float(lane_angle))
     cells = merge_cells(decompose(poly, base), base, d)
     plans = []
     for cell in cells:
-        _, a = min_width(cell)
+        _, a = min_width(cell) if lane_angle is None else (None, base)
         ang = math.radians(a)
         if not _monotone(cell, ang):
             ang = math.radians(base)
@@ -494,8 +499,9 @@ def _fill_heading(xyz, head, fixed):
 
 @register("cover", "default")
 @register("cover", "boustrophedon")
-def cover(start, zone, d: float, *, heading: float | None = None) -> np.ndarray:
-    """Coverage waypoints ``(m, 4)``: x, y, z, heading_deg (see module docstring)."""
+def cover(start, zone, d: float, *, heading: float | None = None, lane_angle: float | None = None) -> np.ndarray:
+    """Coverage waypoints ``(m, 4)``: x, y, z, heading_deg (see module docstring); ``lane_angle`` (degrees) fixes
+    the lane direction of a polygon or volume (see :func:`cover_polygon`)."""
     if not d > 0:
         raise ValueError(f"grid size d must be positive, not {d}")
     start = np.asarray(start, dtype=float).reshape(3)
@@ -505,14 +511,14 @@ def cover(start, zone, d: float, *, heading: float | None = None) -> np.ndarray:
     if isinstance(zone, LineString):
         return _cover_line(start, zone, d, heading)
     if isinstance(zone, PolygonZone):
-        xy, h = cover_polygon(start, zone.area, d)
+        xy, h = cover_polygon(start, zone.area, d, lane_angle)
         xyz = np.column_stack([xy, np.full(len(xy), float(zone.altitude))])
         return np.column_stack([xyz, _fill_heading(xyz, h, heading)])
     if isinstance(zone, VolumeZone):
         hgt = zone.top - zone.bottom
         n = max(1, math.ceil(hgt / d - 1e-9))
         zs = zone.bottom + (np.arange(n) + 0.5) * hgt / n
-        xy, h = cover_polygon(start, zone.base, d)
+        xy, h = cover_polygon(start, zone.base, d, lane_angle)
         rows = []
         for i, z in enumerate(zs):
             # odd layers fly the same path backwards: each layer starts where the previous one ended
