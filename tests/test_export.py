@@ -326,7 +326,9 @@ def test_plan_statistics(plans):
     pgt = next(t for t in st["tasks"] if t["task"] == "PGT")
     # the PGT zone is about 140 m x 80 m
     assert 10000 < pgt["area"] < 12500
-    assert pgt["photoSpacing"] == pytest.approx(10.0, abs=0.5)
+    # Cover spreads each lane's photos evenly, at most the grid size (10 m) apart: at most d, and not wastefully
+    # denser (the median over lanes of ~46 m is 46/5 = 9.2 m since a divided task's lanes share one direction)
+    assert 8.0 <= pgt["photoSpacing"] <= 10.5
     assert 0 < pgt["laneSpacing"] <= 10.5
     plan = load_plan_data(ws, folder)
     assert pgt["photos"] == sum(1 for d in plan.drones for s in d.segments if s.task == "PGT" and s.action)
