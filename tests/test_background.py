@@ -35,6 +35,22 @@ def forced(monkeypatch):
     return jobs
 
 
+def break_saving(monkeypatch, file_name, what_happens):
+    """ModelSet.save runs ``what_happens()`` instead of saving ``file_name`` (the forked child inherits it)."""
+    real_save = ModelSet.save
+
+    def save(self, root, path, *a, **k):
+        if path.name == file_name:
+            what_happens()
+        return real_save(self, root, path, *a, **k)
+
+    monkeypatch.setattr(ModelSet, "save", save)
+
+
+def raise_(exc):
+    raise exc
+
+
 def test_background_save_writes_the_bytes_of_the_in_place_save(tmp_path, forced, monkeypatch):
     reports = []
     res = T.transform(Workspace(), MISSION, tmp_path / "bg", scripts=False,
@@ -53,14 +69,7 @@ def test_background_save_writes_the_bytes_of_the_in_place_save(tmp_path, forced,
 
 
 def test_a_failing_background_save_is_an_error_and_nothing_is_written(tmp_path, forced, monkeypatch):
-    real_save = ModelSet.save
-
-    def failing(self, root, path, *a, **k):
-        if path.name == "mission.qbl.xmi":
-            raise OSError("disk full (test)")
-        return real_save(self, root, path, *a, **k)
-
-    monkeypatch.setattr(ModelSet, "save", failing)  # the forked child inherits it
+    break_saving(monkeypatch, "mission.qbl.xmi", lambda: raise_(OSError("disk full (test)")))
     out = tmp_path / "out"
     with pytest.raises(FlyaqError, match=r"mission\.qbl\.xmi: not written: disk full \(test\)"):
         T.transform(Workspace(), MISSION, out, scripts=False)
@@ -69,14 +78,8 @@ def test_a_failing_background_save_is_an_error_and_nothing_is_written(tmp_path, 
 
 
 def test_a_killed_background_save_is_an_error_and_nothing_is_written(tmp_path, forced, monkeypatch):
-    real_save = ModelSet.save
-
-    def dying(self, root, path, *a, **k):
-        if path.name == "mission.qbl.xmi":
-            os.kill(os.getpid(), signal.SIGKILL)  # the writing process dies (out of memory, killed)
-        return real_save(self, root, path, *a, **k)
-
-    monkeypatch.setattr(ModelSet, "save", dying)
+    # the writing process dies (out of memory, killed)
+    break_saving(monkeypatch, "mission.qbl.xmi", lambda: os.kill(os.getpid(), signal.SIGKILL))
     out = tmp_path / "out"
     with pytest.raises(FlyaqError, match=r"mission\.qbl\.xmi: not written: the writing process was killed by "
                                          r"signal 9"):
@@ -99,14 +102,7 @@ def test_an_error_while_the_background_save_runs_stops_it(tmp_path, forced):
 
 
 def test_a_failing_cover_writer_names_its_file(tmp_path, forced, monkeypatch):
-    real_save = ModelSet.save
-
-    def failing(self, root, path, *a, **k):
-        if path.name == "appr.xmi":
-            raise OSError("no space (test)")
-        return real_save(self, root, path, *a, **k)
-
-    monkeypatch.setattr(ModelSet, "save", failing)
+    break_saving(monkeypatch, "appr.xmi", lambda: raise_(OSError("no space (test)")))
     out = tmp_path / "out"
     with pytest.raises(FlyaqError, match=r"^appr\.xmi: not written: no space \(test\)$"):
         T.transform(Workspace(), MISSION, out, scripts=False)

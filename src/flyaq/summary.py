@@ -225,14 +225,15 @@ def _timed(route: _Route, release: dict):
 
 
 def _segments(route: _Route, waits: dict):
+    # the messages each Hover waits for and each Notify sends, as the route read them
+    hovers = {i: tuple(name for name, _ in what) for i, what in route.waits}
+    notifies = dict(route.sends)
     segments, clock, dist, waiting = [], 0.0, 0.0, 0.0
     for i, (st, length) in enumerate(zip(route.steps, route.lengths)):
         t, op, state, target, task, phase, frm, to, heading, act, act_phase, cmds, fluid = st
         wait, blocked = waits.get(i, (0.0, False))
-        messages = ()
-        if op == "Hover" and len(t.operation.messages):
-            messages = tuple(m.name for m in t.operation.messages)
-        sends = t.operation.message.name if op == "Notify" and t.operation.message is not None else None
+        messages = hovers.get(i, ())
+        sends = notifies.get(i)
         end = clock + _step_time(route, i, wait)
         segments.append(Segment(state, target, op, task, phase, clock, end, length, frm, to, act, messages, wait,
                                 blocked, sends, heading, fluid, act_phase, cmds))

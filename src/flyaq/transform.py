@@ -176,6 +176,7 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
 
     ms = ws.models
     tmp, jobs = None, []
+    in_background = set()  # the files a forked child writes
 
     def start_writing(plan, div, appr, cov):
         # the Divide, Appr and Cover files of a large plan are written by a child while MML2QBL runs here; only
@@ -186,6 +187,7 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
             tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
             jobs.append(save_in_background(ms, [(div, tmp / "divide.xmi"), (appr, tmp / "appr.xmi"),
                                                 (cov, tmp / "cover.xmi")]))
+            in_background.update(("divide.xmi", "appr.xmi", "cover.xmi"))
 
     try:
         models = build_models(ws, mission, algorithms=algorithms, timings=timings, recorded=start_writing)
@@ -198,13 +200,11 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
         with _stage(timings, "write"):
             if len(ctx.created) >= BACKGROUND_SAVE_MIN_ELEMENTS and can_fork():
                 jobs.append(save_in_background(ms, [(qbl, tmp / "mission.qbl.xmi")]))
-            ms.save(mission, tmp / "mission.xmi")
-            if not any(_has(j, "mission.qbl.xmi") for j in jobs):
-                ms.save(qbl, tmp / "mission.qbl.xmi")
-            if not any(_has(j, "divide.xmi") for j in jobs):
-                ms.save(div, tmp / "divide.xmi")
-                ms.save(appr, tmp / "appr.xmi")
-                ms.save(cov, tmp / "cover.xmi")
+                in_background.add("mission.qbl.xmi")
+            for root, name in ((mission, "mission.xmi"), (qbl, "mission.qbl.xmi"), (div, "divide.xmi"),
+                               (appr, "appr.xmi"), (cov, "cover.xmi")):
+                if name not in in_background:
+                    ms.save(root, tmp / name)
             trace = ctx.trace.to_model(ms, "mml2qbl", "mission.xmi", "mission.qbl.xmi")
             ms.save(trace, tmp / "trace.xmi")
         written = list(OUTPUT_FILES)
@@ -229,10 +229,6 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
             shutil.rmtree(tmp, ignore_errors=True)
     result.files = [out_dir / n for n in written]
     return result
-
-
-def _has(job, name):
-    return any(Path(p).name == name for p in job.paths)
 
 
 def _generate(qbl, tmp: Path, flavor: str) -> list[str]:
