@@ -1,4 +1,5 @@
-"""Saving large models in a forked process while this one goes on (POSIX, two cores or more).
+"""Saving large models, and computing pure results, in a forked process while this one goes on (POSIX, two cores
+or more).
 
 ``flyaq transform`` of 100 drones writes a 21 MB QBL file: 1.3 s of one core, spent serialising ~200,000 elements,
 while the other core idles. A forked child has the whole model already (copy-on-write: it copies only the pages it
@@ -11,20 +12,26 @@ other thread in the process (a thread holding a lock at the fork would leave the
 enough to be worth a process (smaller ones are saved in place: the same bytes either way).
 
 >>> job = save_in_background(ms, [(qbl, tmp / "mission.qbl.xmi")])   # doctest: +SKIP
->>> ...                                                          # other work
->>> job.wait()                                                   # raises FlyaqError if the child failed
+>>> other_work()                                                 # doctest: +SKIP
+>>> job.wait()                                                   # doctest: +SKIP
+
+(``wait`` raises FlyaqError if the child failed.)
+
+:func:`call_in_background` is the same for a computation whose value comes back pickled (planning uses it to plan
+half of the tasks that do not depend on each other); a child that fails gives no value, and the parent computes it.
 """
 
 from __future__ import annotations
 
 import os
+import pickle
 import signal
 import sys
 import threading
 
 from .errors import FlyaqError
 
-__all__ = ["BackgroundSave", "save_in_background", "can_fork"]
+__all__ = ["BackgroundSave", "save_in_background", "BackgroundCall", "call_in_background", "can_fork"]
 
 
 def _usable_cores() -> int:
@@ -105,3 +112,73 @@ class BackgroundSave:
 def save_in_background(ms, jobs) -> BackgroundSave:
     """Start a child saving ``jobs`` (``[(root, path), ...]``, in order)."""
     return BackgroundSave(ms, list(jobs))
+
+
+class BackgroundCall:
+    """A child process computing ``fn()``; :meth:`result` returns its value (pickled back through a pipe).
+
+    For pure computations the parent could do itself: a child that fails in any way (an exception, a value that
+    does not pickle, its death) yields ``default`` and the caller computes the value itself, so the outcome, errors
+    included, is the one the parent alone would give.
+
+    >>> job = call_in_background(lambda: sum(range(10)))   # doctest: +SKIP
+    >>> job.result(None)                                    # doctest: +SKIP
+    45
+    """
+
+    def __init__(self, fn):
+        self.done = False
+        read_end, write_end = os.pipe()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:
+            code = 1
+            try:
+                os.close(read_end)
+                signal.signal(signal.SIGINT, signal.SIG_DFL)
+                data = pickle.dumps(fn(), protocol=pickle.HIGHEST_PROTOCOL)
+                with os.fdopen(write_end, "wb") as pipe:
+                    pipe.write(data)
+                code = 0
+            except BaseException:  # noqa: BLE001 - the parent computes the value itself
+                pass
+            finally:
+                os._exit(code)
+        os.close(write_end)
+        self.pid, self._read_end = pid, read_end
+
+    def result(self, default=None):
+        """The child's value, or ``default`` if it gave none."""
+        if self.done:
+            raise RuntimeError("result() was already taken")
+        with os.fdopen(self._read_end, "rb") as pipe:
+            data = pipe.read()
+        _, status = os.waitpid(self.pid, 0)
+        self.done = True
+        if os.waitstatus_to_exitcode(status) != 0:
+            return default
+        try:
+            return pickle.loads(data)  # noqa: S301 - our own child's bytes through a private pipe
+        except Exception:  # noqa: BLE001
+            return default
+
+    def cancel(self):
+        """Stop the child (an error in the parent, Ctrl-C) and reap it."""
+        if self.done:
+            return
+        try:
+            os.kill(self.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        try:
+            os.close(self._read_end)
+        except OSError:
+            pass
+        os.waitpid(self.pid, 0)
+        self.done = True
+
+
+def call_in_background(fn) -> BackgroundCall:
+    """Start a child computing ``fn()`` (see :class:`BackgroundCall`)."""
+    return BackgroundCall(fn)

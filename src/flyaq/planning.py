@@ -21,6 +21,7 @@ from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.polygon import orient
 from shapely.ops import substring
 
+from .background import call_in_background, can_fork
 from .ecoreutil import is_a
 from .errors import FlyaqError
 from .geometry import registry
@@ -31,7 +32,7 @@ from .geometry.minwidth import min_width
 from .geometry.types import Obstacle, PolygonZone, VolumeZone
 from .resources import digest
 
-__all__ = ["MissionGraph", "Plan", "plan_mission", "record_plan", "mission_graph"]
+__all__ = ["MissionGraph", "Plan", "plan_mission", "record_plan", "mission_graph", "task_waves", "plan_wave"]
 
 
 
@@ -397,6 +398,91 @@ def _private_edges(result, min_sep):
     return out
 
 
+# -- tasks that do not depend on each other, planned on two cores ---------------------------------------------
+PARALLEL_MIN_POINTS = 4000  # estimated cover points of a wave below which a second process does not pay
+
+
+def task_waves(tasks) -> list[list]:
+    """``tasks`` (in visiting order) cut into consecutive waves in which no drone flies two tasks.
+
+    A task is planned from the positions its drones reach at the end of their previous tasks. Within a wave each
+    drone's previous task is in an earlier wave, so the tasks of a wave can be planned in any order, or at the same
+    time, and give what the sequential visit gives.
+
+    >>> class T:
+    ...     def __init__(self, name, *drones): self.name, self.drones = name, [type("D", (), {"name": d}) for d in drones]
+    >>> [[t.name for t in w] for w in task_waves([T("a", "d1"), T("b", "d2"), T("c", "d1", "d3"), T("e", "d4")])]
+    [['a', 'b'], ['c', 'e']]
+    """
+    waves, busy = [], set()
+    for task in tasks:
+        names = {d.name for d in task.drones}
+        if waves and not names & busy:
+            waves[-1].append(task)
+            busy |= names
+        else:
+            waves.append([task])
+            busy = set(names)
+    return waves
+
+
+def plan_wave(plan_task, wave, starts, cost=None) -> list:
+    """``[plan_task(task, start) for task, start in zip(wave, starts)]``: the same values and the same first error.
+
+    When the wave is big enough (``cost(task)``, estimated cover points, adds up to :data:`PARALLEL_MIN_POINTS`) and
+    a process can be forked, this process plans the first task, then a child plans about half of the others (the
+    largest first, each to the less loaded side) while this process plans the rest. The child stops at its first
+    error; whatever it did not deliver, this process plans itself, in wave order, so a failing task raises its own
+    error exactly as a sequential run."""
+    cost = cost or (lambda task: 0.0)
+    costs = [float(cost(t)) for t in wave]
+    if len(wave) < 2 or sum(costs) < PARALLEL_MIN_POINTS or not can_fork():
+        return [plan_task(t, s) for t, s in zip(wave, starts)]
+    # the first task here, before the fork: it builds what the planners cache (the visibility graphs of the
+    # cruise layers: a quarter of a second for 200 obstacles), which the child then inherits instead of rebuilding
+    done, failed = {0: plan_task(wave[0], starts[0])}, None  # its error, if any, is the sequential run's first
+    mine, theirs, load = [], [], [costs[0], 0.0]
+    for i in sorted(range(1, len(wave)), key=lambda k: (-costs[k], k)):
+        side = 0 if load[0] <= load[1] else 1
+        (mine if side == 0 else theirs).append(i)
+        load[side] += costs[i]
+    mine.sort()
+    theirs.sort()
+
+    def child_share():
+        out = {}
+        for i in theirs:
+            try:
+                result, legs = plan_task(wave[i], starts[i])
+            except Exception:  # noqa: BLE001 - the parent plans it again and raises the error itself
+                break
+            out[i] = (result, [dataclasses.replace(leg, task=None) for leg in legs])  # model elements stay here
+        return out
+
+    job = call_in_background(child_share)
+    try:
+        for i in mine:
+            try:
+                done[i] = plan_task(wave[i], starts[i])
+            except Exception as exc:  # raised below, in wave order
+                failed = (i, exc)
+                break
+    except BaseException:
+        job.cancel()
+        raise
+    for i, (result, legs) in (job.result(None) or {}).items():
+        done[i] = (result, [dataclasses.replace(leg, task=wave[i]) for leg in legs])
+    out = []
+    for i, (task, start) in enumerate(zip(wave, starts)):
+        if i in done:
+            out.append(done[i])
+        elif failed is not None and failed[0] == i:
+            raise failed[1]
+        else:
+            out.append(plan_task(task, start))
+    return out
+
+
 def _safety(mission):
     s = mission.safety
     if s is None:
@@ -437,14 +523,13 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
         drones[d.name] = DronePlan(d, np.array([float(hx), float(hy), 0.0]), clearance)
     cp = {name: dp.home.copy() for name, dp in drones.items()}
 
-    divisions = []
-    for task in graph.order:
-        if not is_a(task, "Task"):
-            continue
+    def plan_task(task, starts):
+        """Divide the task among its drones from ``starts`` (their positions, in the order of ``task.drones``), then
+        Appr and Cover each part: ``(DivideResult, [TaskLeg per drone])``. Reads only its arguments and what is
+        shared and never changed (the frame, obstacles, planners), so tasks of disjoint drones run in any order."""
         spec = ws.task_spec(task)
         task_drones = list(task.drones)
         zone = local_zone(frame, spec.zone, spec.altitude)
-        starts = np.array([cp[d.name] for d in task_drones])
         clearance = max(drones[d.name].clearance for d in task_drones)
         try:
             result = divide(zone, starts, obstacles, clearance=clearance)
@@ -453,7 +538,6 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
         except Exception as exc:
             raise FlyaqError(f"task '{task.name}': Divide failed: {exc}") from None
         result = dataclasses.replace(result, parts=_separate_line_joints(result.parts, min_sep))
-        divisions.append((task, [d.name for d in task_drones], starts.copy(), result))
         grid = spec.strategy.grid_size
         entries = _private_edges(result, min_sep)
 
@@ -464,14 +548,15 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
                 and "lane_angle" in inspect.signature(cover).parameters):
             lanes = float(min_width(result.free_area)[1])
 
-        def others_of(i, result=result):
+        def others_of(i):
             # the footprints of the task's other parts (Cover's waypoints must keep min_sep / 2 from them)
             return shapely.union_all([_footprint(p) for j, p in enumerate(result.parts)
                                       if j != i and isinstance(p, (PolygonZone, VolumeZone))])
+        legs = []
         for i, d in enumerate(task_drones):
             dp = drones[d.name]
             part, edges = result.parts[i], entries[i]
-            start = cp[d.name]
+            start = starts[i]
             on_ground = start[2] <= 0.0
             if on_ground:
                 # mission entering: take off vertically to the zone's altitude, then approach (nobody cruises at
@@ -480,7 +565,7 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
             try:
                 path = appr(start, part, edges, dp.clearance)
                 if on_ground:
-                    path = np.vstack([cp[d.name][None, :3], path])
+                    path = np.vstack([starts[i][None, :3], path])
             except Exception as exc:
                 raise FlyaqError(f"drone '{d.name}', task '{task.name}': no approach path: {exc}") from None
             flown = part
@@ -506,8 +591,28 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
             poi[:len(lead)] = False  # the way in is not a point of interest
             if isinstance(part, LineString):
                 points, poi = _with_bends(points, part)
-            dp.legs.append(TaskLeg(task, path, points, part, edges, grid, poi))
-            cp[d.name] = np.asarray(points[-1, :3], float)
+            legs.append(TaskLeg(task, path, points, part, edges, grid, poi))
+        return result, legs
+
+    def cover_points(task):
+        # about how many points Cover will make for the task: what its planning costs
+        spec = ws.task_spec(task)
+        grid = max(float(spec.strategy.grid_size or 0.0), 1e-3)
+        zone = local_zone(frame, spec.zone, spec.altitude)
+        if isinstance(zone, (PolygonZone, VolumeZone)):
+            layers = 1.0 if isinstance(zone, PolygonZone) else max(1.0, (zone.top - zone.bottom) / grid)
+            return _footprint(zone).area / grid ** 2 * layers
+        return getattr(zone, "length", 0.0) / grid
+
+    divisions = []
+    tasks = [t for t in graph.order if is_a(t, "Task")]
+    for wave in task_waves(tasks):
+        starts = [np.array([cp[d.name] for d in task.drones]) for task in wave]
+        for task, task_starts, (result, legs) in zip(wave, starts, plan_wave(plan_task, wave, starts, cover_points)):
+            divisions.append((task, [d.name for d in task.drones], task_starts.copy(), result))
+            for d, leg in zip(task.drones, legs):
+                drones[d.name].legs.append(leg)
+                cp[d.name] = np.asarray(leg.cover[-1, :3], float)
     for name, dp in drones.items():
         try:
             # mission leaving: back above home at the current altitude, then straight down (Land)
