@@ -3,10 +3,13 @@ missions (the command's wall time as a user sees it, its stages, peak memory, gr
 waypoints).
 
 Run: ``python benchmarks/transform.py`` (or ``python benchmarks/run.py transform``). Prints a table; medians.
+``--quick``: the public event and the 25-drone mission only; ``--repeats N``: runs per size (default 3);
+``--one DRONES TASKS OBSTACLES WAYPOINTS [--scripts]``: one size, as JSON.
 """
 
 from __future__ import annotations
 
+import argparse
 import os
 import statistics
 import subprocess
@@ -161,7 +164,21 @@ STAGES = ("load", "validate", "plan", "record", "rules", "minimise", "write", "s
           "print")
 
 
-def main(quick=False):
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="benchmarks/transform.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="the public event and 25 drones only, one run each")
+    parser.add_argument("--repeats", type=int, default=3, help="runs per size without scripts (median)")
+    parser.add_argument("--one", nargs=4, type=int, metavar=("DRONES", "TASKS", "OBSTACLES", "WAYPOINTS"),
+                        help="one size only; prints its measurements as JSON")
+    parser.add_argument("--scripts", action="store_true", help="with --one: generate the scripts too")
+    args = parser.parse_args([] if argv is None else argv)
+    if args.one:
+        print(json.dumps(large(*args.one, repeats=args.repeats, scripts=args.scripts)))
+        return None
+    return table(quick=args.quick, repeats=args.repeats)
+
+
+def table(quick=False, repeats=3):
     rows = []
     ref0 = cpu_reference()
     pe = public_event_wall(3 if quick else 5)
@@ -173,7 +190,7 @@ def main(quick=False):
         sizes = sizes[:1]
     for d, t, o, w, scripts in sizes:
         try:
-            rows.append(large(d, t, o, w, repeats=1 if quick or scripts else 3, scripts=scripts))
+            rows.append(large(d, t, o, w, repeats=1 if quick or scripts else repeats, scripts=scripts))
         except RuntimeError as exc:
             # e.g. deconfliction that cannot separate the transits: say so and measure the other sizes
             print(f"{d} drones, {t} tasks, {o} obstacles: failed: {exc}")
@@ -200,8 +217,4 @@ def main(quick=False):
 
 
 if __name__ == "__main__":
-    if "--one" in sys.argv:
-        k = sys.argv.index("--one")
-        print(json.dumps(large(*[int(x) for x in sys.argv[k + 1:k + 5]], scripts="--scripts" in sys.argv)))
-    else:
-        main(quick="--quick" in sys.argv)
+    main(sys.argv[1:])
