@@ -93,10 +93,12 @@ def test_register_adds_simulate_and_demo():
 
 
 # ------------------------------------------------------------------------------------------------ flights
-def _transform(mission, out, extension=None):
+def _transform(mission, out, extension=None, flavor=None):
     args = [sys.executable, "-m", "flyaq", "transform", str(mission), "-o", str(out)]
     if extension:
         args[4:4] = ["--extension", str(extension)]
+    if flavor:
+        args += ["--flavor", flavor]
     r = subprocess.run(args, capture_output=True, text=True, timeout=CHECK_TIMEOUT)
     assert r.returncode == 0, r.stderr[-2000:]
 
@@ -140,6 +142,20 @@ def test_every_example_flies_and_its_flight_checks_clean(tmp_path, example, exte
     swarm = json.loads((out / "swarm.json").read_text())
     done = [e for e in events if e["drone"] == "ground" and e["kind"] == "received" and e["detail"].startswith("done")]
     assert len(done) >= len(swarm["drones"])
+
+
+@pytest.mark.slow
+def test_the_dronekit_flavour_flies_the_public_event_and_checks_clean(tmp_path):
+    """The DroneKit scripts (simple_takeoff, simple_goto, VehicleMode through dronekit's own connection) fly the
+    same plan as the pymavlink ones: every drone lands, every photo is taken, the flight checks clean."""
+    out = tmp_path / "plan"
+    _transform(EXAMPLES / "public_event" / "mission.xmi", out, flavor="dronekit")
+    assert "from dronekit import connect" in (out / "scripts" / "d1.py").read_text()
+    res = simulate(out, speedup=40.0, timeout=3000.0)
+    assert res.code == 0, (res.problems, (out / "sim" / "d1.log").read_text()[-2000:])
+    assert all(d.code == 0 and d.landed and not d.armed for d in res.drones)
+    code, text = check_flight(out)
+    assert code == 0 and "flight is safe" in text and "photos 135/135" in text, text[-3000:]
 
 
 @pytest.mark.parametrize("speedup, scenario_timeouts, expected", [
