@@ -122,3 +122,37 @@ def test_partition_equal_connected_outside_obstacles(seed, n, n_obs):
     for edges in r.open_edges:
         for e in edges:  # open edges lie on the free area's boundary, never inside it
             assert r.free_area.boundary.distance(e.interpolate(0.5, normalized=True)) < 1e-6
+
+
+def _cut_gaps(result, blocked):
+    """Distance from every cut of a 2-part division (the parts' shared boundary) to ``blocked``."""
+    a, b = (p.area for p in result.parts)
+    shared = shapely.intersection(a.boundary, b.boundary)
+    return float(shapely.distance(shared, blocked))
+
+
+def test_cuts_keep_min_gap_from_obstacles_they_do_not_touch():
+    # the shortest equal-area cut of the 200 x 100 field is vertical at x = 98.2, 3.8 m from the enlarged mast
+    # (102..120 x 40..60): a strip no drone can sweep 5 m from its neighbour's part
+    field = PolygonZone(box(0, 0, 200, 100), 30.0)
+    mast = Obstacle("mast", box(104, 42, 118, 58), 0.0, 60.0)  # enlarged by the clearance 2: 102..120 x 40..60
+    starts = np.array([[-10.0, 50.0, 0.0], [210.0, 50.0, 0.0]])
+    plain = divide(field, starts, [mast], clearance=2.0)
+    hole = Polygon(plain.free_area.interiors[0])  # the enlarged mast
+    assert 0.0 < _cut_gaps(plain, hole) < 5.0  # without min_gap: the shortest cut, grazing the mast
+    kept = divide(field, starts, [mast], clearance=2.0, min_gap=5.0)
+    gap = _cut_gaps(kept, hole)
+    assert gap == 0.0 or gap >= 5.0
+    areas = [p.area.area for p in kept.parts]
+    assert areas[0] == pytest.approx(areas[1], rel=1e-9)
+    assert all(p.area.geom_type == "Polygon" for p in kept.parts)  # both parts connected
+    assert shapely.union_all([p.area for p in kept.parts]).area == pytest.approx(kept.free_area.area, rel=1e-9)
+
+
+def test_min_gap_changes_nothing_where_the_shortest_cut_keeps_clear():
+    field = PolygonZone(box(0, 0, 200, 100), 30.0)
+    mast = Obstacle("mast", box(150, 42, 164, 58), 0.0, 60.0)
+    starts = np.array([[-10.0, 50.0, 0.0], [210.0, 50.0, 0.0]])
+    a = divide(field, starts, [mast], clearance=2.0)
+    b = divide(field, starts, [mast], clearance=2.0, min_gap=5.0)
+    assert all(p.area.equals_exact(q.area, 0.0) for p, q in zip(a.parts, b.parts))

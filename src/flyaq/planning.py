@@ -513,6 +513,8 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
         return approach(start, zone, obstacles, clearance=clearance, ceiling=ceiling,
                         planner=planner_for(clearance), open_edges=edges)
 
+    # a Divide that takes min_gap keeps its cuts that far from the obstacles (no strip too narrow to sweep)
+    gap = {"min_gap": min_sep} if "min_gap" in inspect.signature(divide).parameters else {}
     if "open_edges" not in inspect.signature(approach).parameters:
         raise FlyaqError(f"appr algorithm {algorithms['appr']!r} does not take open_edges")
 
@@ -532,7 +534,7 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
         zone = local_zone(frame, spec.zone, spec.altitude)
         clearance = max(drones[d.name].clearance for d in task_drones)
         try:
-            result = divide(zone, starts, obstacles, clearance=clearance)
+            result = divide(zone, starts, obstacles, clearance=clearance, **gap)
         except FlyaqError:
             raise
         except Exception as exc:

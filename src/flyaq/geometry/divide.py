@@ -9,7 +9,9 @@
   direction, its normal, and every 15 degrees) the cut offset giving the exact area ratio is found by root finding on
   the closed-form, piecewise-quadratic "area left of the line" function (vectorised over all edges, no clipping);
   candidates are ranked by cut length (short cuts give compact parts, no slivers) and the first whose two sides are
-  each one connected polygon wins. Everything later flown in a part is therefore outside the enlarged obstacles;
+  each one connected polygon wins, unless it passes closer than ``min_gap`` (the minimum separation) to an enlarged
+  obstacle it does not touch and another connected cut does not: the strip between such a cut and the obstacle
+  is too narrow to sweep at a safe distance from the neighbouring part. Everything later flown in a part is therefore outside the enlarged obstacles;
 * volume: the base divided like a polygon, obstacles overlapping the volume's height range treated as of infinite
   height (as in the paper); every part extruded to the same bottom / top.
 
@@ -173,8 +175,13 @@ def _one(g, total):
     return orient(ps[0], 1.0) if len(ps) == 1 else None
 
 
-def _cut(poly, frac):
-    """Best straight cut of ``poly`` into (left with ``frac`` of the area, right), both connected, + cut segment."""
+def _cut(poly, frac, blocked=None, min_gap=0.0):
+    """Best straight cut of ``poly`` into (left with ``frac`` of the area, right), both connected, + cut segment.
+
+    ``blocked`` (an array of polygons: the enlarged obstacles inside the zone) and ``min_gap``: a cut that passes
+    closer than ``min_gap`` to one of them without touching it leaves a strip narrower than ``min_gap`` between
+    them, which no drone can sweep while keeping its separation from the neighbouring part; such a cut is taken
+    only when every connected cut does so."""
     area = poly.area
     edges = _edges(poly)
     _, lane = min_width(poly)
@@ -191,17 +198,35 @@ def _cut(poly, frac):
             nint, length = sw.section(t)
             cands.append((nint > 1, length, len(cands), sw, t, f))
     cands.sort(key=lambda c: (c[0], c[1], c[2]))
+    fallback = None
     for _, _, _, sw, t, f in cands:
         a = _one(shapely.intersection(poly, sw.half_plane(t, True)), area)
         b = _one(shapely.intersection(poly, sw.half_plane(t, False)), area) if a is not None else None
         if a is not None and b is not None:
             seg = shapely.intersection(sw.line(t), poly)
-            return (a, b, seg) if f == frac else (b, a, seg)
+            cut = (a, b, seg) if f == frac else (b, a, seg)
+            if not _grazes(seg, blocked, min_gap):
+                return cut
+            if fallback is None:
+                fallback = cut
+    if fallback is not None:
+        return fallback
     raise FlyaqError(f"zone: no straight cut splits the free area {frac:.3f} : {1 - frac:.3f} into connected parts")
 
 
-def partition(poly: Polygon, n: int):
-    """Partition ``poly`` into ``n`` connected polygons of equal area; returns ``(parts, cut_segments)``."""
+def _grazes(seg, blocked, min_gap) -> bool:
+    """``seg`` passes within ``min_gap`` of a blocked polygon without touching it."""
+    if blocked is None or not len(blocked) or min_gap <= 0.0:
+        return False
+    d = shapely.distance(seg, blocked)
+    return bool(np.any((d > 1e-9 * min_gap) & (d < min_gap)))
+
+
+def partition(poly: Polygon, n: int, blocked=None, min_gap: float = 0.0):
+    """Partition ``poly`` into ``n`` connected polygons of equal area; returns ``(parts, cut_segments)``.
+
+    ``blocked``, ``min_gap``: cuts keep ``min_gap`` from the blocked polygons where a connected cut can (see
+    :func:`_cut`)."""
     if n < 1:
         raise ValueError("n must be >= 1")
     cuts = []
@@ -210,7 +235,7 @@ def partition(poly: Polygon, n: int):
         if k == 1:
             return [p]
         k1 = k // 2
-        a, b, seg = _cut(p, k1 / k)
+        a, b, seg = _cut(p, k1 / k, blocked, min_gap)
         cuts.append(seg)
         return rec(a, k1) + rec(b, k - k1)
 
@@ -310,8 +335,11 @@ def _poly_dist(starts, polys, z):
 
 @register("divide", "default")
 @register("divide", "bottleneck-equal-area-cuts")
-def divide(zone, starts, obstacles, *, clearance: float) -> DivideResult:
-    """Divide ``zone`` among the drones at ``starts`` ((n, 3) array); see the module docstring."""
+def divide(zone, starts, obstacles, *, clearance: float, min_gap: float = 0.0) -> DivideResult:
+    """Divide ``zone`` among the drones at ``starts`` ((n, 3) array); see the module docstring.
+
+    ``min_gap`` (the mission's minimum separation): a cut keeps at least that far from the enlarged obstacles it
+    does not touch, wherever a connected cut can."""
     starts = np.asarray(starts, dtype=float).reshape(-1, 3)
     n = len(starts)
     if n < 1:
@@ -335,7 +363,12 @@ def divide(zone, starts, obstacles, *, clearance: float) -> DivideResult:
         make, z = (lambda p: VolumeZone(p, zone.bottom, zone.top)), zone.bottom
     else:
         raise TypeError(f"not a zone: {type(zone).__name__}")
-    polys, cuts = partition(free, n)
+    blocked = None
+    if min_gap > 0.0 and n > 1:
+        # what the enlarged obstacles take out of the zone: holes of the free area, or notches in its boundary
+        outline = zone.area if isinstance(zone, PolygonZone) else zone.base
+        blocked = np.array(_polys(shapely.difference(Polygon(outline.exterior), free)), dtype=object)
+    polys, cuts = partition(free, n, blocked, min_gap)
     tol = 1e-7 * max(1.0, math.sqrt(free.area))
     perm = bottleneck_assignment(_poly_dist(starts, polys, z))
     parts = [polys[perm[i]] for i in range(n)]
