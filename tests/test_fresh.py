@@ -132,3 +132,143 @@ def test_paused_gc_keep_freezes_what_was_made_and_resumes_collection():
         del junk
     finally:
         gc.unfreeze()
+
+
+# -- the specialised makers (create_fresh) against the one-loop reference (create_generic) and pyecore ------------
+
+def _describe(obj):
+    """What pyecore can see of an element made a moment ago: its slots in order (holder class, feature, flags,
+    value), its set features in order, its container, and the inverse relations its values record."""
+    def show(v):
+        return (v.eClass.name, getattr(v, "name", None)) if hasattr(v, "eClass") else v
+
+    slots = []
+    for key, holder in obj.__dict__.items():
+        if key.startswith("_") or key in ("listeners", "dyn_inst"):
+            slots.append((key, type(holder).__name__))
+        elif hasattr(holder, "_value"):
+            slots.append((key, type(holder).__name__, holder.feature.name, holder.is_ref, holder.is_cont,
+                          show(holder._value)))
+        else:
+            slots.append((key, type(holder).__name__, [show(v) for v in holder]))
+    refs = sorted((k, sorted(f.name for o, f in v._inverse_rels if o is obj))
+                  for k, v in ((k, getattr(obj, k)) for k in obj.__dict__ if not k.startswith("_"))
+                  if hasattr(v, "_inverse_rels"))
+    cont = obj.eContainer()
+    return (slots, [f.name for f in obj._isset], refs, cont and cont.eClass.name,
+            obj.eContainmentFeature() and obj.eContainmentFeature().name)
+
+
+def _transition_features(ms, order):
+    phase = ms.qbl.getEClassifier("Phase").getEEnumLiteral("task")
+    values = {"source": ms.create("qbl", "State", name="a", phase=phase),
+              "target": ms.create("qbl", "State", name="b", task="T"),
+              "operation": ms.create("qbl", "GoTo", heading=90, position=ms.create(
+                  "qbl", "Coordinate", altitude=3, latitude=2.0, longitude=1.0)),
+              "fluid": True,
+              "action": ms.create("qbl", "Action", name="TakePhoto")}
+    return {k: values[k] for k in order}
+
+
+@pytest.mark.parametrize("order", [("source", "target", "operation", "fluid", "action"),
+                                   ("action", "fluid", "operation", "target", "source"),
+                                   ("operation", "source"), ("fluid",), ()])
+def test_a_maker_gives_what_the_generic_loop_and_pyecore_give_for_any_order_of_names(ms, order):
+    from flyaq.fresh import create_fresh, create_generic
+
+    eclass = ms.eclass("qbl", "Transition")
+    made = [create_fresh(eclass, _transition_features(ms, order)) for _ in range(2)]  # the second: a cached maker
+    generic = create_generic(eclass, _transition_features(ms, order))
+    slow = _slow(ms, "qbl", "Transition", **_transition_features(ms, order))
+    assert _describe(made[0]) == _describe(made[1]) == _describe(generic)
+    assert _slots(made[0]) == _slots(slow)
+    assert sorted(f.name for f in made[0]._isset) == sorted(f.name for f in slow._isset)
+    if "operation" in order:
+        goto = made[1].operation
+        assert goto.eContainer() is made[1] and goto.eContainmentFeature().name == "operation"
+        assert _describe(goto) == _describe(generic.operation)
+        assert type(goto.position.altitude) is float and goto.heading == 90.0
+
+
+def test_a_cached_maker_still_refuses_a_wrong_value_with_pyecores_error(ms):
+    from flyaq.fresh import create_generic
+
+    ms.create("qbl", "Coordinate", longitude=1.0, latitude=2.0, altitude=3.0)  # the maker exists now
+    for make in (ms.create, lambda p, c, **f: create_generic(ms.eclass(p, c), f)):
+        with pytest.raises(BadValueError):
+            make("qbl", "Coordinate", longitude=1.0, latitude="2", altitude=3.0)
+        with pytest.raises(BadValueError):
+            make("qbl", "GoTo", position=ms.create("qbl", "State"), heading=1.0)
+        with pytest.raises(BadValueError):
+            make("qbl", "MavCommand", label="x", command=1, params=[0.0, "y"])
+        with pytest.raises(TypeError):
+            make("qbl", "Operation")  # abstract
+
+
+def test_a_cached_maker_moves_an_already_contained_value_as_pyecore_does(ms):
+    pos = ms.create("qbl", "Coordinate", longitude=1.0, latitude=2.0, altitude=3.0)
+    first = [ms.create("qbl", "GoTo", position=pos, heading=1.0) for _ in range(2)]
+    assert pos.eContainer() is first[1] and first[0].position is None
+    assert type(first[1].__dict__["position"]).__name__ == "EValue"  # pyecore's setter did it
+
+
+def test_a_hostile_feature_name_is_never_compiled(ms):
+    import builtins
+
+    from flyaq.fresh import create_fresh, create_generic, maker_source
+
+    eclass = ms.eclass("qbl", "State")
+    hostile = '"); __import__("builtins").flyaq_pwned = True  # \n    import os; os._exit(3)\n'
+    names = ("name", hostile, "obj", "k0", "E", "features")  # unknown names, some like the maker's own
+    source, namespace = maker_source(eclass, names)
+    assert hostile not in source and "pwned" not in source and "features.values()" in source
+    values = {"name": "s", hostile: 1, "obj": 2, "k0": 3, "E": 4, "features": 5}
+    made, generic = create_fresh(eclass, dict(values)), create_generic(eclass, dict(values))
+    assert not hasattr(builtins, "flyaq_pwned")
+    assert list(made.__dict__) == list(generic.__dict__)  # the unknown names are plain attributes, as in pyecore
+    assert (made.name, getattr(made, hostile), made.obj, made.k0, made.E, made.features) == ("s", 1, 2, 3, 4, 5)
+
+
+def test_a_full_maker_cache_falls_back_to_the_generic_loop(ms, monkeypatch):
+    from flyaq import fresh
+
+    monkeypatch.setattr(fresh, "_MAX_MAKERS", 0)
+    eclass = ms.eclass("qbl", "Coordinate")
+    made = fresh.create_fresh(eclass, {"altitude": 1, "longitude": 2.0})  # a new order: no maker is made
+    assert ("altitude", "longitude") not in fresh._MAKERS.get(id(eclass), {})
+    assert _describe(made) == _describe(fresh.create_generic(eclass, {"altitude": 1, "longitude": 2.0}))
+
+
+def test_new_element_registers_as_weakset_add_does():
+    import gc
+
+    from pyecore.ecore import EObject
+
+    from flyaq.fresh import new_element
+
+    ms = ModelSet()
+    eclass = ms.eclass("qbl", "State")
+    instances = EObject._instances
+    keep = new_element(eclass)
+    doomed = new_element(eclass)
+    it = iter(instances)
+    next(it)  # while an iteration is open, a dead element waits in the pending removals
+    del doomed
+    gc.collect()
+    assert instances._pending_removals
+    made = new_element(eclass)
+    assert not instances._pending_removals  # committed first, as WeakSet.add does
+    it.close()
+    assert keep in instances and made in instances and made in set(eclass.allInstances())
+
+
+def test_extend_of_references_refuses_a_wrong_class_and_moves_a_contained_value_as_pyecore(ms):
+    dbs = ms.create("qbl", "DroneBehaviourSpecification")
+    with pytest.raises(BadValueError):
+        ms.extend(dbs, "states", [ms.create("qbl", "State", name="a"), ms.create("qbl", "GoTo")])
+    assert [x.name for x in dbs.states] == ["a"]  # pyecore appended what it took before refusing
+    dbs, other = ms.create("qbl", "DroneBehaviourSpecification"), ms.create("qbl", "DroneBehaviourSpecification")
+    s = ms.create("qbl", "State", name="s")
+    ms.extend(other, "states", [s])
+    ms.extend(dbs, "states", [s])  # already contained: pyecore's extend moves it
+    assert s.eContainer() is dbs and list(other.states) == [] and list(dbs.states) == [s]

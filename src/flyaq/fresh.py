@@ -22,31 +22,58 @@ from __future__ import annotations
 
 import gc
 from contextlib import contextmanager
+from weakref import ref
 
 from pyecore.ecore import EClass, EDataType, EEnum, EObject
 from pyecore.innerutils import InternalSet
 from pyecore.valuecontainer import ECollection, EList, EOrderedSet, EValue, PyEcoreValue
 
-__all__ = ["new_element", "create_fresh", "value_of", "FeaturePlan", "FreshValue", "class_table", "plan_for", "set_fresh", "extend_fresh", "is_fresh",
-           "paused_gc"]
+__all__ = ["new_element", "create_fresh", "create_generic", "maker_for", "maker_source", "value_of", "FeaturePlan",
+           "FreshValue", "class_table", "plan_for", "set_fresh", "extend_fresh", "is_fresh", "paused_gc"]
 
 _PLAIN_TYPES = (float, int, str, bool)
 
 
-_ALL_INSTANCES = EObject._instances
+_ALL_INSTANCES = EObject._instances  # the WeakSet behind EClass.allInstances()
+
+# The instance state ``EObject.__new__`` gives, in its order; the five values that must be new objects per element
+# (``_isset``, two listener lists, ``_inverse_rels``, ``dyn_inst``) are replaced in each copy.
+_STATE_TEMPLATE = {"_internal_id": None, "_isset": None, "_container": None, "_containment_feature": None,
+                   "_eresource": None, "listeners": None, "_eternal_listener": None, "_inverse_rels": None,
+                   "_staticEClass": False, "dyn_inst": None}
+
+
+def _is_abstract(eclass) -> bool:
+    """``eclass.abstract``, read from its value holder when it has pyecore's (cheaper than the descriptor)."""
+    holder = eclass.__dict__.get("abstract")
+    if holder.__class__ is EValue:
+        return holder._value
+    return eclass.abstract
 
 
 def new_element(eclass):
     """``eclass()`` for a dynamic class: the instance state ``EObject.__new__`` gives, without the generic
     constructor chain (metaclass call, keyword loop, three ``__init__`` levels): about half the cost of an element."""
-    if eclass.abstract:
+    if _is_abstract(eclass):
         return eclass()  # pyecore's own error
     obj = object.__new__(eclass.python_class)
-    obj.__dict__ = {"_internal_id": None, "_isset": InternalSet(), "_container": None, "_containment_feature": None,
-                    "_eresource": None, "listeners": [], "_eternal_listener": [], "_inverse_rels": set(),
-                    "_staticEClass": False, "dyn_inst": obj}
-    _ALL_INSTANCES.add(obj)  # EClass.allInstances() finds it, as any element
+    state = _STATE_TEMPLATE.copy()  # a copy of a small dict is cheaper than building it key by key
+    state["_isset"] = InternalSet()
+    state["listeners"] = []
+    state["_eternal_listener"] = []
+    state["_inverse_rels"] = set()
+    state["dyn_inst"] = obj
+    obj.__dict__ = state
+    _register(obj)
     return obj
+
+
+def _register(obj, instances=_ALL_INSTANCES, ref=ref):
+    """``EObject._instances.add(obj)`` (EClass.allInstances() finds it, as any element): the body of CPython's
+    ``WeakSet.add`` without its method call, pending removals committed first exactly as it does."""
+    if instances._pending_removals:
+        instances._commit_removals()
+    instances.data.add(ref(obj, instances._remove))
 
 
 def is_fresh(obj) -> bool:
@@ -220,7 +247,21 @@ def set_fresh(obj, plan: FeaturePlan, value) -> bool:
 def create_fresh(eclass, features: dict):
     """``eclass(**features)`` for a new element: single-valued features set directly (as :func:`set_fresh`),
     lists appended (as :func:`extend_fresh`); what this path cannot take goes through pyecore's setters, which also
-    raise pyecore's errors (an unknown feature, a value of a wrong type)."""
+    raise pyecore's errors (an unknown feature, a value of a wrong type).
+
+    Runs the maker specialised for the class and these feature names in this order (see :func:`maker_for`), which
+    does what :func:`create_generic` does, in straight-line code."""
+    keys = tuple(features)
+    makers = _MAKERS.get(id(eclass))  # two levels: a nested (id, names) key costs more to hash and compare
+    maker = None if makers is None else makers.get(keys)
+    if maker is None:
+        maker = maker_for(eclass, keys)
+    return maker(features)
+
+
+def create_generic(eclass, features: dict):
+    """What :func:`create_fresh` does, as one loop over the features: the reference the specialised makers
+    reproduce, and the path of a class no maker is made for (abstract, or the maker cache full)."""
     obj = new_element(eclass)
     if not features:
         return obj
@@ -267,6 +308,178 @@ def create_fresh(eclass, features: dict):
     return obj
 
 
+# -- specialised makers ----------------------------------------------------------------------------------------
+#
+# A transformation creates hundreds of thousands of elements from a few dozen call sites, each passing the same
+# feature names in the same order. ``create_generic`` pays, per feature, a plan lookup, a dispatch on the plan's kind
+# and several attribute reads of the plan; a maker does those once per (class, names in order) and runs
+# straight-line code. It is generated source compiled once: the source holds nothing but fixed text and numbered
+# local names; every metamodel value (feature names, features, types) is bound as a constant in the function's
+# namespace (``k0``, ``f0``, ``P0`` ...), so no name from a metamodel (an extension's is untrusted) is ever parsed.
+
+_MAKERS: dict = {}  # id(EClass) -> {feature names in call order: maker}; the EClass stays alive in _TABLES
+_MAX_MAKERS = 4096  # beyond this many (class, names) pairs, calls take create_generic: the cache stays bounded
+_made = [0]  # how many makers _MAKERS holds
+
+_PROLOGUE = """\
+def make(features, /):
+    h = E.__dict__.get("abstract")
+    if h._value if h.__class__ is _EValue else E.abstract:  # _is_abstract, inlined
+        return _create_generic(E, features)  # pyecore's error
+    obj = _new(E.python_class)
+    d = _copy_state()
+    d["_isset"] = isset = _InternalSet()
+    d["listeners"] = []
+    d["_eternal_listener"] = []
+    d["_inverse_rels"] = set()
+    d["dyn_inst"] = obj
+    obj.__dict__ = d
+    if _instances._pending_removals:
+        _instances._commit_removals()
+    _instances.data.add(_ref(obj, _instances._remove))
+"""
+
+# a FreshValue made slot by slot: as FreshValue(obj, f, is_ref, is_cont, v) without the __init__ call
+_HOLDER = """\
+        h = _new(_FreshValue)
+        h.owner = obj
+        h.feature = f{i}
+        h.is_ref = {is_ref}
+        h.is_cont = {is_cont}
+        h.generic_type = None
+        h._value = v
+        d[k{i}] = h
+        isset[f{i}] = None
+"""
+
+_STEP_ATTRIBUTE = """\
+    v = v{i}
+    if v.__class__ is P{i} and k{i} not in d:
+""" + _HOLDER.format(i="{i}", is_ref=False, is_cont=False) + """\
+    else:
+        setattr(obj, k{i}, C{i}(v))
+"""
+
+# a real-valued attribute: an int is stored as a float (FeaturePlan.coerce)
+_STEP_REAL = """\
+    v = v{i}
+    if v.__class__ is not P{i} and v.__class__ is int:
+        v = float(v)
+    if v.__class__ is P{i} and k{i} not in d:
+""" + _HOLDER.format(i="{i}", is_ref=False, is_cont=False) + """\
+    else:
+        setattr(obj, k{i}, C{i}(v))
+"""
+
+_STEP_ENUM = """\
+    v = v{i}
+    if k{i} not in d and getattr(v, "eEnum", None) is T{i}:
+""" + _HOLDER.format(i="{i}", is_ref=False, is_cont=False) + """\
+    else:
+        setattr(obj, k{i}, C{i}(v))
+"""
+
+# FeaturePlan.reference_ok inlined: its memo by the value's Python class first, the plan's method when the class
+# is not memoised yet (it memoises it), then the freshness of a value to contain
+_STEP_REFERENCE = """\
+    v = v{i}
+    if k{i} in d or v is None:
+        ok = False
+    else:
+        ok = B{i}.get(v.__class__)
+        if ok is None:
+            ok = R{i}(v)
+{fresh}\
+    if ok:
+""" + _HOLDER.format(i="{i}", is_ref=True, is_cont="{is_cont}") + """\
+{contain}\
+        v._inverse_rels.add((obj, f{i}))
+    else:
+        setattr(obj, k{i}, C{i}(v))
+"""
+_FRESH_CHECK = """\
+        elif ok:
+            ok = v._container is None and v._eresource is None and not v.listeners and not v._eternal_listener
+"""
+_CONTAIN = """\
+        v._container = obj
+        v._containment_feature = f{i}
+"""
+
+_STEP_SLOW = """\
+    setattr(obj, k{i}, C{i}(v{i}))
+"""
+
+_STEP_UNKNOWN = """\
+    setattr(obj, k{i}, v{i})
+"""
+
+_STEP_MANY = """\
+    v = v{i}
+    if isinstance(v, _list_or_tuple):
+        if not _extend_fresh(obj, L{i}, v):
+            getattr(obj, k{i}).extend([C{i}(x) for x in v])
+    else:
+        setattr(obj, k{i}, v)
+"""
+
+
+def _step(i: int, plan: FeaturePlan | None, namespace: dict) -> str:
+    """The source of feature ``i``'s assignment (what create_generic's loop body does for its plan) and, into
+    ``namespace``, the constants it reads."""
+    if plan is None:
+        return _STEP_UNKNOWN.format(i=i)  # pyecore's error for an unknown feature
+    namespace[f"f{i}"] = plan.feature
+    namespace[f"C{i}"] = plan.coerce
+    if plan.many:
+        namespace[f"L{i}"] = plan
+        return _STEP_MANY.format(i=i)
+    if plan.kind == "attribute":
+        namespace[f"P{i}"] = plan.ptype
+        return (_STEP_REAL if plan.real else _STEP_ATTRIBUTE).format(i=i)
+    if plan.kind == "enum":
+        namespace[f"T{i}"] = plan.etype
+        return _STEP_ENUM.format(i=i)
+    if plan.kind == "reference":
+        namespace[f"B{i}"] = plan.by_type
+        namespace[f"R{i}"] = plan.reference_ok
+        return _STEP_REFERENCE.format(i=i, is_cont=plan.containment,
+                                      fresh=_FRESH_CHECK if plan.containment else "",
+                                      contain=_CONTAIN.format(i=i) if plan.containment else "")
+    return _STEP_SLOW.format(i=i)
+
+
+def maker_source(eclass, keys: tuple) -> tuple[str, dict]:
+    """The source of the maker of ``eclass`` for the feature names ``keys`` (in this order) and the namespace
+    it runs in. Names from the metamodel are only in the namespace (``k0`` ...), never in the source."""
+    table = class_table(eclass)
+    namespace = {"E": eclass, "_EValue": EValue, "_create_generic": create_generic, "_new": object.__new__,
+                 "_copy_state": _STATE_TEMPLATE.copy, "_InternalSet": InternalSet, "_instances": _ALL_INSTANCES,
+                 "_ref": ref, "_FreshValue": FreshValue, "_extend_fresh": extend_fresh, "_list_or_tuple": (list, tuple)}
+    parts = [_PROLOGUE]
+    if keys:
+        # the values, by position: the maker is only called with a dict of exactly these keys in this order
+        parts.append("    " + "".join(f"v{i}, " for i in range(len(keys))) + "= features.values()\n")
+    for i, key in enumerate(keys):
+        namespace[f"k{i}"] = key
+        parts.append(_step(i, table.get(key), namespace))
+    parts.append("    return obj\n")
+    return "".join(parts), namespace
+
+
+def maker_for(eclass, keys: tuple):
+    """The maker of ``eclass`` for the feature names ``keys``: ``maker(features)`` is
+    ``create_generic(eclass, features)`` for a dict with exactly these keys in this order. Made once and cached;
+    an abstract class (pyecore refuses it) or a full cache gets create_generic itself."""
+    if _is_abstract(eclass) or _made[0] >= _MAX_MAKERS:
+        return lambda features: create_generic(eclass, features)
+    source, namespace = maker_source(eclass, keys)  # builds the class table first: it keeps the EClass alive
+    exec(compile(source, "<flyaq.fresh maker>", "exec"), namespace)  # noqa: S102 - fixed text, see above
+    maker = _MAKERS.setdefault(id(eclass), {})[keys] = namespace["make"]
+    _made[0] += 1
+    return maker
+
+
 def _attach(obj, plan, value):
     """What pyecore does to the value of a reference: its container for a containment and, for every reference
     with no eOpposite (containments included), the inverse relation."""
@@ -284,8 +497,9 @@ def extend_fresh(obj, plan: FeaturePlan, values) -> bool:
     Returns False, having changed nothing, when pyecore must do it (then call ``getattr(obj, name).extend``)."""
     if not plan.many or plan.collection is None or not is_fresh_owner(obj):
         return False
-    values = [plan.coerce(v) for v in values]
-    if not all(plan.accepts(v) for v in values):
+    # coerce is the identity unless the feature is real-valued
+    values = [plan.coerce(v) for v in values] if plan.real else list(values)
+    if not _all_accepted(plan, values):
         return False
     if plan.containment and len({id(v) for v in values}) != len(values):
         return False
@@ -294,18 +508,40 @@ def extend_fresh(obj, plan: FeaturePlan, values) -> bool:
         slot = obj.__dict__[plan.name] = ECollection.create(obj, plan.feature)
     if slot.__class__ is not plan.collection:
         return False
+    feature = plan.feature
+    reference, containment = plan.kind == "reference", plan.containment
     if plan.collection is EOrderedSet:
         items, index = slot.items, slot.map
         for v in values:
             if v not in index:
                 index[v] = len(items)
                 items.append(v)
-                _attach(obj, plan, v)
+                if reference:  # _attach, inlined: a DBS gets its thousands of states and transitions here
+                    if containment:
+                        v._container = obj
+                        v._containment_feature = feature
+                    v._inverse_rels.add((obj, feature))
     else:
         list.extend(slot, values)
-        for v in values:
-            _attach(obj, plan, v)
-    obj._isset[plan.feature] = None
+        if reference:
+            for v in values:
+                _attach(obj, plan, v)
+    obj._isset[feature] = None
+    return True
+
+
+def _all_accepted(plan: FeaturePlan, values) -> bool:
+    """``all(plan.accepts(v) for v in values)``; for a reference, accepts' tests written out in the loop (the
+    same tests in the same order, without a method call and a dispatch on the kind per value)."""
+    if plan.kind != "reference":
+        return all(plan.accepts(v) for v in values)
+    etype, containment = plan.etype, plan.containment
+    for v in values:
+        if not isinstance(v, EObject) or not _conforms(v.eClass, etype):
+            return False
+        if containment and not (v._container is None and v._eresource is None and not v.listeners
+                                and not v._eternal_listener):
+            return False
     return True
 
 
