@@ -272,3 +272,18 @@ def test_extend_of_references_refuses_a_wrong_class_and_moves_a_contained_value_
     ms.extend(other, "states", [s])
     ms.extend(dbs, "states", [s])  # already contained: pyecore's extend moves it
     assert s.eContainer() is dbs and list(other.states) == [] and list(dbs.states) == [s]
+
+
+def test_extend_checks_every_value_of_a_list_of_mixed_classes(ms):
+    def guards():
+        return [ms.create("qbl", "True"), ms.create("qbl", "Not", operand=ms.create("qbl", "True")),
+                ms.create("qbl", "True")]
+
+    dbs = ms.create("qbl", "DroneBehaviourSpecification")
+    ms.extend(dbs, "guards", guards())
+    assert [g.eClass.name for g in dbs.guards] == ["True", "Not", "True"]
+    slow = _slow(ms, "qbl", "DroneBehaviourSpecification", guards=guards())
+    assert type(dbs.__dict__["guards"]) is type(slow.__dict__["guards"])
+    for wrong in (ms.create("qbl", "State"), 3):
+        with pytest.raises(BadValueError):
+            ms.extend(ms.create("qbl", "DroneBehaviourSpecification"), "guards", [*guards(), wrong])

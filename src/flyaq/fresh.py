@@ -530,15 +530,25 @@ def extend_fresh(obj, plan: FeaturePlan, values) -> bool:
     return True
 
 
+_NOTHING = object()  # no EClass is this
+
+
 def _all_accepted(plan: FeaturePlan, values) -> bool:
     """``all(plan.accepts(v) for v in values)``; for a reference, accepts' tests written out in the loop (the
-    same tests in the same order, without a method call and a dispatch on the kind per value)."""
+    same tests in the same order, without a method call and a dispatch on the kind per value; the memoised
+    conformance of a class asked once per run of values of that class)."""
     if plan.kind != "reference":
         return all(plan.accepts(v) for v in values)
     etype, containment = plan.etype, plan.containment
+    conforming = _NOTHING  # the last EClass found to conform: a list's values are mostly of one class
     for v in values:
-        if not isinstance(v, EObject) or not _conforms(v.eClass, etype):
+        if not isinstance(v, EObject):
             return False
+        eclass = v.eClass
+        if eclass is not conforming:
+            if not _conforms(eclass, etype):
+                return False
+            conforming = eclass
         if containment and not (v._container is None and v._eresource is None and not v.listeners
                                 and not v._eternal_listener):
             return False
