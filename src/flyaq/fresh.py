@@ -53,7 +53,8 @@ def _is_abstract(eclass) -> bool:
 
 def new_element(eclass):
     """``eclass()`` for a dynamic class: the instance state ``EObject.__new__`` gives, without the generic
-    constructor chain (metaclass call, keyword loop, three ``__init__`` levels): about half the cost of an element."""
+    constructor chain (metaclass call, keyword loop, three ``__init__`` levels): about half the cost of an element.
+    (A maker's prologue, ``_PROLOGUE`` below, is this function written out.)"""
     if _is_abstract(eclass):
         return eclass()  # pyecore's own error
     obj = object.__new__(eclass.python_class)
@@ -64,16 +65,13 @@ def new_element(eclass):
     state["_inverse_rels"] = set()
     state["dyn_inst"] = obj
     obj.__dict__ = state
-    _register(obj)
-    return obj
-
-
-def _register(obj, instances=_ALL_INSTANCES, ref=ref):
-    """``EObject._instances.add(obj)`` (EClass.allInstances() finds it, as any element): the body of CPython's
-    ``WeakSet.add`` without its method call, pending removals committed first exactly as it does."""
+    # EObject._instances.add(obj), so that EClass.allInstances() finds it: the body of CPython's WeakSet.add
+    # without its method call, pending removals committed first exactly as it does
+    instances = _ALL_INSTANCES
     if instances._pending_removals:
         instances._commit_removals()
     instances.data.add(ref(obj, instances._remove))
+    return obj
 
 
 def is_fresh(obj) -> bool:
@@ -336,7 +334,7 @@ def make(features, /):
     obj.__dict__ = d
     if _instances._pending_removals:
         _instances._commit_removals()
-    _instances.data.add(_ref(obj, _instances._remove))
+    _instances.data.add(_ref(obj, _instances._remove))  # WeakSet.add, as in new_element
 """
 
 # a FreshValue made slot by slot: as FreshValue(obj, f, is_ref, is_cont, v) without the __init__ call
