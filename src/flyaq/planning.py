@@ -255,10 +255,11 @@ def _footprint(zone):
 def _trim_slivers(part, others, min_sep):
     """The part without the strips narrower than ``min_sep`` that lie along another part (a cut).
 
-    Divide's straight cut can pass closer than ``min_sep`` to a hole of the free area (an enlarged obstacle):
-    m25's grid0 is cut 0.7 to 3.5 m from the enlarged mast, and the lanes of the part holding the mast flew
-    through that wedge, less than ``min_sep`` from the neighbour's lanes across the cut, where no waypoint can
-    keep ``min_sep / 2`` from the cut. Such strips (what a morphological opening of radius ``min_sep / 2``
+    A straight cut can pass closer than ``min_sep`` to a hole of the free area (an enlarged obstacle): m25's grid0
+    was cut 0.7 to 3.5 m from the enlarged mast, and the lanes of the part holding the mast flew through that
+    wedge, less than ``min_sep`` from the neighbour's lanes across the cut, where no waypoint can keep
+    ``min_sep / 2`` from the cut. Divide now avoids such cuts when a connected cut that keeps ``min_gap`` exists
+    (its ``min_gap``); this trim handles the cuts it had to take anyway, and Divides without ``min_gap``. Such strips (what a morphological opening of radius ``min_sep / 2``
     removes, and that touch another part) are left out of this drone's cover: they are no wider than
     ``min_sep <= d`` across, and the neighbour's cells across the cut reach into them. A trim that would
     disconnect the part (or leave nothing) is not made."""
