@@ -26,13 +26,14 @@ from .ecoreutil import is_a
 from .errors import FlyaqError
 from .geometry import registry
 from .geometry.appr import ApproachPlanner
-from .geometry.deconflict import deconflict
+from .geometry.deconflict import conflicts, deconflict, min_distance
 from .geometry.frames import LocalFrame
 from .geometry.minwidth import min_width
 from .geometry.types import Obstacle, PolygonZone, VolumeZone
 from .resources import digest
 
-__all__ = ["MissionGraph", "Plan", "plan_mission", "record_plan", "mission_graph", "task_waves", "plan_wave"]
+__all__ = ["MissionGraph", "Plan", "plan_mission", "record_plan", "mission_graph", "task_waves", "plan_wave",
+           "check_cover_separation"]
 
 
 
@@ -484,6 +485,39 @@ def plan_wave(plan_task, wave, starts, cost=None) -> list:
     return out
 
 
+def _precedes(graph: MissionGraph) -> dict:
+    """id(task) -> the ids of every task reachable from it in the dependency graph (it ends before they start)."""
+    after: dict = {}
+    for task in reversed(graph.order):  # successors first: each set is the union of its successors' sets
+        ids = set()
+        for s in graph.succ[id(task)]:
+            ids.add(id(s))
+            ids |= after[id(s)]
+        after[id(task)] = ids
+    return after
+
+
+def check_cover_separation(drones: dict, graph: MissionGraph, min_sep: float):
+    """The cover paths of different drones that may be flown at the same time (one task, or two tasks neither of
+    which precedes the other) keep ``min_sep`` in 3D; FlyaqError naming the drones and tasks otherwise.
+
+    Deconfliction moves transits only: a cover path flies at its task's altitude, so two parts whose paths come
+    too close (a Cover that ignores its neighbours, a registered algorithm) cannot be separated by planning; such
+    a plan is refused rather than written."""
+    paths = {(name, j): leg.cover[:, :3] for name, dp in drones.items() for j, leg in enumerate(dp.legs)}
+    if len(paths) < 2:
+        return
+    after = _precedes(graph)
+    for ka, kb in conflicts(paths, {}, min_sep, owner=lambda key: key[0]):
+        ta, tb = drones[ka[0]].legs[ka[1]].task, drones[kb[0]].legs[kb[1]].task
+        if id(tb) in after[id(ta)] or id(ta) in after[id(tb)]:
+            continue  # one task ends before the other starts
+        where = f"task '{ta.name}'" if ta is tb else f"tasks '{ta.name}' and '{tb.name}'"
+        gap = min_distance(paths[ka], paths[kb])
+        raise FlyaqError(f"{where}: the cover paths of drones '{ka[0]}' and '{kb[0]}' come {gap:.2f} m close, "
+                         f"less than the minimum separation {min_sep:g} m")
+
+
 def _safety(mission):
     s = mission.safety
     if s is None:
@@ -646,6 +680,7 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
             drones[name].leave = path
         else:
             drones[name].legs[j].approach = path
+    check_cover_separation(drones, graph, min_sep)
     cdigest = digest(sorted((o.name, o.footprint.wkt, o.bottom, o.top) for o in obstacles), margin, ceiling)
     return Plan(frame, obstacles, graph, drones, divisions, cdigest, algorithms)
 
