@@ -15,7 +15,7 @@ from importlib import resources as importlib_resources
 from pathlib import Path
 
 from lxml import etree
-from pyecore.ecore import EDataType, EPackage
+from pyecore.ecore import EBoolean, EBooleanObject, EDataType, EEnumLiteral, EPackage
 from pyecore.valuecontainer import EValue
 from pyecore.resources import ResourceSet, URI
 from pyecore.resources import resource as pyecore_resource
@@ -434,6 +434,310 @@ def _element_text(text: str) -> str:
     return text.translate(_TEXT_ESCAPES)
 
 
+# -- specialised element writers -----------------------------------------------------------------------------------
+#
+# A model of a few hundred thousand elements has only a few dozen shapes (the features set on an element, in
+# ``_isset`` order). The generic loop (``element_generic`` in _write_fast) pays, per feature of every element, a plan
+# lookup, a dispatch on the plan's kind and the emission of each piece of text; a writer specialised for one shape
+# runs the features in that order with their kinds decided once and, when every feature is written and every
+# reference already resolved, emits the element's line in one piece. Writers are generated source compiled once
+# per *signature* (the kinds of the features in order, e.g. ("num", "num", "cont")): the source holds nothing but
+# fixed text and numbered local names; every metamodel value (feature names, features, types, the text pieces made
+# of names) is bound per save as a constant of the writer's closure (``k0``, ``f0``, ``a0`` ...), so no name from a
+# metamodel (an extension's is untrusted) is ever parsed. ``tests/test_xmi_writer.py`` checks that both paths write
+# the same bytes.
+
+_WRITERS: dict = {}  # signature -> the compiled builder of its writers
+_MAX_WRITERS = 1024  # beyond this many signatures, elements of a new signature take the generic loop
+_MAX_SHAPES = 4096  # beyond this many shapes in one save, elements of a new shape take the generic loop
+
+_W_PROLOGUE = """\
+def build(S, K, /):
+    emit, out, compact, fragments, escapes, xsi_type, id_attrs, has_id_attribute, attr_many, writers, writer_for = S
+{unpack}\
+    def write(obj, frag, indent, open_tag, /):
+{children}\
+        slow = False
+        od = obj.__dict__
+"""
+
+# the value of feature i: its holder read directly (FreshValue or EValue: ``_value``), else pyecore's way
+_W_FETCH = """\
+        try:
+            h = od[k_I_]
+        except KeyError:
+            h = None
+        c = h.__class__
+        if c is _FreshValue or c is _EValue:
+            v = h._value
+        elif h is None:
+            v = getattr(obj, k_I_)
+        else:
+            v = h._get()
+"""
+
+# the text of an attribute, escaped (memoised: state names, task names and literals repeat thousands of times)
+_W_ESCAPED = """\
+            if v.__class__ is str:
+                e = escapes.get(v)
+                if e is None:
+                    e = _attr_text(v)
+                    if len(escapes) < 65536:
+                        escapes[v] = e
+                r_I_ = e
+            else:
+                r_I_ = f"{v}"
+"""
+
+# a contained element: its fragment, and its tag (with the xsi:type of a class other than the feature's type,
+# memoised by class in T<i>); the fragment ends with the element's index in a list (J), nothing for a single value
+_W_CHILD = """\
+    c = v.eClass
+    e = T_I_.get(c)
+    if e is None:
+        e = T_I_[c] = t_I_ if x_I_ is c or x_I_ == c else f'{t_I_} xsi:type="{xsi_type(c)}"'
+    fragments[id(v)] = h = f"{frag}{p_I_}J"
+    children.append((None, v, h, e, q_I_))
+"""
+
+
+def _indented(text: str, spaces: int) -> str:
+    return "".join(" " * spaces + line + "\n" for line in text.splitlines())
+
+
+# Each step leaves in r<i> what its feature writes. A single-valued attribute or reference (a "value" step): the
+# text between the quotes of ' name="..."' (a number: the number, written with str), None for nothing (its feature
+# unset: the element then takes the slow path), or (target, False) to resolve at the end. Any other step: its whole
+# text ("" for none), or (targets, True) to resolve at the end.
+_W_VALUE_STEPS = ("num", "attr", "attr_str", "attr_bool", "ref")
+_W_STEP = {
+    "skip": """\
+        _forget_empty_feature(obj, f_I_)
+        r_I_ = ""
+""",
+    # a number written as str(value); anything else through the type's to_string
+    "num": _W_FETCH + """\
+        c = v.__class__
+        if c is float or c is int:
+            r_I_ = v
+        elif v is not None:
+            v = x_I_(v)
+            r_I_ = _attr_text(v) if v.__class__ is str else f"{v}"
+        else:
+            del obj._isset[f_I_]
+            r_I_ = None
+            slow = True
+""",
+    "attr": _W_FETCH + """\
+        if v is None:
+            del obj._isset[f_I_]
+            r_I_ = None
+            slow = True
+        else:
+            v = x_I_(v)
+""" + _W_ESCAPED,
+    # EDataType's own to_string, str(value): a str is its own text, a bool one of two, a literal its name
+    # (memoised by literal in T<i>)
+    "attr_str": _W_FETCH + """\
+        c = v.__class__
+        if c is bool:
+            r_I_ = y_I_ if v else z_I_
+        elif c is _EEnumLiteral and v in T_I_:
+            r_I_ = T_I_[v]
+        elif v is None:
+            del obj._isset[f_I_]
+            r_I_ = None
+            slow = True
+        else:
+            e = v if c is str else x_I_(v)
+            if e.__class__ is str:
+                h = escapes.get(e)
+                if h is None:
+                    h = _attr_text(e)
+                    if len(escapes) < 65536:
+                        escapes[e] = h
+                r_I_ = h
+            else:
+                r_I_ = f"{e}"
+            if c is _EEnumLiteral:
+                T_I_[v] = r_I_
+""",
+    # pyecore's EBoolean (EBooleanObject) to_string: a bool is one of two texts
+    "attr_bool": _W_FETCH + """\
+        if v is True:
+            r_I_ = y_I_
+        elif v is False:
+            r_I_ = z_I_
+        elif v is None:
+            del obj._isset[f_I_]
+            r_I_ = None
+            slow = True
+        else:
+            v = x_I_(v)
+""" + _W_ESCAPED,
+    "attrs": _W_FETCH + """\
+        if v is None or not len(v):
+            del obj._isset[f_I_]
+            r_I_ = ""
+        else:
+            r_I_ = attr_many(k_I_, x_I_, v, children)
+""",
+    "ref": _W_FETCH + """\
+        if v is None:
+            del obj._isset[f_I_]
+            r_I_ = None
+            slow = True
+        else:
+            e = fragments.get(id(v))
+            if e is not None:
+                c = v.eClass
+                h = id_attrs.get(c)
+                if h is None:
+                    h = has_id_attribute(c)
+            if e is not None and not h:
+                r_I_ = e
+            else:
+                r_I_ = (v, False)
+                slow = True
+""",
+    "refs": _W_FETCH + """\
+        if v is None or not len(v):
+            del obj._isset[f_I_]
+            r_I_ = ""
+        else:
+            r_I_ = (v, True)
+            slow = True
+""",
+    "cont": _W_FETCH + """\
+        r_I_ = ""
+        if v is None:
+            del obj._isset[f_I_]
+        else:
+""" + _indented(_W_CHILD.replace("J", ""), 8),
+    "conts": _W_FETCH + """\
+        r_I_ = ""
+        if v is None or not len(v):
+            del obj._isset[f_I_]
+        else:
+            for j, v in enumerate(v):
+""" + _indented(_W_CHILD.replace("J", "{j}"), 12),
+}
+
+# the slow path's text of one feature, piece by piece
+_W_SLOW_VALUE = """\
+            if r_I_ is not None:
+                if r_I_.__class__ is tuple:
+                    emit(a_I_)
+                    emit(r_I_)
+                    emit('"')
+                else:
+                    emit(f'{a_I_}{r_I_!s}"')
+"""
+_W_SLOW_PIECE = """\
+            if r_I_.__class__ is tuple:
+                emit(a_I_)
+                emit(r_I_)
+                emit('"')
+            elif r_I_:
+                emit(r_I_)
+"""
+
+# the element's text: in one piece when every feature is written and every reference resolved, else piece by
+# piece; then its children, each child's writer found by its shape here
+_W_EPILOGUE = """\
+        if slow or indent is None:
+            if indent is not None:
+                emit(indent)
+            emit(open_tag)
+{slow}\
+            if indent is None:
+                emit(' xmi:version="2.0"')  # lxml puts the root's xmi:version after its features
+                indent = ""
+            if not children:
+                emit("/>\\n")
+                return True
+            emit(">\\n")
+        elif not children:
+            emit(f'{{indent}}{{open_tag}}{fs}/>\\n')
+            return True
+        else:
+            emit(f'{{indent}}{{open_tag}}{fs}>\\n')
+        if len(out) > _COMPACT_EVERY:  # (checked before an element's children, not before each element)
+            compact()
+        inner = indent + "  "
+        for c, v, h, e, q in children:
+            if c is None:
+                k = tuple(v._isset)
+                w = writers.get(k)
+                if w is None:
+                    w = writer_for(k)
+                if not w(v, h, inner, e):
+                    emit(f"{{inner}}{{q}}")
+            else:
+                emit(f"{{inner}}<{{v}}>{{_element_text(h)}}</{{v}}>\\n")
+        return False
+    return write
+"""
+
+# the names one feature's constants take in the closure, by position in K
+_W_CONSTANTS = ("k", "f", "x", "a", "t", "p", "q", "T", "y", "z")
+_W_HAS_CHILDREN = ("attrs", "cont", "conts")
+
+
+def writer_source(signature: tuple) -> str:
+    """The source of the builder of writers for elements whose set features have these kinds, in this order.
+    Nothing in it comes from a metamodel: only the kinds (a fixed vocabulary) choose the text."""
+    n = len(signature)
+    unpack = "".join(f"    {', '.join(f'{c}{i}' for c in _W_CONSTANTS)}, = K[{i}]\n" for i in range(n))
+    with_children = any(kind in _W_HAS_CHILDREN for kind in signature)
+    steps = "".join(_W_STEP[kind].replace("_I_", str(i)) for i, kind in enumerate(signature))
+    slow = "".join((_W_SLOW_VALUE if kind in _W_VALUE_STEPS else _W_SLOW_PIECE).replace("_I_", str(i))
+                   for i, kind in enumerate(signature))
+    fast = "".join(f'{{a{i}}}{{r{i}!s}}"' if kind in _W_VALUE_STEPS else f"{{r{i}}}"
+                   for i, kind in enumerate(signature))
+    epilogue = _W_EPILOGUE.format(slow=slow, fs=fast)
+    if not with_children:
+        epilogue = epilogue.replace("not children", "True")
+    return (_W_PROLOGUE.format(unpack=unpack, children="        children = []\n" if with_children else "")
+            + steps + epilogue)
+
+
+def _writer_builder(signature: tuple):
+    """The compiled builder for ``signature`` (made once and cached), or None when the cache is full."""
+    builder = _WRITERS.get(signature)
+    if builder is None:
+        if len(_WRITERS) >= _MAX_WRITERS:
+            return None
+        namespace = {"_FreshValue": FreshValue, "_EValue": EValue, "_EEnumLiteral": EEnumLiteral,
+                     "_attr_text": _attr_text, "_element_text": _element_text,
+                     "_forget_empty_feature": _forget_empty_feature, "_COMPACT_EVERY": _COMPACT_EVERY}
+        source = writer_source(signature)
+        exec(compile(source, "<flyaq.resources writer>", "exec"), namespace)  # noqa: S102 - fixed text, see above
+        builder = _WRITERS[signature] = namespace["build"]
+    return builder
+
+
+def _signature_and_constants(feat, plan) -> tuple:
+    """(the kind of ``feat``'s step, its constants in _W_CONSTANTS order) for its plan from ``_feature_plan``.
+    The constants are made for this save (``T``, the tags of contained elements by class, is filled as it goes)."""
+    kind, name, many, extra = plan
+    if kind == "skip":
+        return "skip", (None, feat) + (None,) * (len(_W_CONSTANTS) - 2)
+    bools = (None, None)
+    if kind == "num":
+        code = "num"
+    elif kind == "attr" and not many and getattr(extra, "__func__", None) is EDataType.to_string:
+        code = "attr_str"
+        bools = (_attr_text(extra(True)), _attr_text(extra(False)))
+    elif kind == "attr" and not many and (extra is EBoolean.to_string or extra is EBooleanObject.to_string):
+        code = "attr_bool"
+        bools = (_attr_text(extra(True)), _attr_text(extra(False)))
+    else:
+        code = kind + ("s" if many else "")
+    return code, (name, feat, extra, f' {name}="', f"<{name}", f"/@{name}." if many else f"/@{name}",
+                  f"</{name}>\n", {}, *bools)
+
+
 def _fast_xmi_bytes(res):
     """The bytes pyecore would write for ``res`` (SERIALIZE_DEFAULT_VALUES, lxml's pretty print), or None when the
     resource is out of this writer's scope (several roots, UUIDs, references outside it, ID attributes...)."""
@@ -505,12 +809,33 @@ def _write_fast(res):
             has_id = id_attrs[eclass] = pyecore_resource.Resource.get_id_attribute(eclass) is not None
         return has_id
 
-    def element(obj, frag, indent, open_tag):
+    def attr_many(name, to_string, value, children):
+        """A many-valued attribute: the text of one attribute of its values joined by spaces, or (when a value is
+        empty or holds a space) "" and one child element of text per value."""
+        strings, special = [], False
+        for v in value:
+            text = None if v is None else to_string(v)
+            if not text or any(x.isspace() for x in text):
+                special = True
+            strings.append(text)
+        if special:
+            for text in strings:
+                if text is None:
+                    raise _NotFast
+                children.append(("text", name, text, None, None))
+            return ""
+        return f' {name}="{_attr_text(" ".join(strings))}"'
+
+    def element_generic(obj, frag, indent, open_tag):
         """Append ``obj``'s element: ``open_tag`` is ``'<name'`` (with its xsi:type) at ``indent`` (None: the
-        root, whose tag and namespace declarations are known only at the end). True if it closed itself."""
-        children = []  # ("obj", child, frag, tag) or ("text", name, text)
+        root, whose tag and namespace declarations are known only at the end). True if it closed itself.
+        The reference the specialised writers (see writer_for) reproduce, and the path of a shape none is made
+        for."""
+        children = []  # ("obj", child, frag, tag, name) or ("text", name, text, None, None)
         if len(out) > _COMPACT_EVERY:
             compact()
+        if indent is not None:
+            emit(indent)  # (a writer writes its own indentation)
         emit(open_tag)
         isset = obj._isset
         od = obj.__dict__
@@ -544,19 +869,9 @@ def _write_fast(res):
                 continue
             if kind == "attr":
                 if many:
-                    strings, special = [], False
-                    for v in value:
-                        text = None if v is None else extra(v)
-                        if not text or any(x.isspace() for x in text):
-                            special = True
-                        strings.append(text)
-                    if special:
-                        for text in strings:
-                            if text is None:
-                                raise _NotFast
-                            children.append(("text", name, text))
-                    else:
-                        emit(f' {name}="{_attr_text(" ".join(strings))}"')
+                    text = attr_many(name, extra, value, children)
+                    if text:
+                        emit(text)
                     continue
                 text = extra(value)
                 if text.__class__ is str:
@@ -597,13 +912,43 @@ def _write_fast(res):
         emit(">\n")
         inner = indent + "  "
         for c in children:
-            emit(inner)
             if c[0] == "obj":
                 if not element(c[1], c[2], inner, c[3]):
                     emit(f"{inner}</{c[4]}>\n")
             else:
-                emit(f"<{c[1]}>{_element_text(c[2])}</{c[1]}>\n")
+                emit(f"{inner}<{c[1]}>{_element_text(c[2])}</{c[1]}>\n")
         return False
+
+    writers = {}  # tuple of an element's set features (its shape) -> this save's writer for that shape
+
+    def writer_for(shape):
+        """The writer of elements whose set features are ``shape`` (in ``_isset`` order): ``write(obj, frag,
+        indent, open_tag)`` does what ``element_generic`` does for such an element, in straight-line code."""
+        if len(writers) >= _MAX_SHAPES:
+            return element_generic
+        signature, constants = [], []
+        for feat in shape:
+            plan = plans.get(feat)
+            if plan is None:
+                plan = plans[feat] = _feature_plan(feat)
+            code, values = _signature_and_constants(feat, plan)
+            signature.append(code)
+            constants.append(values)
+        builder = _writer_builder(tuple(signature))
+        if builder is None:
+            write = element_generic
+        else:
+            write = builder((emit, out, compact, fragments, escapes, xsi_type, id_attrs, has_id_attribute, attr_many,
+                             writers, writer_for), tuple(constants))
+        writers[shape] = write
+        return write
+
+    def element(obj, frag, indent, open_tag):
+        shape = tuple(obj._isset)
+        write = writers.get(shape)
+        if write is None:
+            write = writer_for(shape)
+        return write(obj, frag, indent, open_tag)
 
     uri_tag = root_pkg.nsURI
     root_name = f"{root_pkg.nsPrefix}:{root.eClass.name}" if uri_tag else root.eClass.name
