@@ -141,3 +141,24 @@ def test_solar_extension_is_small_and_self_contained():
     assert sum(len(p.read_text().splitlines()) for p in py) < 60
     text = (SOLAR / "solar.ecore").read_text()
     assert 'eSuperTypes="http://flyaq.org/mml/1.0#//Task"' in text     # MML referenced by nsURI, not by path
+
+
+@pytest.mark.parametrize("old, new, words", [
+    ('name="altitude"', 'name="altitude&quot; x=&quot;1"', "attribute 'altitude\" x=\"1' in 'PanelInspectionTask'"),
+    ('name="ThermalImage"', 'name="Thermal&gt;Image"', "class 'Thermal>Image' in 'solar'"),
+    ('nsPrefix="solar"', 'nsPrefix="so lar"', "namespace prefix 'so lar'"),
+])
+def test_an_extension_metamodel_with_a_name_that_is_not_an_identifier_is_refused(tmp_path, old, new, words):
+    # such a name would become an XML tag, attribute or namespace prefix in every model flyaq writes
+    ext = tmp_path / "solar"
+    ext.mkdir()
+    (ext / "extension.py").write_text((SOLAR / "extension.py").read_text())
+    ecore = (SOLAR / "solar.ecore").read_text()
+    assert old in ecore
+    (ext / "solar.ecore").write_text(ecore.replace(old, new, 1))
+    r = subprocess.run([sys.executable, "-m", "flyaq", "validate", "--extension", str(ext),
+                        str(SOLAR / "mission.xmi")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stdout + r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "not an identifier" in lines[0] and words in lines[0], r.stderr
+    assert "Traceback" not in r.stderr

@@ -15,7 +15,7 @@ from importlib import resources as importlib_resources
 from pathlib import Path
 
 from lxml import etree
-from pyecore.ecore import EBoolean, EBooleanObject, EDataType, EEnumLiteral, EPackage
+from pyecore.ecore import EBoolean, EBooleanObject, EDataType, EEnumLiteral, ENamedElement, EPackage
 from pyecore.valuecontainer import EValue
 from pyecore.resources import ResourceSet, URI
 from pyecore.resources import resource as pyecore_resource
@@ -146,6 +146,7 @@ class ModelSet:
         if not res.contents or not isinstance(res.contents[0], EPackage):
             raise ModelError(f"{path}: not an Ecore metamodel")
         pkg = res.contents[0]
+        _check_names(path, pkg)
         self._classes.clear()
         self.rset.metamodel_registry[pkg.nsURI] = pkg
         self.packages[pkg.name] = pkg
@@ -289,6 +290,24 @@ _BAD_TYPE = re.compile(r'Expected type <EClass name="([^"]+)">, but got type (\S
                        r'<EClass name="([^"]+)">')
 _ABSTRACT = re.compile(r"Can't instantiate abstract EClass (\S+)")
 _BAD_VALUE = re.compile(r"(could not convert string to float|invalid literal for int\(\) with base 10): (.*)$")
+
+
+def _check_names(path, pkg):
+    """Every name of a metamodel is a well-formed identifier (EMF's EcoreValidator rule WellFormedName, for the
+    names code and files are made from): a class or feature name becomes an XML tag or attribute name in every
+    model saved, and a prefix a namespace declaration, so a name holding quotes or brackets would write broken or
+    injected XML. Refused with the element named."""
+    prefix = pkg.nsPrefix
+    if not (isinstance(prefix, str) and prefix.isidentifier()):
+        raise ModelError(f"{path}: package {pkg.name!r} has the namespace prefix {prefix!r}, not an identifier")
+    for element in [pkg, *pkg.eAllContents()]:
+        if isinstance(element, ENamedElement):
+            name = element.name
+            if not (isinstance(name, str) and name.isidentifier()):
+                kind = element.eClass.name.removeprefix("E").lower()
+                owner = getattr(element, "eContainer", lambda: None)()
+                where = f" in {owner.name!r}" if isinstance(owner, ENamedElement) else ""
+                raise ModelError(f"{path}: {kind} {name!r}{where} has a name that is not an identifier")
 
 
 def _explain_load_error(path, exc) -> str:
