@@ -14,7 +14,23 @@ Example::
 Scenario files (track messages, targets, faults): :mod:`flyaq.simulate.scenario`.
 """
 
-from .run import SimulationResult, simulate
-from .scenario import Scenario, load_scenario, parse_scenario
-
 __all__ = ["simulate", "SimulationResult", "Scenario", "load_scenario", "parse_scenario"]
+
+_HOME = {"simulate": "run", "SimulationResult": "run", "Scenario": "scenario", "load_scenario": "scenario",
+         "parse_scenario": "scenario"}
+
+
+def __getattr__(name):
+    # imported on first use (PEP 562): every ``flyaq`` command registers ``simulate`` through this package, and
+    # the runner's import of pymavlink's ArduPilot dialect would cost each of them ~50 ms at start-up
+    if name in _HOME:
+        from importlib import import_module
+
+        value = getattr(import_module(f"{__name__}.{_HOME[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
