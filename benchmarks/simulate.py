@@ -12,7 +12,7 @@ import tempfile
 import time
 from pathlib import Path
 
-SPEEDUP = {1: 50.0, 10: 30.0, 50: 5.0}  # 50 script processes on 2 cores: CPU-starved (see the report)
+SPEEDUP = {1: 50.0, 10: 30.0, 50: 20.0}
 
 
 def run_one(n, speedup, root):

@@ -158,6 +158,37 @@ def test_the_dronekit_flavour_flies_the_public_event_and_checks_clean(tmp_path):
     assert code == 0 and "flight is safe" in text and "photos 135/135" in text, text[-3000:]
 
 
+@pytest.mark.slow
+def test_scripts_start_in_batches_each_once_the_previous_one_is_connected(plan_factory, monkeypatch):
+    """Many scripts started at once starve the connected ones of CPU (heartbeat-loss failsafes before take-off):
+    they start a batch at a time, the next once the previous is connected; every drone still flies."""
+    import time
+
+    import flyaq.simulate.run as run
+
+    monkeypatch.setattr(run, "START_BATCH_PER_CORE", 1)
+    monkeypatch.setattr("flyaq.background._usable_cores", lambda: 2)  # batches of two, whatever the machine
+    starts = []  # (wall time, drone) of every script started, and whether every earlier script was connected
+    real = run._Run._start_due_scripts
+
+    def recording(self):
+        before = {d.name for d in self.drones if d.proc is not None}
+        real(self)
+        new = [d for d in self.drones if d.proc is not None and d.name not in before]
+        if new:
+            connected = all(d.link.connected or d.proc.poll() is not None
+                            for d in self.drones if d.name in before)
+            starts.append((time.monotonic(), [d.name for d in new], connected))
+    monkeypatch.setattr(run._Run, "_start_due_scripts", recording)
+    out = plan_factory("spread", n=5)
+    res = simulate(out, speedup=20.0, timeout=600.0)
+    assert res.code == 0, res.problems
+    assert [names for _, names, _ in starts] == [["d1", "d2"], ["d3", "d4"], ["d5"]]
+    assert all(connected for _, _, connected in starts)
+    code, text = check_flight(out)
+    assert code == 0 and "flight is safe" in text, text[-3000:]
+
+
 @pytest.mark.parametrize("speedup, scenario_timeouts, expected", [
     (10.0, {}, 5.0),  # 0.5 s of wall time at 10x: the configured 5 s already covers it
     (40.0, {}, 20.0),  # a 0.15 s stall of the simulator would be 6 s of silence: raised to 0.5 s of wall time

@@ -58,6 +58,8 @@ TELEMETRY_COLUMNS = ("time", "drone", "latitude", "longitude", "altitude", "head
 EVENT_COLUMNS = ("time", "drone", "kind", "detail", "latitude", "longitude", "altitude")
 MODE_NAMES = {0: "STABILIZE", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL", 9: "LAND", 17: "BRAKE"}
 GRACE_S = 10.0  # wall seconds a script gets between SIGTERM and SIGKILL
+START_BATCH_PER_CORE = 2  # scripts started at once per core (each imports for about half a CPU second)
+START_WAIT_S = 10.0  # wall seconds a batch of scripts gets to connect before the next one starts anyway
 LAND_WAIT_S = 900.0  # vehicle seconds to wait for airborne drones after their scripts ended
 
 
@@ -332,13 +334,36 @@ class _Run:
         self.gs = rt.GroundStation(swarm).start()
 
     def start_scripts(self):
-        for d in self.drones:
+        """Start the scripts, a batch of START_BATCH_PER_CORE per core at a time (see _start_due_scripts)."""
+        from ..background import _usable_cores
+
+        self._to_start = list(self.drones)
+        self._batch = max(2, START_BATCH_PER_CORE * _usable_cores())
+        self._batch_started = None
+        self._start_due_scripts()
+
+    def _start_due_scripts(self):
+        # A script spends about half a second of CPU importing before it connects. Fifty of them started at once
+        # keep both cores busy for seconds, and the ones already connected then read no HEARTBEAT for longer than
+        # their heartbeat-loss timeout (on the vehicle clock, which does not wait): measured, 16 of 50 scripts at
+        # 5x failed safe before take-off. The next batch starts once every started script is connected (or has
+        # ended), or after START_WAIT_S; a mission's messages wait for late drones as for slow ones.
+        if not self._to_start or self.stop_requested:
+            return
+        if self._batch_started is not None:
+            waiting = [d for d in self.drones if d.proc is not None and d.code is None and not d.link.connected
+                       and d.proc.poll() is None]
+            if waiting and time.monotonic() - self._batch_started < START_WAIT_S:
+                return
+        batch, self._to_start = self._to_start[:self._batch], self._to_start[self._batch:]
+        for d in batch:
             argv = [sys.executable, str(d.script), "--connect", d.link.endpoint, "--swarm", str(self.run_swarm),
                     "--events", str(d.events_path)]
             with open(d.log_path, "wb") as log:
                 d.proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                           cwd=str(self.dir), start_new_session=True)
             d.status = "running"
+        self._batch_started = time.monotonic()
 
     # ---------------------------------------------------------------------------------------------- sampling
     def _sample_sim(self):
@@ -545,6 +570,7 @@ class _Run:
                 self._drain_script_events()
                 self._drain_ground()
                 self._scenario(t)
+                self._start_due_scripts()
                 self._poll_scripts(t)
                 if self.stop_requested and interrupted_at is None:
                     interrupted_at = t
