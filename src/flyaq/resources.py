@@ -524,6 +524,13 @@ def _indented(text: str, spaces: int) -> str:
     return "".join(" " * spaces + line + "\n" for line in text.splitlines())
 
 
+# a single-valued feature holding None: unset (not written), and the element takes the slow path
+_W_UNSET = """\
+            del obj._isset[f_I_]
+            r_I_ = None
+            slow = True
+"""
+
 # Each step leaves in r<i> what its feature writes. A single-valued attribute or reference (a "value" step): the
 # text between the quotes of ' name="..."' (a number: the number, written with str), None for nothing (its feature
 # unset: the element then takes the slow path), or (target, False) to resolve at the end. Any other step: its whole
@@ -543,15 +550,10 @@ _W_STEP = {
             v = x_I_(v)
             r_I_ = _attr_text(v) if v.__class__ is str else f"{v}"
         else:
-            del obj._isset[f_I_]
-            r_I_ = None
-            slow = True
-""",
+""" + _W_UNSET,
     "attr": _W_FETCH + """\
         if v is None:
-            del obj._isset[f_I_]
-            r_I_ = None
-            slow = True
+""" + _W_UNSET + """\
         else:
             v = x_I_(v)
 """ + _W_ESCAPED,
@@ -564,22 +566,13 @@ _W_STEP = {
         elif c is _EEnumLiteral and v in T_I_:
             r_I_ = T_I_[v]
         elif v is None:
-            del obj._isset[f_I_]
-            r_I_ = None
-            slow = True
+""" + _W_UNSET + """\
         else:
-            e = v if c is str else x_I_(v)
-            if e.__class__ is str:
-                h = escapes.get(e)
-                if h is None:
-                    h = _attr_text(e)
-                    if len(escapes) < 65536:
-                        escapes[e] = h
-                r_I_ = h
-            else:
-                r_I_ = f"{e}"
+            w = v  # the value itself: a literal's text is memoised by literal
+            v = v if c is str else x_I_(v)
+""" + _W_ESCAPED + """\
             if c is _EEnumLiteral:
-                T_I_[v] = r_I_
+                T_I_[w] = r_I_
 """,
     # pyecore's EBoolean (EBooleanObject) to_string: a bool is one of two texts
     "attr_bool": _W_FETCH + """\
@@ -588,9 +581,7 @@ _W_STEP = {
         elif v is False:
             r_I_ = z_I_
         elif v is None:
-            del obj._isset[f_I_]
-            r_I_ = None
-            slow = True
+""" + _W_UNSET + """\
         else:
             v = x_I_(v)
 """ + _W_ESCAPED,
@@ -603,9 +594,7 @@ _W_STEP = {
 """,
     "ref": _W_FETCH + """\
         if v is None:
-            del obj._isset[f_I_]
-            r_I_ = None
-            slow = True
+""" + _W_UNSET + """\
         else:
             e = fragments.get(id(v))
             if e is not None:
