@@ -45,53 +45,38 @@ def can_fork() -> bool:
     return hasattr(os, "fork") and _usable_cores() >= 2 and threading.active_count() == 1
 
 
-class BackgroundSave:
-    """A child process saving each ``(root, path)`` of ``jobs`` with ``ms.save``; :meth:`wait` joins it."""
+class _Child:
+    """A forked child running ``body(write_end)`` (its exit status: 0 when the body returns, 1 if it raises),
+    with a pipe back to this process; :meth:`_join` reads what it wrote and reaps it, :meth:`cancel` stops it."""
 
-    def __init__(self, ms, jobs):
-        self.paths = [path for _, path in jobs]
+    def __init__(self, body):
         self.done = False
         read_end, write_end = os.pipe()
         # buffered output would be written twice (by the parent and by the child's exit)
         sys.stdout.flush()
         sys.stderr.flush()
         pid = os.fork()
-        if pid == 0:  # the child: save, report, leave without running the parent's exit handlers
+        if pid == 0:  # the child: leave without running the parent's exit handlers
             code = 1
-            current = jobs[0][1]
             try:
                 os.close(read_end)
                 signal.signal(signal.SIGINT, signal.SIG_DFL)
-                for root, path in jobs:
-                    current = path
-                    ms.save(root, path)
+                body(write_end)
                 code = 0
-            except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent as one line
-                try:
-                    os.write(write_end, f"{os.path.basename(current)}\n{exc}".encode("utf-8", "replace")[:4000])
-                except Exception:  # noqa: BLE001
-                    pass
+            except BaseException:  # noqa: BLE001 - the body reports its own errors through the pipe
+                pass
             finally:
                 os._exit(code)
         os.close(write_end)
         self.pid, self._read_end = pid, read_end
 
-    def wait(self):
-        """Wait for the child; FlyaqError naming the file if it did not save it."""
-        if self.done:
-            return
+    def _join(self) -> tuple[bytes, int]:
+        """Everything the child wrote, and its exit code (negative: the signal that killed it)."""
         with os.fdopen(self._read_end, "rb") as pipe:
-            message = pipe.read().decode("utf-8", "replace").strip()
+            data = pipe.read()
         _, status = os.waitpid(self.pid, 0)
         self.done = True
-        code = os.waitstatus_to_exitcode(status)
-        missing = [p for p in self.paths if not os.path.exists(p)]
-        if code != 0 or missing:
-            name, _, why = message.partition("\n") if message else ("", "", "")
-            name = name or os.path.basename((missing or self.paths)[0])
-            why = why or (f"the writing process was killed by signal {-code}" if code < 0
-                          else f"the writing process exited with status {code}")
-            raise FlyaqError(f"{name}: not written: {why}")
+        return data, os.waitstatus_to_exitcode(status)
 
     def cancel(self):
         """Stop the child (an error elsewhere, Ctrl-C) and reap it."""
@@ -109,12 +94,47 @@ class BackgroundSave:
         self.done = True
 
 
+class BackgroundSave(_Child):
+    """A child process saving each ``(root, path)`` of ``jobs`` with ``ms.save``; :meth:`wait` joins it."""
+
+    def __init__(self, ms, jobs):
+        self.paths = [path for _, path in jobs]
+
+        def save(write_end):
+            current = jobs[0][1]
+            try:
+                for root, path in jobs:
+                    current = path
+                    ms.save(root, path)
+            except BaseException as exc:  # everything goes back to the parent as one line
+                try:
+                    os.write(write_end, f"{os.path.basename(current)}\n{exc}".encode("utf-8", "replace")[:4000])
+                except Exception:  # noqa: BLE001
+                    pass
+                raise
+        super().__init__(save)
+
+    def wait(self):
+        """Wait for the child; FlyaqError naming the file if it did not save it."""
+        if self.done:
+            return
+        data, code = self._join()
+        message = data.decode("utf-8", "replace").strip()
+        missing = [p for p in self.paths if not os.path.exists(p)]
+        if code != 0 or missing:
+            name, _, why = message.partition("\n") if message else ("", "", "")
+            name = name or os.path.basename((missing or self.paths)[0])
+            why = why or (f"the writing process was killed by signal {-code}" if code < 0
+                          else f"the writing process exited with status {code}")
+            raise FlyaqError(f"{name}: not written: {why}")
+
+
 def save_in_background(ms, jobs) -> BackgroundSave:
     """Start a child saving ``jobs`` (``[(root, path), ...]``, in order)."""
     return BackgroundSave(ms, list(jobs))
 
 
-class BackgroundCall:
+class BackgroundCall(_Child):
     """A child process computing ``fn()``; :meth:`result` returns its value (pickled back through a pipe).
 
     For pure computations the parent could do itself: a child that fails in any way (an exception, a value that
@@ -127,56 +147,23 @@ class BackgroundCall:
     """
 
     def __init__(self, fn):
-        self.done = False
-        read_end, write_end = os.pipe()
-        sys.stdout.flush()
-        sys.stderr.flush()
-        pid = os.fork()
-        if pid == 0:
-            code = 1
-            try:
-                os.close(read_end)
-                signal.signal(signal.SIGINT, signal.SIG_DFL)
-                data = pickle.dumps(fn(), protocol=pickle.HIGHEST_PROTOCOL)
-                with os.fdopen(write_end, "wb") as pipe:
-                    pipe.write(data)
-                code = 0
-            except BaseException:  # noqa: BLE001 - the parent computes the value itself
-                pass
-            finally:
-                os._exit(code)
-        os.close(write_end)
-        self.pid, self._read_end = pid, read_end
+        def compute(write_end):
+            data = pickle.dumps(fn(), protocol=pickle.HIGHEST_PROTOCOL)
+            with os.fdopen(write_end, "wb") as pipe:
+                pipe.write(data)
+        super().__init__(compute)
 
     def result(self, default=None):
         """The child's value, or ``default`` if it gave none."""
         if self.done:
             raise RuntimeError("result() was already taken")
-        with os.fdopen(self._read_end, "rb") as pipe:
-            data = pipe.read()
-        _, status = os.waitpid(self.pid, 0)
-        self.done = True
-        if os.waitstatus_to_exitcode(status) != 0:
+        data, code = self._join()
+        if code != 0:
             return default
         try:
             return pickle.loads(data)  # noqa: S301 - our own child's bytes through a private pipe
         except Exception:  # noqa: BLE001
             return default
-
-    def cancel(self):
-        """Stop the child (an error in the parent, Ctrl-C) and reap it."""
-        if self.done:
-            return
-        try:
-            os.kill(self.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        try:
-            os.close(self._read_end)
-        except OSError:
-            pass
-        os.waitpid(self.pid, 0)
-        self.done = True
 
 
 def call_in_background(fn) -> BackgroundCall:
