@@ -259,11 +259,11 @@ def _trim_slivers(part, others, min_sep):
     A straight cut can pass closer than ``min_sep`` to a hole of the free area (an enlarged obstacle): m25's grid0
     was cut 0.7 to 3.5 m from the enlarged mast, and the lanes of the part holding the mast flew through that
     wedge, less than ``min_sep`` from the neighbour's lanes across the cut, where no waypoint can keep
-    ``min_sep / 2`` from the cut. Divide now avoids such cuts when a connected cut that keeps ``min_gap`` exists
-    (its ``min_gap``); this trim handles the cuts it had to take anyway, and Divides without ``min_gap``. Such strips (what a morphological opening of radius ``min_sep / 2``
-    removes, and that touch another part) are left out of this drone's cover: they are no wider than
-    ``min_sep <= d`` across, and the neighbour's cells across the cut reach into them. A trim that would
-    disconnect the part (or leave nothing) is not made."""
+    ``min_sep / 2`` from the cut. Divide now avoids such cuts where a connected cut keeping its ``min_gap``
+    exists; this trim handles the cuts it had to take anyway, and Divides without ``min_gap``. Such strips (what
+    a morphological opening of radius ``min_sep / 2`` removes, and that touch another part) are left out of this
+    drone's cover: they are no wider than ``min_sep <= d`` across, and the neighbour's cells across the cut reach
+    into them. A trim that would disconnect the part (or leave nothing) is not made."""
     if others is None or others.is_empty:
         return part
     area = _footprint(part)
@@ -605,9 +605,10 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
                     path = np.vstack([starts[i][None, :3], path])
             except Exception as exc:
                 raise FlyaqError(f"drone '{d.name}', task '{task.name}': no approach path: {exc}") from None
-            flown = part
+            flown, others = part, None
             if isinstance(part, (PolygonZone, VolumeZone)) and len(result.parts) > 1:
-                flown = _trim_slivers(part, others_of(i), min_sep)
+                others = others_of(i)
+                flown = _trim_slivers(part, others, min_sep)
             extra = {}
             if lanes is not None and isinstance(part, (PolygonZone, VolumeZone)):
                 extra["lane_angle"] = lanes
@@ -616,8 +617,8 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
             except Exception as exc:
                 raise FlyaqError(f"drone '{d.name}', task '{task.name}': Cover failed: {exc}") from None
             points = np.asarray(points, float)
-            if isinstance(part, (PolygonZone, VolumeZone)) and len(result.parts) > 1:
-                points = _keep_off_cuts(points, flown, others_of(i), min_sep)
+            if others is not None:
+                points = _keep_off_cuts(points, flown, others, min_sep)
             lead = np.zeros((0, 4))
             if isinstance(part, (PolygonZone, VolumeZone)):
                 lead = _entry_route(path[-1], points, flown)  # the trimmed part: not through a sliver
