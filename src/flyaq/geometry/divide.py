@@ -11,7 +11,8 @@
   candidates are ranked by cut length (short cuts give compact parts, no slivers) and the first whose two sides are
   each one connected polygon wins, unless it passes closer than ``min_gap`` (the minimum separation) to an enlarged
   obstacle it does not touch and another connected cut does not: the strip between such a cut and the obstacle
-  is too narrow to sweep at a safe distance from the neighbouring part. Everything later flown in a part is therefore outside the enlarged obstacles;
+  is too narrow to sweep at a safe distance from the neighbouring part. Everything later flown in a part is
+  therefore outside the enlarged obstacles;
 * volume: the base divided like a polygon, obstacles overlapping the volume's height range treated as of infinite
   height (as in the paper); every part extruded to the same bottom / top.
 
