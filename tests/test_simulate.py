@@ -167,7 +167,7 @@ def test_scripts_start_in_batches_each_once_the_previous_one_is_connected(plan_f
     import flyaq.simulate.run as run
 
     monkeypatch.setattr(run, "START_BATCH_PER_CORE", 1)
-    monkeypatch.setattr("flyaq.background._usable_cores", lambda: 2)  # batches of two, whatever the machine
+    monkeypatch.setattr("flyaq.background.usable_cores", lambda: 2)  # batches of two, whatever the machine
     starts = []  # (wall time, drone) of every script started, and whether every earlier script was connected
     real = run._Run._start_due_scripts
 

@@ -31,10 +31,12 @@ import threading
 
 from .errors import FlyaqError
 
-__all__ = ["BackgroundSave", "save_in_background", "BackgroundCall", "call_in_background", "can_fork"]
+__all__ = ["BackgroundSave", "save_in_background", "BackgroundCall", "call_in_background", "can_fork",
+           "usable_cores"]
 
 
-def _usable_cores() -> int:
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system has one)."""
     try:
         return len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
@@ -42,7 +44,7 @@ def _usable_cores() -> int:
 
 
 def can_fork() -> bool:
-    return hasattr(os, "fork") and _usable_cores() >= 2 and threading.active_count() == 1
+    return hasattr(os, "fork") and usable_cores() >= 2 and threading.active_count() == 1
 
 
 class _Child:

@@ -335,10 +335,10 @@ class _Run:
 
     def start_scripts(self):
         """Start the scripts, a batch of START_BATCH_PER_CORE per core at a time (see _start_due_scripts)."""
-        from ..background import _usable_cores
+        from ..background import usable_cores
 
         self._to_start = list(self.drones)
-        self._batch = max(2, START_BATCH_PER_CORE * _usable_cores())
+        self._batch = max(2, START_BATCH_PER_CORE * usable_cores())
         self._batch_started = None
         self._start_due_scripts()
 
