@@ -11,38 +11,18 @@ becomes code, only a sanitised label derived from it does.
 from __future__ import annotations
 
 import functools
-import keyword
 import re
 import unicodedata
 
+from ..escaping import RESERVED, file_slug
+
 __all__ = ["safe_name", "comment_label", "RESERVED"]
-
-MAX_LEN = 40
-RESERVED = frozenset(
-    {"flyaq_runtime", "ground", "swarm", "scripts", "con", "prn", "aux", "nul"}
-    | {f"com{i}" for i in range(10)}
-    | {f"lpt{i}" for i in range(10)}
-)
-
-
-def _ascii_word(name: str) -> str:
-    text = unicodedata.normalize("NFKD", str(name)).encode("ascii", "ignore").decode("ascii")
-    return re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_").lower()
 
 
 def safe_name(name: str, used: set, default: str = "drone") -> str:
-    """An identifier-ish lower-case file stem for ``name``, unique within ``used`` (which it updates)."""
-    stem = _ascii_word(name)[:MAX_LEN].strip("_") or default
-    if stem[0].isdigit():
-        stem = f"{default[0]}_{stem}"[:MAX_LEN]
-    if keyword.iskeyword(stem) or keyword.issoftkeyword(stem) or stem in RESERVED:
-        stem = stem + "_"
-    cand, n = stem, 1
-    while cand in used:
-        n += 1
-        cand = f"{stem}_{n}"
-    used.add(cand)
-    return cand
+    """An identifier-ish lower-case file stem for ``name``, unique within ``used`` (which it updates): the
+    :func:`flyaq.escaping.file_slug` that the exports use too, so a drone's script and its files share one slug."""
+    return file_slug(name, used, default)
 
 
 def comment_label(name, limit: int = 48) -> str:
