@@ -15,6 +15,10 @@ client can observe it:
 - RTL climbs to ``RTL_ALT`` if lower, flies to the nearest of home and the rally points, loiters
   ``RTL_LOIT_TIME`` and lands (or holds at ``RTL_ALT_FINAL``); LAND descends at ``LAND_SPEED`` below
   ``LAND_ALT_LOW`` (faster above it) and disarms on touchdown;
+- SMART_RTL (21) retraces the breadcrumbs of the flown path (:mod:`flyaq.sitl.smartrtl`) to home and lands; it is
+  refused when no path was kept (not armed, or the buffer overflowed);
+- with ``FS_GCS_ENABLE`` set, ``FS_GCS_TIMEOUT`` s without a heartbeat of system ``SYSID_MYGCS`` (after one was
+  seen) trigger the GCS failsafe while flying: RTL (1), SmartRTL or RTL (3), SmartRTL or LAND (4), LAND (5);
 - with ``FENCE_ENABLE`` = 1 a breach triggers ``FENCE_ACTION`` (RTL or LAND) once per breach, with a STATUSTEXT;
 - search targets: when a photo is taken (or, while recording video, twice a second) every target within the
   camera footprint (radius ``alt * tan(CAM1_HFOV / 2)``) is reported once per vehicle with STATUSTEXT
@@ -24,14 +28,15 @@ client can observe it:
 import math
 
 from .fence import Fence
+from .smartrtl import Breadcrumbs
 from .mission import FENCE, GLOBAL_FRAMES, MISSION, RALLY, RELATIVE_FRAMES
 from .physics import Limits, latlon_to_offset, offset_to_latlon, step, wrap_180
 
-__all__ = ["Autopilot", "MODES", "MODE_NUMBERS", "ARMABLE_MODES"]
+__all__ = ["Autopilot", "MODES", "MODE_NUMBERS", "ARMABLE_MODES", "SMART_RTL"]
 
-STABILIZE, ALT_HOLD, AUTO, GUIDED, LOITER, RTL, LAND, POSHOLD, BRAKE = 0, 2, 3, 4, 5, 6, 9, 16, 17
+STABILIZE, ALT_HOLD, AUTO, GUIDED, LOITER, RTL, LAND, POSHOLD, BRAKE, SMART_RTL = 0, 2, 3, 4, 5, 6, 9, 16, 17, 21
 MODES = {STABILIZE: "STABILIZE", ALT_HOLD: "ALT_HOLD", AUTO: "AUTO", GUIDED: "GUIDED", LOITER: "LOITER",
-         RTL: "RTL", LAND: "LAND", POSHOLD: "POSHOLD", BRAKE: "BRAKE"}
+         RTL: "RTL", LAND: "LAND", POSHOLD: "POSHOLD", BRAKE: "BRAKE", SMART_RTL: "SMART_RTL"}
 MODE_NUMBERS = {v: k for k, v in MODES.items()}
 ARMABLE_MODES = frozenset((STABILIZE, ALT_HOLD, GUIDED, LOITER, POSHOLD))
 FORCE_MAGIC = 21196
@@ -85,6 +90,10 @@ class Autopilot:
         self._limits_key = self._limits = None
         self._wind_version, self._wind = -1, (0.0, 0.0)
         self.next_battery_check = 0.0
+        self.breadcrumbs = None  # the SmartRTL path while armed
+        self.srtl = None  # the breadcrumbs left to fly back through while in SMART_RTL
+        self.last_gcs_heartbeat = None  # vehicle time of the last heartbeat of SYSID_MYGCS
+        self.gcs_failsafe = False
 
     # ------------------------------------------------------------------ helpers
     def limits(self, descent=None):
@@ -173,11 +182,14 @@ class Autopilot:
         if mode == AUTO:
             if len(self.store.items[MISSION]) <= 1:
                 return False, "Mode change to AUTO failed: no mission"
-        if mode in (AUTO, GUIDED, RTL, LAND, LOITER, POSHOLD, BRAKE) and not self.ekf_ok():
+        if mode in (AUTO, GUIDED, RTL, LAND, LOITER, POSHOLD, BRAKE, SMART_RTL) and not self.ekf_ok():
             return False, f"Mode change to {MODES[mode]} failed: requires position"
+        if mode == SMART_RTL and (not self.is_flying() or self.breadcrumbs is None or not self.breadcrumbs.active):
+            return False, "SmartRTL unavailable, no path"
         old = self.mode
         self.mode = mode
         self.rtl = None
+        self.srtl = None
         self.landing = None
         self.velocity = None
         self.climb = None
@@ -191,6 +203,8 @@ class Autopilot:
                 self.mission_seq = 1
         elif mode == RTL:
             self.start_rtl()
+        elif mode == SMART_RTL:
+            self.srtl = self.breadcrumbs.return_path()
         elif mode == LAND:
             self.landing = (self.body.n, self.body.e)
         else:
@@ -221,6 +235,7 @@ class Autopilot:
         # ArduCopter resets home to the arming position.
         self.set_home_here()
         self.hold_here()
+        self.breadcrumbs = Breadcrumbs(self.here())
         self.emit("arm", armed=True)
         return True, ""
 
@@ -233,6 +248,7 @@ class Autopilot:
         self.body.on_ground = self.body.alt <= 0.05
         self.capture = None
         self.takeoff_alt = None
+        self.breadcrumbs = None
         self.emit("arm", armed=False, reason=reason)
         return True, ""
 
@@ -321,6 +337,8 @@ class Autopilot:
             self._run_mission(dt)
         if self.rtl is not None:  # RTL mode, or a NAV_RETURN_TO_LAUNCH item in AUTO
             self._run_rtl(dt)
+        if m == SMART_RTL:
+            self._run_smart_rtl()
         if m == LAND:
             if self.landing is None:
                 self.landing = (self.body.n, self.body.e)
@@ -358,6 +376,50 @@ class Autopilot:
             else:
                 r["phase"] = "land"
                 self.landing = (dn, de)
+
+    def _run_smart_rtl(self):
+        # fly to each breadcrumb in turn (reached within SRTL_ACCURACY, as SmartRTL's path follower), then land
+        # vertically at home
+        if self.landing is not None:
+            return
+        b = self.body
+        radius = max(self.params["SRTL_ACCURACY"], 0.5)
+        while self.srtl and math.dist(self.here(), self.srtl[0]) < radius:
+            self.srtl.pop(0)
+        if self.srtl:
+            n, e, a = self.srtl[0]
+            self.target = (n, e, a)
+            self.face(n, e)
+        elif math.hypot(self.home_n - b.n, self.home_e - b.e) > 0.5:
+            self.target = (self.home_n, self.home_e, b.alt)
+        else:
+            self.landing = (self.home_n, self.home_e)
+
+    def check_gcs_failsafe(self):
+        """ArduCopter's GCS failsafe (FS_GCS_ENABLE, FS_GCS_TIMEOUT): only once a GCS was heard, only in flight."""
+        p = self.params
+        action = int(p["FS_GCS_ENABLE"])
+        last = self.last_gcs_heartbeat
+        if action == 0 or last is None or not self.is_flying():
+            self.gcs_failsafe = False
+            return
+        if self.clock.now - last <= max(p["FS_GCS_TIMEOUT"], 0.1):
+            self.gcs_failsafe = False
+            return
+        if self.gcs_failsafe:
+            return  # once per loss, as ArduPilot
+        self.gcs_failsafe = True
+        self.text(2, "GCS Failsafe")
+        self.emit("gcs_failsafe", action=action, **self.position_fields())
+        if self.mode in (LAND, SMART_RTL if action in (3, 4) else RTL):
+            return
+        ok = False
+        if action in (3, 4):
+            ok, _ = self.set_mode(SMART_RTL, reason="gcs failsafe")
+        if not ok and action in (1, 3):
+            ok, _ = self.set_mode(RTL, reason="gcs failsafe")
+        if not ok:
+            self.set_mode(LAND, reason="gcs failsafe")
 
     def _run_mission(self, dt):
         items = self.store.items[MISSION]
@@ -557,6 +619,9 @@ class Autopilot:
              self.yaw_dir, self.climb)
         if not b.on_ground and b.alt > 0.3:
             self.flew_since_arming = True
+        if self.breadcrumbs is not None and self.mode != SMART_RTL:
+            self.breadcrumbs.record(self.here(), max(self.params["SRTL_ACCURACY"], 0.5),
+                                    max(int(self.params["SRTL_POINTS"]), 2))
         if not b.on_ground and b.alt <= 0.0 and (self.landing is not None or
                                                  (self.target is not None and self.target[2] <= 0.0)):
             self.touchdown()
@@ -591,7 +656,7 @@ class Autopilot:
                     self.mission_done = True
                     self.text(6, "Mission complete")
                     self.emit("mission_complete")
-        if self.mode in (LAND, RTL, AUTO):
+        if self.mode in (LAND, RTL, AUTO, SMART_RTL):
             self.disarm(reason="landed")
 
     def check_fence(self):

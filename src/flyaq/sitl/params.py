@@ -46,6 +46,10 @@ DEFAULTS = (
     ("RTL_ALT_FINAL", 0, _I16),
     ("RTL_SPEED", 0, _I16),  # cm/s, 0 = WPNAV_SPEED
     ("RTL_LOIT_TIME", 5000, _I32),  # ms
+    ("SRTL_ACCURACY", 2, _F),  # m: SmartRTL breadcrumb spacing and loop-pruning distance
+    ("SRTL_POINTS", 300, _I16),  # SmartRTL breadcrumbs kept (ArduPilot: at most 500)
+    ("FS_GCS_ENABLE", 0, _I8),  # 0 off, 1 RTL, 3 SmartRTL or RTL, 4 SmartRTL or LAND, 5 LAND
+    ("FS_GCS_TIMEOUT", 5, _F),  # s without a heartbeat of SYSID_MYGCS before the GCS failsafe
     ("LAND_SPEED", 50, _I16),  # cm/s below LAND_ALT_LOW
     ("LAND_SPEED_HIGH", 0, _I16),  # cm/s above it, 0 = WPNAV_SPEED_DN
     ("LAND_ALT_LOW", 1000, _I16),  # cm

@@ -246,6 +246,7 @@ class Vehicle(Autopilot):
         if self.armed or not b.on_ground:
             self.step_flight(dt)
             self.check_fence()
+            self.check_gcs_failsafe()
         self._battery(dt)
         if self.armed:
             self.check_battery()
@@ -340,7 +341,7 @@ class Vehicle(Autopilot):
 
     def _msg_HEARTBEAT(self):
         base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_STABILIZE_ENABLED
-        if self.mode in (AUTO, GUIDED, RTL, LAND) or self.mode in (5, 16, 17):
+        if self.mode in (AUTO, GUIDED, RTL, LAND) or self.mode in (5, 16, 17, 21):
             base |= M.MAV_MODE_FLAG_GUIDED_ENABLED
         if self.armed:
             base |= M.MAV_MODE_FLAG_SAFETY_ARMED
@@ -476,6 +477,11 @@ class Vehicle(Autopilot):
         fn = getattr(self, "_on_" + m.get_type(), None)
         if fn is not None:
             fn(peer, m)
+
+    def _on_HEARTBEAT(self, peer, m):
+        # the GCS failsafe listens to the ground station of SYSID_MYGCS only, as ArduPilot does
+        if m.type == M.MAV_TYPE_GCS and m.get_srcSystem() == int(self.params["SYSID_MYGCS"]):
+            self.last_gcs_heartbeat = self.clock.now
 
     def _on_PARAM_REQUEST_LIST(self, peer, m):
         for i in range(len(self.params)):
