@@ -111,8 +111,10 @@ def print_plan_table(result):
               help="Template set for the per-drone scripts.")
 @click.option("--no-scripts", is_flag=True, help="Write the models only.")
 @click.option("--timings", is_flag=True, help="Print the seconds each stage took (wall), on the last line.")
+@click.option("--force", is_flag=True, help="Replace the output folder even if it is not empty and holds no flyaq "
+              "plan (everything in it is deleted).")
 @EXTENSION_OPTION
-def transform(mission, out_dir, flavor, no_scripts, timings, extensions):
+def transform(mission, out_dir, flavor, no_scripts, timings, force, extensions):
     """Turn MISSION.xmi into one drone behaviour specification per drone (QBL) and per-drone scripts.
 
     Writes mission.qbl.xmi, divide.xmi, appr.xmi, cover.xmi, trace.xmi (and scripts/, swarm.json) atomically.
@@ -133,7 +135,7 @@ def transform(mission, out_dir, flavor, no_scripts, timings, extensions):
     stages = {} if timings else None
     with paused_gc(keep=True):
         result = run_transform(ws, mission, out_dir, flavor=flavor, scripts=not no_scripts, timings=stages,
-                               while_writing=report)
+                               while_writing=report, force=force)
         t0 = time.perf_counter()
         table, lines = result.report
         console.print(table)
@@ -151,7 +153,8 @@ def transform(mission, out_dir, flavor, no_scripts, timings, extensions):
 @click.argument("plan_dir", type=click.Path(file_okay=False, path_type=Path))
 @click.option("--flavor", type=click.Choice(["pymavlink", "dronekit"]), default="pymavlink", show_default=True,
               help="Template set: plain pymavlink, or the DroneKit API.")
-def generate(plan_dir, flavor):
+@EXTENSION_OPTION
+def generate(plan_dir, flavor, extensions):
     """Write one MAVLink script per drone (PLAN_DIR/scripts/) and PLAN_DIR/swarm.json from PLAN_DIR/mission.qbl.xmi."""
     from .fresh import paused_gc
     from .generate import generate_dir
@@ -159,7 +162,7 @@ def generate(plan_dir, flavor):
     if not (plan_dir / "mission.qbl.xmi").is_file():
         raise FlyaqError(f"{plan_dir}: no mission.qbl.xmi (run flyaq transform first)")
     with paused_gc(keep=True):
-        paths = generate_dir(plan_dir, flavor=flavor)
+        paths = generate_dir(plan_dir, flavor=flavor, models=_workspace(extensions).models)
     console.print(f"wrote {len(paths)} files into {plan_dir}")
 
 
@@ -182,7 +185,9 @@ def check(plan_dir, telemetry, extensions):
     with paused_gc(keep=True):
         if telemetry:
             from .check.telemetry import run_telemetry_check
+            from .planfolder import require_same_plan_csvs
 
+            require_same_plan_csvs(plan_dir)  # a flight of another plan is not judged against this one
             code = run_telemetry_check(ws, plan_dir)
         else:
             from .check import run_check
@@ -239,9 +244,21 @@ def main(argv=None):
         return _exit(2, argv is None)
     except click.exceptions.Exit as exc:
         return _exit(exc.exit_code, argv is None)
+    except MemoryError as exc:  # numpy's "Unable to allocate ..." is one too; outputs are written only at the end
+        err_console.print(f"error: {_out_of_memory(exc, argv)}", markup=False, soft_wrap=True)
+        return _exit(2, argv is None)
     except KeyboardInterrupt:
         return _exit(130, argv is None)
     return _exit(code if isinstance(code, int) else 0, argv is None)
+
+
+def _out_of_memory(exc, argv) -> str:
+    """The one line for a MemoryError: the stage that ran out (transform marks it), numpy's size if it gave one."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    command = next((a for a in args if not a.startswith("-")), "")
+    stage = getattr(exc, "flyaq_stage", None) or f"running flyaq {command}".rstrip()
+    detail = " ".join(str(exc).split())[:200]
+    return f"out of memory while {stage}{f' ({detail})' if detail else ''}; nothing written"
 
 
 def _exit(code, leaving=False):

@@ -28,13 +28,15 @@ from pathlib import Path
 from .errors import FlyaqError
 
 __all__ = ["MANIFEST", "MODEL_FILES", "FORMAT", "file_sha256", "manifest_for", "read_manifest", "plan_digest",
-           "is_plan_folder", "csv_stamp", "read_csv_stamp", "require_same_plan", "CSV_STAMP_PREFIX"]
+           "is_plan_folder", "csv_stamp", "read_csv_stamp", "require_same_plan", "require_same_plan_csvs",
+           "CSV_STAMP_PREFIX", "FLIGHT_CSVS"]
 
 MANIFEST = "flyaq-plan.json"
 FORMAT = "flyaq-plan/1"
 # the files whose bytes make the plan; scripts and swarm.json are generated from mission.qbl.xmi
 MODEL_FILES = ("mission.xmi", "mission.qbl.xmi", "divide.xmi", "appr.xmi", "cover.xmi", "trace.xmi")
 CSV_STAMP_PREFIX = "# flyaq-plan "
+FLIGHT_CSVS = ("telemetry.csv", "events.csv")  # what flyaq simulate records, each stamped with the plan digest
 
 
 def file_sha256(path) -> str:
@@ -113,3 +115,12 @@ def require_same_plan(folder, artefact, recorded: str | None):
                          f"({MANIFEST}); run flyaq transform again")
     raise FlyaqError(f"{artefact}: belongs to another plan (digest {recorded[:12]}, this plan {current[:12]}); "
                      f"{name} is left from an earlier run: make it again from this plan")
+
+
+def require_same_plan_csvs(folder, names=FLIGHT_CSVS):
+    """:func:`require_same_plan` for each of the CSV files ``names`` that ``folder`` holds (the flight records the
+    telemetry check, the map and the timeline read)."""
+    for name in names:
+        path = Path(folder) / name
+        if path.is_file():
+            require_same_plan(folder, path, read_csv_stamp(path))

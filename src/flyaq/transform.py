@@ -2,20 +2,22 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
-import shutil
-import tempfile
 import time
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 from .ecoreutil import is_a
 from .errors import FlyaqError, ValidationFailed
 from .background import can_fork, save_in_background
+from .folderswap import StagedFolder, os_error_line, remove_stale
 from .fresh import paused_gc
+from .planfolder import MANIFEST, is_plan_folder, manifest_for
 from .planning import plan_mission, record_plan
+from .resources import atomic_write_text
 
 __all__ = ["TransformResult", "Models", "build_models", "transform", "complete_graph", "default_output_dir", "OUTPUT_FILES"]
 
@@ -93,17 +95,28 @@ class Models:
     qbl: object
 
 
+# what the one line of the CLI says a stage was doing when memory ran out (MemoryError.flyaq_stage)
+STAGE_WORDS = {"load": "loading the mission", "validate": "validating the mission",
+               "plan": "planning (Divide, Appr, Cover)", "record": "recording the Divide, Appr and Cover models",
+               "rules": "running the MML2QBL rules", "minimise": "minimising the behaviours",
+               "write": "writing the models", "scripts": "generating the scripts",
+               "report": "computing the plan table", "wait": "writing the models"}
+
+
 @contextmanager
 def _stage(timings, name):
-    """Adds the seconds (wall) the block takes to ``timings[name]``; ``timings`` None: nothing measured."""
-    if timings is None:
-        yield
-        return
+    """Adds the seconds (wall) the block takes to ``timings[name]`` (``timings`` None: nothing measured); a
+    MemoryError leaving the block is marked with the innermost stage it came from."""
     t0 = time.perf_counter()
     try:
         yield
+    except MemoryError as exc:
+        if getattr(exc, "flyaq_stage", None) is None:
+            exc.flyaq_stage = STAGE_WORDS.get(name, name)
+        raise
     finally:
-        timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
+        if timings is not None:
+            timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
 
 
 def build_models(ws, mission, *, algorithms=None, minimised=True, timings=None, recorded=None) -> Models:
@@ -150,8 +163,14 @@ BACKGROUND_SAVE_MIN_ELEMENTS = 20_000  # below this a QBL is saved in a fraction
 
 
 def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavlink", scripts=True,
-              timings=None, while_writing=None):
+              timings=None, while_writing=None, force=False):
     """Validate, plan, transform and write every output model (and the scripts) into ``out_dir``.
+
+    The plan folder is one unit: everything (models, scripts, swarm.json, and the manifest ``flyaq-plan.json``
+    last) is written into a complete temporary folder beside ``out_dir``, which then replaces the whole folder in one
+    step (:class:`flyaq.folderswap.StagedFolder`): no file of an earlier plan survives, and a kill at any moment
+    leaves the old plan or the new one. A non-empty ``out_dir`` that holds no flyaq plan is refused unless
+    ``force``.
 
     ``timings``: a dict that receives the seconds of each stage (load, validate, the stages of
     :func:`build_models`, write, scripts, report, wait). ``while_writing(result)``: called once the models are
@@ -168,67 +187,105 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
     if problems:
         raise ValidationFailed(problems)
     out_dir = Path(out_dir) if out_dir is not None else default_output_dir(mission_path, mission)
-    targets = [(out_dir / f).resolve() for f in OUTPUT_FILES]
-    if mission_path.resolve() in targets:
-        raise FlyaqError(f"{out_dir}: would overwrite the input mission {mission_path}; choose another -o folder")
-    if out_dir.exists() and not out_dir.is_dir():
-        raise FlyaqError(f"{out_dir}: exists and is not a folder")
+    target = _output_folder(out_dir, mission_path, force)
+    remove_stale(target)  # temporary folders of killed runs whose watcher was killed too
 
     ms = ws.models
-    tmp, jobs = None, []
-    in_background = set()  # the files a forked child writes
+    jobs, in_background = [], set()  # the forked children writing files, the files they write
+    folders = ExitStack()
+    staged = None
+
+    def stage_folder():
+        nonlocal staged
+        if staged is None:
+            with _os_errors(out_dir, None):
+                staged = folders.enter_context(StagedFolder(target))
+        return staged.path
 
     def start_writing(plan, div, appr, cov):
         # the Divide, Appr and Cover files of a large plan are written by a child while MML2QBL runs here; only
         # into an existing parent folder (a plan that fails later leaves nothing behind, not even a folder)
-        nonlocal tmp
         points = sum(len(leg.cover) for dp in plan.drones.values() for leg in dp.legs)
-        if points >= BACKGROUND_SAVE_MIN_ELEMENTS // 4 and out_dir.parent.is_dir() and can_fork():
-            tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+        if points >= BACKGROUND_SAVE_MIN_ELEMENTS // 4 and target.parent.is_dir() and can_fork():
+            tmp = stage_folder()
             jobs.append(save_in_background(ms, [(div, tmp / "divide.xmi"), (appr, tmp / "appr.xmi"),
                                                 (cov, tmp / "cover.xmi")]))
             in_background.update(("divide.xmi", "appr.xmi", "cover.xmi"))
 
     try:
         models = build_models(ws, mission, algorithms=algorithms, timings=timings, recorded=start_writing)
+        with _stage(timings, "selfcheck"):  # flyaq check's criteria on the models, before any file is in place
+            from .selfcheck import self_check
+            self_check(ws, mission, models.qbl, models.cover)
         div, appr, cov, ctx, qbl = models.divide, models.appr, models.cover, models.context, models.qbl
         result = TransformResult(mission, qbl, models.plan, out_dir, [])
-        # write everything into a fresh temporary folder beside the output, then rename each file into place
-        if tmp is None:
-            out_dir.parent.mkdir(parents=True, exist_ok=True)
-            tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-        with _stage(timings, "write"):
-            if len(ctx.created) >= BACKGROUND_SAVE_MIN_ELEMENTS and can_fork():
-                jobs.append(save_in_background(ms, [(qbl, tmp / "mission.qbl.xmi")]))
-                in_background.add("mission.qbl.xmi")
-            for root, name in ((mission, "mission.xmi"), (qbl, "mission.qbl.xmi"), (div, "divide.xmi"),
-                               (appr, "appr.xmi"), (cov, "cover.xmi")):
-                if name not in in_background:
-                    ms.save(root, tmp / name)
-            trace = ctx.trace.to_model(ms, "mml2qbl", "mission.xmi", "mission.qbl.xmi")
-            ms.save(trace, tmp / "trace.xmi")
-        written = list(OUTPUT_FILES)
-        if scripts:
-            with _stage(timings, "scripts"):
-                written += _generate(qbl, tmp, flavor)
-        if while_writing is not None:
-            with _stage(timings, "report"):
-                result.report = while_writing(result)
-        with _stage(timings, "wait"):
-            for job in jobs:
-                job.wait()
-        out_dir.mkdir(parents=True, exist_ok=True)
-        for name in written:
-            src, dst = tmp / name, out_dir / name
-            dst.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(src, dst)
+        tmp = stage_folder()
+        with _os_errors(out_dir, tmp):
+            with _stage(timings, "write"):
+                if len(ctx.created) >= BACKGROUND_SAVE_MIN_ELEMENTS and can_fork():
+                    jobs.append(save_in_background(ms, [(qbl, tmp / "mission.qbl.xmi")]))
+                    in_background.add("mission.qbl.xmi")
+                for root, name in ((mission, "mission.xmi"), (qbl, "mission.qbl.xmi"), (div, "divide.xmi"),
+                                   (appr, "appr.xmi"), (cov, "cover.xmi")):
+                    if name not in in_background:
+                        ms.save(root, tmp / name)
+                trace = ctx.trace.to_model(ms, "mml2qbl", "mission.xmi", "mission.qbl.xmi")
+                ms.save(trace, tmp / "trace.xmi")
+            written = list(OUTPUT_FILES)
+            if scripts:
+                with _stage(timings, "scripts"):
+                    written += _generate(qbl, tmp, flavor)
+            if while_writing is not None:
+                with _stage(timings, "report"):
+                    result.report = while_writing(result)
+            with _stage(timings, "wait"):
+                for job in jobs:
+                    job.wait()
+            # last: a folder with a manifest is a complete plan
+            atomic_write_text(tmp / MANIFEST, json.dumps(manifest_for(tmp), indent=2, sort_keys=True) + "\n")
+            written.append(MANIFEST)
+            staged.commit()
     finally:
         for job in jobs:
-            job.cancel()
-        if tmp is not None:
-            shutil.rmtree(tmp, ignore_errors=True)
+            job.cancel()  # before the temporary folder goes: no child writes into it any more
+        folders.close()
     result.files = [out_dir / n for n in written]
     return result
+
+
+def _output_folder(out_dir: Path, mission_path: Path, force: bool) -> Path:
+    """The folder a plan replaces (symbolic links resolved), after the checks that need no plan: not a dangling
+    link, not a file, under folders (not files), not holding the input mission, and a flyaq plan, empty or
+    ``force``."""
+    with _os_errors(out_dir, None):
+        if out_dir.is_symlink() and not out_dir.exists():
+            raise FlyaqError(f"{out_dir}: is a symbolic link to {os.readlink(out_dir)}, which does not exist")
+        if out_dir.exists() and not out_dir.is_dir():
+            raise FlyaqError(f"{out_dir}: exists and is not a folder")
+        target = Path(os.path.realpath(out_dir))
+        for up in target.parents:
+            if os.path.lexists(up):
+                if not up.is_dir():
+                    raise FlyaqError(f"{up}: is not a folder, so {out_dir} cannot be made in it")
+                break
+        mission = Path(os.path.realpath(mission_path))
+        if mission == target or target in mission.parents:
+            raise FlyaqError(f"{out_dir}: holds the input mission {mission_path}: the new plan would overwrite the "
+                             f"input mission; choose another -o folder")
+        if target.is_dir() and not force and not is_plan_folder(target) and any(target.iterdir()):
+            raise FlyaqError(f"{out_dir}: is not empty and holds no flyaq plan; use --force to replace it and "
+                             f"everything in it")
+    return target
+
+
+@contextmanager
+def _os_errors(out_dir: Path, staged):
+    """An OSError of the write or swap phase (a read-only or full file system...) becomes one line naming the path
+    and the reason; nothing has been replaced then."""
+    try:
+        yield
+    except OSError as exc:
+        raise FlyaqError(os_error_line(exc, out_dir, staged)) from None
 
 
 def _generate(qbl, tmp: Path, flavor: str) -> list[str]:

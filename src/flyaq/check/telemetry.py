@@ -18,6 +18,7 @@ altitude; kinds photo, sent, received, state, failsafe), and reports:
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 from dataclasses import dataclass, field
 from datetime import datetime
@@ -85,11 +86,16 @@ def _rows(path, required):
     if not path.is_file():
         raise FlyaqError(f"{path}: no such file")
     with open(path, newline="", encoding="utf-8") as fh:
-        reader = csv.DictReader(fh)
+        # the lines above the header starting with '#' are the plan stamp (flyaq.planfolder.csv_stamp) and
+        # comments; only those: inside the data a '#' line may continue a quoted field
+        header, skipped = fh.readline(), 0
+        while header.startswith("#"):
+            header, skipped = fh.readline(), skipped + 1
+        reader = csv.DictReader(itertools.chain([header], fh))
         missing = [c for c in required if c not in (reader.fieldnames or [])]
         if missing:
             raise FlyaqError(f"{path}: missing column(s) {', '.join(missing)}")
-        for k, row in enumerate(reader, start=2):
+        for k, row in enumerate(reader, start=2 + skipped):
             yield f"{path.name} line {k}", row
 
 

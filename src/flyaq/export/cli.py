@@ -33,6 +33,13 @@ def _plan(plan_dir, extensions):
     return load_plan_data(_workspace(extensions), plan_dir)
 
 
+def _same_plan_flight(plan_dir, names=None):
+    """Refuse (one line) a telemetry.csv or events.csv of another plan: old tracks must not be drawn on this one."""
+    from ..planfolder import FLIGHT_CSVS, require_same_plan_csvs
+
+    require_same_plan_csvs(plan_dir, names or FLIGHT_CSVS)
+
+
 @click.command("export")
 @_DIR
 @click.option("--format", "fmt", type=click.Choice(["plan", "waypoints", "geojson", "kml"]), required=True,
@@ -69,6 +76,7 @@ def map_command(plan_dir, output, png, tiles, extensions):
     from .mapview import read_tracks, write_map
 
     plan = _plan(plan_dir, extensions)
+    _same_plan_flight(plan_dir, ("telemetry.csv",))
     tracks = read_tracks(plan_dir)
     out = write_map(plan, output or plan_dir / "map.html", tiles=tiles, tracks=tracks)
     click.echo(f"wrote {out}")
@@ -89,6 +97,8 @@ def timeline_command(plan_dir, telemetry, output, extensions):
     from .timeline import write_timeline
 
     plan = _plan(plan_dir, extensions)
+    if telemetry:
+        _same_plan_flight(plan_dir)
     click.echo(f"wrote {write_timeline(plan, output or plan_dir / 'timeline.png', telemetry=telemetry)}")
 
 

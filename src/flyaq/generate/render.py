@@ -15,7 +15,9 @@ from __future__ import annotations
 import json
 import keyword
 import math
+import os
 import re
+import stat
 from importlib import resources as importlib_resources
 from pathlib import Path
 
@@ -314,8 +316,22 @@ def generate(qbl_root, out_dir, *, flavor: str = "pymavlink", swarm: dict | None
     return written
 
 
-def generate_dir(directory, flavor: str = "pymavlink", swarm: dict | None = None) -> list[Path]:
-    """Read ``directory/mission.qbl.xmi`` and :func:`generate` into ``directory``."""
+def generate_dir(directory, flavor: str = "pymavlink", swarm: dict | None = None, *, models=None) -> list[Path]:
+    """Read ``directory/mission.qbl.xmi`` and :func:`generate` into ``directory``: the scripts and swarm.json are
+    replaced together, with no script of a drone the plan no longer has (a copy of the plan folder, its files hard
+    links, gets the new ones and replaces the folder in one step: :mod:`flyaq.folderswap`). The models and the
+    manifest stay (scripts are not part of the plan digest). ``models``: the ModelSet to load with (a
+    workspace's, for extensions)."""
+    from ..folderswap import StagedFolder, link_copy, os_error_line
+
     directory = Path(directory)
-    root = ModelSet().load(directory / "mission.qbl.xmi")
-    return generate(root, directory, flavor=flavor, swarm=swarm)
+    root = (models or ModelSet()).load(directory / "mission.qbl.xmi")
+    staged = StagedFolder(directory, mode=stat.S_IMODE(os.stat(directory).st_mode))
+    try:
+        with staged:
+            link_copy(directory, staged.path, skip=("scripts", "swarm.json"))
+            written = generate(root, staged.path, flavor=flavor, swarm=swarm)
+            staged.commit()
+    except OSError as exc:
+        raise FlyaqError(os_error_line(exc, directory, staged.path)) from None
+    return [directory / p.relative_to(staged.path) for p in written]
