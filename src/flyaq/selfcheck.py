@@ -1,0 +1,69 @@
+"""The planner checks its own output with the independent checker before anything is written.
+
+``flyaq check`` judges a plan from its files alone (:mod:`flyaq.check` shares no code with the planner). Running
+the same criteria on the in-memory result of a transform, before the plan folder is written, means a plan that
+``flyaq check`` would refuse is never written: the planner may depend on the checker, the checker never on the
+planner. A refused plan is one line (:class:`flyaq.errors.FlyaqError`): for a task whose free area the cells of its
+waypoints do not cover, it names the task, its drones, the grid and the minimum separation, since the usual cause is
+a grid finer than the minimum separation on a divided task (the drones' waypoints keep ``min_sep / 2`` off the cut
+between their parts, so a strip ``min_sep - d`` wide along it stays uncovered, whatever the lanes).
+
+>>> # self_check(ws, mission, models.qbl, models.cover)   # None, or FlyaqError naming the first fault
+"""
+
+from __future__ import annotations
+
+from .errors import FlyaqError
+
+__all__ = ["self_check", "refusal"]
+
+
+def self_check(ws, mission, qbl, cover) -> None:
+    """Refuse (FlyaqError, one line) a plan that ``flyaq check`` would refuse; ``mission``, ``qbl`` and ``cover``
+    are the models a transform is about to write."""
+    from .check.checker import analyse_plan
+    from .check.plan import build_plan
+
+    res = analyse_plan(build_plan(ws, mission, qbl, cover))
+    if res.violations:
+        raise FlyaqError(refusal(ws, mission, res))
+
+
+def refusal(ws, mission, res) -> str:
+    """The line that refuses a plan whose check found ``res.violations`` (a coverage fault first: it is the one a
+    user fixes by changing the mission)."""
+    from .check.violations import format_violation
+
+    more = len(res.violations) - 1
+    tail = f" (and {more} more fault{'s' if more > 1 else ''})" if more > 0 else ""
+    covered = res.stats.get("coverage", {}).get("tasks", {})
+    for v in res.violations:
+        if v.kind != "coverage":
+            continue
+        task = next((t for t in mission.graph.tasks if t.eClass.name != "InitialTask" and v.message.startswith(
+            f"task {t.name}: ")), None)
+        if task is None:
+            break
+        return _coverage_line(ws, mission, task, covered.get(task.name), v) + tail
+    return f"the plan fails its own check, nothing written: {format_violation(res.violations[0])}{tail}"
+
+
+def _coverage_line(ws, mission, task, frac, v) -> str:
+    from .check.coverage import AREA_FRACTION
+
+    drones = [d.name for d in task.drones]
+    who = (f"drones {', '.join(repr(n) for n in drones)}" if len(drones) > 1 else
+           f"drone {drones[0]!r}" if drones else "no drone")
+    safety = mission.safety
+    min_sep = float(safety.minSeparation) if safety is not None and safety.minSeparation is not None else 5.0
+    grid = float(ws.task_spec(task).strategy.grid_size)
+    lon, lat, alt = v.position
+    got = f"{100 * frac:.1f} %" if frac is not None else "less"
+    line = (f"task '{task.name}' ({who}, grid {grid:g} m, minimum separation {min_sep:g} m): the plan covers {got} "
+            f"of its free area, {100 * AREA_FRACTION:g} % needed; uncovered e.g. at ({lon:.7f}, {lat:.7f}, {alt:.1f} m)")
+    if len(drones) > 1 and grid < min_sep:
+        line += (f"; a grid finer than the minimum separation leaves a strip along the cut between the drones' "
+                 f"parts: use a grid of at least {min_sep:g} m or fewer drones; nothing written")
+    else:
+        line += "; nothing written"
+    return line
