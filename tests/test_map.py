@@ -1,7 +1,9 @@
 """flyaq map: the offline Leaflet map rendered in headless Chromium (no JavaScript error, one path layer per
 drone), the flown tracks beside the planned ones, and the static PNG."""
 
+import base64
 import csv
+import hashlib
 import re
 import shutil
 import subprocess
@@ -13,7 +15,8 @@ from lxml import html as lhtml
 
 from flyaq.export import load_plan_data, path_runs
 from flyaq.export.cli import register
-from flyaq.export.mapview import css_class, map_html, read_tracks
+from flyaq.export.mapview import drone_classes, map_html, read_tracks
+from flyaq.planfolder import csv_stamp, plan_digest
 from flyaq.export.staticmap import write_png
 from flyaq.transform import transform
 from flyaq.workspace import Workspace
@@ -27,6 +30,14 @@ COLLECTOR = ("<script>window.__errs=[];window.onerror=function(m,s,l){window.__e
              "</script>")
 
 
+def _with_collector(text):
+    """The page with the error collector first in its head and allowed by the page's Content-Security-Policy."""
+    body = COLLECTOR[len("<script>"):-len("</script>")]
+    digest = base64.b64encode(hashlib.sha256(body.encode()).digest()).decode()
+    assert "script-src " in text
+    return text.replace("script-src ", f"script-src 'sha256-{digest}' ", 1).replace("<head>", "<head>" + COLLECTOR, 1)
+
+
 @pytest.fixture(scope="module")
 def pe(tmp_path_factory):
     ws = Workspace()
@@ -37,7 +48,10 @@ def pe(tmp_path_factory):
 
 def _telemetry(plan, folder):
     """A synthetic flight: every drone along its planned segments, 0.5 m east of the plan."""
+    digest = plan_digest(folder) if folder == plan.folder else None
     with open(folder / "telemetry.csv", "w", newline="") as fh:
+        if digest is not None:
+            fh.write(csv_stamp(digest))  # telemetry of this very plan
         w = csv.writer(fh)
         w.writerow(["time", "drone", "latitude", "longitude", "altitude", "heading", "groundspeed", "mode",
                     "armed", "battery"])
@@ -64,9 +78,10 @@ def test_map_html_is_self_contained(pe):
     # nothing fetched: no external script or stylesheet, no tile layer
     assert not re.search(r"<script[^>]+src=", text) and not re.search(r"<link[^>]+href=", text)
     assert "tile_layer_" not in text  # folium's tile layer variable
-    assert "L.map(" in text and 'version="1.9.4"' in text  # folium's map, with Leaflet inline
+    assert "L.map(" in text and 'version="1.9.4"' in text  # the page's map, with Leaflet inline
+    classes = drone_classes(plan)
     for d in plan.drones:
-        assert f"flyaq-path flyaq-drone-{css_class(d.name)}" in text
+        assert f"flyaq-path {classes[d.name]}" in text
     assert "tile.openstreetmap.org" in map_html(plan, tiles="osm")
 
 
@@ -81,14 +96,14 @@ def test_map_renders_in_headless_chromium_without_errors(pe, tmp_path):
                                    str(tmp_path / "map.png")])
     assert res.exit_code == 0, res.output
     page = tmp_path / "page.html"
-    page.write_text((tmp_path / "map.html").read_text().replace("<head>", "<head>" + COLLECTOR, 1))
+    page.write_text(_with_collector((tmp_path / "map.html").read_text()))
     dom = _render(page, tmp_path)
     report = dom.xpath('//pre[@id="flyaq-errors"]')
     assert report, "the page never finished loading"
     assert report[0].text_content() == "[]", report[0].text_content()
     svg_paths = dom.xpath("//*[local-name()='svg']//*[local-name()='path']")
     for d in plan.drones:
-        cls = f"flyaq-drone-{css_class(d.name)}"
+        cls = drone_classes(plan)[d.name]
         mine = [p for p in svg_paths if cls in p.get("class", "").split()]
         planned = [p for p in mine if "flyaq-path" in p.get("class").split()]
         assert len(planned) == len(path_runs(d)), d.name

@@ -21,7 +21,7 @@ _WHERE = {"feature_collection": "geojson", "write_geojson": "geojson", "Item": "
           "load_plan_data": "plan", "path_runs": "plan", "photo_points": "plan", "plan_data": "plan",
           "plan_document": "qgc", "write_plans": "qgc", "plan_statistics": "stats", "statistics_lines": "stats",
           "waypoints_text": "wpl", "write_waypoints": "wpl"}
-__all__ = ["FORMATS", "export_plan", *_WHERE]
+__all__ = ["FORMATS", "export_plan", "drone_slugs", "collision_warnings", *_WHERE]
 
 
 def __getattr__(name):
@@ -34,6 +34,28 @@ def __getattr__(name):
 
 
 FORMATS = ("plan", "waypoints", "geojson", "kml")
+
+
+def drone_slugs(plan) -> tuple[dict, list]:
+    """(name -> file slug, renamed) for the plan's drones, slugged in the order the script generator slugs them
+    (the QBL model's drones, then any drone only a behaviour names), so that ``<slug>.plan`` and
+    ``scripts/<slug>.py`` belong to the same drone; ``renamed`` as :func:`flyaq.escaping.file_slugs`."""
+    from ..escaping import file_slugs
+
+    names = [d.name for d in plan.drones]
+    if plan.qbl is not None:
+        ordered = [d.name for d in plan.qbl.drones]
+        names = ordered + [n for n in names if n not in ordered]
+    slugs, renamed = file_slugs(names)
+    return dict(zip(names, slugs)), renamed
+
+
+def collision_warnings(renamed, what: str = "files") -> list[str]:
+    """One warning line per name whose slug took a suffix (two names that slug alike)."""
+    from ..escaping import name_prefix
+
+    return [f"drone '{name_prefix(name)}' shares its file name with an earlier drone: its {what} are named "
+            f"'{slug}'" for name, slug in renamed]
 
 
 def export_plan(ws, folder, fmt: str, out=None, *, end: str = "land") -> tuple[list, list]:
