@@ -190,6 +190,9 @@ class StagedFolder:
             os.mkdir(self.path, 0o777)
             if self.mode is not None:
                 os.chmod(self.path, self.mode)
+        except OSError as exc:
+            self._stop_watcher()
+            raise OSError(exc.errno, exc.strerror, str(parent)) from None  # the user's folder, not our name
         except BaseException:
             self._stop_watcher()
             raise
