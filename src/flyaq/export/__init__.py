@@ -21,7 +21,7 @@ _WHERE = {"feature_collection": "geojson", "write_geojson": "geojson", "Item": "
           "load_plan_data": "plan", "path_runs": "plan", "photo_points": "plan", "plan_data": "plan",
           "plan_document": "qgc", "write_plans": "qgc", "plan_statistics": "stats", "statistics_lines": "stats",
           "waypoints_text": "wpl", "write_waypoints": "wpl"}
-__all__ = ["FORMATS", "export_plan", "drone_slugs", "collision_warnings", *_WHERE]
+__all__ = ["FORMATS", "export_plan", "drone_slugs", "collision_warnings", "drone_paths", "plan_stamp", *_WHERE]
 
 
 def __getattr__(name):
@@ -50,12 +50,35 @@ def drone_slugs(plan) -> tuple[dict, list]:
     return dict(zip(names, slugs)), renamed
 
 
-def collision_warnings(renamed, what: str = "files") -> list[str]:
+def collision_warnings(renamed, suffix: str = "") -> list[str]:
     """One warning line per name whose slug took a suffix (two names that slug alike)."""
     from ..escaping import name_prefix
 
-    return [f"drone '{name_prefix(name)}' shares its file name with an earlier drone: its {what} are named "
-            f"'{slug}'" for name, slug in renamed]
+    return [f"drone '{name_prefix(name)}' has the file name of an earlier drone once made safe: its file is "
+            f"{slug}{suffix}" for name, slug in renamed]
+
+
+def drone_paths(plan, out_dir, suffix: str) -> tuple[list, list]:
+    """([(drone, out_dir/<slug><suffix>)], collision warnings): one file per drone, named by its slug and always
+    inside ``out_dir`` (checked on the resolved paths, so no name can reach another folder)."""
+    out_dir = Path(out_dir)
+    root = out_dir.resolve()
+    slugs, renamed = drone_slugs(plan)
+    pairs = []
+    for d in plan.drones:
+        path = out_dir / f"{slugs[d.name]}{suffix}"
+        if path.resolve().parent != root:
+            raise FlyaqError(f"{path}: would be written outside {out_dir}")
+        pairs.append((d, path))
+    return pairs, collision_warnings(renamed, suffix)
+
+
+def plan_stamp(plan) -> str | None:
+    """The digest of the plan folder ``plan`` was read from, to record in what is made from it (None when the
+    folder has no manifest or the plan was not read from a folder)."""
+    from ..planfolder import plan_digest
+
+    return plan_digest(plan.folder) if plan.folder is not None else None
 
 
 def export_plan(ws, folder, fmt: str, out=None, *, end: str = "land") -> tuple[list, list]:

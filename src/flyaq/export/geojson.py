@@ -16,6 +16,7 @@ from shapely.geometry import Polygon as ShapelyPolygon
 from shapely.geometry.polygon import orient
 
 from ..resources import atomic_write_text
+from . import plan_stamp
 from .plan import path_runs, photo_points
 
 __all__ = ["feature_collection", "write_geojson", "polygon_ring"]
@@ -74,6 +75,11 @@ def feature_collection(plan) -> dict:
 
 
 def write_geojson(plan, path) -> Path:
+    """Write the FeatureCollection atomically, recording the plan digest as the top-level ``flyaqPlan``."""
     path = Path(path)
-    atomic_write_text(path, json.dumps(feature_collection(plan), indent=1, allow_nan=False) + "\n")
+    fc = feature_collection(plan)
+    stamp = plan_stamp(plan)
+    if stamp is not None:
+        fc["flyaqPlan"] = stamp  # a foreign member (RFC 7946 section 6.1)
+    atomic_write_text(path, json.dumps(fc, indent=1, allow_nan=False) + "\n")
     return path

@@ -12,6 +12,7 @@ from pathlib import Path
 from lxml import etree
 
 from ..resources import atomic_write
+from . import plan_stamp
 from .plan import path_runs, photo_points
 
 __all__ = ["kml_document", "write_kml", "KML_NS"]
@@ -69,10 +70,14 @@ def _data(pm, **values):
         _el(d, "value", v)
 
 
-def kml_document(plan) -> bytes:
+def kml_document(plan, digest: str | None = None) -> bytes:
+    """The KML document; ``digest``: the plan digest to record in the Document's ExtendedData (``flyaqPlan``).
+    Names are only ever element text set through lxml, which escapes them for XML."""
     root = etree.Element(f"{{{KML_NS}}}kml", nsmap={None: KML_NS})
     doc = _el(root, "Document")
     _el(doc, "name", plan.mission_name)
+    if digest is not None:
+        _data(doc, flyaqPlan=digest)
     _style(doc, "nofly", "ff0000ff", "550000ff", 2)
     _style(doc, "obstacle", "ff404040", "99606060", 2)
     _style(doc, "task", "ff00a000", "3300c000", 2)
@@ -146,5 +151,5 @@ def kml_document(plan) -> bytes:
 
 def write_kml(plan, path) -> Path:
     path = Path(path)
-    atomic_write(path, kml_document(plan))
+    atomic_write(path, kml_document(plan, plan_stamp(plan)))
     return path

@@ -284,9 +284,8 @@ def map_html(plan, *, tiles: str = "none", tracks=None, digest: str | None = Non
 
 def write_map(plan, path, *, tiles: str = "none", tracks=None) -> Path:
     """Write the map page atomically, recording the digest of the plan folder it is drawn from (if any)."""
-    from ..planfolder import plan_digest
+    from . import plan_stamp
 
     path = Path(path)
-    digest = plan_digest(plan.folder) if plan.folder is not None else None
-    atomic_write_text(path, map_html(plan, tiles=tiles, tracks=tracks, digest=digest))
+    atomic_write_text(path, map_html(plan, tiles=tiles, tracks=tracks, digest=plan_stamp(plan)))
     return path

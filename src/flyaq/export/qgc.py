@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 from ..resources import atomic_write_text
+from . import drone_paths, plan_stamp
 from .items import mission_items
 
 __all__ = ["plan_document", "write_plans", "FIRMWARE_ARDUPILOT", "VEHICLE_QUADROTOR"]
@@ -81,12 +81,15 @@ def plan_document(plan, drone, *, end: str = "land") -> tuple[dict, list]:
 
 
 def write_plans(plan, out_dir, *, end: str = "land") -> tuple[list, list]:
-    """Write ``<drone>.plan`` for every drone into ``out_dir``; returns (paths, warnings)."""
-    out_dir = Path(out_dir)
-    paths, warnings = [], []
-    for d in plan.drones:
+    """Write ``<slug>.plan`` for every drone into ``out_dir`` (the slug of its script, :func:`drone_paths`), each
+    recording the plan digest as ``flyaqPlan``; returns (paths, warnings)."""
+    pairs, warnings = drone_paths(plan, out_dir, ".plan")
+    stamp = plan_stamp(plan)
+    paths = []
+    for d, path in pairs:
         doc, w = plan_document(plan, d, end=end)
-        path = out_dir / f"{d.name}.plan"
+        if stamp is not None:
+            doc["flyaqPlan"] = stamp
         atomic_write_text(path, json.dumps(doc, indent=2, allow_nan=False) + "\n")
         paths.append(path)
         warnings.extend(w)

@@ -9,15 +9,20 @@ ALTITUDE, AUTOCONTINUE, tab-separated. An unset parameter (NaN) is written as 0,
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
+from ..planfolder import file_sha256
 from ..resources import atomic_write_text
+from . import drone_paths, plan_stamp
 from .items import mission_items
 
-__all__ = ["waypoints_text", "write_waypoints", "HEADER"]
+__all__ = ["waypoints_text", "write_waypoints", "record_exports", "HEADER", "EXPORTS", "EXPORTS_FORMAT"]
 
 HEADER = "QGC WPL 110"
+EXPORTS = "flyaq-exports.json"
+EXPORTS_FORMAT = "flyaq-exports/1"
 
 
 def _num(x, digits):
@@ -38,13 +43,34 @@ def waypoints_text(plan, drone, *, end: str = "land") -> tuple[str, list]:
 
 
 def write_waypoints(plan, out_dir, *, end: str = "land") -> tuple[list, list]:
-    """Write ``<drone>.waypoints`` for every drone into ``out_dir``; returns (paths, warnings)."""
-    out_dir = Path(out_dir)
-    paths, warnings = [], []
-    for d in plan.drones:
+    """Write ``<slug>.waypoints`` for every drone into ``out_dir`` (the slug of its script,
+    :func:`flyaq.export.drone_paths`) and list them with their SHA-256 and the plan digest in
+    ``flyaq-exports.json`` (the format has no place for the digest); returns (paths, warnings)."""
+    pairs, warnings = drone_paths(plan, out_dir, ".waypoints")
+    paths = []
+    for d, path in pairs:
         text, w = waypoints_text(plan, d, end=end)
-        path = out_dir / f"{d.name}.waypoints"
         atomic_write_text(path, text)
         paths.append(path)
         warnings.extend(w)
+    stamp = plan_stamp(plan)
+    if stamp is not None:
+        record_exports(Path(out_dir), stamp, paths)
     return paths, warnings
+
+
+def record_exports(out_dir: Path, digest: str, paths) -> Path:
+    """Add ``paths`` with their SHA-256 to ``out_dir/flyaq-exports.json`` for the plan ``digest`` (entries of
+    another plan's earlier export are dropped: they are not this plan's)."""
+    listing = out_dir / EXPORTS
+    files = {}
+    try:
+        old = json.loads(listing.read_text(encoding="utf-8"))
+        if isinstance(old, dict) and old.get("flyaqPlan") == digest and isinstance(old.get("files"), dict):
+            files = {k: v for k, v in old["files"].items() if isinstance(k, str) and (out_dir / k).is_file()}
+    except (OSError, ValueError):
+        pass  # no listing yet, or an unreadable one: it is replaced
+    files.update({p.name: file_sha256(p) for p in paths})
+    atomic_write_text(listing, json.dumps({"format": EXPORTS_FORMAT, "flyaqPlan": digest,
+                                           "files": dict(sorted(files.items()))}, indent=1) + "\n")
+    return listing
