@@ -11,6 +11,7 @@ from flyaq.errors import FlyaqError
 from flyaq.export import load_plan_data, plan_data
 from flyaq.export.cli import register
 from flyaq.export.timeline import flown_bars, planned_bars, write_timeline
+from flyaq.planfolder import csv_stamp, plan_digest
 from flyaq.transform import transform
 from flyaq.workspace import Workspace
 
@@ -54,7 +55,9 @@ def test_waiting_for_a_slow_drone_shows(sts):
 
 
 def _flight(plan, folder, t0=1000.0, scale=1.1):
+    stamp = csv_stamp(plan_digest(folder)) if plan_digest(folder) else ""  # the flight of this very plan
     with open(folder / "events.csv", "w", newline="") as fh:
+        fh.write(stamp)
         w = csv.writer(fh)
         w.writerow(["time", "drone", "kind", "detail", "latitude", "longitude", "altitude"])
         for d in plan.drones:
@@ -63,6 +66,7 @@ def _flight(plan, folder, t0=1000.0, scale=1.1):
                 w.writerow([t0 + s.start * scale, d.name, "state", detail, s.frm[1], s.frm[0], s.frm[2]])
             w.writerow([t0 + d.summary.time * scale, d.name, "state", "mission complete", "", "", ""])
     with open(folder / "telemetry.csv", "w", newline="") as fh:
+        fh.write(stamp)
         w = csv.writer(fh)
         w.writerow(["time", "drone", "latitude", "longitude", "altitude", "heading", "groundspeed", "mode",
                     "armed", "battery"])

@@ -21,7 +21,8 @@ _WHERE = {"feature_collection": "geojson", "write_geojson": "geojson", "Item": "
           "load_plan_data": "plan", "path_runs": "plan", "photo_points": "plan", "plan_data": "plan",
           "plan_document": "qgc", "write_plans": "qgc", "plan_statistics": "stats", "statistics_lines": "stats",
           "waypoints_text": "wpl", "write_waypoints": "wpl"}
-__all__ = ["FORMATS", "export_plan", "drone_slugs", "collision_warnings", "drone_paths", "plan_stamp", *_WHERE]
+__all__ = ["FORMATS", "export_plan", "drone_slugs", "collision_warnings", "drone_paths", "plan_stamp", "png_metadata",
+           *_WHERE]
 
 
 def __getattr__(name):
@@ -104,3 +105,9 @@ def export_plan(ws, folder, fmt: str, out=None, *, end: str = "land") -> tuple[l
     if target.is_dir():
         raise FlyaqError(f"{target}: is a folder; give a file name for the {fmt} export")
     return [(write_geojson if fmt == "geojson" else write_kml)(plan, target)], []
+
+
+def png_metadata(plan) -> dict | None:
+    """matplotlib ``savefig`` metadata recording the plan digest in a PNG ``tEXt`` chunk ``flyaq-plan``."""
+    stamp = plan_stamp(plan)
+    return {"flyaq-plan": stamp} if stamp is not None else None

@@ -13,7 +13,9 @@ import io
 import math
 from pathlib import Path
 
+from ..escaping import plot_text
 from ..resources import atomic_write
+from . import png_metadata
 from .plan import path_runs, photo_points
 
 __all__ = ["draw_map", "write_png"]
@@ -34,7 +36,7 @@ def draw_map(plan, ax, tracks=None):
             ax.plot(*xy[0], "s", color="#2ca02c", ms=10, alpha=0.5)
         cx = sum(p[0] for p in xy) / len(xy)
         cy = sum(p[1] for p in xy) / len(xy)
-        ax.annotate(z.name, (cx, cy), fontsize=8, color="#1a6b1a", ha="center", va="center", alpha=0.8)
+        ax.annotate(plot_text(z.name), (cx, cy), fontsize=8, color="#1a6b1a", ha="center", va="center", alpha=0.8)
     for z in plan.nofly:
         ax.add_patch(MplPolygon([(c[0], c[1]) for c in z.coords], closed=True, facecolor="#d62728", alpha=0.35,
                                 edgecolor="#d62728", lw=1.5))
@@ -50,7 +52,7 @@ def draw_map(plan, ax, tracks=None):
         for run in path_runs(d):
             xs, ys = [c[0] for c in run.coords], [c[1] for c in run.coords]
             ax.plot(xs, ys, color=d.colour, lw=1.6 if run.phase == "task" else 1.2,
-                    ls="-" if run.phase == "task" else "--", label=f"drone {d.name}" if first else None, zorder=3)
+                    ls="-" if run.phase == "task" else "--", label=f"drone {plot_text(d.name)}" if first else None, zorder=3)
             first = False
             step = max(1, (len(xs) - 1) // 6)
             for k in range(0, len(xs) - 1, step):
@@ -67,7 +69,7 @@ def draw_map(plan, ax, tracks=None):
         if tracks and d.name in tracks:
             tr = tracks[d.name]
             ax.plot([p[1] for p in tr], [p[2] for p in tr], color="black", lw=0.9, ls=":", zorder=4,
-                    label=f"{d.name} flown")
+                    label=f"drone {plot_text(d.name)} flown")
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
@@ -82,7 +84,7 @@ def draw_map(plan, ax, tracks=None):
     ax.set_ylabel("latitude (°)")
     ax.ticklabel_format(useOffset=False)
     ax.tick_params(labelsize=7)
-    ax.set_title(f"{plan.mission_name}: planned paths", fontsize=10)
+    ax.set_title(f"{plot_text(plan.mission_name)}: planned paths", fontsize=10)
     ax.grid(alpha=0.2)
 
 
@@ -97,7 +99,7 @@ def write_png(plan, path, tracks=None, *, dpi: int = 110) -> Path:
     draw_map(plan, ax, tracks)
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
+    fig.savefig(buf, format="png", dpi=dpi, metadata=png_metadata(plan))
     path = Path(path)
     atomic_write(path, buf.getvalue())
     return path

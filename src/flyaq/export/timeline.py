@@ -17,7 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import FlyaqError
+from ..escaping import plot_text
 from ..resources import atomic_write
+from . import png_metadata
 
 __all__ = ["Bar", "planned_bars", "flown_bars", "write_timeline", "CATEGORY_COLOURS"]
 
@@ -135,18 +137,19 @@ def write_timeline(plan, path, *, folder=None, telemetry: bool = False, dpi: int
                     color=CATEGORY_COLOURS[b.category], edgecolor="white", lw=0.5,
                     hatch="//" if kind == "flown" else None)
             if b.category in ("task", "waiting") and (b.end - b.start) > horizon * 0.06:
-                ax.text((b.start + b.end) / 2, y, b.label if b.category == "task" else "wait", ha="center",
-                        va="center", fontsize=7, color="white" if b.category == "task" else "black", clip_on=True)
+                ax.text((b.start + b.end) / 2, y, plot_text(b.label) if b.category == "task" else "wait",
+                        ha="center", va="center", fontsize=7, color="white" if b.category == "task" else "black", clip_on=True)
     ms = plan.makespan
     ax.axvline(ms, color="#d62728", lw=1, ls="--")
     ax.text(ms, len(rows) - 0.4, f" makespan {ms:.0f} s", color="#d62728", fontsize=7, va="bottom")
     ax.set_yticks([y_of[r] for r in rows])
-    ax.set_yticklabels([f"{r[0]}" if r[1] == "planned" else f"{r[0]} flown" for r in rows], fontsize=8)
+    ax.set_yticklabels([plot_text(r[0]) if r[1] == "planned" else f"{plot_text(r[0])} flown" for r in rows],
+                       fontsize=8)
     ax.set_xlabel("time since take-off command (s)" + ("; flown: since the first flown state" if telemetry else ""))
     ax.set_xlim(0, horizon * 1.04)
     ax.set_ylim(-0.6, len(rows) - 0.1)
     ax.grid(axis="x", alpha=0.3)
-    ax.set_title(f"{plan.mission_name}: timeline per drone (estimated{' and flown' if telemetry else ''})",
+    ax.set_title(f"{plot_text(plan.mission_name)}: timeline per drone (estimated{' and flown' if telemetry else ''})",
                  fontsize=10)
     handles = [Patch(color=c, label=k) for k, c in CATEGORY_COLOURS.items()]
     if telemetry:
@@ -155,7 +158,7 @@ def write_timeline(plan, path, *, folder=None, telemetry: bool = False, dpi: int
               frameon=False)
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
+    fig.savefig(buf, format="png", dpi=dpi, metadata=png_metadata(plan))
     path = Path(path)
     atomic_write(path, buf.getvalue())
     return path
