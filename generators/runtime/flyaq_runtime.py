@@ -76,7 +76,8 @@ class FlyaqRuntimeError(Exception):
 
 
 class Failsafe(Exception):
-    """A failsafe condition: ``kind`` is 'heartbeat', 'hover', 'move' or 'vehicle'."""
+    """A failsafe condition: ``kind`` is 'heartbeat', 'hover', 'move', 'vehicle' or 'lost' (a drone this one waits
+    for is lost, and the mission says return)."""
 
     def __init__(self, kind, reason):
         super().__init__(reason)
@@ -86,6 +87,14 @@ class Failsafe(Exception):
 
 class Terminated(BaseException):
     """Raised in the main thread by the SIGTERM handler."""
+
+
+class _Released(Exception):
+    """A Hover released by the ground station (policy 'continue'): ``index`` is the alternative taken."""
+
+    def __init__(self, index):
+        super().__init__(index)
+        self.index = index
 
 
 def log(drone, text):
@@ -495,9 +504,12 @@ class Messenger:
                 late.append(dest)
         return late
 
-    def flush(self, timeout):
+    def flush(self, timeout, skip=()):
+        """Wait until every message is acknowledged (``skip``: destinations known dead, never waited for)."""
         deadline = time.monotonic() + timeout
-        for ob in list(self.outboxes.values()):
+        for dest, ob in list(self.outboxes.items()):
+            if dest in skip:
+                continue
             while True:
                 with ob.cond:
                     if not ob.pending:
@@ -646,7 +658,12 @@ class VehicleClock:
 # ---------------------------------------------------------------------------------------------------------------
 # vehicle (pymavlink)
 # ---------------------------------------------------------------------------------------------------------------
-MODES = {"STABILIZE": 0, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9, "BRAKE": 17}
+MODES = {"STABILIZE": 0, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9, "BRAKE": 17, "SMART_RTL": 21}
+MODE_NAMES = {v: k for k, v in MODES.items()}
+GCS_SYSID = 250  # the source system of a script's MAVLink link; the vehicle's SYSID_MYGCS is set to it
+# ArduCopter's FS_GCS_ENABLE value "SmartRTL or Land": when the script falls silent (killed, hung), the vehicle
+# retraces its own flown path home, as the script's failsafe would; with no path kept, it lands where it is
+FS_GCS_SMARTRTL_OR_LAND = 4
 EKF_POS_HORIZ_ABS = 16
 EKF_PRED_POS_HORIZ_ABS = 512
 
@@ -662,7 +679,7 @@ def distance_m(lat1, lon1, lat2, lon2):
 class Vehicle:
     """A MAVLink vehicle over pymavlink: a reader thread keeps the latest telemetry; commands are COMMAND_LONG."""
 
-    def __init__(self, connect, drone="drone", sysid=None, source_system=250):
+    def __init__(self, connect, drone="drone", sysid=None, source_system=GCS_SYSID):
         from pymavlink import mavutil
 
         self.mavutil = mavutil
@@ -692,7 +709,9 @@ class Vehicle:
         next_hb = 0.0
         while not self._stop.is_set():
             if time.monotonic() >= next_hb:  # a ground-control heartbeat, as a GCS sends
-                next_hb = time.monotonic() + 1.0
+                # once a vehicle second (at least every wall second): the vehicle's GCS failsafe counts in vehicle
+                # time, which a simulator runs faster than the wall clock
+                next_hb = time.monotonic() + max(0.05, min(1.0, self.clock.wall_for(1.0)))
                 try:
                     with self.send_lock:
                         self.conn.mav.heartbeat_send(self.mavlink.MAV_TYPE_GCS, self.mavlink.MAV_AUTOPILOT_INVALID,
@@ -784,6 +803,12 @@ class Vehicle:
         with self.send_lock:
             self.conn.mav.command_long_send(self.target_system, 1, int(cmd), 0, *p[:7])
 
+    def param_set(self, name, value):
+        """PARAM_SET (not waited for: the vehicle echoes PARAM_VALUE; a lost one is re-sent by the caller)."""
+        with self.send_lock:
+            self.conn.mav.param_set_send(self.target_system, 1, name.encode("ascii"), float(value),
+                                         self.mavlink.MAV_PARAM_TYPE_REAL32)
+
     def send_set_mode(self, name):
         self.command(self.mavlink.MAV_CMD_DO_SET_MODE, self.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MODES[name])
 
@@ -813,6 +838,9 @@ class Mission:
     ``vehicle`` may be None for a messaging-only flavour (the DroneKit templates fly with DroneKit themselves).
     """
 
+    gcs_sysid = GCS_SYSID  # the system id of this script's heartbeats (the vehicle's SYSID_MYGCS)
+    gcs_heartbeat_wall_s = 0.2  # the longest wall-clock gap between them (Vehicle._read)
+
     def __init__(self, drone_id, swarm, vehicle=None, drone_name=None, start_mailbox=True):
         self.id = drone_id
         self.name = drone_name if drone_name is not None else drone_id
@@ -827,6 +855,11 @@ class Mission:
         self.goto_method = swarm.data.get("goto_method", "mission_item")
         self.mailbox = None
         self.event_log = None  # an EventLog (``--events``), set by main()
+        # the return route: the take-off point at take-off altitude, then every waypoint reached since; a failsafe
+        # flies it backwards (the plan's own path, which the checker verified against every zone), then lands
+        self.trail = []
+        self.returning = False
+        self.lost = {}  # message name -> (drone, policy) for the messages of drones the ground station lost
         self.clock = vehicle.clock if vehicle is not None else VehicleClock()
         if start_mailbox:
             host, port = swarm.endpoint(drone_id)
@@ -838,7 +871,7 @@ class Mission:
             vehicle.statustext_hooks.append(self._on_statustext)
 
     def close(self):
-        self.messenger.flush(2.0)
+        self.messenger.flush(2.0, skip={drone for drone, _ in self.lost.values()})
         self.messenger.close()
         if self.mailbox is not None:
             self.mailbox.stop()
@@ -848,6 +881,11 @@ class Mission:
     # -- hooks --------------------------------------------------------------------------------------------
     def _on_message(self, msg):
         self.event("received", "%s %s from %s" % (msg["kind"], msg["name"], msg["from"]))
+        if msg["kind"] == "lost":  # the ground station: a drone is dead; its messages will never come
+            data = msg.get("data") or {}
+            policy = "continue" if data.get("policy") == "continue" else "return"
+            for name in data.get("messages") or []:
+                self.lost[str(name)] = (msg["name"], policy)
         if msg["kind"] == "found":
             data = msg.get("data") or {}
             self.guards.set_found(str(data.get("target", "")))
@@ -951,8 +989,11 @@ class Mission:
                 time.sleep(0.05)
             if self.now() > end:
                 raise Failsafe("vehicle", "arming refused")
+        here = v.position()
         v.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude)
         self.takeoff_alt = altitude
+        if here is not None:
+            self.start_trail(here[0], here[1], altitude)
 
         def up():
             p = v.position()
@@ -985,6 +1026,7 @@ class Mission:
             return fluid or p[3] <= self.t["stopped_speed_mps"]
 
         self._wait(arrived, self.t["move_timeout_s"], "waypoint %.7f,%.7f" % (lat, lon))
+        self.passed(lat, lon, alt)
 
     def head_to(self, angle):
         """CONDITION_YAW to an absolute heading (degrees from North), waiting until within tolerance."""
@@ -1013,10 +1055,38 @@ class Mission:
 
         def check():
             self.check()
+            self._check_lost(alts)
             if self.now() - start > timeout:
                 raise Failsafe("hover", "hover waited more than %.0f s for %s" % (timeout, ascii(alts)[:200]))
 
-        return self.mailbox.wait_any(alts, check=check)
+        try:
+            return self.mailbox.wait_any(alts, check=check)
+        except _Released as r:
+            return r.index
+
+    def _check_lost(self, alts):
+        """Act on the ground station's word that a drone is lost: when every alternative waits for a message of a
+        lost drone, either treat those messages as received (policy 'continue': the alternative's other messages
+        are taken) or return home (policy 'return')."""
+        if not self.lost:
+            return
+        blocked = []
+        mb = self.mailbox
+        with mb.cond:
+            for i, names in enumerate(alts):
+                missing = [n for n in dict.fromkeys(names) if mb._find(n, ("done", "ground")) is None]
+                dead = [n for n in missing if n in self.lost]
+                if not dead:
+                    return  # this alternative can still happen: wait for it
+                if len(dead) == len(missing) and all(self.lost[n][1] == "continue" for n in dead):
+                    present = [n for n in names if n not in dead]
+                    mb.try_take_all(present)
+                    self.event("state", "released by the ground station: %s lost, %s taken as received"
+                               % (",".join(sorted({self.lost[n][0] for n in dead})), ",".join(dead)))
+                    raise _Released(i)
+                blocked.extend(dead)
+        drones = ",".join(sorted({self.lost[n][0] for n in blocked}))
+        raise Failsafe("lost", "drone %s lost: %s will not come" % (drones, ",".join(dict.fromkeys(blocked))))
 
     def notify(self, drones, name, ground=False, data=None):
         """Write ``name`` into the queues of ``drones`` (ids) and of the ground station when ``ground``."""
@@ -1062,6 +1132,7 @@ class Mission:
         self.wait_disarmed()
 
     def rtl(self):
+        """Straight-line RTL (kept for callers of earlier runtimes; the failsafes retrace instead)."""
         v = self.vehicle
         if v is None:
             return
@@ -1075,9 +1146,106 @@ class Mission:
         v = self.vehicle
         self._wait(lambda: not v.armed(), timeout or self.t["move_timeout_s"], "disarmed", "vehicle")
 
+    # -- the vehicle, as the failsafes see it (a flavour overrides these) -------------------------------------
+    def mode_name(self):
+        v = self.vehicle
+        return None if v is None else MODE_NAMES.get(v.mode())
+
+    def is_armed(self):
+        return self.vehicle is not None and self.vehicle.armed()
+
+    def enter_guided(self):
+        self._set_mode("GUIDED")
+
+    def fly_to(self, lat, lon, alt, fluid):
+        self.goto(lat, lon, alt, fluid=fluid)
+
+    def smart_rtl(self):
+        """Hand the return to the vehicle: SmartRTL retraces the path it flew (its breadcrumbs)."""
+        self.vehicle.send_set_mode("SMART_RTL")
+
+    def set_param(self, name, value):
+        if self.vehicle is not None:
+            self.vehicle.param_set(name, value)
+
+    def configure_vehicle_failsafe(self):
+        """The vehicle's own failsafe for a script that dies or hangs: SmartRTL (else land) after ``FS_GCS_TIMEOUT``
+        without this script's heartbeat; the timeout is the script's own heartbeat-loss timeout."""
+        # at K times real time a heartbeat every ``gcs_heartbeat_wall_s`` of wall time is K times as many vehicle
+        # seconds apart: the timeout covers three of those gaps
+        timeout = max(self.t.get("gcs_failsafe_s", self.t["heartbeat_loss_s"]),
+                      3.0 * self.gcs_heartbeat_wall_s * self.clock.rate)
+        try:
+            self.set_param("SYSID_MYGCS", self.gcs_sysid)
+            self.set_param("FS_GCS_TIMEOUT", timeout)
+            self.set_param("FS_GCS_ENABLE", FS_GCS_SMARTRTL_OR_LAND)
+        except Exception as exc:
+            self.log("could not set the vehicle's GCS failsafe: %s" % exc)
+
+    # -- the return route ---------------------------------------------------------------------------------
+    def start_trail(self, lat, lon, alt):
+        """A take-off from (lat, lon) to ``alt``: the return route starts (and ends) above this point."""
+        self.trail = [(lat, lon, alt)]
+
+    def passed(self, lat, lon, alt):
+        """A waypoint reached: the return route goes back through it."""
+        if not self.returning and self.trail:
+            self.trail.append((lat, lon, alt))
+
+    def retrace_home(self):
+        """Fly the reached waypoints backwards in GUIDED to the take-off point, then land there: the planned path,
+        which keeps out of every enlarged zone, instead of RTL's straight line through them."""
+        self.returning = True
+        points = list(reversed(self.trail))
+        self.log("FAILSAFE retrace home through %d waypoint(s)" % len(points))
+        self.event("state", "FAILSAFE retrace home through %d waypoint(s)" % len(points))
+        self.enter_guided()
+        for i, (lat, lon, alt) in enumerate(points):
+            self.fly_to(lat, lon, alt, fluid=i < len(points) - 1)
+        self.land()
+
+    def return_home(self):
+        """The failsafe's way home: the retrace; if it cannot be flown (the vehicle does not answer, refuses
+        GUIDED), the vehicle's own SmartRTL."""
+        if not self.is_armed():
+            return
+        if self.mode_name() in ("SMART_RTL", "LAND"):  # the vehicle's own failsafe is already bringing it home
+            self.event("state", "FAILSAFE vehicle in %s" % self.mode_name())
+            return
+        if not self.trail:
+            self.event("state", "FAILSAFE LAND (no return route: not taken off)")
+            self._command_until(("LAND",), self._land_command)
+            return
+        try:
+            self.retrace_home()
+            return
+        except (Failsafe, FlyaqRuntimeError, OSError) as exc:
+            self.log("retrace failed (%s): SmartRTL" % exc)
+        self.event("state", "FAILSAFE SmartRTL")
+        self._command_until(("SMART_RTL", "LAND"), self.smart_rtl)
+
+    def _land_command(self):
+        self.vehicle.send_set_mode("LAND")
+
+    def _command_until(self, modes, send):
+        """Send a mode command every vehicle second until the vehicle reports one of ``modes`` or is disarmed
+        (at most ``rtl_confirm_s``): a command sent while the link is down is lost."""
+        end = self.now() + self.t.get("rtl_confirm_s", 60.0)
+        while self.now() < end:
+            if not self.is_armed() or self.mode_name() in modes:
+                return
+            try:
+                send()
+            except Exception as exc:
+                self.log("mode command failed: %s" % exc)
+            t_next = self.now() + 1.0
+            while self.now() < t_next and self.is_armed() and self.mode_name() not in modes:
+                time.sleep(0.05)
+        self.log("%s not confirmed by the vehicle within %.0f s" % ("/".join(modes), self.t.get("rtl_confirm_s", 60.0)))
+
     # -- failsafes ----------------------------------------------------------------------------------------
     def failsafe(self, kind, reason):
-        """Log, report, hold (heartbeat loss), then RTL."""
+        """Log, report, hold (heartbeat loss), then return home by the route flown (see return_home)."""
         self.failsafes.append((kind, reason))
         self.log("FAILSAFE %s: %s" % (kind, reason))
         try:
@@ -1094,42 +1262,21 @@ class Mission:
             next_send = None
             while self.now() < end:
                 # re-sent every half vehicle second until the vehicle reports LOITER: the link may still be down
-                if next_send is None or (self.now() >= next_send and self.vehicle is not None
-                                         and not self._in_mode("LOITER")):
+                if next_send is None or (self.now() >= next_send and self.mode_name() not in ("LOITER",
+                                                                                              "SMART_RTL", "LAND")):
                     try:
                         self.hold()
                     except Exception as exc:
                         self.log("hold failed: %s" % exc)
                     next_send = self.now() + 0.5
                 time.sleep(0.05)
-        self.log("FAILSAFE RTL")
-        self.event("state", "FAILSAFE RTL")
-        self.rtl()
-        self._confirm_rtl()
+        try:
+            self.return_home()
+        except (Failsafe, FlyaqRuntimeError, OSError) as exc:
+            self.log("return home failed: %s" % exc)
 
     def _in_mode(self, *names):
-        v = self.vehicle
-        return v is not None and v.mode() in [MODES[n] for n in names]
-
-    def _confirm_rtl(self):
-        """Re-send RTL every vehicle second until the vehicle reports RTL or LAND or is disarmed (at most
-        ``rtl_confirm_s``): a command sent while the link is down is lost."""
-        v = self.vehicle
-        if v is None:
-            return
-        end = self.now() + self.t.get("rtl_confirm_s", 60.0)
-        next_send = self.now() + 1.0
-        while self.now() < end:
-            if not v.armed() or self._in_mode("RTL", "LAND"):
-                return
-            if self.now() >= next_send:
-                try:
-                    v.command(v.mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
-                except Exception as exc:
-                    self.log("RTL command failed: %s" % exc)
-                next_send = self.now() + 1.0
-            time.sleep(0.05)
-        self.log("RTL not confirmed by the vehicle within %.0f s" % self.t.get("rtl_confirm_s", 60.0))
+        return self.mode_name() in names
 
     def hold(self):
         """Stop where the drone is: LOITER and a go-to the current position (brake)."""
@@ -1144,6 +1291,7 @@ class Mission:
     def run(self, states, initial, final):
         """Run the state machine from ``initial`` until ``final``. Returns the exit status (0 done, 3 failsafe)."""
         cur = initial
+        self.configure_vehicle_failsafe()
         try:
             while cur != final:
                 cur = states[cur](self)

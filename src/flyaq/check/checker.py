@@ -19,6 +19,7 @@ from .landing import check_landing
 from .messages import check_messages
 from .obstacles import check_obstacles
 from .plan import load_plan
+from .returns import check_returns
 from .separation import check_separation
 from .violations import Violation, format_violation
 
@@ -36,7 +37,7 @@ class CheckResult:
 
 def analyse_plan(plan) -> CheckResult:
     res = CheckResult([], len(plan.drones), len(plan.segments))
-    for name, fn in (("obstacles", check_obstacles), ("coverage", check_coverage),
+    for name, fn in (("obstacles", check_obstacles), ("returns", check_returns), ("coverage", check_coverage),
                      ("separation", check_separation), ("landing", check_landing), ("messages", check_messages)):
         t0 = time.perf_counter()
         got = fn(plan)

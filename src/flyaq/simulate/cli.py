@@ -14,6 +14,10 @@ import click
 
 __all__ = ["register", "simulate_command", "demo_command"]
 
+EXTENSIONS = click.option(
+    "--extension", "extensions", multiple=True, type=click.Path(file_okay=False, path_type=Path),
+    help="Folder of an extension outside any installed package (holds extension.py and its .ecore files).")
+
 
 def _console():
     from rich.console import Console
@@ -49,24 +53,30 @@ def print_result(console, result):
 @click.option("--timeout", type=float, default=3600.0, show_default=True,
               help="Vehicle seconds after which the scripts are told to return to launch.")
 @click.option("--quiet", is_flag=True, help="No live table.")
-def simulate_command(plan_dir, speedup, scenario, connect, timeout, quiet):
+@EXTENSIONS
+def simulate_command(plan_dir, speedup, scenario, connect, timeout, quiet, extensions):
     """Fly PLAN_DIR (a flyaq transform output) in simulation and record telemetry.csv and events.csv there.
 
     One simulated ArduCopter per drone at its home, the ground station, and every drone's script as its own process.
-    Exit 0 when every drone landed and its script exited 0, 1 otherwise. Check the flight with
-    `flyaq check PLAN_DIR --telemetry`.
+    Exit 0 when every drone landed and its script exited 0, 1 otherwise; interrupted by SIGINT, SIGTERM or SIGHUP
+    (the scripts bring the drones home first), 130, 143 or 129. One run per plan folder at a time. Check the flight
+    with `flyaq check PLAN_DIR --telemetry`.
     """
     from ..errors import FlyaqError
     from .run import simulate
 
     if not plan_dir.is_dir():
         raise FlyaqError(f"{plan_dir}: no such plan folder")
+    if extensions:  # the run reads its plan as plain data; a broken extension is still refused, as everywhere
+        from ..workspace import Workspace
+
+        Workspace(extension_dirs=extensions)
     console = _console()
     result = simulate(plan_dir, speedup=speedup, scenario=scenario, connect=connect, timeout=timeout,
                       console=console, live=None if not quiet else False)
     print_result(console, result)
-    if result.code:
-        raise click.exceptions.Exit(result.code)
+    if result.exit_status:
+        raise click.exceptions.Exit(result.exit_status)
 
 
 @click.command("demo")
@@ -75,11 +85,13 @@ def simulate_command(plan_dir, speedup, scenario, connect, timeout, quiet):
 @click.option("--speedup", type=float, default=None, help="Simulator speed-up (default: fast enough for about a "
               "minute of wall time).")
 @click.option("--quiet", is_flag=True, help="No live table.")
-def demo_command(out_dir, speedup, quiet):
+@EXTENSIONS
+def demo_command(out_dir, speedup, quiet, extensions):
     """Transform the bundled public-event mission, fly it in simulation, check plan and flight, draw the map."""
     from .demo import run_demo
 
-    code = run_demo(out_dir, speedup=speedup, console=_console(), live=None if not quiet else False)
+    code = run_demo(out_dir, speedup=speedup, console=_console(), live=None if not quiet else False,
+                    extensions=extensions)
     if code:
         raise click.exceptions.Exit(code)
 

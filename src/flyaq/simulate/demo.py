@@ -38,7 +38,7 @@ def _map(ws, out, console):
     return write_map(plan, out / "map.html", tracks=read_tracks(out))
 
 
-def run_demo(out_dir="flyaq-demo", *, speedup=None, console=None, live=None) -> int:
+def run_demo(out_dir="flyaq-demo", *, speedup=None, console=None, live=None, extensions=()) -> int:
     from rich.console import Console
 
     from ..check import run_check
@@ -51,7 +51,7 @@ def run_demo(out_dir="flyaq-demo", *, speedup=None, console=None, live=None) -> 
 
     console = console or Console(highlight=False)
     out = Path(out_dir)
-    ws = Workspace()
+    ws = Workspace(extension_dirs=extensions)
     with bundled_mission() as mission, tempfile.TemporaryDirectory(prefix="flyaq-demo-") as tmp:
         # transform a private copy: the package folder may be read-only
         src = Path(tmp) / "mission.xmi"
@@ -63,6 +63,8 @@ def run_demo(out_dir="flyaq-demo", *, speedup=None, console=None, live=None) -> 
     plan_code = run_check(ws, out, console=console) if _accepts_console(run_check) else run_check(ws, out)
     console.rule(f"3. fly it in simulation ({speedup or DEMO_SPEEDUP:g}x)")
     sim = simulate(out, speedup=speedup or DEMO_SPEEDUP, console=console, live=live)
+    if sim.signal:
+        return sim.exit_status
     print_result(console, sim)
     console.rule("4. check the flight")
     flight_code = run_telemetry_check(ws, out, console=console)

@@ -4,7 +4,7 @@ Each drone's script connects to a relay on 127.0.0.1 instead of its vehicle; the
 ways over one ``selectors`` thread for the whole swarm. Through it the simulation can
 
 * drop a link for a while (a radio outage: bytes read from either side are discarded, the TCP connections stay up);
-* command a vehicle whose script has died (the ground station's RTL), on the same link;
+* command a vehicle whose script has died (the ground station's SmartRTL), on the same link;
 * read the vehicle's telemetry (``parse=True``: HEARTBEAT, GLOBAL_POSITION_INT, SYS_STATUS, SYSTEM_TIME,
   CAMERA_FEEDBACK), which is how an external vehicle (a real ArduPilot SITL) is recorded.
 
@@ -95,6 +95,12 @@ class Link:
         self.inject(m)
         self.inject(mavlink.MAVLink_command_long_message(sysid, 1, mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, 0,
                                                          0, 0, 0, 0, 0, 0, 0))
+
+    def command_smart_rtl(self, sysid):
+        """SmartRTL (mode 21): the vehicle retraces the path it flew, around every zone the plan went around."""
+        self.inject(mavlink.MAVLink_command_long_message(sysid, 1, mavlink.MAV_CMD_DO_SET_MODE, 0,
+                                                         mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 21, 0, 0, 0,
+                                                         0, 0))
 
     def take_photos(self):
         with self.lock:

@@ -49,6 +49,9 @@ from pathlib import Path
 
 from ..errors import FlyaqError
 from .link import Relays, parse_tcp
+from .lost import drone_lost_policy, messages_by_drone
+from .ordered import OrderedRows
+from .procs import EXIT_FOR_SIGNAL, die_with_parent, lock_plan
 from .scenario import Scenario, load_scenario
 
 __all__ = ["simulate", "SimulationResult", "DroneRun", "TELEMETRY_COLUMNS", "EVENT_COLUMNS"]
@@ -56,7 +59,9 @@ __all__ = ["simulate", "SimulationResult", "DroneRun", "TELEMETRY_COLUMNS", "EVE
 TELEMETRY_COLUMNS = ("time", "drone", "latitude", "longitude", "altitude", "heading", "groundspeed", "mode", "armed",
                      "battery")
 EVENT_COLUMNS = ("time", "drone", "kind", "detail", "latitude", "longitude", "altitude")
-MODE_NAMES = {0: "STABILIZE", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL", 9: "LAND", 17: "BRAKE"}
+MODE_NAMES = {0: "STABILIZE", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL", 9: "LAND", 17: "BRAKE",
+              21: "SMART_RTL"}
+EVENT_LAG_WALL_S = 0.5  # wall seconds an event waits for later-arriving older ones before it is written
 GRACE_S = 10.0  # wall seconds a script gets between SIGTERM and SIGKILL
 START_BATCH_PER_CORE = 2  # scripts started at once per core (each imports for about half a CPU second)
 START_WAIT_S = 10.0  # wall seconds a batch of scripts gets to connect before the next one starts anyway
@@ -88,6 +93,7 @@ class DroneRun:
     log_path: Path = None
     rtl_sent_at: float | None = None
     killed: bool = False
+    lost: bool = False  # the ground station declared it lost to the drones waiting for it
 
 
 @dataclass
@@ -99,6 +105,12 @@ class SimulationResult:
     telemetry: Path
     events: Path
     problems: list = field(default_factory=list)
+    signal: int | None = None  # the signal (SIGINT, SIGTERM, SIGHUP) that interrupted the run
+
+    @property
+    def exit_status(self):
+        """What ``flyaq simulate`` exits with: 128 + the signal when interrupted (as shells expect), else code."""
+        return EXIT_FOR_SIGNAL.get(self.signal, 128 + self.signal) if self.signal else self.code
 
     @property
     def real_time_factor(self):
@@ -149,9 +161,11 @@ def _runtime():
 
 
 class _Csv:
-    def __init__(self, path, columns):
+    def __init__(self, path, columns, stamp=None):
         self.path = path
         self.fh = open(path, "w", newline="", encoding="utf-8")
+        if stamp:  # the plan the rows belong to (flyaq.planfolder.csv_stamp)
+            self.fh.write(stamp)
         self.w = csv.writer(self.fh)
         self.w.writerow(columns)
         self.fh.flush()
@@ -260,7 +274,8 @@ class _Run:
 
     # ---------------------------------------------------------------------------------------------- output
     def event(self, t, drone, kind, detail, lat=None, lon=None, alt=None):
-        self.events.row([_fmt(t, 3), drone, kind, detail, _fmt(lat, 8), _fmt(lon, 8), _fmt(alt, 2)])
+        # rows wait a moment for older ones still on their way (script event files), then go out in time order
+        self.event_rows.add(t, [None, drone, kind, detail, _fmt(lat, 8), _fmt(lon, 8), _fmt(alt, 2)])
         if kind == "failsafe" or detail.startswith("script exited") or detail.startswith("fault"):
             self.say(f"t={t:7.1f}s {drone}: {kind} {detail}")
 
@@ -293,6 +308,7 @@ class _Run:
                 self.say(f"heartbeat-loss timeout {floor:g} s of vehicle time (configured {configured:g} s): "
                          f"{MIN_WALL_SILENCE_S:g} s of wall time at {self.speedup:g}x")
         data["timeouts"] = timeouts
+        data["on_drone_lost"] = self.policy
         for d, entry in zip(self.drones, data["drones"]):
             entry["endpoint"] = f"127.0.0.1:{_free_port()}"
             entry["connect"] = d.link.endpoint
@@ -360,8 +376,11 @@ class _Run:
             argv = [sys.executable, str(d.script), "--connect", d.link.endpoint, "--swarm", str(self.run_swarm),
                     "--events", str(d.events_path)]
             with open(d.log_path, "wb") as log:
+                # own session: a terminal's Ctrl-C reaches simulate only, which lands the drones; parent-death
+                # signal: a SIGKILL of simulate ends the scripts too
                 d.proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                          cwd=str(self.dir), start_new_session=True)
+                                          cwd=str(self.dir), start_new_session=True,
+                                          preexec_fn=self._preexec)
             d.status = "running"
         self._batch_started = time.monotonic()
 
@@ -461,7 +480,27 @@ class _Run:
         hist = self.gs.mailbox.messages()
         for m in hist[self.gs_seen:]:
             self.event(self.now(), "ground", "received", f"{m['kind']} {m['name']} from {m['from']}")
+            data = m.get("data") or {}
+            d = self.by_id.get(m["from"])
+            if m["kind"] == "report" and data.get("failsafe") and d is not None:
+                # its failsafe fired: it abandons the mission and will send no more done messages
+                self._lose(d, f"failsafe {data.get('failsafe')}")
         self.gs_seen = len(hist)
+
+    def _lose(self, d, why):
+        """Tell every drone still flying its mission that ``d`` is lost, with the messages it will never send and
+        the mission's policy (flyaq.simulate.lost): the ones waiting for it go on or come home at once."""
+        if d.lost:
+            return
+        d.lost = True
+        dests = [o for o in self.drones if o is not d and not o.lost and o.code is None]
+        if not dests:
+            return
+        names = self.sends.get(d.name, [])
+        self.gs.send(d.id, drones=[o.id for o in dests], kind="lost",
+                     data={"drone": d.name, "policy": self.policy, "messages": names}, timeout=0)
+        self.event(self.now(), "ground", "sent", f"lost {d.name} ({why}; {self.policy}) to "
+                   f"{','.join(o.id for o in dests)}")
 
     # ---------------------------------------------------------------------------------------------- scenario
     def _scenario(self, t):
@@ -505,17 +544,21 @@ class _Run:
             d.code = code
             d.status = f"exit {code}"
             self.event(t, d.name, "state", f"script exited with status {code}")
+            if code != 0:
+                self._lose(d, f"script exited with status {code}")
             if code not in (0, 3):
-                # the ground station notices the dead script: report, and bring the vehicle home itself
+                # the ground station notices the dead script: report, and bring the vehicle home itself, along
+                # the path it flew (SmartRTL), not RTL's straight line through the zones the plan went around
                 self.event(t, d.name, "failsafe", f"ground station: script died (status {code}) in {d.state}; "
-                           "RTL commanded")
+                           "SmartRTL commanded")
                 self.problems.append(f"{d.name}: script died with status {code}")
                 if not d.landed or d.armed:
-                    d.link.command_rtl(d.sysid)
+                    d.link.command_smart_rtl(d.sysid)
                     d.rtl_sent_at = t
-        for d in self.drones:  # re-send the ground station's RTL until the vehicle obeys (the link may be down)
-            if d.rtl_sent_at is not None and d.armed and d.mode not in ("RTL", "LAND") and t - d.rtl_sent_at > 1.0:
-                d.link.command_rtl(d.sysid)
+        for d in self.drones:  # re-send until the vehicle obeys (the link may be down)
+            if d.rtl_sent_at is not None and d.armed and d.mode not in ("SMART_RTL", "LAND") \
+                    and t - d.rtl_sent_at > 1.0:
+                d.link.command_smart_rtl(d.sysid)
                 d.rtl_sent_at = t
 
     def terminate_scripts(self, sig=signal.SIGTERM):
@@ -574,8 +617,9 @@ class _Run:
                 self._poll_scripts(t)
                 if self.stop_requested and interrupted_at is None:
                     interrupted_at = t
-                    self.problems.append("interrupted")
-                    self.say(f"t={t:7.1f}s interrupted: SIGTERM to the scripts (they return to launch)")
+                    self.problems.append(f"interrupted ({signal.Signals(self.signal).name})")
+                    self.say(f"t={t:7.1f}s interrupted by {signal.Signals(self.signal).name}: SIGTERM to the "
+                             "scripts (they retrace their route home and land)")
                     self.terminate_scripts()
                     self.kill_deadline = time.monotonic() + GRACE_S
                 if self.stop_requested > 1:
@@ -599,7 +643,7 @@ class _Run:
                     live.update(self.table(t))
                     next_display = time.monotonic() + 0.25
                 self.telemetry.flush()
-                self.events.flush()
+                self.event_rows.release(t)
                 time.sleep(max(0.005, min(period_wall, 0.05)))
             # a final sample: the state every drone ends in
             self._drain_script_events()
@@ -621,19 +665,32 @@ class _Run:
         self.live_active = False
         self.speedup_external = 1.0
         self.kill_deadline = math.inf
-        self.telemetry = self.events = None
+        self.telemetry = self.events = self.event_rows = None
+        self.signal = None
+        self._preexec = die_with_parent()
+        from ..planfolder import csv_stamp, plan_digest
+
+        digest = plan_digest(self.dir)  # a broken manifest is refused before anything is written
+        stamp = csv_stamp(digest) if digest else None
+        self.policy = drone_lost_policy(self.dir)
+        self.sends = messages_by_drone(self.dir)
+        lock = lock_plan(self.dir)  # a second run of this folder is refused here, before it touches a file
         old = {}
         if threading.current_thread() is threading.main_thread():
             def on_signal(signum, frame):
+                if self.signal is None:
+                    self.signal = signum
                 self.stop_requested += 1
 
-            for s in (signal.SIGINT, signal.SIGTERM):
+            for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
                 old[s] = signal.signal(s, on_signal)
         try:
             self.start_vehicles()
             self.prepare()
-            self.telemetry = _Csv(self.dir / "telemetry.csv", TELEMETRY_COLUMNS)
-            self.events = _Csv(self.dir / "events.csv", EVENT_COLUMNS)
+            self.telemetry = _Csv(self.dir / "telemetry.csv", TELEMETRY_COLUMNS, stamp)
+            self.events = _Csv(self.dir / "events.csv", EVENT_COLUMNS, stamp)
+            lag = max(1.0, EVENT_LAG_WALL_S * (self.speedup if self.sim is not None else 1.0))
+            self.event_rows = OrderedRows(self.events, lag, fmt=lambda t: _fmt(t, 3))
             self.start_ground()
             self.wall0 = time.monotonic()
             t_start = self.now()
@@ -642,9 +699,12 @@ class _Run:
             t_end = self.now()
             wall = time.monotonic() - self.wall0
         finally:
-            self.shutdown()
-            for s, h in old.items():
-                signal.signal(s, h)
+            try:
+                self.shutdown()
+            finally:
+                for s, h in old.items():
+                    signal.signal(s, h)
+                lock.close()
         for d in self.drones:
             if d.code != 0 and not any(p.startswith(d.name + ":") for p in self.problems):
                 self.problems.append(f"{d.name}: script exited with status {d.code}")
@@ -652,7 +712,7 @@ class _Run:
                 self.problems.append(f"{d.name}: did not land (mode {d.mode}, {d.alt:.1f} m)")
         code = 0 if not self.problems else 1
         return SimulationResult(code, self.drones, t_end - t_start, wall, self.dir / "telemetry.csv",
-                                self.dir / "events.csv", list(self.problems))
+                                self.dir / "events.csv", list(self.problems), self.signal)
 
     def shutdown(self):
         # every child ends: SIGTERM, a grace period, SIGKILL
@@ -675,6 +735,7 @@ class _Run:
                 d.status = f"exit {d.code}"
         for closer in (lambda: self.gs and self.gs.stop(), lambda: self.relays and self.relays.stop(),
                        lambda: self.sim and self.sim.stop(), lambda: self.telemetry and self.telemetry.close(),
+                       lambda: self.event_rows and self.event_rows.close(),
                        lambda: self.events and self.events.close()):
             try:
                 closer()

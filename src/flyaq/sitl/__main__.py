@@ -9,6 +9,7 @@ import argparse
 import signal
 import sys
 import threading
+from pathlib import Path
 
 from ..errors import FlyaqError
 
@@ -38,6 +39,9 @@ def build_parser(prog="python -m flyaq.sitl"):
     p.add_argument("--gcs", default=None, metavar="udp:HOST:PORT",
                    help="also stream all telemetry to this ground station and accept its commands")
     p.add_argument("--physics-hz", type=float, default=20.0, help="physics steps per vehicle second (default 20)")
+    p.add_argument("--extension", action="append", default=[], metavar="DIR",
+                   help="extension folder, as every flyaq command takes; loaded and checked (a broken one is an "
+                        "error), though vehicles read no mission")
     return p
 
 
@@ -46,6 +50,10 @@ def main(argv=None, prog="python -m flyaq.sitl"):
     from .physics import offset_to_latlon
     args = build_parser(prog).parse_args(argv)
     try:
+        if args.extension:
+            from ..workspace import Workspace
+
+            Workspace(extension_dirs=[Path(e) for e in args.extension])
         homes = [parse_home(h) for h in args.home]
         n = args.drones if args.drones is not None else max(len(homes), 1)
         if n < 1:
