@@ -84,16 +84,18 @@ def plan_table(result):
     """The per-drone table of a transform result (a rich Table) and its summary rows."""
     from rich.table import Table
 
+    from .escaping import terminal_text as shown
     from .summary import drone_speeds, summarize_qbl
 
     rows = summarize_qbl(result.qbl, drone_speeds(result.mission))
-    table = Table(title=f"Plan of mission '{result.mission.name}'")
+    # model names are data: rich must not read '[...]' in them as markup, nor the terminal their control codes
+    table = Table(title=f"Plan of mission '{shown(result.mission.name)}'")
     for col in ("drone", "states", "transitions", "movements", "actions", "distance (m)", "est. time (s)",
                 "tasks"):
         table.add_column(col, justify="right" if col not in ("drone", "tasks") else "left")
     for r in rows:
-        table.add_row(r.drone, str(r.states), str(r.transitions), str(r.movements), str(r.actions),
-                      f"{r.distance:,.0f}", f"{r.time:,.0f}", ", ".join(r.tasks))
+        table.add_row(shown(r.drone), str(r.states), str(r.transitions), str(r.movements), str(r.actions),
+                      f"{r.distance:,.0f}", f"{r.time:,.0f}", shown(", ".join(r.tasks)))
     return table, rows
 
 

@@ -25,6 +25,7 @@ from shapely.geometry import LinearRing, LineString, Point, Polygon
 from shapely.ops import unary_union
 
 from .ecoreutil import is_a
+from .escaping import MAX_NAME_LENGTH, name_prefix
 from .geometry.frames import LocalFrame
 from .paths import element_label, element_path
 from .workspace import is_null_action, lineage_names
@@ -127,6 +128,15 @@ class _Validator:
             self.report(obj, f"'{feat.name}' must be a {etype.name}, is {item!r}")
 
     # -- names ---------------------------------------------------------------------------------------------------
+    def check_name_lengths(self) -> bool:
+        """Names longer than MAX_NAME_LENGTH, each named by its class and a prefix; True if there is one."""
+        long = [o for o in self.objects if o.eClass.findEStructuralFeature("name") is not None
+                and isinstance(o.name, str) and len(o.name) > MAX_NAME_LENGTH]
+        for obj in long:
+            self.problems.append(f"{obj.eClass.name} '{name_prefix(obj.name)}': its name is {len(obj.name):,} "
+                                 f"characters long, more than the limit of {MAX_NAME_LENGTH}")
+        return bool(long)
+
     def check_names(self):
         for obj in self.objects:
             if obj.eClass.findEStructuralFeature("name") is not None:
@@ -490,6 +500,8 @@ class _Validator:
                                f"{_fmt(sep)} m")
 
     def run(self) -> list[str]:
+        if self.check_name_lengths():
+            return self.problems  # every other rule quotes names: it would repeat a huge name in full
         self.check_structure()
         self.check_names()
         self.check_coordinates()

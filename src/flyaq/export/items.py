@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 from ..errors import FlyaqError
+from ..escaping import name_prefix, terminal_text
 
 __all__ = ["Item", "mission_items", "FRAME_GLOBAL_RELATIVE_ALT", "FRAME_MISSION", "NAN"]
 
@@ -125,9 +126,10 @@ def mission_items(plan, drone, *, end: str = "land") -> tuple[list, list]:
             items.extend(_action_items(plan, seg, where))
     if waits:
         names = sorted({m for s in waits for m in s.messages})
-        warnings.append(f"{drone.name}: {len(waits)} wait(s) for messages ({', '.join(names)}) exported as timed "
+        warnings.append(f"{terminal_text(drone.name, markup=False)}: {len(waits)} wait(s) for messages "
+                        f"({terminal_text(', '.join(names), markup=False)}) exported as timed "
                         f"loiters (NAV_LOITER_TIME) of the estimated wait; a plain ground station cannot "
                         f"synchronise drones")
     if not items:
-        raise FlyaqError(f"drone '{drone.name}': its behaviour has no movement to export")
+        raise FlyaqError(f"drone '{name_prefix(drone.name)}': its behaviour has no movement to export")
     return items, warnings

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 
+from ..escaping import terminal_text
 from ..resources import atomic_write_text
 from . import drone_paths, plan_stamp
 from .items import mission_items
@@ -53,7 +54,8 @@ def plan_document(plan, drone, *, end: str = "land") -> tuple[dict, list]:
     items, warnings = mission_items(plan, drone, end=end)
     over = _fence_crossings(plan, drone, items)
     if over:
-        warnings.append(f"{drone.name}: the path passes over obstacle(s) {', '.join(over)}, whose exclusion fence "
+        warnings.append(f"{terminal_text(drone.name, markup=False)}: the path passes over obstacle(s) "
+                        f"{terminal_text(', '.join(over), markup=False)}, whose exclusion fence "
                         f"polygon ignores height; an autopilot enforcing the fence would stop there")
     simple = []
     for k, it in enumerate(items, start=1):

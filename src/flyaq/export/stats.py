@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import math
 import statistics as st
+from functools import partial
 from pathlib import Path
 
 from pyproj import Geod
 
+from ..escaping import terminal_text
 from .plan import load_plan_data, plan_data
 
 __all__ = ["plan_statistics", "statistics_lines"]
@@ -123,14 +125,15 @@ def _fmt(x, unit="", digits=0):
 
 
 def statistics_lines(stats) -> list[str]:
-    """Plain lines for a terminal."""
-    out = [f"mission {stats['mission']}: makespan {_fmt(stats['makespan'], ' s')}"]
+    """Plain lines for a terminal, printed without markup: names with their control characters made visible."""
+    shown = partial(terminal_text, markup=False)
+    out = [f"mission {shown(stats['mission'])}: makespan {_fmt(stats['makespan'], ' s')}"]
     for t in stats["tasks"]:
         size = (f"area {_fmt(t['area'], ' m²')}" if t["area"] is not None else f"length {_fmt(t['length'], ' m')}")
-        out.append(f"task {t['task']}: {size}, {t['photos']} photos, photo spacing "
+        out.append(f"task {shown(t['task'])}: {size}, {t['photos']} photos, photo spacing "
                    f"{_fmt(t['photoSpacing'], ' m', 1)}, lane spacing {_fmt(t['laneSpacing'], ' m', 1)}, "
                    f"{_fmt(t['distance'], ' m')} flown in {_fmt(t['time'], ' s')}")
     for d in stats["drones"]:
-        out.append(f"drone {d['drone']}: {_fmt(d['distance'], ' m')}, {_fmt(d['time'], ' s')} "
+        out.append(f"drone {shown(d['drone'])}: {_fmt(d['distance'], ' m')}, {_fmt(d['time'], ' s')} "
                    f"({_fmt(d['waiting'], ' s')} waiting), {d['photos']} photos")
     return out
