@@ -77,7 +77,7 @@ def _env(enlarged):
     return env, shapely.union_all(polys)
 
 
-@settings(max_examples=500, deadline=None)
+@settings(deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(1, 8))
 @example(8528, 5)  # the reference solver's path cuts 3.9 m through an obstacle: ours (162.996 m) is the legal one
 def test_single_altitude_paths_match_exact_shortest(seed, n_obs):
@@ -97,7 +97,7 @@ def test_single_altitude_paths_match_exact_shortest(seed, n_obs):
         assert length(p) <= exact * (1 + 1e-6) + 1e-9
 
 
-@settings(max_examples=500, deadline=None)
+@settings(deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(1, 6))
 def test_3d_paths_legal_and_no_longer_than_flat_detour(seed, n_obs):
     rng = np.random.default_rng(seed)
@@ -173,7 +173,7 @@ def test_deconflict_impossible_names_drones():
         deconflict(paths, {}, 15.0, low)
 
 
-@settings(max_examples=500, deadline=None)
+@settings(deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(2, 4))
 def test_deconflict_property(seed, n):
     rng = np.random.default_rng(seed)

@@ -15,7 +15,7 @@ def brute(cost):
     return min(sum(cost[i][p[i]] for i in range(n)) for p in itertools.permutations(range(n)))
 
 
-@settings(max_examples=500, deadline=None)
+@settings(deadline=None)
 @given(st.integers(1, 6).flatmap(lambda n: st.lists(st.lists(st.integers(0, 50), min_size=n, max_size=n),
                                                     min_size=n, max_size=n)))
 def test_min_cost_assignment_is_optimal(rows):
@@ -25,7 +25,7 @@ def test_min_cost_assignment_is_optimal(rows):
     assert cost[r, c].sum() == brute(rows)
 
 
-@settings(max_examples=500, deadline=None)
+@settings(deadline=None)
 @given(st.integers(1, 5).flatmap(lambda n: st.lists(st.lists(st.integers(0, 30), min_size=n, max_size=n),
                                                     min_size=n, max_size=n)))
 def test_bottleneck_assignment_minimises_the_longest_then_the_total(rows):

@@ -100,7 +100,7 @@ def test_twenty_holes_path_within_target():
     assert shapely.covers(tol, shapely.points(w[:, :2])).all() and shapely.covers(tol, segments(w)).all()
 
 
-@settings(max_examples=500, deadline=None)
+@settings(deadline=None)
 @given(st.integers(0, 2**32 - 1), st.floats(6.0, 20.0), st.integers(0, 5))
 def test_merged_cells_partition_zone_into_monotone_cells(seed, d, n_holes):
     from flyaq.geometry.cover import _rot, _sweep_length
@@ -146,7 +146,7 @@ def test_fixed_heading():
     assert np.allclose(w[:, 3], 10.0)
 
 
-@settings(max_examples=500, deadline=None)
+@settings(deadline=None)
 @given(st.integers(0, 2**32 - 1), st.floats(6.0, 20.0), st.integers(0, 3))
 def test_cover_inside_and_covers(seed, d, n_holes):
     rng = np.random.default_rng(seed)
@@ -161,7 +161,7 @@ def test_cover_inside_and_covers(seed, d, n_holes):
     assert square_coverage(w, area, d) >= 0.995
 
 
-@settings(max_examples=500, deadline=None)
+@settings(deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(1, 5))
 def test_transit_route_is_shortest_in_whole_zone(seed, n_holes):
     # the windowed search stops early only when no path leaving the window can be shorter: same length as a search

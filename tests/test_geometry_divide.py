@@ -93,7 +93,7 @@ def test_bottleneck_beats_greedy_and_is_optimal():
     assert list(bottleneck_assignment(c)) == [1, 0]
 
 
-@settings(max_examples=500, deadline=None)
+@settings(deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(1, 7), st.integers(0, 3))
 def test_partition_equal_connected_outside_obstacles(seed, n, n_obs):
     rng = np.random.default_rng(seed)

@@ -31,7 +31,7 @@ def test_zones_are_frozen():
     assert v.top == 10.0
 
 
-@settings(max_examples=500, deadline=None)
+@settings(deadline=None)
 @given(st.integers(0, 2**32 - 1), st.floats(0.5, 20.0), st.sampled_from(["mitre", "round"]),
        st.integers(1, 8))
 def test_enlarged_footprint_contains_minkowski_sum(seed, r, join, q):
