@@ -24,6 +24,7 @@ and by the next :func:`remove_stale` of that target when even the watcher was ki
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import errno
 import os
@@ -164,6 +165,18 @@ def _unremovable(folder: Path):
     return None
 
 
+_EXITING = []  # watchers told to exit, not yet reaped
+
+
+@atexit.register
+def _reap_watchers():
+    for watcher in _EXITING:
+        try:
+            watcher.wait(timeout=2)
+        except subprocess.TimeoutExpired:
+            pass
+
+
 class StagedFolder:
     """A new version of the folder ``target`` built at :attr:`path` (beside it) and swapped in by
     :meth:`commit`; leaving the ``with`` block removes the temporary folder whatever happened.
@@ -215,15 +228,15 @@ class StagedFolder:
             os.close(read_end)
 
     def _stop_watcher(self):
+        # end of file tells the watcher to remove a folder that is gone already, and to exit; not waited for (its
+        # start-up is most of the ~70 ms it lives): reaped by a later call, or at exit
         if self._pipe is not None:
             os.close(self._pipe)
             self._pipe = None
         if self._watcher is not None:
-            try:
-                self._watcher.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                pass
+            _EXITING.append(self._watcher)
             self._watcher = None
+        _EXITING[:] = [w for w in _EXITING if w.poll() is None]
 
     def commit(self):
         """Put the complete new version in place: one rename, or one exchange followed by removing the old
