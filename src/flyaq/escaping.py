@@ -37,6 +37,7 @@ RESERVED = frozenset(
 # (U+2028/U+2029 end a line in JavaScript before ES2019)
 _SCRIPT_UNSAFE = {"<": "\\u003c", ">": "\\u003e", "&": "\\u0026", "\u2028": "\\u2028", "\u2029": "\\u2029"}
 _SCRIPT_UNSAFE_RE = re.compile("[<>&\u2028\u2029]")
+_RICH_TAG = re.compile(r"(\\*)(\[[a-z#/@][^[]*?])")
 
 
 def html_text(text) -> str:
@@ -111,9 +112,10 @@ def terminal_text(text, *, markup: bool = True) -> str:
     shown = visible_controls(text)
     if not markup:
         return shown
-    from rich.markup import escape
-
-    return escape(shown)
+    # rich reads '[' followed by a tag-like run as markup, and backslashes just before it as escapes: those
+    # brackets get a backslash, and the backslashes before them are doubled (rich.markup.escape does the same but
+    # also doubles a trailing backslash, which then prints twice)
+    return _RICH_TAG.sub(lambda m: m.group(1) * 2 + "\\" + m.group(2), shown)
 
 
 def plot_text(text) -> str:

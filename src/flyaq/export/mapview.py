@@ -271,9 +271,12 @@ def map_html(plan, *, tiles: str = "none", tracks=None, digest: str | None = Non
             raise FlyaqError("an inline script of the map page contains '</script' or '<!--'; reinstall flyaq")
     spec = tile_spec(tiles)
     csp = content_security_policy([leaflet_js, script], [leaflet_css, _PAGE_CSS], spec and spec[2])
+    # the policy is made of hashes, keywords and a validated host: written as it reads, with nothing to escape
+    if not re.fullmatch(r"[A-Za-z0-9 ':;/+=.*-]+", csp):
+        raise FlyaqError(f"the map page's Content-Security-Policy has unexpected characters: {csp[:120]}")
     stamp = f'<meta name="flyaq-plan" content="{html_attr(digest)}">\n' if digest else ""
     return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-            f"<meta http-equiv=\"Content-Security-Policy\" content=\"{html_attr(csp)}\">\n{stamp}"
+            f"<meta http-equiv=\"Content-Security-Policy\" content=\"{csp}\">\n{stamp}"
             "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
             f"<title>{html_text(plan.mission_name)} \u00b7 flyaq map</title>\n"
             f"<style>{leaflet_css}</style>\n<style>{_PAGE_CSS}</style>\n<script>{leaflet_js}</script>\n"
