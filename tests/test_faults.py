@@ -7,21 +7,19 @@ import csv
 import pytest
 
 from flyaq.simulate import parse_scenario, simulate
-from test_simulate import check_flight, plan_factory  # noqa: F401  (fixture)
+from test_simulate import check_flight, plan_factory, read_csv  # noqa: F401  (fixture)
 
 pytestmark = pytest.mark.slow
 
 
 def events(out):
-    with open(out / "events.csv", newline="", encoding="utf-8") as fh:
-        return list(csv.DictReader(fh))
+    return read_csv(out / "events.csv")
 
 
 def last_rows(out):
     last = {}
-    with open(out / "telemetry.csv", newline="", encoding="utf-8") as fh:
-        for r in csv.DictReader(fh):
-            last[r["drone"]] = r
+    for r in read_csv(out / "telemetry.csv"):
+        last[r["drone"]] = r
     return last
 
 
@@ -38,24 +36,23 @@ def test_killed_script_is_reported_and_every_drone_lands(plan_factory):  # noqa:
     codes = {d.name: d.code for d in res.drones}
     assert codes["d2"] < 0 and codes["d1"] == 3  # killed; d1 ended by its hover failsafe
     evs = events(out)
-    # the ground station noticed the dead script and brought its vehicle home
+    # the ground station noticed the dead script and brought its vehicle home along the path it flew (SmartRTL)
     dead = first(evs, "d2", lambda e: e["kind"] == "failsafe" and "script died" in e["detail"])
     assert dead is not None and float(dead["time"]) >= 25.0
-    assert first(evs, "d2", lambda e: e["detail"].startswith("vehicle mode RTL")) is not None
-    # d1 waited for d2's done message until its hover timeout (40 s of vehicle time), reported, and returned
-    hover = first(evs, "d1", lambda e: e["kind"] == "failsafe" and e["detail"].startswith("hover"))
-    assert hover is not None and "done(east,d2)" in hover["detail"]
-    assert first(evs, "ground", lambda e: "FAILSAFE hover" in e["detail"]) is not None
-    waited_since = first(evs, "d1", lambda e: e["kind"] == "state" and e["detail"].startswith("s") and
-                         float(e["time"]) < float(hover["time"]) - 35)
-    assert waited_since is not None
+    assert first(evs, "d2", lambda e: e["detail"].startswith("vehicle mode SMART_RTL")) is not None
+    # d1 did not wait for d2's done message until its hover timeout: the ground station declared d2 lost, and d1
+    # returned by its route (policy 'return'), reporting it
+    lost = first(evs, "d1", lambda e: e["kind"] == "failsafe" and e["detail"].startswith("lost"))
+    assert lost is not None and "done(east,d2)" in lost["detail"]
+    assert first(evs, "d1", lambda e: e["kind"] == "failsafe" and e["detail"].startswith("hover")) is None
+    assert first(evs, "ground", lambda e: "FAILSAFE lost" in e["detail"]) is not None
     for name, row in last_rows(out).items():  # both landed at home, disarmed
         assert row["armed"] == "0" and float(row["altitude"]) < 0.5, (name, row)
     code, text = check_flight(out)
     assert code == 1 and "failsafe" in text and "separation" not in text and "no-fly" not in text
 
 
-def test_link_drop_holds_then_returns_to_launch(plan_factory):  # noqa: F811
+def test_link_drop_holds_then_returns_by_its_route(plan_factory):  # noqa: F811
     out = plan_factory("join")
     # the link comes back during the hold (heartbeat loss after 5 s, hold 3 s), so the vehicle can obey it
     sc = parse_scenario({"faults": [{"kind": "link", "drone": "d1", "time": 30, "duration": 6.5}],
@@ -66,15 +63,16 @@ def test_link_drop_holds_then_returns_to_launch(plan_factory):  # noqa: F811
     down = first(evs, "d1", lambda e: e["detail"].startswith("fault: link down"))
     lost = first(evs, "d1", lambda e: e["kind"] == "failsafe" and e["detail"].startswith("heartbeat"))
     hold = first(evs, "d1", lambda e: e["detail"].startswith("FAILSAFE hold"))
-    rtl = first(evs, "d1", lambda e: e["detail"] == "FAILSAFE RTL")
+    # home by its route: the script's retrace, or the vehicle's own SmartRTL if its GCS failsafe came first
+    rtl = first(evs, "d1", lambda e: e["detail"].startswith(("FAILSAFE retrace home", "FAILSAFE vehicle in SMART")))
     assert down and lost and hold and rtl
     t_down, t_lost, t_rtl = float(down["time"]), float(lost["time"]), float(rtl["time"])
-    # detected after heartbeat_loss_s (5 s, vehicle clock), RTL after hold_before_rtl_s (3 s)
+    # detected after heartbeat_loss_s (5 s, vehicle clock), the return after hold_before_rtl_s (3 s)
     assert 4.0 <= t_lost - t_down <= 6.5
     assert 2.8 <= t_rtl - t_lost <= 4.0
     modes = [e["detail"].split()[2] for e in evs if e["drone"] == "d1" and e["detail"].startswith("vehicle mode")
              and float(e["time"]) > t_down]
-    assert modes[:2] == ["LOITER", "RTL"], modes
+    assert modes[0] in ("LOITER", "SMART_RTL") and "RTL" not in modes, modes  # never RTL's straight line
     assert first(evs, "ground", lambda e: "FAILSAFE heartbeat" in e["detail"]) is not None
     assert {d.name: d.code for d in res.drones}["d1"] == 3
     for name, row in last_rows(out).items():

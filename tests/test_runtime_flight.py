@@ -301,8 +301,8 @@ def test_hover_timeout_reports_and_rtl_on_vehicle_clock(rig_factory):
     rig = rig_factory(timeouts={"hover_timeout_s": 120.0})  # 120 s of vehicle time = 6 s at 20x
     assert rig.wait_exit(60) == 3
     assert time.monotonic() - t0 < 45
-    assert "FAILSAFE hover" in rig.log()
-    assert rig.copter.mode == 6 and 6 in rig.copter.modes
+    assert "FAILSAFE hover" in rig.log() and "FAILSAFE retrace home" in rig.log()
+    assert rig.copter.mode == 9 and 6 not in rig.copter.modes  # back by its route and landed, never RTL
     (rep,) = rig.gs.wait_for(lambda m: m["kind"] == "report", 10)
     assert rep["data"]["failsafe"] == "hover" and rep["data"]["state"]["index"] == 4
 
@@ -311,9 +311,10 @@ def test_heartbeat_loss_holds_then_rtl(rig_factory):
     rig = rig_factory(heartbeat_stop_at=40.0)  # vehicle seconds: after the take-off, before the hover ends
     assert rig.wait_exit(60) == 3
     log = rig.log()
-    assert "FAILSAFE heartbeat" in log and "FAILSAFE hold" in log and "FAILSAFE RTL" in log
+    assert "FAILSAFE heartbeat" in log and "FAILSAFE hold" in log and "SmartRTL" in log
     modes = rig.copter.modes
-    assert modes[-2:] == [5, 6]  # LOITER, then RTL
+    # LOITER, then (the vehicle still silent, so the retrace cannot be flown) the vehicle's own SmartRTL
+    assert 5 in modes and modes[-1] == 21 and 6 not in modes
     assert rig.gs.wait_for(lambda m: m["kind"] == "report" and m["data"]["failsafe"] == "heartbeat", 10)
 
 
@@ -322,5 +323,5 @@ def test_sigterm_returns_to_launch(rig_factory):
     rig.wait_log("state 4 ")
     rig.proc.send_signal(signal.SIGTERM)
     assert rig.wait_exit(30) == 3
-    assert "FAILSAFE interrupt" in rig.log()
-    assert rig.copter.modes[-1] == 6
+    assert "FAILSAFE interrupt" in rig.log() and "FAILSAFE retrace home" in rig.log()
+    assert rig.copter.modes[-1] == 9

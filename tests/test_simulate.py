@@ -39,8 +39,9 @@ def plan_factory(tmp_path):
 
 
 def read_csv(path):
+    """The rows of a run's CSV file (its ``# flyaq-plan`` stamp line skipped)."""
     with open(path, newline="", encoding="utf-8") as fh:
-        return list(csv.DictReader(fh))
+        return list(csv.DictReader(line for line in fh if not line.startswith("#")))
 
 
 # ------------------------------------------------------------------------------------------------ scenarios
