@@ -187,3 +187,14 @@ def test_a_name_past_the_limit_is_refused_naming_class_and_prefix(tmp_path):
     assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
     assert "limit of 200" in res.stderr and max(map(len, res.stderr.splitlines())) < 200
     assert not (tmp_path / "out").exists()
+
+
+def test_an_ansi_escape_in_a_name_is_refused_as_not_well_formed_xml(tmp_path):
+    # XML 1.0 cannot hold ESC (raw or as &#27;): such a mission file is one error line, never a name on a terminal
+    raw = (EXAMPLES / "public_event" / "mission.xmi").read_bytes()
+    for k, name in enumerate((b"\x1b[31mx", b"&#27;[31mx")):
+        path = tmp_path / f"esc{k}.xmi"
+        path.write_bytes(raw.replace(b'name="d1"', b'name="' + name + b'"', 1))
+        res = run_cli("validate", path, timeout=60)
+        assert res.returncode == 2 and "not a well-formed model file" in res.stderr, res.stderr
+        assert "Traceback" not in res.stderr and "\x1b" not in res.stderr
