@@ -346,3 +346,20 @@ def test_out_of_memory_in_check_is_one_line(old_plan, capsys, monkeypatch):
     code, _, err = flyaq(capsys, "check", plan)
     assert code == 2
     one_error_line(err, "out of memory while running flyaq check")
+
+
+def test_a_plan_being_flown_is_not_replaced(tmp_path, missions, old_plan, capsys):
+    from flyaq.simulate.procs import lock_plan
+
+    plan, _ = old_plan
+    lock = lock_plan(plan)  # as flyaq simulate holds it while it flies the plan
+    try:
+        before = tree(plan)
+        for args in (("transform", missions[1], "-o", plan), ("generate", plan)):
+            code, _, err = flyaq(capsys, *args)
+            assert code == 2, args
+            one_error_line(err, str(plan), "in use by another flyaq process", "nothing replaced")
+            assert tree(plan) == before and leftovers(tmp_path) == []
+    finally:
+        lock.close()
+    assert flyaq(capsys, "transform", missions[1], "-o", plan)[0] == 0  # once the flight is over

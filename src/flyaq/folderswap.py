@@ -34,6 +34,7 @@ import secrets
 import shutil
 import subprocess
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 from .errors import FlyaqError
@@ -181,13 +182,16 @@ class StagedFolder:
     """A new version of the folder ``target`` built at :attr:`path` (beside it) and swapped in by
     :meth:`commit`; leaving the ``with`` block removes the temporary folder whatever happened.
 
-    ``mode``: the new folder's permission bits (default: those of a new folder, 0777 less the umask)."""
+    ``mode``: the new folder's permission bits (default: those of a new folder, 0777 less the umask).
+    ``lock_name``: a file in the target that a process using the folder holds with ``flock`` (``flyaq simulate``'s
+    run lock): the replacement is refused while it is held, and it is held by this process through the swap."""
 
-    def __init__(self, target, *, mode=None):
+    def __init__(self, target, *, mode=None, lock_name=None):
         target = Path(target)
         # a link to a folder: the plan is replaced where the link points (the link itself stays)
         self.target = Path(os.path.realpath(target)) if target.is_symlink() and target.is_dir() else target
         self.mode = mode
+        self.lock_name = lock_name
         self.path = None
         self.committed = False
         self._watcher = None
@@ -251,16 +255,33 @@ class StagedFolder:
         if stuck is not None:
             raise FlyaqError(f"{stuck}: cannot remove the earlier version of {target} here "
                              f"({os.strerror(errno.EACCES)}); nothing replaced")
-        try:
-            exchange(self.path, target)
-        except OSError as exc:
-            if exchange_unsupported(exc):
-                raise FlyaqError(f"{target}: cannot be replaced atomically here (exchanging two folders: "
-                                 f"{os.strerror(exc.errno)}); remove it or choose a new folder; nothing replaced"
-                                 ) from None
-            raise
+        with self._locked(target):
+            try:
+                exchange(self.path, target)
+            except OSError as exc:
+                if exchange_unsupported(exc):
+                    raise FlyaqError(f"{target}: cannot be replaced atomically here (exchanging two folders: "
+                                     f"{os.strerror(exc.errno)}); remove it or choose a new folder; nothing "
+                                     f"replaced") from None
+                raise
         self.committed = True
         _remove_tree(self.path)  # the old version
+
+    @contextmanager
+    def _locked(self, target):
+        path = None if self.lock_name is None else target / self.lock_name
+        if path is None or not path.is_file():
+            yield
+            return
+        import fcntl
+
+        with open(path, "rb") as fh:
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise FlyaqError(f"{target}: in use by another flyaq process (it holds {self.lock_name}); wait "
+                                 f"for it to end; nothing replaced") from None
+            yield
 
     def __exit__(self, *exc):
         try:

@@ -18,6 +18,7 @@ from .fresh import paused_gc
 from .planfolder import MANIFEST, is_plan_folder, manifest_for
 from .planning import plan_mission, record_plan
 from .resources import atomic_write_text
+from .simulate.procs import LOCK_NAME as SIMULATE_LOCK  # a plan being flown is not replaced
 
 __all__ = ["TransformResult", "Models", "build_models", "transform", "complete_graph", "default_output_dir", "OUTPUT_FILES"]
 
@@ -199,7 +200,7 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
         nonlocal staged
         if staged is None:
             with _os_errors(out_dir, None):
-                staged = folders.enter_context(StagedFolder(target))
+                staged = folders.enter_context(StagedFolder(target, lock_name=SIMULATE_LOCK))
         return staged.path
 
     def start_writing(plan, div, appr, cov):

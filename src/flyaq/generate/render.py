@@ -323,10 +323,11 @@ def generate_dir(directory, flavor: str = "pymavlink", swarm: dict | None = None
     manifest stay (scripts are not part of the plan digest). ``models``: the ModelSet to load with (a
     workspace's, for extensions)."""
     from ..folderswap import StagedFolder, link_copy, os_error_line
+    from ..simulate.procs import LOCK_NAME as SIMULATE_LOCK  # not while the plan is flown
 
     directory = Path(directory)
     root = (models or ModelSet()).load(directory / "mission.qbl.xmi")
-    staged = StagedFolder(directory, mode=stat.S_IMODE(os.stat(directory).st_mode))
+    staged = StagedFolder(directory, mode=stat.S_IMODE(os.stat(directory).st_mode), lock_name=SIMULATE_LOCK)
     try:
         with staged:
             link_copy(directory, staged.path, skip=("scripts", "swarm.json"))
