@@ -14,6 +14,7 @@ import click
 from rich.console import Console
 
 from .errors import FlyaqError, ValidationFailed
+from .escaping import visible_controls
 
 __all__ = ["main", "cli"]
 
@@ -105,6 +106,15 @@ def print_plan_table(result):
     return rows
 
 
+def _limits(max_waypoints):
+    """The planner's size limits for ``--max-waypoints`` (the memory bound follows a raised waypoint limit)."""
+    from .limits import DEFAULT_MAX_MEMORY, Limits, estimated_bytes, using_limits
+
+    if max_waypoints is None:
+        return using_limits(Limits())
+    return using_limits(Limits(max_waypoints, max(DEFAULT_MAX_MEMORY, int(estimated_bytes(max_waypoints)))))
+
+
 @cli.command()
 @click.argument("mission", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False, path_type=Path),
@@ -115,8 +125,11 @@ def print_plan_table(result):
 @click.option("--timings", is_flag=True, help="Print the seconds each stage took (wall), on the last line.")
 @click.option("--force", is_flag=True, help="Replace the output folder even if it is not empty and holds no flyaq "
               "plan (everything in it is deleted).")
+@click.option("--max-waypoints", type=click.IntRange(min=1), default=None,
+              help="Refuse a plan of more Cover waypoints than this (estimated before planning; default 2,000,000 "
+              "and 16 GiB of estimated memory).")
 @EXTENSION_OPTION
-def transform(mission, out_dir, flavor, no_scripts, timings, force, extensions):
+def transform(mission, out_dir, flavor, no_scripts, timings, force, max_waypoints, extensions):
     """Turn MISSION.xmi into one drone behaviour specification per drone (QBL) and per-drone scripts.
 
     Writes mission.qbl.xmi, divide.xmi, appr.xmi, cover.xmi, trace.xmi (and scripts/, swarm.json) atomically.
@@ -135,7 +148,7 @@ def transform(mission, out_dir, flavor, no_scripts, timings, force, extensions):
         return table, statistics_lines(plan_statistics(ws, (result.mission, result.qbl), summaries=rows))
 
     stages = {} if timings else None
-    with paused_gc(keep=True):
+    with paused_gc(keep=True), _limits(max_waypoints):
         result = run_transform(ws, mission, out_dir, flavor=flavor, scripts=not no_scripts, timings=stages,
                                while_writing=report, force=force)
         t0 = time.perf_counter()
@@ -232,11 +245,11 @@ def main(argv=None):
         code = cli.main(args=argv, prog_name="flyaq", standalone_mode=False)
     except ValidationFailed as exc:
         for line in exc.problems:
-            err_console.print(f"error: {line}", markup=False, soft_wrap=True)
+            err_console.print(f"error: {visible_controls(line)}", markup=False, soft_wrap=True)
         err_console.print(f"{len(exc.problems)} problem(s); nothing written.", markup=False)
         return _exit(2, argv is None)
     except FlyaqError as exc:
-        err_console.print(f"error: {exc}", markup=False, soft_wrap=True)
+        err_console.print(f"error: {visible_controls(exc)}", markup=False, soft_wrap=True)
         return _exit(exc.exit_code, argv is None)
     except click.exceptions.Abort:
         err_console.print("aborted", markup=False)
