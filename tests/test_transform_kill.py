@@ -3,8 +3,8 @@ the old plan or the new one, byte for byte, and within a few seconds no temporar
 
 A driver process imports flyaq once, then forks one child per run that runs ``flyaq transform`` (``main``); the
 driver kills it after a delay (12 delays spread over the run's measured duration) or the child kills itself at an
-exact point of the swap (monkeypatched in the child only: before and after the exchange, in the middle of removing
-the old plan, before and after the rename into a new folder)."""
+exact point (monkeypatched in the child only: once the scripts are written, at the manifest, before and after the
+exchange, in the middle of removing the old plan, before and after the rename into a new folder)."""
 
 import hashlib
 import json
@@ -139,7 +139,8 @@ def test_transform_killed_anywhere_leaves_the_old_plan_or_the_new_one(tmp_path):
         duration = json.loads(driver.stdout.readline())["duration"]
         old, new = tree(work / "ref-old"), tree(work / "ref-new")
         assert old != new and "scripts/d4.py" in new and "scripts/d4.py" not in old
-        runs = [{"delay": duration * k / 11 * 1.1} for k in range(12)]
+        # over 1.5 times the warm run: a killed run is slower when the two cores are shared
+        runs = [{"delay": duration * k / 11 * 1.5} for k in range(12)]
         runs += [{"hook": h} for h in ("after-scripts", "at-manifest", "before-exchange", "after-exchange",
                                         "during-remove")]
         runs += [{"hook": h, "fresh": True} for h in ("before-rename", "after-rename")]
