@@ -30,10 +30,11 @@ from .geometry.deconflict import conflicts, deconflict, min_distance
 from .geometry.frames import LocalFrame
 from .geometry.minwidth import min_width
 from .geometry.types import Obstacle, PolygonZone, VolumeZone
+from .limits import check_limits
 from .resources import digest
 
 __all__ = ["MissionGraph", "Plan", "plan_mission", "record_plan", "mission_graph", "task_waves", "plan_wave",
-           "check_cover_separation"]
+           "check_cover_separation", "cover_estimate"]
 
 
 
@@ -525,6 +526,21 @@ def _safety(mission):
     return s.safetyMargin, s.minSeparation, s.ceiling
 
 
+def cover_estimate(ws, frame, task) -> float:
+    """About how many points Cover makes for ``task``: zone area / d² (times the layers height / d of a volume),
+    length / d for a line, 1 for a point. What its planning costs, and what the plan's size is bounded by
+    (:mod:`flyaq.limits`)."""
+    spec = ws.task_spec(task)
+    grid = max(float(spec.strategy.grid_size or 0.0), 1e-3)
+    zone = local_zone(frame, spec.zone, spec.altitude)
+    if isinstance(zone, (PolygonZone, VolumeZone)):
+        layers = 1.0 if isinstance(zone, PolygonZone) else max(1.0, (zone.top - zone.bottom) / grid)
+        return _footprint(zone).area / grid ** 2 * layers
+    if isinstance(zone, Point):
+        return 1.0
+    return zone.length / grid + 1.0
+
+
 def plan_mission(ws, mission, *, algorithms=None) -> Plan:
     """Run Divide, Appr and Cover over the mission (breadth-first), then separate transits of different drones."""
     algorithms = {"divide": "default", "appr": "default", "cover": "default", **(algorithms or {})}
@@ -533,9 +549,12 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
     approach = registry.get("appr", algorithms["appr"])
 
     frame = LocalFrame.around(_lonlat_all(mission))
+    graph = mission_graph(mission)
+    # a plan too big for the machine is refused now, not after minutes of growing into the allocator
+    estimated = {id(t): cover_estimate(ws, frame, t) for t in graph.order if is_a(t, "Task")}
+    check_limits({t.name: estimated[id(t)] for t in graph.order if id(t) in estimated})
     obstacles = local_obstacles(frame, mission)
     margin, min_sep, ceiling = _safety(mission)
-    graph = mission_graph(mission)
     planners = {}
 
     def planner_for(clearance):
@@ -634,13 +653,7 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
 
     def cover_points(task):
         # about how many points Cover will make for the task: what its planning costs
-        spec = ws.task_spec(task)
-        grid = max(float(spec.strategy.grid_size or 0.0), 1e-3)
-        zone = local_zone(frame, spec.zone, spec.altitude)
-        if isinstance(zone, (PolygonZone, VolumeZone)):
-            layers = 1.0 if isinstance(zone, PolygonZone) else max(1.0, (zone.top - zone.bottom) / grid)
-            return _footprint(zone).area / grid ** 2 * layers
-        return getattr(zone, "length", 0.0) / grid
+        return estimated[id(task)]
 
     divisions = []
     tasks = [t for t in graph.order if is_a(t, "Task")]

@@ -66,7 +66,27 @@ def _safe_parse(source, parser=None):
     tree = etree.ElementTree(etree.fromstring(data, SAFE_PARSER))
     if tree.docinfo.internalDTD is not None or tree.docinfo.doctype:
         raise _refuse_doctype()
+    _check_context_size(tree)
     return tree
+
+
+# A mission's context holds at most this many no-fly zones and obstacles. Each costs validation and planning
+# (loading, projection, footprints, visibility graphs) whether or not it is near a task; the largest real missions
+# have a few hundred, and 165,000 far-away zones (35 MB, under the size cap) took 97 s to validate and exhausted
+# memory in transform. Counted on the parsed XML, before any model element is built: refused in about a second.
+MAX_CONTEXT_ZONES = 10_000
+
+
+def _check_context_size(tree):
+    root = tree.getroot()
+    missions = [root] if etree.QName(root).localname == "Mission" else [
+        c for c in root if isinstance(c.tag, str) and etree.QName(c).localname == "Mission"]
+    for mission in missions:
+        for ctx in mission.iterchildren("context"):
+            zones = sum(1 for c in ctx.iterchildren("noFlyZones", "obstacles"))
+            if zones > MAX_CONTEXT_ZONES:
+                raise ModelError(f"line {ctx.sourceline}: <context> holds {zones:,} no-fly zones and obstacles, more "
+                                 f"than the limit of {MAX_CONTEXT_ZONES:,}")
 
 
 class _LocalFileURI(URI):

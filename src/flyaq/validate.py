@@ -21,10 +21,12 @@ from __future__ import annotations
 import math
 from itertools import combinations
 
+from shapely import STRtree
 from shapely.geometry import LinearRing, LineString, Point, Polygon
 from shapely.ops import unary_union
 
 from .ecoreutil import is_a
+from .fresh import value_of
 from .escaping import MAX_NAME_LENGTH, name_prefix
 from .geometry.frames import LocalFrame
 from .paths import element_label, element_path
@@ -76,33 +78,38 @@ class _Validator:
             value = _finite(getattr(safety, key)) if safety is not None else default
             self.safety[key] = value if value is not None and value > 0 else default
         self._frame = None
+        self._xy = {}  # id(Coordinate) -> local (x, y), see _project_all
+        self._index = None  # see _blockers
 
     def report(self, obj, text: str):
         self.problems.append(f"{element_path(obj)}: {text}")
 
     # -- the metamodel: multiplicities, types, finite numbers ---------------------------------------------------
     def check_structure(self):
+        features = {}  # eClass -> the features to check: computed once per class, not once per element
         for obj in self.objects:
             if obj.eClass.abstract:
                 self.report(obj, f"is an instance of the abstract class {obj.eClass.name}")
-            for feat in obj.eClass.eAllStructuralFeatures():
-                if feat.derived or feat.transient:
-                    continue
-                if feat.name == "drones" and feat.eContainingClass.name == "Task":
-                    continue  # reported by check_tasks with a clearer message
+            feats = features.get(obj.eClass)
+            if feats is None:
+                feats = features[obj.eClass] = [
+                    (f, f.name, f.many, f.lowerBound, f.upperBound, getattr(f, "is_attribute", False))
+                    for f in obj.eClass.eAllStructuralFeatures() if not (f.derived or f.transient) and not (
+                        # a task's drones are reported by check_tasks with a clearer message
+                        f.name == "drones" and f.eContainingClass.name == "Task")]
+            for feat, name, many, lower, upper, is_attribute in feats:
                 try:
-                    value = obj.eGet(feat)
+                    value = value_of(obj, name)
                 except Exception as exc:
-                    self.report(obj, f"'{feat.name}' cannot be read: {exc}")
+                    self.report(obj, f"'{name}' cannot be read: {exc}")
                     continue
-                values = list(value) if feat.many else ([] if value is None else [value])
-                lower, upper = feat.lowerBound, feat.upperBound
-                if feat.many:
+                values = list(value) if many else ([] if value is None else [value])
+                if many:
                     if len(values) < lower:
                         self.report(obj, f"'{feat.name}' needs at least {lower} value(s), has {len(values)}")
                     if upper >= 0 and len(values) > upper:
                         self.report(obj, f"'{feat.name}' allows at most {upper} value(s), has {len(values)}")
-                elif lower >= 1 and (value is None or (getattr(feat, "is_attribute", False) and not obj.eIsSet(feat))):
+                elif lower >= 1 and (value is None or (is_attribute and not obj.eIsSet(feat))):
                     self.report(obj, f"required '{feat.name}' is not set")
                 for item in values:
                     self._check_type(obj, feat, item)
@@ -179,10 +186,24 @@ class _Validator:
         return self._frame
 
     def xy(self, c):
-        return self.frame().to_local(c.longitude, c.latitude)
+        got = self._xy.get(id(c))
+        return got if got is not None else self.frame().to_local(c.longitude, c.latitude)
+
+    def _project_all(self, coords):
+        """Every valid coordinate in local metres with one projection call (one call per point cost seconds for
+        a context of many zones)."""
+        ok = [c for c in coords if self._coord_ok(c)]
+        if not ok or self.frame() is None:
+            return
+        import numpy as np
+
+        xs, ys = self.frame().to_local(np.array([c.longitude for c in ok], float),
+                                       np.array([c.latitude for c in ok], float))
+        self._xy = {id(c): (x, y) for c, x, y in zip(ok, np.atleast_1d(xs).tolist(), np.atleast_1d(ys).tolist())}
 
     def check_coordinates(self):
-        for c in (o for o in self.objects if is_a(o, "Coordinate")):
+        coords = [o for o in self.objects if is_a(o, "Coordinate")]
+        for c in coords:
             lon, lat = _finite(c.longitude), _finite(c.latitude)
             if lon is not None and not -180 <= lon <= 180:
                 self.report(c, f"longitude {lon} is out of range [-180, 180]")
@@ -192,6 +213,7 @@ class _Validator:
             h = _finite(vol.height)
             if h is not None and h <= 0:
                 self.report(vol, f"height must be positive, is {_fmt(h)} m")
+        self._project_all(coords)
         self.shapes = {}
         for poly in (o for o in self.objects if is_a(o, "Polygon")):
             shape = self._polygon(poly)
@@ -431,27 +453,39 @@ class _Validator:
         alts = [a for a in (_finite(c.altitude) for c in coords) if a is not None]
         return (min(alts), max(alts)) if alts else (None, None)
 
-    def _blockers(self, low, high):
-        """No-fly zones (any altitude) and obstacles whose vertical extent meets [low, high]."""
-        ctx = self.mission.context
-        if ctx is None:
+    def _blocker_index(self):
+        """Every no-fly zone (any altitude) and obstacle with a valid footprint, as (element, shape, kind, low,
+        high) in model order, and an STRtree over their shapes: a task or a home is compared with the few zones
+        near it, not with every zone of the context (165,000 far-away zones took 97 s)."""
+        if self._index is None:
+            ctx = self.mission.context
+            found = []
+            for nfz in (ctx.noFlyZones if ctx is not None else []):
+                shape = self.shapes.get(id(nfz.base)) if nfz.base is not None else None
+                if shape is not None:
+                    found.append((nfz, shape, "no-fly zone", -math.inf, math.inf))
+            for ob in (ctx.obstacles if ctx is not None else []):
+                vol = ob.volume
+                if vol is None or vol.base is None or id(vol.base) not in self.shapes or not vol.base.vertices:
+                    continue
+                b, h = _finite(vol.base.vertices[0].altitude), _finite(vol.height)
+                if b is not None and h is not None:
+                    found.append((ob, self.shapes[id(vol.base)], "obstacle", b, b + h))
+            self._index = (found, STRtree([f[1] for f in found]))
+        return self._index
+
+    def _blockers(self, low, high, near, distance=0.0):
+        """No-fly zones and obstacles whose vertical extent meets [low, high] and whose footprint lies within
+        ``distance`` of ``near`` (a shape), in model order."""
+        found, tree = self._blocker_index()
+        if not found:
             return []
-        found = []
-        for nfz in ctx.noFlyZones:
-            shape = self.shapes.get(id(nfz.base)) if nfz.base is not None else None
-            if shape is not None:
-                found.append((nfz, shape, "no-fly zone"))
-        for ob in ctx.obstacles:
-            vol = ob.volume
-            if vol is None or vol.base is None or id(vol.base) not in self.shapes or not vol.base.vertices:
-                continue
-            b, h = _finite(vol.base.vertices[0].altitude), _finite(vol.height)
-            if b is not None and h is not None and b <= high and b + h >= low:
-                found.append((ob, self.shapes[id(vol.base)], "obstacle"))
-        return found
+        hits = tree.query(near, predicate="dwithin", distance=distance) if distance > 0 else \
+            tree.query(near, predicate="intersects")
+        return [found[i][:3] for i in sorted(hits.tolist()) if found[i][3] <= high and found[i][4] >= low]
 
     def _check_blockers(self, task, shape, kind, low, high):
-        hits = [(o, s, k) for o, s, k in self._blockers(low, high) if s.intersects(shape)]
+        hits = self._blockers(low, high, shape)
         if not hits:
             return
         union = unary_union([s for _, s, _ in hits])
@@ -475,7 +509,6 @@ class _Validator:
         if swarm is None or self.frame() is None:
             return
         homes = []
-        blockers = self._blockers(-math.inf, math.inf)
         margin = self.safety["safetyMargin"]
         for drone in swarm.drones:
             home = drone.home
@@ -486,7 +519,7 @@ class _Validator:
             homes.append((drone, (x, y, home.altitude)))
             side = _finite(drone.model.maxSideLength) if drone.model is not None else None
             r = (side if side is not None and side > 0 else 0.0) + margin
-            for obj, shape, kind in blockers:
+            for obj, shape, kind in self._blockers(-math.inf, math.inf, pt, r):
                 if shape.covers(pt):
                     self.report(drone, f"home lies inside {kind} '{obj.name}'")
                 elif shape.distance(pt) < r:
