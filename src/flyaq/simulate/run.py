@@ -21,9 +21,12 @@ times faster than the wall clock; an external vehicle's ``time_boot_ms``). Scrip
 station all measure on that clock, so a run at 20x behaves as the same run at 1x. Run files (the run's swarm file
 with fresh loopback ports, event queues, script logs) go to ``DIR/sim/``.
 
-Every child is ended in all cases: SIGINT or SIGTERM sends SIGTERM to every script (each returns to launch), waits
-for the vehicles to land, then stops them; a second signal stops at once. The result is 0 when every drone landed
-disarmed and its script exited 0.
+One run per plan folder at a time (``flock`` on ``DIR/.flyaq-simulate.lock``). Every child is ended in all cases:
+SIGINT, SIGTERM or SIGHUP sends SIGTERM to every script (each retraces its route home and lands), waits for the
+vehicles to land, then stops them, and the result carries the signal (the CLI exits 130, 143 or 129); a second
+signal stops at once; a SIGKILL ends the scripts through their parent-death signal. A script that dies has its
+vehicle commanded to SmartRTL (the path it flew, backwards), and the drones waiting for its messages are told it is
+lost (:mod:`flyaq.simulate.lost`). The result is 0 when every drone landed disarmed and its script exited 0.
 
 Example::
 
@@ -258,6 +261,8 @@ class _Run:
         self.messages = list(self.scenario.messages)
         self.links_down = []  # (until, drone)
         self.gs_seen = 0
+        self.policy = drone_lost_policy(self.dir)  # the mission's onDroneLost, for the ground station
+        self.sends = messages_by_drone(self.dir)  # drone name -> the done messages it sends
 
     # ---------------------------------------------------------------------------------------------- clocks
     def now(self, drone=None):
@@ -672,8 +677,6 @@ class _Run:
 
         digest = plan_digest(self.dir)  # a broken manifest is refused before anything is written
         stamp = csv_stamp(digest) if digest else None
-        self.policy = drone_lost_policy(self.dir)
-        self.sends = messages_by_drone(self.dir)
         lock = lock_plan(self.dir)  # a second run of this folder is refused here, before it touches a file
         old = {}
         if threading.current_thread() is threading.main_thread():
