@@ -16,3 +16,20 @@ def test_error_line_shows_controls_and_stays_one_line(tmp_path, capsys):
     assert len(lines) == 1 and lines[0].startswith("error: ")
     assert "\x1b" not in err and "\u202e" not in err
     assert "\\x1b[31m" in lines[0] and "\\x0a" in lines[0] and "\\u202e" in lines[0]
+
+
+def test_simulate_result_table_shows_names_as_text():
+    # drone names and problems come from the mission: rich markup and terminal escapes must come out as text
+    from types import SimpleNamespace as NS
+
+    from rich.console import Console
+
+    from flyaq.simulate.cli import print_result
+
+    console = Console(record=True, width=200, force_terminal=True)
+    drone = NS(name="[red]x[/red]\x1b[31m", code=0, mode="LAND", landed=True, armed=False, photos=3)
+    print_result(console, NS(vehicle_seconds=1.0, wall_seconds=1.0, real_time_factor=1.0, drones=[drone],
+                             problems=["bad \x1b[2J"], telemetry="t.csv", events="e.csv"))
+    text = console.export_text()
+    assert "[red]x[/red]\\x1b[31m" in text and "bad \\x1b[2J" in text
+    assert "\x1b" not in text

@@ -28,16 +28,18 @@ def _console():
 def print_result(console, result):
     from rich.table import Table
 
+    from ..escaping import terminal_text, visible_controls
+
     tab = Table(title=f"simulated {result.vehicle_seconds:,.1f} s in {result.wall_seconds:,.1f} s wall "
                       f"({result.real_time_factor:.1f}x real time)")
     for col in ("drone", "script", "mode", "landed", "photos"):
         tab.add_column(col)
     for d in result.drones:
-        tab.add_row(d.name, "-" if d.code is None else f"exit {d.code}", d.mode,
+        tab.add_row(terminal_text(d.name), "-" if d.code is None else f"exit {d.code}", terminal_text(d.mode),
                     "yes" if d.landed and not d.armed else "NO", str(d.photos))
     console.print(tab)
     for p in result.problems:
-        console.print(f"problem: {p}", markup=False)
+        console.print(f"problem: {visible_controls(p)}", markup=False)
     console.print(f"telemetry: {result.telemetry}\nevents:    {result.events}", markup=False)
 
 

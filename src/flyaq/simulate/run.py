@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import FlyaqError
+from ..escaping import visible_controls
 from .link import Relays, parse_tcp
 from .lost import drone_lost_policy, messages_by_drone
 from .ordered import OrderedRows
@@ -286,7 +287,7 @@ class _Run:
 
     def say(self, text):
         if self.console is not None and not self.live_active:
-            self.console.print(text, markup=False, highlight=False)
+            self.console.print(visible_controls(text), markup=False, highlight=False)
         self.log_lines.append(text)
 
     # ---------------------------------------------------------------------------------------------- setup
@@ -578,12 +579,16 @@ class _Run:
     def table(self, t):
         from rich.table import Table
 
+        from ..escaping import terminal_text
+
         tab = Table(title=f"flyaq simulate {self.dir.name}: t = {t:,.1f} s (vehicle clock)", expand=False)
         for col in ("drone", "script", "mode", "alt (m)", "state / task", "photos", "battery"):
             tab.add_column(col, justify="right" if col in ("alt (m)", "photos", "battery") else "left",
                            overflow="ellipsis", no_wrap=True, max_width=40 if col == "state / task" else None)
         for d in self.drones:
-            tab.add_row(d.name, d.status, d.mode, f"{d.alt:.1f}", d.state, str(d.photos),
+            # names and states come from the mission (and through the scripts' reports): text, never markup
+            tab.add_row(terminal_text(d.name), terminal_text(d.status), terminal_text(d.mode), f"{d.alt:.1f}",
+                        terminal_text(d.state), str(d.photos),
                         "-" if not math.isfinite(d.battery) else f"{d.battery:.0f}%")
         return tab
 
