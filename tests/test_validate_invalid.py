@@ -165,3 +165,75 @@ def test_external_entity_content_never_appears(tmp_path):
     r = run_validate(model, tmp_path)
     assert r.returncode == 2 and "DOCTYPE" in r.stderr
     assert "TOP-SECRET" not in r.stdout + r.stderr
+
+
+def test_every_broken_reference_is_reported_in_one_run(tmp_path):
+    # three drones point at a model that does not exist, a task at a drone that does not exist: four lines
+    text = (DATA / "../../../examples/public_event/mission.xmi").resolve().read_text()
+    text = text.replace('model="//@swarm/@models.0"', 'model="//@swarm/@models.7"')
+    text = text.replace('drones="//@swarm/@drones.0 //@swarm/@drones.1"', 'drones="//@swarm/@drones.0 //@swarm/@drones.9"')
+    src = tmp_path / "broken.xmi"
+    src.write_text(text)
+    r = run_validate(src, tmp_path)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    errors = [line for line in r.stderr.splitlines() if line.startswith("error: ")]
+    assert errors == [
+        f"error: {src}: line 6: <drones name='d1'> reference model=\"//@swarm/@models.7\" points to an element "
+        f"that does not exist",
+        f"error: {src}: line 9: <drones name='d2'> reference model=\"//@swarm/@models.7\" points to an element "
+        f"that does not exist",
+        f"error: {src}: line 12: <drones name='d3'> reference model=\"//@swarm/@models.7\" points to an element "
+        f"that does not exist",
+        f"error: {src}: line 46: <tasks name='PGT'> reference drones=\"//@swarm/@drones.9\" points to an element "
+        f"that does not exist"], r.stderr
+    assert r.stderr.strip().endswith("4 problem(s); nothing written.")
+
+
+def test_an_unknown_metamodel_suggests_extension(tmp_path):
+    solar = (DATA / "../../../examples/extensions/solar/mission.xmi").resolve()
+    r = run_validate(solar, tmp_path)
+    assert r.returncode == 2, r.stderr
+    line, = r.stderr.strip().splitlines()
+    assert "'http://flyaq.org/mml/solar/1.0'" in line
+    assert line.endswith("(an extension's metamodel? load it with --extension DIR)"), line
+    assert run_validate(solar, tmp_path, (solar.parent,)).returncode == 0
+
+
+def test_planning_errors_give_wgs84_coordinates_not_local_metres(tmp_path):
+    # a registered Cover that ends inside NF1: no way home from there, told in the mission's coordinates
+    import numpy as np
+    from shapely.geometry import LineString
+
+    from flyaq.errors import FlyaqError
+    from flyaq.geometry import registry
+    from flyaq.geometry.frames import LocalFrame
+    from flyaq.transform import transform
+    from flyaq.workspace import Workspace
+
+    ws = Workspace()
+    path = (DATA / "../../../examples/public_event/mission.xmi").resolve()
+    mission = ws.load_mission(path)
+    pts = [(d.home.longitude, d.home.latitude) for d in mission.swarm.drones]
+    pts += [(o.longitude, o.latitude) for o in mission.eAllContents() if o.eClass.name == "Coordinate"]
+    nf1 = next(z for z in mission.context.noFlyZones if z.name == "NF1")
+    lon = float(np.mean([v.longitude for v in nf1.base.vertices]))
+    lat = float(np.mean([v.latitude for v in nf1.base.vertices]))
+    x, y = LocalFrame.around(pts).to_local(lon, lat)
+    default = registry.get("cover")
+
+    @registry.register("cover", "test-ends-in-nf1")
+    def ends_in_nf1(start, zone, d, *, heading=None, lane_angle=None):
+        got = np.asarray(default(start, zone, d, heading=heading, lane_angle=lane_angle), float)
+        if not isinstance(zone, LineString):
+            return got
+        return np.vstack([got, [[float(x), float(y), got[-1, 2], 0.0]]])
+
+    with pytest.raises(FlyaqError) as err:
+        transform(ws, path, tmp_path / "plan", algorithms={"cover": "test-ends-in-nf1"}, scripts=False)
+    msg = str(err.value)
+    assert msg.startswith("drone 'd3': no path back home: "), msg
+    import re
+
+    got = re.search(r"start \((\d+\.\d{7}), (\d+\.\d{7}), 25\.0 m\) is inside enlarged obstacle 'NF1'$", msg)
+    assert got, msg  # degrees with 7 decimals (the local metres were rounded to 0.1 m: compare within 1e-6 deg)
+    assert abs(float(got.group(1)) - lon) < 1e-6 and abs(float(got.group(2)) - lat) < 1e-6, msg

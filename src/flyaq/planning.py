@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import math
+import re
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -34,7 +35,7 @@ from .limits import check_limits
 from .resources import digest
 
 __all__ = ["MissionGraph", "Plan", "plan_mission", "record_plan", "mission_graph", "task_waves", "plan_wave",
-           "check_cover_separation", "cover_estimate"]
+           "check_cover_separation", "cover_estimate", "in_wgs84"]
 
 
 
@@ -526,6 +527,26 @@ def _safety(mission):
     return s.safetyMargin, s.minSeparation, s.ceiling
 
 
+_LOCAL_POINT = re.compile(r"\((-?\d+(?:\.\d+)?), (-?\d+(?:\.\d+)?)(?:, (-?\d+(?:\.\d+)?))?\)")
+
+
+def in_wgs84(frame, error) -> str:
+    """The text of a geometric function's ``error`` with its local points ``(x, y[, z])`` (metres in ``frame``,
+    as the pure functions of :mod:`flyaq.geometry` give them) written as WGS84 ``(lon, lat[, alt m])``, degrees
+    with 7 decimals: the user knows the mission's coordinates, not the planner's frame.
+
+    >>> from flyaq.geometry.frames import LocalFrame
+    >>> in_wgs84(LocalFrame(13.4, 42.35), "start (0.0, 0.0, 25.0) is inside 'NF1'")
+    "start (13.4000000, 42.3500000, 25.0 m) is inside 'NF1'"
+    """
+    def wgs84(m):
+        lon, lat = frame.to_wgs84(float(m.group(1)), float(m.group(2)))
+        alt = f", {float(m.group(3)):.1f} m" if m.group(3) is not None else ""
+        return f"({float(lon):.7f}, {float(lat):.7f}{alt})"
+
+    return _LOCAL_POINT.sub(wgs84, str(error))
+
+
 def cover_estimate(ws, frame, task) -> float:
     """About how many points Cover makes for ``task``: zone area / d² (times the layers height / d of a volume),
     length / d for a line, 1 for a point. What its planning costs, and what the plan's size is bounded by
@@ -592,7 +613,7 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
         except FlyaqError:
             raise
         except Exception as exc:
-            raise FlyaqError(f"task '{task.name}': Divide failed: {exc}") from None
+            raise FlyaqError(f"task '{task.name}': Divide failed: {in_wgs84(frame, exc)}") from None
         result = dataclasses.replace(result, parts=_separate_line_joints(result.parts, min_sep))
         grid = spec.strategy.grid_size
         entries = _private_edges(result, min_sep)
@@ -623,7 +644,7 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
                 if on_ground:
                     path = np.vstack([starts[i][None, :3], path])
             except Exception as exc:
-                raise FlyaqError(f"drone '{d.name}', task '{task.name}': no approach path: {exc}") from None
+                raise FlyaqError(f"drone '{d.name}', task '{task.name}': no approach path: {in_wgs84(frame, exc)}") from None
             flown, others = part, None
             if isinstance(part, (PolygonZone, VolumeZone)) and len(result.parts) > 1:
                 others = others_of(i)
@@ -634,7 +655,7 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
             try:
                 points = cover(path[-1], flown, grid, heading=spec.heading, **extra)
             except Exception as exc:
-                raise FlyaqError(f"drone '{d.name}', task '{task.name}': Cover failed: {exc}") from None
+                raise FlyaqError(f"drone '{d.name}', task '{task.name}': Cover failed: {in_wgs84(frame, exc)}") from None
             points = np.asarray(points, float)
             if others is not None:
                 points = _keep_off_cuts(points, flown, others, min_sep)
@@ -670,7 +691,7 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
             above = Point(dp.home[0], dp.home[1], max(cp[name][2], 0.0))
             dp.leave = np.vstack([appr(cp[name], above, None, dp.clearance), dp.home[None, :]])
         except Exception as exc:
-            raise FlyaqError(f"drone '{name}': no path back home: {exc}") from None
+            raise FlyaqError(f"drone '{name}': no path back home: {in_wgs84(frame, exc)}") from None
 
     # the paper's trade-off: transits of different drones that come too close fly at distinct altitudes there
     transits, fixed, legs = {}, {}, {}
@@ -687,7 +708,7 @@ def plan_mission(ws, mission, *, algorithms=None) -> Plan:
         separated = deconflict(transits, fixed, min_sep, planner_for(max(dp.clearance for dp in drones.values())),
                                owner=owner)
     except Exception as exc:
-        raise FlyaqError(f"cannot separate the drones' paths: {exc}") from None
+        raise FlyaqError(f"cannot separate the drones' paths: {in_wgs84(frame, exc)}") from None
     for key, path in separated.items():
         name, j = legs[key]
         if j is None:

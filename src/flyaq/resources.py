@@ -23,7 +23,7 @@ from pyecore.resources import xmi as pyecore_xmi
 from pyecore.resources.xmi import XMIOptions
 
 from . import xmiread
-from .errors import ModelError
+from .errors import ModelError, ValidationFailed
 from .fresh import FreshValue, create_fresh, extend_fresh, paused_gc, plan_for
 
 __all__ = [
@@ -223,8 +223,12 @@ class ModelSet:
         except etree.XMLSyntaxError as exc:
             raise ModelError(_describe_xml_error(path, exc)) from None
         except KeyError as exc:
-            raise ModelError(f"{path}: unknown metamodel or class {exc}") from None
+            raise ModelError(f"{path}: unknown metamodel or class {exc}{_EXTENSION_HINT}") from None
         except Exception as exc:
+            dangling = list(_dangling_paths(path)) if _is_dangling(exc) else []
+            if len(dangling) > 1:  # every broken reference at once, as validate reports every other problem
+                raise ValidationFailed([f"{path}: {w} points to an element that does not exist" for w in dangling]) \
+                    from None
             raise ModelError(f"{path}: {_explain_load_error(path, exc)}") from None
         if not res.contents:
             raise ModelError(f"{path}: the model is empty")
@@ -251,6 +255,7 @@ class ModelSet:
         from .paths import element_path
 
         cross = {}  # EClass -> its non-containment references (eAllReferences walks every supertype each time)
+        broken = []
         for root in res.contents:
             for obj in [root, *root.eAllContents()]:
                 eclass = obj.eClass
@@ -267,10 +272,12 @@ class ModelSet:
                         except Exception:
                             target = getattr(item, "_proxy_path", None)
                             where = f" ({target})" if target else ""
-                            raise ModelError(
-                                f"{path}: {element_path(obj)}: reference '{ref.name}' points to an element that "
-                                f"does not exist or cannot be loaded{where}"
-                            ) from None
+                            broken.append(f"{path}: {element_path(obj)}: reference '{ref.name}' points to an "
+                                          f"element that does not exist or cannot be loaded{where}")
+        if len(broken) == 1:
+            raise ModelError(broken[0])
+        if broken:  # every one at once
+            raise ValidationFailed(broken)
 
     def new_resource(self, path):
         return self.rset.create_resource(URI(str(Path(path).resolve())))
@@ -330,6 +337,15 @@ def _check_names(path, pkg):
                 raise ModelError(f"{path}: {kind} {name!r}{where} has a name that is not an identifier")
 
 
+_EXTENSION_HINT = " (an extension's metamodel? load it with --extension DIR)"
+
+
+def _is_dangling(exc) -> bool:
+    """Whether pyecore's load failure ``exc`` is a reference to an element that does not exist."""
+    msg = str(exc)
+    return "broken proxy" in msg or "Index in path" in msg
+
+
 def _explain_load_error(path, exc) -> str:
     """One line for a pyecore load failure, naming the line and element where pyecore's own message does not."""
     msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
@@ -347,7 +363,7 @@ def _explain_load_error(path, exc) -> str:
         kind = "number" if "float" in m.group(1) else "integer"
         where = _find_attribute(path, lambda name, v: v.strip() == value)
         return f"{where or 'an attribute'}: '{value[:40]}' is not a valid {kind}"
-    if "broken proxy" in msg or "Index in path" in msg:
+    if _is_dangling(exc):
         where = _find_dangling_path(path)
         return f"{where or 'a reference'} points to an element that does not exist"
     return f"cannot load model: {type(exc).__name__}: {msg}"
@@ -393,18 +409,24 @@ def _navigate_xml(roots, fragment):
 
 
 def _find_dangling_path(path):
+    return next(_dangling_paths(path), None)
+
+
+def _dangling_paths(path):
+    """Every same-document reference of the file at ``path`` that points at no element, as 'line N: <tag
+    name='...'> reference feature="path"' (the element by its line, tag and name; the reference by its value)."""
     tree = _xml_tree(path)
     if tree is None:
-        return None
+        return
     root = tree.getroot()
     roots = [c for c in root if isinstance(c.tag, str)] if etree.QName(root).localname == "XMI" else [root]
     for el in tree.iter(etree.Element):
         for name, value in el.attrib.items():
             for token in value.split():
                 if token.startswith(("//", "#//", "/")) and "@" in token and _navigate_xml(roots, token) is None:
-                    return (f"line {el.sourceline}: <{etree.QName(el).localname}> reference "
-                            f"{etree.QName(name).localname}=\"{token}\"")
-    return None
+                    named = f" name={el.get('name')!r}" if el.get("name") is not None else ""
+                    yield (f"line {el.sourceline}: <{etree.QName(el).localname}{named}> reference "
+                           f"{etree.QName(name).localname}=\"{token}\"")
 
 
 # -- fast XMI writer ---------------------------------------------------------------------------------------------
