@@ -33,3 +33,13 @@ def run_cli(*args, cwd=None, timeout=300):
 
     return subprocess.run([sys.executable, "-m", "flyaq", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd, timeout=timeout)
+
+
+# the fuzzer's CI run stores its table of outcomes here; printed at the end of the test log, passing or not
+FUZZ_TABLES = []
+
+
+def pytest_terminal_summary(terminalreporter):
+    for table in FUZZ_TABLES:
+        terminalreporter.write_sep("=", "mutation fuzzer (tests/test_fuzz.py)")
+        terminalreporter.write_line(table)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import copy
 import math
 import random
+import re
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -296,32 +297,40 @@ def _coordinate_lists(tree):
     return out
 
 
+def _splice(placeholder, text: str):
+    """A raw step putting ``text`` where the empty element ``placeholder`` was serialised: hundreds of thousands
+    of elements are written as text in a fraction of the time lxml takes to copy them."""
+    mark = f"<{placeholder}/>".encode()
+    return lambda data: data.replace(mark, text.encode(), 1)
+
+
 def huge_list(tree, rng) -> Change:
     """Grow a coordinate list (densified ring, jittered points) or the number of no-fly zones, within the input
     cap."""
     n = rng.choice((2_000, 20_000, 100_000, 400_000))
     how = rng.choice(("densify", "jitter", "far zones"))
-    lists = _coordinate_lists(tree)
+    zones = [z for z in _elements(tree) if _local(z.tag) == "noFlyZones"]
+    if how == "far zones" and zones:
+        zone = zones[0]
+        text = etree.tostring(zone, encoding="unicode").strip()
+        n = min(n, MAX_BYTES // (len(text) + 8))
+        lat = re.compile(r'latitude="([^"]+)"')
+        copies = []
+        for i in range(n):
+            shifted = lat.sub(lambda m: f'latitude="{float(m.group(1)) + 1.0 + i * 1e-3!r}"', text)
+            copies.append(re.sub(r'name="[^"]*"', f'name="far{i}"', shifted, count=1))
+        zone.addnext(etree.Element("fzhuge"))
+        return Change("huge-list", f"{n} far-away no-fly zones", raw=_splice("fzhuge", "\n".join(copies)))
     if how == "far zones":
-        zones = [z for z in _elements(tree) if _local(z.tag) == "noFlyZones"]
-        if zones:
-            zone = zones[0]
-            n = min(n, MAX_BYTES // max(1, len(etree.tostring(zone))))
-            for i in range(n):
-                twin = copy.deepcopy(zone)
-                twin.set("name", f"far{i}")
-                for v in twin.iter():
-                    if v.get("latitude") is not None:
-                        v.set("latitude", repr(float(v.get("latitude")) + 1.0 + i * 1e-3))
-                zone.addnext(twin)
-            return Change("huge-list", f"{n} far-away no-fly zones")
         how = "densify"
-    e, kids = rng.choice(lists)
-    n = min(n, MAX_BYTES // max(1, len(etree.tostring(kids[0]))))
+    e, kids = rng.choice(_coordinate_lists(tree))
+    tag = _local(kids[0].tag)
+    alt = kids[0].get("altitude", "0.0")
+    n = min(n, MAX_BYTES // 90)
     pts = [(float(k.get("longitude")), float(k.get("latitude"))) for k in kids]
-    template = kids[0]
     for k in kids:
         e.remove(k)
+    out = []
     for i in range(n):
         if how == "densify":
             t = i * len(pts) / n
@@ -330,11 +339,9 @@ def huge_list(tree, rng) -> Change:
             lon, lat = a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])
         else:
             lon, lat = pts[0][0] + rng.uniform(-1e-3, 1e-3), pts[0][1] + rng.uniform(-1e-3, 1e-3)
-        v = copy.deepcopy(template)
-        v.set("longitude", repr(lon))
-        v.set("latitude", repr(lat))
-        e.append(v)
-    return Change("huge-list", f"{n} coordinates ({how}) in {_label(e)}")
+        out.append(f'<{tag} longitude="{lon!r}" latitude="{lat!r}" altitude="{alt}"/>')
+    e.append(etree.Element("fzhuge"))
+    return Change("huge-list", f"{n} coordinates ({how}) in {_label(e)}", raw=_splice("fzhuge", "\n".join(out)))
 
 
 # -- below the tree: DOCTYPE, garbage ------------------------------------------------------------------------------

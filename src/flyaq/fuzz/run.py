@@ -34,7 +34,7 @@ from .inert import browser_findings, listing, output_findings, script_findings, 
 from .mutate import CLASSES, mutate
 from .outcomes import classify, is_bug
 
-__all__ = ["BASES", "Variant", "Result", "Report", "make_variant", "run_fuzz", "examples_dir"]
+__all__ = ["BASES", "Variant", "Result", "Report", "make_variant", "run_fuzz", "run_variants", "examples_dir"]
 
 # (name, mission file, extension folders), relative to the bundled examples
 BASES = (
@@ -270,17 +270,27 @@ def run_fuzz(seed=1, variants=40, time_limit=120.0, jobs=None, variant_timeout=3
     """Run ``variants`` variants of ``seed`` (or only the indices in ``only``), ``jobs`` at a time; no variant
     starts after ``time_limit`` seconds; each is killed after ``variant_timeout`` seconds (its browser check gets
     as long again). Bugs' mutated files are saved under ``keep``."""
+    indices = list(only) if only is not None else list(range(variants))
+    return run_variants(seed, (make_variant(seed, i) for i in indices), len(indices), time_limit, jobs,
+                        variant_timeout, memory_limit, keep, progress)
+
+
+def run_variants(seed, variants, count, time_limit=120.0, jobs=None, variant_timeout=30.0, memory_limit=3 << 30,
+                 keep=None, progress=None) -> Report:
+    """Run the ``count`` variants the iterable ``variants`` yields (made lazily: a huge-list variant is tens of
+    MB), as :func:`run_fuzz` does."""
     jobs = jobs or min(2, os.cpu_count() or 1)
     _prewarm()
-    indices = list(only) if only is not None else list(range(variants))
+    pending = iter(variants)
     root = Path(tempfile.mkdtemp(prefix="flyaq-fuzz-"))
     start = time.monotonic()
     running: dict[int, _Running] = {}
     results = []
     try:
-        while indices or running:
-            while indices and len(running) < jobs and time.monotonic() - start < time_limit:
-                v = make_variant(seed, indices.pop(0))
+        while count or running:
+            while count and len(running) < jobs and time.monotonic() - start < time_limit:
+                v = next(pending)
+                count -= 1
                 r_fd, w_fd = os.pipe()
                 pid = os.fork()
                 if pid == 0:
@@ -339,7 +349,7 @@ def run_fuzz(seed=1, variants=40, time_limit=120.0, jobs=None, variant_timeout=3
         if leftovers and any("../" in s for s in r.variant.planted) and not r.bug:
             r.outcome, r.detail = "files outside plan", f"{', '.join(leftovers)} written into the fuzzer's root"
     results.sort(key=lambda r: r.variant.index)
-    return Report(seed, results, len(indices), time.monotonic() - start)
+    return Report(seed, results, count, time.monotonic() - start)
 
 
 def _done(result: Result, keep, progress) -> Result:
