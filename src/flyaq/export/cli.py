@@ -40,13 +40,45 @@ def _same_plan_flight(plan_dir, names=None):
     require_same_plan_csvs(plan_dir, names or FLIGHT_CSVS)
 
 
+class _FormatChoice(click.Choice):
+    """The names of the export-format registry, read when the command runs (a format may register after import)."""
+
+    def __init__(self):
+        super().__init__(())
+
+    @property
+    def choices(self):
+        from . import export_formats
+
+        return tuple(export_formats())
+
+    @choices.setter
+    def choices(self, value):  # click.Choice.__init__ assigns it; the registry is the only source
+        pass
+
+
+class _RegistryHelp(click.Option):
+    """An option whose help text is made from the export-format registry when help is shown."""
+
+    def __init__(self, *args, help, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._help_from = help
+
+    def get_help_record(self, ctx):
+        from . import export_formats
+
+        self.help = self._help_from(export_formats())
+        return super().get_help_record(ctx)
+
+
 @click.command("export")
 @_DIR
-@click.option("--format", "fmt", type=click.Choice(["plan", "waypoints", "geojson", "kml"]), required=True,
-              help="plan: a QGroundControl .plan per drone; waypoints: a QGC WPL 110 file per drone; geojson, kml: "
-                   "one file with the context, tasks and every drone's path.")
-@click.option("-o", "--output", type=click.Path(path_type=Path),
-              help="Folder (plan, waypoints) or file (geojson, kml); default: the plan folder / plan.<format>.")
+@click.option("--format", "fmt", type=_FormatChoice(), required=True, cls=_RegistryHelp,
+              help=lambda formats: "; ".join(f"{f.name}: {f.description}" for f in formats.values()) + ".")
+@click.option("-o", "--output", type=click.Path(path_type=Path), cls=_RegistryHelp,
+              help=lambda formats: f"Folder ({', '.join(n for n, f in formats.items() if f.per_drone)}) or file "
+                                   f"({', '.join(n for n, f in formats.items() if not f.per_drone)}); default: the "
+                                   "plan folder / plan.<format>.")
 @click.option("--end", type=click.Choice(["land", "rtl"]), default="land", show_default=True,
               help="Last mission item: NAV_LAND at home or RETURN_TO_LAUNCH.")
 @_EXTENSION

@@ -16,7 +16,7 @@ from shapely.geometry import Polygon as ShapelyPolygon
 from shapely.geometry.polygon import orient
 
 from ..resources import atomic_write_text
-from . import plan_stamp
+from . import plan_stamp, register_format
 from .plan import path_runs, photo_points
 
 __all__ = ["feature_collection", "write_geojson", "polygon_ring"]
@@ -74,6 +74,8 @@ def feature_collection(plan) -> dict:
     return {"type": "FeatureCollection", "name": plan.mission_name, "features": feats}
 
 
+@register_format("geojson", "one GeoJSON file with the context, tasks and every drone's path", per_drone=False,
+                 suffix=".geojson")
 def write_geojson(plan, path) -> Path:
     """Write the FeatureCollection atomically, recording the plan digest as the top-level ``flyaqPlan``."""
     path = Path(path)

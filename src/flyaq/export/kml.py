@@ -12,7 +12,7 @@ from pathlib import Path
 from lxml import etree
 
 from ..resources import atomic_write
-from . import plan_stamp
+from . import plan_stamp, register_format
 from .plan import path_runs, photo_points
 
 __all__ = ["kml_document", "write_kml", "KML_NS"]
@@ -149,6 +149,8 @@ def kml_document(plan, digest: str | None = None) -> bytes:
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
+@register_format("kml", "one KML file with the context, tasks and every drone's path", per_drone=False,
+                 suffix=".kml")
 def write_kml(plan, path) -> Path:
     path = Path(path)
     atomic_write(path, kml_document(plan, plan_stamp(plan)))

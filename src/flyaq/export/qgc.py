@@ -16,7 +16,7 @@ import math
 
 from ..escaping import terminal_text
 from ..resources import atomic_write_text
-from . import drone_paths, plan_stamp
+from . import drone_paths, plan_stamp, register_format
 from .items import mission_items
 
 __all__ = ["plan_document", "write_plans", "FIRMWARE_ARDUPILOT", "VEHICLE_QUADROTOR"]
@@ -82,6 +82,7 @@ def plan_document(plan, drone, *, end: str = "land") -> tuple[dict, list]:
     return doc, warnings
 
 
+@register_format("plan", "a QGroundControl .plan per drone", per_drone=True, suffix=".plan")
 def write_plans(plan, out_dir, *, end: str = "land") -> tuple[list, list]:
     """Write ``<slug>.plan`` for every drone into ``out_dir`` (the slug of its script, :func:`drone_paths`), each
     recording the plan digest as ``flyaqPlan``; returns (paths, warnings)."""

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from ..planfolder import file_sha256
 from ..resources import atomic_write_text
-from . import drone_paths, plan_stamp
+from . import drone_paths, plan_stamp, register_format
 from .items import mission_items
 
 __all__ = ["waypoints_text", "write_waypoints", "record_exports", "HEADER", "EXPORTS", "EXPORTS_FORMAT"]
@@ -42,6 +42,7 @@ def waypoints_text(plan, drone, *, end: str = "land") -> tuple[str, list]:
     return "\n".join(lines) + "\n", warnings
 
 
+@register_format("waypoints", "a QGC WPL 110 file per drone", per_drone=True, suffix=".waypoints")
 def write_waypoints(plan, out_dir, *, end: str = "land") -> tuple[list, list]:
     """Write ``<slug>.waypoints`` for every drone into ``out_dir`` (the slug of its script,
     :func:`flyaq.export.drone_paths`) and list them with their SHA-256 and the plan digest in
