@@ -237,12 +237,45 @@ class _Running:
     facts: dict | None = None
     note: str = ""
     harness: str = ""
+    timeout: float = 30.0
+    eof: bool = False
+    timed_out: str = ""
 
 
-def _finish(run: _Running, status: int | None, timed_out: str = "") -> Result:
+def _read(run: _Running) -> bool:
+    """Read what the child wrote (one JSON object a line); True at end of file."""
+    chunk = os.read(run.fd, 1 << 20)
+    if not chunk:
+        run.eof = True
+        return True
+    run.buf += chunk
+    *lines, run.buf = run.buf.split(b"\n")
+    for line in lines:
+        msg = json.loads(line)
+        if msg["phase"] == "pipeline":
+            run.facts = msg["facts"]
+            run.deadline = time.monotonic() + run.timeout
+        elif msg["phase"] == "browser":
+            run.facts["hostile"] += msg["hostile"]
+            run.note = msg["note"]
+        else:
+            run.harness = msg["error"]
+    return False
+
+
+def _reap(run: _Running) -> Result:
+    os.close(run.fd)
+    if not run.eof:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(run.pid, signal.SIGKILL)
+    _, status = os.waitpid(run.pid, 0)
+    return _finish(run, status)
+
+
+def _finish(run: _Running, status: int | None) -> Result:
     facts = run.facts or {}
-    if timed_out:
-        facts = dict(facts, timeout=timed_out)
+    if run.timed_out:
+        facts = dict(facts, timeout=run.timed_out)
     elif run.harness:
         facts = {"crashed": "harness error: " + run.harness.strip().splitlines()[-1]}
     elif run.facts is None:
@@ -300,45 +333,31 @@ def run_variants(seed, variants, count, time_limit=120.0, jobs=None, variant_tim
                 with contextlib.suppress(OSError):
                     os.setpgid(pid, pid)
                 now = time.monotonic()
-                running[r_fd] = _Running(v, pid, r_fd, now, now + variant_timeout)
+                running[r_fd] = _Running(v, pid, r_fd, now, now + variant_timeout, timeout=variant_timeout)
             if not running:
                 break
             ready, _, _ = select.select(list(running), [], [], 0.2)
             for fd in ready:
-                run = running[fd]
-                chunk = os.read(fd, 1 << 20)
-                if chunk:
-                    run.buf += chunk
-                    *lines, run.buf = run.buf.split(b"\n")
-                    for line in lines:
-                        msg = json.loads(line)
-                        if msg["phase"] == "pipeline":
-                            run.facts = msg["facts"]
-                            run.deadline = time.monotonic() + variant_timeout
-                        elif msg["phase"] == "browser":
-                            run.facts["hostile"] += msg["hostile"]
-                            run.note = msg["note"]
-                        else:
-                            run.harness = msg["error"]
-                    continue
-                os.close(fd)
-                _, status = os.waitpid(run.pid, 0)
-                del running[fd]
-                results.append(_done(_finish(run, status), keep, progress))
+                if _read(running[fd]):
+                    run = running.pop(fd)
+                    results.append(_done(_reap(run), keep, progress))
             now = time.monotonic()
             for fd, run in list(running.items()):
-                if now > run.deadline:
+                if now <= run.deadline:
+                    continue
+                # the parent may have been busy making a large variant: take what the child wrote meanwhile
+                while select.select([fd], [], [], 0)[0]:
+                    if _read(run):
+                        break
+                else:
                     with contextlib.suppress(ProcessLookupError):
                         os.killpg(run.pid, signal.SIGKILL)
-                    os.waitpid(run.pid, 0)
-                    os.close(fd)
-                    del running[fd]
-                    if run.facts is None:
-                        result = _finish(run, None, f"no result after {variant_timeout:g} s")
-                    else:  # the plan's commands finished; only the browser check overran
-                        run.note = "chromium check overran"
-                        result = _finish(run, 0)
-                    results.append(_done(result, keep, progress))
+                del running[fd]
+                if run.facts is None and not run.eof:
+                    run.timed_out = f"no result after {variant_timeout:g} s"
+                elif not run.eof:  # the plan's commands finished; only the browser check overran
+                    run.note = "chromium check overran"
+                results.append(_done(_reap(run), keep, progress))
     finally:
         for fd, run in running.items():
             with contextlib.suppress(ProcessLookupError):
