@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from flyaq.transform import transform
 from flyaq.workspace import Workspace
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -58,6 +59,47 @@ def test_emf_accepts_every_metamodel_example_and_saved_model(classpath, tmp_path
     assert sum(line.startswith("OK ") and str(out) in line for line in lines) == len(examples), r.stdout
     assert not any(line.startswith("FAIL") for line in lines)
     assert lines[-1].startswith("all valid: ")
+
+
+def trace_lines(stdout):
+    return {line.split(" ")[1]: line for line in stdout.splitlines() if line.endswith(" references resolved)")}
+
+
+def test_emf_resolves_every_reference_of_the_trace_of_every_example(classpath, tmp_path):
+    """Each example transformed; its trace.xmi loaded alone in a fresh ResourceSet: EcoreUtil.resolveAll leaves no
+    proxy, sources land in the folder's mission.xmi and targets in its mission.qbl.xmi."""
+    examples = [(p, ()) for p in sorted(ROOT.glob("examples/*/mission.xmi"))] + [(SOLAR / "mission.xmi", (SOLAR,))]
+    folders = []
+    for path, exts in examples:
+        folders.append(tmp_path / path.parent.name)
+        transform(Workspace(extension_dirs=exts), path, folders[-1], scripts=False)
+    r = run_check(classpath, *folders)
+    assert r.returncode == 0, r.stdout + r.stderr
+    traces = trace_lines(r.stdout)
+    for folder in folders:
+        line = traces[str(folder / "trace.xmi")]
+        links = len(Workspace(extension_dirs=(SOLAR,)).load(folder / "trace.xmi").links)
+        assert line.startswith("OK ") and f"({links} links, " in line, line
+        assert int(line.split(", ")[-1].split()[0]) > links  # every link names a source or a target, most both
+    assert not any(line.startswith("FAIL") for line in r.stdout.splitlines()), r.stdout
+
+
+def test_emf_reports_a_trace_reference_that_does_not_resolve_or_names_the_wrong_file(classpath, tmp_path):
+    good = tmp_path / "plan"
+    transform(Workspace(), ROOT / "examples/public_event/mission.xmi", good, scripts=False)
+    text = (good / "trace.xmi").read_text()
+    cases = {"dangling": ('href="mission.xmi#//@swarm/@drones.0"', 'href="mission.xmi#//@swarm/@drones.9"'),
+             "wrong_file": ('<sources href="mission.xmi#//@swarm/@drones.0" xsi:type="mml:Drone"/>',
+                            '<sources href="mission.qbl.xmi#//@drones.0" xsi:type="qbl:Drone"/>')}
+    for name, (old, new) in cases.items():
+        shutil.copytree(good, tmp_path / name)
+        assert old in text
+        (tmp_path / name / "trace.xmi").write_text(text.replace(old, new, 1))
+    r = run_check(classpath, *(tmp_path / name for name in cases))
+    assert r.returncode == 1, r.stdout + r.stderr
+    fails = [line for line in r.stdout.splitlines() if line.startswith("FAIL") and "(trace)" in line]
+    assert any("dangling" in line and "unresolved reference sources" in line for line in fails), r.stdout
+    assert any("wrong_file" in line and "is not an element of mission.xmi" in line for line in fails), r.stdout
 
 
 def test_emf_reports_broken_models(classpath, tmp_path):

@@ -1,5 +1,7 @@
 """The transformation engine's ATL semantics, on the MML and QBL metamodels."""
 
+from pathlib import Path
+
 import pytest
 
 from flyaq.engine import Transformation, TransformationError
@@ -148,11 +150,15 @@ def test_trace_saves_as_a_model(ws, tmp_path):
 
     mission = _mission(ws)
     ctx = t.run(ws.models, [mission])
-    trace = ctx.trace.to_model(ws.models, "t", "mission.xmi", "out.xmi")
+    out = ctx.resolve(mission)
+    trace = ctx.trace.to_model(ws.models, "t", mission, out)
+    ws.models.save(mission, tmp_path / "mission.xmi")
+    ws.models.save(out, tmp_path / "out.xmi")
     ws.models.save(trace, tmp_path / "trace.xmi")
+    assert b'<sources href="mission.xmi#/" xsi:type="mml:Mission"/>' in (tmp_path / "trace.xmi").read_bytes()
     from flyaq.workspace import Workspace
 
-    back = Workspace().load(tmp_path / "trace.xmi")
+    back = Workspace().load(tmp_path / "trace.xmi")  # the hrefs resolve to the elements of the saved models
     assert back.links[0].rule == "M"
-    assert back.links[0].sources[0].startswith("mission.xmi#")
-    assert back.links[0].targets[0].startswith("out.xmi#")
+    assert back.links[0].sources[0].name == "x" and back.links[0].targets[0].mission == "x"
+    assert Path(back.links[0].targets[0].eResource.uri.plain) == tmp_path / "out.xmi"

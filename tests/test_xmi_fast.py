@@ -35,7 +35,7 @@ def output_models(path, exts):
     ws = Workspace(extension_dirs=exts)
     mission = ws.load_mission(path)
     models = build_models(ws, mission)
-    trace = models.context.trace.to_model(ws.models, "mml2qbl", "mission.xmi", "mission.qbl.xmi")
+    trace = models.context.trace.to_model(ws.models, "mml2qbl", mission, models.qbl)
     return ws, {"mission": mission, "mission.qbl": models.qbl, "divide": models.divide, "appr": models.appr,
                 "cover": models.cover, "trace": trace}
 

@@ -69,9 +69,12 @@ def test_specialised_and_generic_writers_agree_on_every_output_model(tmp_path, m
     ws = Workspace()
     mission = ws.load_mission(ROOT / "examples" / "search_then_sweep" / "mission.xmi")
     models = build_models(ws, mission)
-    trace = models.context.trace.to_model(ws.models, "mml2qbl", "mission.xmi", "mission.qbl.xmi")
-    for name, root in {"qbl": models.qbl, "divide": models.divide, "appr": models.appr, "cover": models.cover,
-                       "trace": trace, "mission": mission}.items():
+    trace = models.context.trace.to_model(ws.models, "mml2qbl", mission, models.qbl)
+    # the trace first, while the models its hrefs name are in resources (fast_bytes takes each root out of one)
+    ws.models.place(mission, tmp_path / "mission.xmi")
+    ws.models.place(models.qbl, tmp_path / "mission.qbl.xmi")
+    for name, root in {"trace": trace, "qbl": models.qbl, "divide": models.divide, "appr": models.appr,
+                       "cover": models.cover, "mission": mission}.items():
         special = fast_bytes(root, tmp_path / f"{name}.xmi", monkeypatch, generic=False)
         generic = fast_bytes(root, tmp_path / f"{name}.xmi", monkeypatch, generic=True)
         assert special is not None and special == generic, name

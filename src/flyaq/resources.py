@@ -15,7 +15,7 @@ from importlib import resources as importlib_resources
 from pathlib import Path
 
 from lxml import etree
-from pyecore.ecore import EBoolean, EBooleanObject, EDataType, EEnumLiteral, ENamedElement, EPackage
+from pyecore.ecore import EBoolean, EBooleanObject, EDataType, EEnumLiteral, ENamedElement, EPackage, EProxy
 from pyecore.valuecontainer import EValue
 from pyecore.resources import ResourceSet, URI
 from pyecore.resources import resource as pyecore_resource
@@ -282,6 +282,14 @@ class ModelSet:
     def new_resource(self, path):
         return self.rset.create_resource(URI(str(Path(path).resolve())))
 
+    def place(self, root, path):
+        """Make ``root`` the model of the file ``path`` without writing it (another process writes that file):
+        references to its elements from a model saved later (a trace's) are then written as hrefs to ``path``, as
+        when ``root`` has been saved there."""
+        res = self.new_resource(path)
+        res.append(root)
+        return res
+
     def save(self, root, path, extra_roots=()):
         """Save ``root`` as XMI at ``path`` atomically (written to a temporary file, then renamed)."""
         path = Path(path)
@@ -444,6 +452,7 @@ _PYECORE_XMI_SAVE = pyecore_xmi.XMIResource.save
 _XSI_URL = pyecore_xmi.XSI_URL
 _XMI_URL = pyecore_xmi.XMI_URL
 _XSI_TYPE = etree.QName(_XSI_URL, "type").text
+_ECORE_URI = "http://www.eclipse.org/emf/2002/Ecore"
 
 
 class _NotFast(Exception):
@@ -470,8 +479,14 @@ def _feature_plan(feat):
     if feat.eOpposite and feat.eOpposite.containment:
         return ("skip", None, False, None)
     if not feat.containment:
-        return ("ref", name, feat.many, None)
+        return ("ref", name, feat.many, "any" if _is_any_element(etype) else None)
     return ("cont", name, feat.many, etype)
+
+
+def _is_any_element(etype) -> bool:
+    """Whether a reference's type is Ecore's EObject: a reference to an element of any metamodel (a trace's)."""
+    return getattr(etype, "name", None) == "EObject" and getattr(getattr(etype, "ePackage", None), "nsURI",
+                                                                   None) == _ECORE_URI
 
 
 # What lxml (libxml2) writes for a string: escapes in attribute values and in element text, and the characters XML
@@ -828,6 +843,52 @@ def _write_fast(res):
         prefixes["xsi"] = _XSI_URL
         return name
 
+    def href_type(eclass):
+        # the xsi:type of an href, registered as pyecore's _add_explicit_type does (xsi first, then the package)
+        prefixes["xsi"] = _XSI_URL
+        return xsi_type(eclass)
+
+    tops = {id(root): None}  # id(element) -> the root above it, None for this resource's root
+    alive = [root]  # keeps the elements of ``tops`` alive while their ids are keys
+    external = _ExternalFragments()
+    relative = {}  # id(resource) -> its URI relative to this resource's
+
+    def top_of(obj):
+        """The root above ``obj`` (None: this resource's root), memoised."""
+        chain = []
+        cur = obj
+        while id(cur) not in tops:
+            if type(cur) is EProxy:
+                raise _NotFast  # an unresolved proxy: pyecore writes its path
+            chain.append(cur)
+            up = cur._container
+            if up is None or not hasattr(up, "eClass"):
+                tops[id(cur)] = cur  # another root
+                break
+            cur = up
+        top = tops[id(cur)]
+        for element in chain:
+            tops[id(element)] = top
+        alive.extend(chain)
+        return top
+
+    def split_by_resource(values):
+        inside, outside = [], []
+        for v in values:
+            (inside if id(v) in fragments or top_of(v) is None else outside).append(v)
+        return inside, outside
+
+    def href_of(target):
+        """``other.xmi#//@a.0/@b`` for an element of another resource, as pyecore's _build_path_from writes it."""
+        other = top_of(target)._eresource
+        if other is None or other is res or other.use_uuid or has_id_attribute(target.eClass):
+            raise _NotFast  # no file to name, or named by an id: pyecore's business
+        uri = relative.get(id(other))
+        if uri is None:
+            uri = relative[id(other)] = res.uri.relative_from_me(other.uri)
+            alive.append(other)
+        return f"{uri}#{external.get(target, other)}"
+
     root_pkg = root.eClass.ePackage
     register(root_pkg.nsPrefix, root_pkg.nsURI)
     fragments = {id(root): "/"}  # id(object) -> URI fragment, for every serialised object
@@ -881,7 +942,7 @@ def _write_fast(res):
         root, whose tag and namespace declarations are known only at the end). True if it closed itself.
         The reference the specialised writers (see writer_for) reproduce, and the path of a shape none is made
         for."""
-        children = []  # ("obj", child, frag, tag, name) or ("text", name, text, None, None)
+        children = []  # ("obj", child, frag, tag, name), ("text", name, text, None, None), ("href", name, href, type, None)
         if len(out) > _COMPACT_EVERY:
             compact()
         if indent is not None:
@@ -940,10 +1001,16 @@ def _write_fast(res):
                 target_frag = None if many else fragments.get(id(value))
                 if target_frag is not None and not has_id_attribute(value.eClass):
                     emit(f' {name}="{target_frag}"')
-                else:
+                    continue
+                inside, outside = split_by_resource(value if many else (value,))
+                if inside:
                     emit(f' {name}="')
-                    emit((value, many))
+                    emit((inside, True) if many else (value, False))
                     emit('"')
+                # as pyecore: each element of another resource is a child element <name href=... xsi:type=.../>
+                # in feature order (the trace's sources and targets)
+                for target in outside:
+                    children.append(("href", name, href_of(target), href_type(target.eClass), None))
             else:
                 items = value if many else (value,)
                 for i, child in enumerate(items):
@@ -965,6 +1032,8 @@ def _write_fast(res):
             if c[0] == "obj":
                 if not element(c[1], c[2], inner, c[3]):
                     emit(f"{inner}</{c[4]}>\n")
+            elif c[0] == "href":
+                emit(f'{inner}<{c[1]} href="{_attr_text(c[2])}" xsi:type="{c[3]}"/>\n')
             else:
                 emit(f"{inner}<{c[1]}>{_element_text(c[2])}</{c[1]}>\n")
         return False
@@ -981,6 +1050,11 @@ def _write_fast(res):
             plan = plans.get(feat)
             if plan is None:
                 plan = plans[feat] = _feature_plan(feat)
+            if plan[0] == "ref" and plan[3] == "any":
+                # a reference to any element (a trace's): its targets are in other resources, whose hrefs only
+                # the generic loop writes (the specialised ones resolve inside the resource or leave it to pyecore)
+                writers[shape] = element_generic
+                return element_generic
             code, values = _signature_and_constants(feat, plan)
             signature.append(code)
             constants.append(values)
@@ -1026,6 +1100,41 @@ def _write_fast(res):
         else:
             parts.append(piece)
     return "".join(parts).encode("utf-8")
+
+
+class _ExternalFragments:
+    """``obj.eURIFragment()`` of elements of other resources, which a model refers to by href. pyecore finds an
+    element's index with a linear search of its parent's list (quadratic over a large model); here the index comes
+    from the ordered set's own map and every fragment computed on the way up is remembered."""
+
+    def __init__(self):
+        self._cache: dict = {}  # id(element) -> fragment
+        self._alive: list = []  # keeps the elements alive while their ids are keys
+
+    def get(self, obj, resource):
+        chain = []
+        cur = obj
+        while id(cur) not in self._cache:
+            container = cur._container
+            if container is None or not hasattr(container, "eClass"):
+                # a root: "/", or "/N" in a resource of several roots (as pyecore)
+                roots = resource.contents
+                self._remember(cur, "/" if len(roots) == 1 else f"/{roots.index(cur)}")
+                break
+            chain.append(cur)
+            cur = container
+        for element in reversed(chain):
+            parent = element._container
+            feature = element._containment_feature
+            segment = f"@{feature.name}"
+            if feature.many:
+                segment += f".{parent.eGet(feature).index(element)}"
+            self._remember(element, f"{self._cache[id(parent)]}/{segment}")
+        return self._cache[id(obj)]
+
+    def _remember(self, element, fragment):
+        self._cache[id(element)] = fragment
+        self._alive.append(element)
 
 
 def _forget_empty_features(obj):

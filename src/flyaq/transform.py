@@ -230,7 +230,10 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
                                    (appr, "appr.xmi"), (cov, "cover.xmi")):
                     if name not in in_background:
                         ms.save(root, tmp / name)
-                trace = ctx.trace.to_model(ms, "mml2qbl", "mission.xmi", "mission.qbl.xmi")
+                    else:
+                        ms.place(root, tmp / name)  # written by a child: the trace's hrefs name that file
+                # the trace refers to the elements of mission.xmi and mission.qbl.xmi by relative hrefs
+                trace = ctx.trace.to_model(ms, "mml2qbl", mission, qbl)
                 ms.save(trace, tmp / "trace.xmi")
             written = list(OUTPUT_FILES)
             if scripts:

@@ -31,9 +31,14 @@ import org.eclipse.emf.ecore.xmi.impl.XMIResourceFactoryImpl;
  * <p>Usage: {@code Main REPO [OUTPUT_DIR...]}. Metamodels are every {@code .ecore} below {@code REPO/metamodels},
  * {@code REPO/examples} and the output folders; models are every {@code REPO/examples/**}{@code /mission.xmi} and
  * every {@code .xmi} below the output folders. Prints one line per file ({@code OK} or {@code FAIL}) and exits 1 if
- * any file has an error or an unresolved reference.
+ * any file has an error or an unresolved reference. Each {@code trace.xmi} is also loaded alone in a fresh
+ * ResourceSet: every href it holds must resolve, its sources into the {@code mission.xmi} beside it and its targets
+ * into the {@code mission.qbl.xmi}.
  */
 public final class Main {
+
+    /** The file name of a transformation trace, whose cross-document references are checked on their own. */
+    private static final String TRACE = "trace.xmi";
 
     private Main() {
     }
@@ -134,9 +139,85 @@ public final class Main {
                 }
             }
         }
+        for (Path p : models) {
+            if (p.getFileName().toString().equals(TRACE)) {
+                failures += checkTrace(repo, p, rs);
+            }
+        }
         System.out.println((failures == 0 ? "all valid: " : failures + " file(s) failed of ") + loaded.size()
                 + " loaded (" + ecores.size() + " metamodels, " + models.size() + " models)");
         System.exit(failures == 0 ? 0 : 1);
+    }
+
+    /**
+     * Loads {@code trace} alone in a fresh ResourceSet (the metamodels of {@code metamodels} registered), resolves
+     * every proxy with {@code EcoreUtil.resolveAll} and checks that each link's {@code sources} are elements of the
+     * {@code mission.xmi} and its {@code targets} elements of the {@code mission.qbl.xmi} beside it. Prints one
+     * {@code OK}/{@code FAIL} line per trace (every proxy left unresolved is an error); returns 1 on failure.
+     */
+    private static int checkTrace(Path repo, Path trace, ResourceSet metamodels) {
+        ResourceSet rs = new ResourceSetImpl();
+        rs.getResourceFactoryRegistry().getExtensionToFactoryMap().putAll(
+                metamodels.getResourceFactoryRegistry().getExtensionToFactoryMap());
+        rs.getPackageRegistry().putAll(metamodels.getPackageRegistry());
+        rs.getURIConverter().getURIMap().putAll(metamodels.getURIConverter().getURIMap());
+        String name = display(repo, trace) + " (trace)";
+        List<String> problems = new ArrayList<>();
+        Resource r;
+        try {
+            r = rs.getResource(URI.createFileURI(trace.toString()), true);
+        } catch (RuntimeException e) {
+            System.out.println("FAIL " + name + ": cannot load: " + oneLine(e));
+            return 1;
+        }
+        EcoreUtil.resolveAll(rs);
+        for (Resource other : rs.getResources()) {
+            for (Resource.Diagnostic d : other.getErrors()) {
+                problems.add("load error in " + other.getURI().lastSegment() + ": " + d.getMessage());
+            }
+        }
+        for (Map.Entry<EObject, Collection<EStructuralFeature.Setting>> e
+                : EcoreUtil.UnresolvedProxyCrossReferencer.find(rs).entrySet()) {
+            for (EStructuralFeature.Setting s : e.getValue()) {
+                problems.add("unresolved reference " + s.getEStructuralFeature().getName() + " -> "
+                        + EcoreUtil.getURI(e.getKey()));
+            }
+        }
+        URI mission = URI.createFileURI(trace.resolveSibling("mission.xmi").toString());
+        URI qbl = URI.createFileURI(trace.resolveSibling("mission.qbl.xmi").toString());
+        int links = 0;
+        int references = 0;
+        for (EObject root : r.getContents()) {
+            for (var it = root.eAllContents(); it.hasNext();) {
+                EObject link = it.next();
+                links++;
+                for (String feature : List.of("sources", "targets")) {
+                    URI expected = feature.equals("sources") ? mission : qbl;
+                    EStructuralFeature f = link.eClass().getEStructuralFeature(feature);
+                    if (f == null) {
+                        problems.add(link.eClass().getName() + " has no feature " + feature);
+                        continue;
+                    }
+                    for (Object value : (List<?>) link.eGet(f, true)) {
+                        EObject element = (EObject) value;
+                        references++;
+                        Resource in = element.eIsProxy() ? null : element.eResource();
+                        if (in == null || !in.getURI().equals(expected)) {
+                            problems.add(feature + " " + EcoreUtil.getURI(element) + " is not an element of "
+                                    + expected.lastSegment());
+                        }
+                    }
+                }
+            }
+        }
+        if (problems.isEmpty()) {
+            System.out.println("OK " + name + " (" + links + " links, " + references + " references resolved)");
+            return 0;
+        }
+        for (String problem : new TreeSet<>(problems)) {
+            System.out.println("FAIL " + name + ": " + problem);
+        }
+        return 1;
     }
 
     private static List<Path> find(Path root, String suffix) throws IOException {
