@@ -65,7 +65,7 @@ def _no_split(zone, starts, obstacles, *, clearance):
 
 def test_transform_refuses_a_divide_that_gives_two_drones_the_same_area(tmp_path, monkeypatch):
     # deconfliction would refuse the two approaches to one entry point first; without it, the cover check does
-    import flyaq.planning as P
+    import flyaq.planning.planner as P
     monkeypatch.setattr(P, "deconflict", lambda transits, fixed, min_sep, planner, owner=None: dict(transits))
     out = tmp_path / "plan"
     with pytest.raises(FlyaqError) as info:

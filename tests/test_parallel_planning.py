@@ -9,6 +9,7 @@ import pytest
 from conftest import EXAMPLES
 
 import flyaq.planning as P
+import flyaq.planning.waves as W
 from flyaq.background import call_in_background
 from flyaq.errors import FlyaqError
 from flyaq.geometry import registry
@@ -24,14 +25,14 @@ FORKS = []  # the children the last parallel _plan started
 
 
 def _plan(path, monkeypatch, parallel, algorithms=None):
-    monkeypatch.setattr(P, "PARALLEL_MIN_POINTS", 0.0 if parallel else float("inf"))
-    monkeypatch.setattr(P, "can_fork", lambda: parallel)  # pytest may run threads; the plan is what is compared
+    monkeypatch.setattr(W, "PARALLEL_MIN_POINTS", 0.0 if parallel else float("inf"))
+    monkeypatch.setattr(W, "can_fork", lambda: parallel)  # pytest may run threads; the plan is what is compared
     FORKS.clear()
 
     def recording(fn):
         FORKS.append(fn)
         return call_in_background(fn)
-    monkeypatch.setattr(P, "call_in_background", recording)
+    monkeypatch.setattr(W, "call_in_background", recording)
     ws = Workspace()
     mission = ws.load_mission(path)
     complete_graph(ws, mission)

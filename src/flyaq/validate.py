@@ -30,6 +30,7 @@ from .fresh import value_of
 from .escaping import MAX_NAME_LENGTH, name_prefix
 from .geometry.frames import LocalFrame
 from .paths import element_label, element_path
+from .safety import DEFAULTS as SAFETY_DEFAULTS  # the metamodel's defaults: one table for planner and validator
 from .workspace import is_null_action, lineage_names
 
 __all__ = ["validate_mission", "summarize"]
@@ -41,7 +42,6 @@ STRATEGY_ZONES = {
     "Search": {"Line", "Polygon", "Volume"},
     "Track": {"Line", "Polygon", "Volume"},
 }
-SAFETY_DEFAULTS = {"safetyMargin": 2.0, "minSeparation": 5.0, "ceiling": 120.0}
 MODEL_NUMBERS = ("maxSideLength", "cruiseSpeed", "climbRate", "endurance")
 _DISTINCT_M = 1e-3  # vertices closer than a millimetre are the same vertex
 _SLIVER_M2 = 0.5  # free parts smaller than this (m²) after removing no-fly zones are not separate parts

@@ -33,15 +33,13 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 
+from .deconflict import deconflict  # re-exported: the paper's trade-off belongs to Appr
+from .paths import Unreachable, dedupe as _dedupe
 from .registry import register
 from .types import PolygonZone, VolumeZone, enlarge
 from .visibility import VisibilityGraph
 
 __all__ = ["ApproachPlanner", "Unreachable", "approach", "target_points", "deconflict"]
-
-
-class Unreachable(ValueError):
-    """No legal path exists (goal inside an enlarged obstacle, enclosed, or above the ceiling)."""
 
 
 def target_points(zone, open_edges=None) -> np.ndarray:
@@ -225,15 +223,6 @@ def _fmt(p):
     return "(" + ", ".join(f"{v:.1f}" for v in p) + ")"
 
 
-def _dedupe(p):
-    keep = np.ones(len(p), dtype=bool)
-    keep[1:] = np.any(np.abs(np.diff(p, axis=0)) > 1e-12, axis=1)
-    p = p[keep]
-    if len(p) == 1:
-        p = np.vstack([p, p])
-    return p
-
-
 @register("appr", "default")
 @register("appr", "layered-visibility-graph")
 def approach(start, zone, obstacles, *, clearance: float, ceiling: float = math.inf, planner=None,
@@ -242,6 +231,3 @@ def approach(start, zone, obstacles, *, clearance: float, ceiling: float = math.
     ``open_edges`` are Divide's entry edges of a polygon part (None: every exterior vertex is a target)."""
     planner = planner or ApproachPlanner(obstacles, clearance, ceiling)
     return planner.approach(start, zone, open_edges)
-
-
-from .deconflict import deconflict  # noqa: E402  (re-exported: the paper's trade-off belongs to Appr)

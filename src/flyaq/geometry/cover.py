@@ -46,7 +46,7 @@ from .registry import register
 from .types import PolygonZone, VolumeZone
 from .visibility import VisibilityGraph
 
-__all__ = ["cover", "cover_polygon", "decompose", "merge_cells", "compass_heading"]
+__all__ = ["cover", "cover_polygon", "decompose", "merge_cells", "compass_heading", "route_inside"]
 
 
 def compass_heading(dx, dy):
@@ -301,7 +301,7 @@ def _sweep(lanes, first_rev: bool, flip: bool):
 
 # -- transits inside the zone ---------------------------------------------------------------------------------------
 
-def _route(zone: Polygon, p, q):
+def route_inside(zone: Polygon, p, q):
     """Shortest path from p to q inside ``zone``, searched in growing windows around the segment.
 
     Every point outside the window of margin ``r`` is more than ``r`` from the segment, so a path through one is at
@@ -331,6 +331,9 @@ def _route(zone: Polygon, p, q):
         if f is None or best_len <= math.sqrt(length * length + 4.0 * r * r):
             break
     return best if best is not None else np.array([p, q])
+
+
+_route = route_inside  # the name this module's transits (and older callers) use
 
 
 def _fix_transits(zone: Polygon, xy: np.ndarray, head: np.ndarray):
@@ -497,8 +500,8 @@ def _fill_heading(xyz, head, fixed):
     return h
 
 
-@register("cover", "default")
-@register("cover", "boustrophedon")
+@register("cover", "default", accepts={"lane_angle"})
+@register("cover", "boustrophedon", accepts={"lane_angle"})
 def cover(start, zone, d: float, *, heading: float | None = None, lane_angle: float | None = None) -> np.ndarray:
     """Coverage waypoints ``(m, 4)``: x, y, z, heading_deg (see module docstring); ``lane_angle`` (degrees) fixes
     the lane direction of a polygon or volume (see :func:`cover_polygon`)."""

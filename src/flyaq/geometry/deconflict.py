@@ -24,7 +24,7 @@ they pass each other at different heights "by design" (time is deliberately igno
 Guarantee (checked exactly before returning): for any two segments of the returned paths of different owners, and
 for any returned segment against any segment of ``others`` of a different owner, the minimum 3D distance is
 ``>= min_separation`` (up to 1e-9 relative); every re-planned path is legal for ``planner`` (outside its enlarged
-obstacles, under its ceiling). Otherwise :class:`~flyaq.geometry.appr.Unreachable` names the drones (e.g. two
+obstacles, under its ceiling). Otherwise :class:`~flyaq.geometry.paths.Unreachable` names the drones (e.g. two
 start/goal columns closer than ``min_separation`` that overlap in altitude, or a layer stack above the ceiling).
 
 Example::
@@ -47,6 +47,7 @@ import numpy as np
 import shapely
 from shapely import STRtree
 
+from .paths import Unreachable, dedupe
 from .types import buffer_containing
 
 __all__ = ["deconflict", "min_distance", "segment_distances", "conflicts", "dsatur_colouring"]
@@ -188,8 +189,6 @@ def deconflict(paths: dict, others: dict, min_separation: float, planner, *, own
     ``owner(key)`` names the drone a path of ``paths`` or ``others`` belongs to (default: the key itself), so one
     drone may hand in several legs: legs of the same owner are never separated from each other.
     """
-    from .appr import Unreachable
-
     own = owner or (lambda k: k)
     sep = float(min_separation)
     names = sorted(paths, key=str)
@@ -410,7 +409,6 @@ def _plan_leg(planner, s, g, h, keep_out, r):
     """Shortest legal path from ``s`` up to ``h``, across, down to ``g`` keeping ``r`` from every geometry of
     ``keep_out`` (2D points / segments). Lazy constraints: the visibility graph holds only the keep-out disks and
     layer obstacles the previous candidate violated (plus the obstacles near it)."""
-    from .appr import _dedupe
     from .visibility import VisibilityGraph
 
     _, p, why = planner.paths(s, [g], layers=[h])[0]
@@ -440,7 +438,7 @@ def _plan_leg(planner, s, g, h, keep_out, r):
         if xy is None:
             return None, (f"no path at {h:g} m around {len(act_d)} columns of other drones and "
                           f"{len(act_o)} obstacles")
-        p = _dedupe(np.vstack([s, np.column_stack([xy, np.full(len(xy), h)]), g]))
+        p = dedupe(np.vstack([s, np.column_stack([xy, np.full(len(xy), h)]), g]))
     return None, "too many lazy constraints"
 
 

@@ -334,8 +334,8 @@ def _poly_dist(starts, polys, z):
 
 # -- the Divide function --------------------------------------------------------------------------------------------
 
-@register("divide", "default")
-@register("divide", "bottleneck-equal-area-cuts")
+@register("divide", "default", accepts={"min_gap"})
+@register("divide", "bottleneck-equal-area-cuts", accepts={"min_gap"})
 def divide(zone, starts, obstacles, *, clearance: float, min_gap: float = 0.0) -> DivideResult:
     """Divide ``zone`` among the drones at ``starts`` ((n, 3) array); see the module docstring.
 

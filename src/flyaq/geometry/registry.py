@@ -1,8 +1,18 @@
 """Pluggable algorithms for the three FLYAQ auxiliary functions (paper section 3.4: Divide, Appr, Cover).
 
 The paper stresses that the platform "is independent from the used task allocation, geometric and path finding
-algorithms". Each stage maps names to callables; the defaults are registered under ``'default'`` and a descriptive
-name. An extension swaps an algorithm by registering one function.
+algorithms". Each stage maps names to registrations; the defaults are registered under ``'default'`` and a
+descriptive name. An extension swaps an algorithm by registering one callable of the stage's protocol
+(:mod:`flyaq.geometry.stages`).
+
+A registration declares what the planner gives the callable beyond the protocol's arguments, instead of the planner
+guessing it from the signature:
+
+* ``accepts``: the optional keywords it takes (:data:`OPTIONS`: Divide's ``min_gap``, Cover's ``lane_angle``);
+  none by default;
+* ``pre`` / ``post``: the fix-ups the planner runs before and after it, steps of :mod:`flyaq.geometry.stages`;
+  ``None`` (the default) means the stage's documented default list (``stages.DEFAULT_PRE`` /
+  ``stages.DEFAULT_POST``), ``()`` none at all.
 
 Example::
 
@@ -10,16 +20,39 @@ Example::
     ... def spiral_cover(start, zone, d, *, heading=None): ...
     >>> get("cover", "spiral") is spiral_cover
     True
+    >>> reg = registration("cover", "spiral")
+    >>> reg.accepts, reg.post is None
+    (frozenset(), True)
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
-__all__ = ["STAGES", "register", "get", "names"]
+__all__ = ["STAGES", "OPTIONS", "Registration", "register", "get", "registration", "names"]
 
 STAGES = ("divide", "appr", "cover")
-_REGISTRY: dict[str, dict[str, Callable]] = {s: {} for s in STAGES}
+#: the optional keywords a stage's callable may declare (``register(..., accepts=...)``), and what they mean:
+#: Divide's ``min_gap`` (the mission's minimum separation: cuts keep that far from the obstacles they do not
+#: touch) and Cover's ``lane_angle`` (one lane direction, degrees, for all the parts of a divided task)
+OPTIONS = {"divide": frozenset({"min_gap"}), "appr": frozenset(), "cover": frozenset({"lane_angle"})}
+
+
+@dataclass(frozen=True)
+class Registration:
+    """One registered algorithm: the callable, the optional keywords it accepts and its fix-ups (None: the
+    stage's defaults, see :func:`flyaq.geometry.stages.pipeline`)."""
+
+    stage: str
+    name: str
+    fn: Callable
+    accepts: frozenset = frozenset()
+    pre: tuple | None = None
+    post: tuple | None = None
+
+
+_REGISTRY: dict[str, dict[str, Registration]] = {s: {} for s in STAGES}
 
 
 def _check_stage(stage):
@@ -27,14 +60,33 @@ def _check_stage(stage):
         raise KeyError(f"unknown stage {stage!r}; known stages: {', '.join(STAGES)}")
 
 
-def register(stage: str, name: str, *, replace: bool = True):
-    """Decorator registering ``func`` as algorithm ``name`` of ``stage``; returns ``func`` unchanged."""
+def _steps(stage, what, steps):
+    if steps is None:
+        return None
+    steps = tuple(steps)
+    bad = [s for s in steps if not callable(s)]
+    if bad:
+        raise TypeError(f"{stage} {what} steps must be callables, not {bad[0]!r}")
+    return steps
+
+
+def register(stage: str, name: str, *, replace: bool = True, accepts=(), pre=None, post=None):
+    """Decorator registering ``func`` as algorithm ``name`` of ``stage``; returns ``func`` unchanged.
+
+    ``accepts``: the optional keywords of :data:`OPTIONS` ``[stage]`` that ``func`` takes; ``pre`` / ``post``:
+    its fix-up steps (None: the stage's defaults; see the module docstring)."""
     _check_stage(stage)
+    accepts = frozenset(accepts)
+    unknown = sorted(accepts - OPTIONS[stage])
+    if unknown:
+        known = ", ".join(sorted(OPTIONS[stage])) or "(none)"
+        raise ValueError(f"{stage} algorithm {name!r}: unknown option {unknown[0]!r}; {stage} options: {known}")
+    reg = Registration(stage, name, None, accepts, _steps(stage, "pre", pre), _steps(stage, "post", post))
 
     def deco(func):
         if not replace and name in _REGISTRY[stage]:
             raise KeyError(f"{stage} algorithm {name!r} is already registered")
-        _REGISTRY[stage][name] = func
+        _REGISTRY[stage][name] = Registration(reg.stage, reg.name, func, reg.accepts, reg.pre, reg.post)
         return func
 
     return deco
@@ -47,8 +99,8 @@ def names(stage: str) -> list[str]:
     return sorted(_REGISTRY[stage])
 
 
-def get(stage: str, name: str = "default") -> Callable:
-    """The algorithm registered as ``name`` for ``stage``; ``KeyError`` listing the known names otherwise."""
+def registration(stage: str, name: str = "default") -> Registration:
+    """The registration of algorithm ``name`` of ``stage``; ``KeyError`` listing the known names otherwise."""
     _ensure_defaults()
     _check_stage(stage)
     try:
@@ -56,6 +108,11 @@ def get(stage: str, name: str = "default") -> Callable:
     except KeyError:
         known = ", ".join(sorted(_REGISTRY[stage])) or "(none)"
         raise KeyError(f"no {stage} algorithm named {name!r}; known: {known}") from None
+
+
+def get(stage: str, name: str = "default") -> Callable:
+    """The callable registered as ``name`` for ``stage``; ``KeyError`` listing the known names otherwise."""
+    return registration(stage, name).fn
 
 
 def _ensure_defaults():

@@ -29,7 +29,7 @@ from typing import Literal, Union
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 
-__all__ = ["Obstacle", "PolygonZone", "VolumeZone", "Zone", "enlarge", "buffer_containing", "QUAD_SEGS"]
+__all__ = ["Obstacle", "PolygonZone", "VolumeZone", "Zone", "footprint", "enlarge", "buffer_containing", "QUAD_SEGS"]
 
 #: Segments per quarter circle used when buffering. Few segments keep visibility graphs small; the radius is
 #: inflated by the chord error so the polygon still contains the true disk sum.
@@ -78,6 +78,21 @@ class VolumeZone:
 
 
 Zone = Union[Point, LineString, PolygonZone, VolumeZone]
+
+
+def footprint(zone):
+    """The 2D shape a zone occupies seen from above: a polygon's area, a volume's base; a point or a line is its
+    own footprint. What the fix-ups between the parts of a divided task measure distances to.
+
+    >>> from shapely import box
+    >>> footprint(VolumeZone(box(0, 0, 2, 3), 10.0, 20.0)).area
+    6.0
+    """
+    if isinstance(zone, PolygonZone):
+        return zone.area
+    if isinstance(zone, VolumeZone):
+        return zone.base
+    return zone
 
 
 def buffer_containing(geom, r: float, join: str = "mitre", quad_segs: int = QUAD_SEGS):

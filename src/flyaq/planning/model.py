@@ -1,0 +1,51 @@
+"""The plan in local metres: what the planner computes and :mod:`flyaq.planning.record` writes as models."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..geometry.frames import LocalFrame
+from .graph import MissionGraph
+
+__all__ = ["TaskLeg", "DronePlan", "Plan"]
+
+
+@dataclass
+class TaskLeg:
+    """One drone's part of one task: its approach and its cover path."""
+
+    task: object
+    approach: np.ndarray  # (k, 3), from the drone's position to the entry point
+    cover: np.ndarray  # (m, 4): x, y, z, heading
+    part: object = None
+    open_edges: list = field(default_factory=list)
+    grid: float = 0.0
+    poi: np.ndarray | None = None  # cover[k] is a point of interest (the action happens there)
+
+
+@dataclass
+class DronePlan:
+    """One drone's legs in visiting order, and its way back home (``leave``)."""
+
+    drone: object
+    home: np.ndarray
+    clearance: float
+    legs: list = field(default_factory=list)
+    leave: np.ndarray | None = None
+
+
+@dataclass
+class Plan:
+    """The whole mission's plan. ``fixups`` names the steps run around each stage
+    (``{"cover": {"pre": (...), "post": (...)}, ...}``, see :mod:`flyaq.geometry.stages`)."""
+
+    frame: LocalFrame
+    obstacles: list
+    graph: MissionGraph
+    drones: dict  # name -> DronePlan
+    divisions: list  # (task, drone names, start positions, DivideResult)
+    context_digest: str
+    algorithms: dict
+    fixups: dict = field(default_factory=dict)

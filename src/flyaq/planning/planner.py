@@ -1,0 +1,199 @@
+"""The mission walk: Divide, Appr and Cover over the task dependency graph, then the transits separated.
+
+The paper's rules call Divide, Appr and Cover while they build each drone's behaviour (section 3.3). A
+:class:`Planner` does those calls ahead of the rules, for one mission: it visits the tasks breadth-first in waves
+of tasks that share no drone (:mod:`flyaq.planning.waves`), keeps the current position of every drone, and has
+one method per step of a drone's mission: leave home (take off), plan a task (Divide its zone), plan a leg (Appr
+and Cover one part), return home, and separate the transits of different drones (the paper's altitude
+trade-off). The registered algorithms run with the options and fix-up steps their registrations declare
+(:mod:`flyaq.geometry.stages`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import shapely
+from shapely.geometry import Point
+
+from .. import safety
+from ..ecoreutil import is_a
+from ..errors import FlyaqError
+from ..geometry.appr import ApproachPlanner
+from ..geometry.deconflict import deconflict
+from ..geometry.frames import LocalFrame
+from ..geometry.minwidth import min_width
+from ..geometry.stages import CoverWork, DivideWork, pipeline
+from ..geometry.types import PolygonZone, VolumeZone, footprint
+from ..limits import check_limits
+from ..resources import digest
+from . import waves
+from .graph import mission_graph
+from .local import cover_estimate, in_wgs84, local_obstacles, local_zone, lonlat_all, zone_altitude
+from .model import DronePlan, Plan, TaskLeg
+from .separation import check_cover_separation
+
+__all__ = ["Planner", "plan_mission"]
+
+_AREAS = (PolygonZone, VolumeZone)
+
+
+def plan_mission(ws, mission, *, algorithms=None) -> Plan:
+    """Run Divide, Appr and Cover over the mission (breadth-first), then separate transits of different drones."""
+    return Planner(ws, mission, algorithms).run()
+
+
+class Planner:
+    """One mission's planning: what every step shares (frame, obstacles, safety numbers, the algorithms' pipelines,
+    one approach planner per clearance) and the drones' plans as they grow. ``algorithms`` maps a stage to a
+    registered name (default ``"default"``)."""
+
+    def __init__(self, ws, mission, algorithms=None):
+        self.ws, self.mission = ws, mission
+        self.algorithms = {"divide": "default", "appr": "default", "cover": "default", **(algorithms or {})}
+        self.divide = pipeline("divide", self.algorithms["divide"])
+        self.cover = pipeline("cover", self.algorithms["cover"])
+        self.appr = pipeline("appr", self.algorithms["appr"])
+        self.frame = LocalFrame.around(lonlat_all(mission))
+        self.graph = mission_graph(mission)
+        # a plan too big for the machine is refused now, not after minutes of growing into the allocator
+        self.estimated = {id(t): cover_estimate(ws, self.frame, t) for t in self.graph.order if is_a(t, "Task")}
+        check_limits({t.name: self.estimated[id(t)] for t in self.graph.order if id(t) in self.estimated})
+        self.obstacles = local_obstacles(self.frame, mission)
+        self.safety = safety.of_mission(mission)
+        self._planners = {}
+        self.drones = {}
+        for d in mission.swarm.drones:
+            hx, hy = self.frame.to_local(d.home.longitude, d.home.latitude)
+            clearance = (d.model.maxSideLength if d.model is not None else 0.5) + self.safety.margin
+            self.drones[d.name] = DronePlan(d, np.array([float(hx), float(hy), 0.0]), clearance)
+
+    # -- shared by the steps -----------------------------------------------------------------------------------
+    def planner_for(self, clearance) -> ApproachPlanner:
+        """One visibility structure per clearance value, reused by every query of the mission."""
+        if clearance not in self._planners:
+            self._planners[clearance] = ApproachPlanner(self.obstacles, clearance, self.safety.ceiling)
+        return self._planners[clearance]
+
+    def approach(self, start, zone, edges, clearance):
+        """The Appr algorithm's path from ``start`` to ``zone`` (entering by ``edges``)."""
+        return self.appr.fn(start, zone, self.obstacles, clearance=clearance, ceiling=self.safety.ceiling,
+                            planner=self.planner_for(clearance), open_edges=edges)
+
+    # -- the walk ------------------------------------------------------------------------------------------------
+    def run(self) -> Plan:
+        """Every task in waves, every drone back home, the transits separated: the :class:`Plan`."""
+        cp = {name: dp.home.copy() for name, dp in self.drones.items()}
+        divisions = []
+        tasks = [t for t in self.graph.order if is_a(t, "Task")]
+        for wave in waves.task_waves(tasks):
+            starts = [np.array([cp[d.name] for d in task.drones]) for task in wave]
+            planned = waves.plan_wave(self.plan_task, wave, starts, lambda task: self.estimated[id(task)])
+            for task, task_starts, (result, legs) in zip(wave, starts, planned):
+                divisions.append((task, [d.name for d in task.drones], task_starts.copy(), result))
+                for d, leg in zip(task.drones, legs):
+                    self.drones[d.name].legs.append(leg)
+                    cp[d.name] = np.asarray(leg.cover[-1, :3], float)
+        for name, dp in self.drones.items():
+            dp.leave = self.return_home(name, cp[name])
+        self.separate_transits()
+        check_cover_separation(self.drones, self.graph, self.safety.min_separation)
+        s = self.safety
+        cdigest = digest(sorted((o.name, o.footprint.wkt, o.bottom, o.top) for o in self.obstacles), s.margin,
+                         s.ceiling)
+        fixups = {p.stage: {"pre": tuple(f.__name__ for f in p.pre), "post": tuple(f.__name__ for f in p.post)}
+                  for p in (self.divide, self.appr, self.cover)}
+        return Plan(self.frame, self.obstacles, self.graph, self.drones, divisions, cdigest, self.algorithms, fixups)
+
+    def leave_home(self, start, part):
+        """Mission entering: a drone still on the ground takes off vertically to the part's altitude before it
+        approaches (nobody cruises at ground level). The point Appr starts from."""
+        if start[2] <= 0.0:
+            return np.array([start[0], start[1], zone_altitude(part)])
+        return start
+
+    def plan_task(self, task, starts):
+        """Divide the task among its drones from ``starts`` (their positions, in the order of ``task.drones``), then
+        Appr and Cover each part: ``(DivideResult, [TaskLeg per drone])``. Reads only its arguments and what is
+        shared and never changed (the frame, obstacles, planners), so tasks of disjoint drones run in any order."""
+        spec = self.ws.task_spec(task)
+        zone = local_zone(self.frame, spec.zone, spec.altitude)
+        clearance = max(self.drones[d.name].clearance for d in task.drones)
+        gap = {"min_gap": self.safety.min_separation} if "min_gap" in self.divide.accepts else {}
+        try:
+            result = self.divide.fn(zone, starts, self.obstacles, clearance=clearance, **gap)
+        except FlyaqError:
+            raise
+        except Exception as exc:
+            raise FlyaqError(f"task '{task.name}': Divide failed: {in_wgs84(self.frame, exc)}") from None
+        work = self.divide.run(self.divide.post, DivideWork(result, result.open_edges, self.safety.min_separation))
+        # a divided polygon / volume: every part swept in the lane direction of the whole free area (aligned
+        # grids; see cover_polygon), when the Cover algorithm takes one
+        lanes = None
+        if len(work.result.parts) > 1 and work.result.free_area is not None and "lane_angle" in self.cover.accepts:
+            lanes = float(min_width(work.result.free_area)[1])
+        legs = [self.plan_leg(task, spec, work, i, d.name, starts[i], lanes) for i, d in enumerate(task.drones)]
+        return work.result, legs
+
+    def plan_leg(self, task, spec, work: DivideWork, i: int, name: str, start, lanes) -> TaskLeg:
+        """Drone ``name`` (the ``i``-th of ``task``) from ``start``: Appr to its part, then Cover with the
+        pipeline's steps; ``lanes`` is the lane angle for the parts of a divided area (None: Cover's choice)."""
+        dp, part, edges = self.drones[name], work.result.parts[i], work.entries[i]
+        try:
+            path = self.approach(self.leave_home(start, part), part, edges, dp.clearance)
+            if start[2] <= 0.0:
+                path = np.vstack([start[None, :3], path])  # the take-off column is part of the checked path
+        except Exception as exc:
+            raise FlyaqError(f"drone '{name}', task '{task.name}': no approach path: {in_wgs84(self.frame, exc)}") \
+                from None
+        others = None
+        if isinstance(part, _AREAS) and len(work.result.parts) > 1:
+            # the footprints of the task's other parts (Cover's waypoints must keep min_sep / 2 from them)
+            others = shapely.union_all([footprint(p) for j, p in enumerate(work.result.parts)
+                                        if j != i and isinstance(p, _AREAS)])
+        cw = self.cover.run(self.cover.pre, CoverWork(path[-1], part, part, others, self.safety.min_separation,
+                                                      spec.heading))
+        extra = {"lane_angle": lanes} if lanes is not None and isinstance(part, _AREAS) else {}
+        try:
+            points = self.cover.fn(path[-1], cw.flown, spec.strategy.grid_size, heading=spec.heading, **extra)
+        except Exception as exc:
+            raise FlyaqError(f"drone '{name}', task '{task.name}': Cover failed: {in_wgs84(self.frame, exc)}") \
+                from None
+        cw = self.cover.run(self.cover.post, dataclasses.replace(cw, points=np.asarray(points, float)))
+        poi = cw.poi if cw.poi is not None else np.ones(len(cw.points), dtype=bool)
+        return TaskLeg(task, path, cw.points, part, edges, spec.strategy.grid_size, poi)
+
+    def return_home(self, name, position):
+        """Mission leaving: from ``position`` back above home at the current altitude, then straight down (Land)."""
+        dp = self.drones[name]
+        try:
+            above = Point(dp.home[0], dp.home[1], max(position[2], 0.0))
+            return np.vstack([self.approach(position, above, None, dp.clearance), dp.home[None, :]])
+        except Exception as exc:
+            raise FlyaqError(f"drone '{name}': no path back home: {in_wgs84(self.frame, exc)}") from None
+
+    def separate_transits(self):
+        """The paper's trade-off: transits of different drones that come too close fly at distinct altitudes
+        there (cover paths are fixed: they fly at their task's altitude)."""
+        transits, fixed, legs = {}, {}, {}
+        for name, dp in self.drones.items():
+            for j, leg in enumerate(dp.legs):
+                key = f"{name}|approach {leg.task.name}"
+                transits[key] = leg.approach
+                fixed[f"{name}|cover {leg.task.name}"] = leg.cover[:, :3]
+                legs[key] = (name, j)
+            transits[f"{name}|home"] = dp.leave
+            legs[f"{name}|home"] = (name, None)
+        owner = lambda key: key.rsplit("|", 1)[0]  # noqa: E731  (drone names may contain '|'; leg labels do not)
+        planner = self.planner_for(max(dp.clearance for dp in self.drones.values()))
+        try:
+            separated = deconflict(transits, fixed, self.safety.min_separation, planner, owner=owner)
+        except Exception as exc:
+            raise FlyaqError(f"cannot separate the drones' paths: {in_wgs84(self.frame, exc)}") from None
+        for key, path in separated.items():
+            name, j = legs[key]
+            if j is None:
+                self.drones[name].leave = path
+            else:
+                self.drones[name].legs[j].approach = path
