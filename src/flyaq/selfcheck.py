@@ -9,13 +9,24 @@ a grid finer than the minimum separation on a divided task (the drones' waypoint
 between their parts, so a strip ``min_sep - d`` wide along it stays uncovered, whatever the lanes).
 
 >>> # self_check(ws, mission, models.qbl, models.cover)   # None, or FlyaqError naming the first fault
+
+On a large plan the checker's rules run on the second core (:func:`start_self_check`): the plan is read into the
+checker's plain data here (:func:`flyaq.check.plan.build_plan`, the only step that walks the models, so the child
+touches few of their pages), then a forked child runs the rules while this process writes the files, and
+:meth:`PendingCheck.wait` takes its verdict before the plan folder is swapped into place. A child that gives no
+verdict (killed, out of memory, a fault) is an error, never a pass.
+
+>>> # pending = start_self_check(ws, mission, models.qbl, models.cover); ...write...; pending.wait()
 """
 
 from __future__ import annotations
 
 from .errors import FlyaqError
 
-__all__ = ["self_check", "refusal"]
+__all__ = ["self_check", "start_self_check", "PendingCheck", "refusal", "BACKGROUND_MIN_TRANSITIONS"]
+
+#: below this many transitions the rules take a few hundredths of a second: no process for them
+BACKGROUND_MIN_TRANSITIONS = 5_000
 
 
 def self_check(ws, mission, qbl, cover) -> None:
@@ -27,6 +38,72 @@ def self_check(ws, mission, qbl, cover) -> None:
     res = analyse_plan(build_plan(ws, mission, qbl, cover))
     if res.violations:
         raise FlyaqError(refusal(ws, mission, res))
+
+
+class PendingCheck:
+    """The verdict of a self-check running in a forked child; :meth:`wait` raises FlyaqError when the plan is
+    refused or the child gave no verdict, :meth:`cancel` stops the child. ``seconds``: the rules' time in the
+    child, once :meth:`wait` returned."""
+
+    def __init__(self, ws, mission, job):
+        self._ws, self._mission, self._job = ws, mission, job
+        self.done, self.seconds = False, None
+
+    def wait(self) -> None:
+        if self.done:
+            return
+        self.done = True
+        got = self._job.result(None)
+        if got is None:
+            code = self._job.exit_code
+            why = (f"was killed by signal {-code}" if code < 0 else f"exited with status {code}" if code
+                   else "sent no readable verdict")
+            raise FlyaqError(f"the plan's self-check gave no verdict (its process {why}); nothing written")
+        res, self.seconds = got
+        if res.violations:
+            raise FlyaqError(refusal(self._ws, self._mission, res))
+
+    def cancel(self) -> None:
+        self._job.cancel()
+
+
+class _Verdict:
+    """Nothing to wait for: the check ran here (or found nothing)."""
+
+    done, seconds = True, None
+
+    def wait(self) -> None:
+        pass
+
+    def cancel(self) -> None:
+        pass
+
+
+def start_self_check(ws, mission, qbl, cover):
+    """Start the self-check of the models a transform is about to write: the plan is read here, and its rules run
+    in a forked child when the plan is large and a second core is free (:func:`flyaq.background.can_fork`), else
+    here and now. Returns an object whose ``wait()`` raises FlyaqError (one line) if the plan is refused (call it
+    before the plan is put in place) and whose ``cancel()`` stops the child. A model the checker cannot read is
+    refused at once."""
+    import time
+
+    from .background import call_in_background, can_fork
+    from .check.checker import analyse_plan
+    from .check.plan import build_plan
+
+    plan = build_plan(ws, mission, qbl, cover)
+    if len(plan.segments) < BACKGROUND_MIN_TRANSITIONS or not can_fork():
+        res = analyse_plan(plan)
+        if res.violations:
+            raise FlyaqError(refusal(ws, mission, res))
+        return _Verdict()
+
+    def rules():
+        t0 = time.perf_counter()
+        res = analyse_plan(plan)
+        return res, time.perf_counter() - t0
+
+    return PendingCheck(ws, mission, call_in_background(rules))
 
 
 def refusal(ws, mission, res) -> str:

@@ -215,9 +215,11 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
 
     try:
         models = build_models(ws, mission, algorithms=algorithms, timings=timings, recorded=start_writing)
-        with _stage(timings, "selfcheck"):  # flyaq check's criteria on the models, before any file is in place
-            from .selfcheck import self_check
-            self_check(ws, mission, models.qbl, models.cover)
+        with _stage(timings, "selfcheck"):  # flyaq check's criteria on the models; a large plan's rules run in a
+            from .selfcheck import start_self_check  # child while the files are written, the verdict taken at "wait"
+
+            check = start_self_check(ws, mission, models.qbl, models.cover)
+            jobs.append(check)
         div, appr, cov, ctx, qbl = models.divide, models.appr, models.cover, models.context, models.qbl
         result = TransformResult(mission, qbl, models.plan, out_dir, [])
         tmp = stage_folder()
@@ -245,6 +247,8 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
             with _stage(timings, "wait"):
                 for job in jobs:
                     job.wait()
+            if timings is not None and check.seconds is not None:
+                timings["selfcheck-child"] = check.seconds  # the rules' time on the other core
             # last: a folder with a manifest is a complete plan
             atomic_write_text(tmp / MANIFEST, json.dumps(manifest_for(tmp), indent=2, sort_keys=True) + "\n")
             written.append(MANIFEST)

@@ -17,11 +17,12 @@ import math
 
 import numpy as np
 import shapely
-from scipy.spatial import cKDTree
 from shapely.affinity import rotate
-from shapely.geometry import LineString, MultiPoint
+from shapely import STRtree
+from shapely.geometry import LineString
 from shapely.ops import unary_union
 
+from ..fresh import value_of
 from .violations import Violation
 
 __all__ = ["check_coverage", "free_area", "lane_angle", "COVER_TOL", "AREA_FRACTION"]
@@ -44,15 +45,37 @@ def _names(obj):
 
 def free_area(plan, zone_poly, zlo, zhi, r):
     """The zone minus the footprints (enlarged by r) of no-fly zones and of obstacles whose enlarged altitude range
-    [bottom - r, top + r] meets [zlo, zhi]."""
+    [bottom - r, top + r] meets [zlo, zhi]. Only the zones within r of the zone can cut it: the others are left
+    out of the union (the same region, found faster), and each enlargement is made once per plan."""
     cut = []
-    for z in plan.zones:
+    for k in _near_zones(plan, zone_poly, r):
+        z = plan.zones[k]
         lo, hi = z.z_range(r)
         if hi >= zlo and lo <= zhi:
-            cut.append(z.footprint.buffer(r, quad_segs=32))
+            cut.append(_enlarged(plan, k, r))
     if not cut:
         return zone_poly
     return zone_poly.difference(unary_union(cut))
+
+
+def _near_zones(plan, poly, r) -> list[int]:
+    """Indices (in mission order) of the zones whose footprint is within r of ``poly`` (a hair more, so that no
+    enlargement that meets it is missed)."""
+    if not plan.zones:
+        return []
+    tree = plan.cache.get("footprints")
+    if tree is None:
+        tree = plan.cache["footprints"] = STRtree([z.footprint for z in plan.zones])
+    return sorted(int(k) for k in tree.query(poly, predicate="dwithin", distance=r * (1 + 1e-9) + 1e-6))
+
+
+def _enlarged(plan, k, r):
+    """Zone k's footprint enlarged by r (the buffer's arcs in 32 segments per quarter circle), made once."""
+    key = ("enlarged", k, r)
+    got = plan.cache.get(key)
+    if got is None:
+        got = plan.cache[key] = plan.zones[k].footprint.buffer(r, quad_segs=32)
+    return got
 
 
 def lane_angle(points_xy, d=None) -> float:
@@ -94,34 +117,31 @@ def check_coverage(plan):
         groups = {}
         for m in plan.cover.mappings:
             groups.setdefault((m.input.drone, m.input.task), []).append(m)
-        trees = {}
+        targets = {}
         for (drone, task), maps in groups.items():
             di = plan.drone_index(drone)
             if di is None:
                 out.append(Violation("cover-point", drone, None, None,
                                      f"cover.xmi records points for drone {drone}, which the mission does not have"))
                 continue
-            if di not in trees:
-                sel = goto & (seg.drone == di)
-                trees[di] = (cKDTree(seg.p1[sel]) if np.any(sel) else None, np.nonzero(sel)[0])
-            tree, _ = trees[di]
+            if di not in targets:
+                targets[di] = _Targets(seg.p1[goto & (seg.drone == di)])
+            flown = targets[di]
             best = None
             for m in maps:
-                pts = [(p.longitude, p.latitude, p.altitude or 0.0) for p in m.output.points]
+                pts = [(value_of(p, "longitude"), value_of(p, "latitude"), value_of(p, "altitude") or 0.0)
+                       for p in m.output.points]
                 if not pts:
                     missing = []
                 else:
                     xyz = plan.frame.xyz(pts)
-                    if tree is None:
-                        dist = np.full(len(xyz), np.inf)
-                    else:
-                        dist, _ = tree.query(xyz, k=1)
-                    missing = [(pts[k], dist[k]) for k in np.nonzero(dist > COVER_TOL)[0]]
+                    missing = [(pts[k], xyz[k]) for k in np.nonzero(~flown.within(xyz, COVER_TOL))[0]]
                 stats["cover_points"] += len(pts)
                 if best is None or len(missing) < len(best):
                     best = missing
                 if not missing:
                     break
+            best = [(p, flown.nearest(q)) for p, q in best[:20]] + best[20:]
             for p, dist in best[:20]:
                 far = "no GoTo at all" if not np.isfinite(dist) else f"nearest GoTo {dist:.2f} m away"
                 out.append(Violation("cover-point", drone, None, tuple(p),
@@ -199,11 +219,40 @@ def _order_by_drone(seg, sel):
 
 def _cells(xy, d, ang):
     """Union of d x d squares centred on xy, their sides along ang (radians): the points are turned by -ang, their
-    square-capped buffers united, and the union turned back."""
+    squares united, and the union turned back. (The squares as boxes united by GEOS's cascaded union: the same
+    region as the square-capped buffer of the points, three times faster.)"""
     c, s = math.cos(ang), math.sin(ang)
     turned = xy @ np.array([[c, -s], [s, c]])
-    union = MultiPoint(turned).buffer(d / 2.0, cap_style="square")
+    h = d / 2.0
+    x, y = turned[:, 0], turned[:, 1]
+    union = shapely.union_all(shapely.box(x - h, y - h, x + h, y + h))
     return rotate(union, ang, origin=(0.0, 0.0), use_radians=True)
+
+
+class _Targets:
+    """The GoTo targets of one drone (local metres, (n, 3)): which points have one within a distance, and the
+    distance to the nearest. Candidates come from an STRtree of the targets in the plane (a target within t in 3D
+    is within t in the plane), the exact 3D distance decides."""
+
+    def __init__(self, p):
+        self.p = np.asarray(p, dtype=float).reshape(-1, 3)
+        self.tree = STRtree(shapely.points(self.p[:, :2])) if len(self.p) else None
+
+    def within(self, q, tol) -> np.ndarray:
+        """For each row of ``q`` ((m, 3)): is a target at most ``tol`` away?"""
+        ok = np.zeros(len(q), dtype=bool)
+        if self.tree is None or len(q) == 0:
+            return ok
+        qi, ti = self.tree.query(shapely.points(q[:, :2]), predicate="dwithin", distance=tol)
+        close = np.linalg.norm(q[qi] - self.p[ti], axis=1) <= tol
+        ok[qi[close]] = True
+        return ok
+
+    def nearest(self, q) -> float:
+        """The 3D distance from the point ``q`` to the nearest target (inf when there is none)."""
+        if len(self.p) == 0:
+            return np.inf
+        return float(np.min(np.linalg.norm(self.p - np.asarray(q, dtype=float), axis=1)))
 
 
 def _line_faults(line, targets, d):

@@ -12,19 +12,10 @@ wait-for graph (who waits for a message only whom can send) is reported with its
 
 from __future__ import annotations
 
-import networkx as nx
-
-from .plan import _is, message_key, message_label
+from .plan import message_label
 from .violations import Violation
 
 __all__ = ["check_messages", "run_abstract"]
-
-
-def _outgoing(dbs):
-    out = {}
-    for t in dbs.transitions:
-        out.setdefault(id(t.source), []).append(t)
-    return out
 
 
 def _track_messages(plan):
@@ -41,61 +32,67 @@ def _track_messages(plan):
 def _senders(plan):
     """key -> recipient drone name -> set of sender drone names, from every Notify of every DBS."""
     table = {}
-    for name, dbs in plan.dbs.items():
-        for t in dbs.transitions:
-            op = t.operation
-            if op.eClass.name == "Notify" and op.message is not None:
-                key = message_key(op.message)
-                for r in op.drones:
-                    table.setdefault(key, {}).setdefault(r.name, set()).add(name)
+    for name, g in plan.graphs.items():
+        for kind, arg in zip(g.op, g.arg):
+            if kind == "Notify" and arg[0] is not None:
+                for r in arg[1]:
+                    table.setdefault(arg[0], {}).setdefault(r, set()).add(name)
     return table
 
 
+def _hover_sets(g):
+    """transition -> the set of message keys its Hover waits for (None for other operations)."""
+    return [frozenset(arg) if kind == "Hover" else None for kind, arg in zip(g.op, g.arg)]
+
+
 def run_abstract(plan, ground_keys):
-    """Run all DBSs together. Returns (position: drone -> state, waiting: drone -> missing keys, looping drones)."""
-    states = {n: dbs.initialState for n, dbs in plan.dbs.items()}
-    outgoing = {n: _outgoing(dbs) for n, dbs in plan.dbs.items()}
-    inbox = {n: set(ground_keys) for n in plan.dbs}
-    finals = {n: dbs.finalState for n, dbs in plan.dbs.items()}
-    budget = {n: 4 * len(dbs.transitions) + 10 for n, dbs in plan.dbs.items()}
+    """Run all DBSs together. Returns (position: drone -> state name, waiting: drone -> missing keys, looping
+    drones)."""
+    graphs = plan.graphs
+    states = {n: g.initial for n, g in graphs.items()}
+    hovers = {n: _hover_sets(g) for n, g in graphs.items()}
+    inbox = {n: set(ground_keys) for n in graphs}
+    budget = {n: 4 * len(g) + 10 for n, g in graphs.items()}
     looping = set()
     progress = True
     while progress:
         progress = False
-        for n in plan.dbs:
-            while states[n] is not finals[n] and n not in looping:
-                outs = outgoing[n].get(id(states[n]), [])
+        for n, g in graphs.items():
+            waits, out, ops, args, dst, final = hovers[n], g.out, g.op, g.arg, g.dst, g.final
+            box = inbox[n]
+            while states[n] != final and n not in looping:
+                outs = out[states[n]] if states[n] is not None else []
                 step = None
                 for t in outs:
-                    if t.operation.eClass.name == "Hover":
-                        if {message_key(m) for m in t.operation.messages} <= inbox[n]:
-                            step = t
-                            break
+                    if waits[t] is not None and waits[t] <= box:
+                        step = t
+                        break
                 if step is None:
-                    step = next((t for t in outs if t.operation.eClass.name != "Hover"), None)
+                    step = next((t for t in outs if waits[t] is None), None)
                 if step is None:
                     break
-                op = step.operation
-                if op.eClass.name == "Notify" and op.message is not None:
-                    key = message_key(op.message)
-                    for r in op.drones:
-                        if r.name in inbox:
-                            inbox[r.name].add(key)
-                states[n] = step.target
+                if ops[step] == "Notify" and args[step][0] is not None:
+                    key = args[step][0]
+                    for r in args[step][1]:
+                        if r in inbox:
+                            inbox[r].add(key)
+                states[n] = dst[step]
                 progress = True
                 budget[n] -= 1
                 if budget[n] < 0:
                     looping.add(n)
     waiting = {}
     for n, s in states.items():
-        if s is finals[n] or n in looping:
+        g = graphs[n]
+        if s == g.final or n in looping:
             continue
         missing = set()
-        for t in outgoing[n].get(id(s), []):
-            if t.operation.eClass.name == "Hover":
-                missing |= {message_key(m) for m in t.operation.messages} - inbox[n]
+        for t in (g.out[s] if s is not None else []):
+            if hovers[n][t] is not None:
+                missing |= hovers[n][t] - inbox[n]
         waiting[n] = missing
-    return states, waiting, looping
+    names = {n: (graphs[n].names[s] if s is not None else None) for n, s in states.items()}
+    return names, waiting, looping
 
 
 def check_messages(plan):
@@ -103,31 +100,30 @@ def check_messages(plan):
     restart, end = _track_messages(plan)
     senders = _senders(plan)
     # (a) every awaited message has a sender
-    for name, dbs in plan.dbs.items():
+    for name, g in plan.graphs.items():
         walk = plan.walks.get(name)
-        for t in dbs.transitions:
-            op = t.operation
-            if op.eClass.name != "Hover":
+        for t, kind in enumerate(g.op):
+            if kind != "Hover":
                 continue
-            pos = walk.positions.get(t.source.name) if walk else None
-            for m in op.messages:
-                key = message_key(m)
-                if _is(m, "Done"):
+            source = g.names[g.src[t]]
+            pos = walk.positions.get(source) if walk else None
+            for key in g.arg[t]:
+                if key[0] == "done":
                     if name not in senders.get(key, {}):
-                        out.append(Violation("message", name, t.source.name, pos,
+                        out.append(Violation("message", name, source, pos,
                                              f"Hover waits for {message_label(key)}, which no Notify sends to {name}"))
                 elif key not in restart and key not in end:
-                    out.append(Violation("message", name, t.source.name, pos,
+                    out.append(Violation("message", name, source, pos,
                                          f"Hover waits for ground message '{key[2]}', which is not the restart or "
                                          f"end message of a track task{f' ({key[1]})' if key[1] else ''}"))
     # every drone tells (the ground station and the next tasks' drones) that it has done each of its tasks
     for info in plan.tasks.values():
         for dn in info.drones:
-            dbs = plan.dbs.get(dn)
-            if dbs is None:
+            g = plan.graphs.get(dn)
+            if g is None:
                 continue
-            if not any(t.operation.eClass.name == "Notify" and t.operation.message is not None
-                       and message_key(t.operation.message) == ("done", info.name, dn) for t in dbs.transitions):
+            done = ("done", info.name, dn)
+            if not any(kind == "Notify" and arg[0] == done for kind, arg in zip(g.op, g.arg)):
                 out.append(Violation("message", dn, None, None,
                                      f"never sends done({info.name},{dn}): no Notify ends its task {info.name}"))
     # tasks whose movements start before their enabler Hover
@@ -138,10 +134,12 @@ def check_messages(plan):
     # (b) abstract execution
     states, waiting, looping = run_abstract(plan, end)
     for n in sorted(looping):
-        out.append(Violation("deadlock", n, states[n].name, None,
+        out.append(Violation("deadlock", n, states[n], None,
                              f"drone {n} loops for ever without reaching its final state"))
     if not waiting:
         return out
+    import networkx as nx  # only for a plan with blocked drones: its import costs more than a clean check
+
     g = nx.DiGraph()
     reason = {}
     for n, missing in waiting.items():
@@ -157,15 +155,15 @@ def check_messages(plan):
             continue
         in_cycle |= set(cyc)
         order = _cycle_order(g, cyc)
-        parts = [f"{a} waits in {states[a].name} for {message_label(reason[(a, b)])} from {b}"
+        parts = [f"{a} waits in {states[a]} for {message_label(reason[(a, b)])} from {b}"
                  for a, b in zip(order, order[1:] + order[:1])]
-        out.append(Violation("deadlock", ",".join(order), ",".join(states[a].name for a in order), None,
+        out.append(Violation("deadlock", ",".join(order), ",".join(states[a] for a in order), None,
                              "; ".join(parts) + f" — wait-for cycle {' -> '.join(order + order[:1])}"))
     for n in sorted(waiting):
         if n in in_cycle:
             continue
         missing = waiting[n]
-        pos = plan.walks[n].positions.get(states[n].name) if n in plan.walks else None
+        pos = plan.walks[n].positions.get(states[n]) if n in plan.walks else None
         if not missing:
             what = "has no transition to take"
         else:
@@ -175,8 +173,8 @@ def check_messages(plan):
                 descr.append(f"{message_label(key)} (" + (f"sender {', '.join(who)} is blocked" if who
                                                            else "no drone sends it") + ")")
             what = "waits for " + ", ".join(descr)
-        out.append(Violation("deadlock", n, states[n].name, pos,
-                             f"never reaches its final state: blocked in {states[n].name}, {what}"))
+        out.append(Violation("deadlock", n, states[n], pos,
+                             f"never reaches its final state: blocked in {states[n]}, {what}"))
     return out
 
 

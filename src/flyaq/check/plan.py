@@ -15,42 +15,22 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import networkx as nx
 import numpy as np
 from shapely.geometry import Polygon
 from shapely.validation import make_valid
 
 from ..errors import FlyaqError
 from .frame import Frame
+from .qblread import DbsGraph, class_names, message_key, read_dbs
 
 __all__ = ["Plan", "DroneInfo", "Zone", "TaskInfo", "Segments", "StateWalk", "load_plan", "build_plan",
-           "message_key"]
+           "message_key", "DbsGraph"]
 
 DEFAULTS = {"safetyMargin": 2.0, "minSeparation": 5.0, "ceiling": 120.0}
 
 
-def _names(obj) -> list[str]:
-    """The class and its supertypes' names."""
-    out, queue, seen = [], [obj.eClass], set()
-    while queue:
-        c = queue.pop(0)
-        if id(c) in seen:
-            continue
-        seen.add(id(c))
-        out.append(c.name)
-        queue.extend(c.eSuperTypes)
-    return out
-
-
 def _is(obj, name) -> bool:
-    return obj is not None and name in _names(obj)
-
-
-def message_key(msg) -> tuple:
-    """A message's identity across models: ('done', task, drone) or ('ground', task, name)."""
-    if _is(msg, "Done"):
-        return ("done", msg.task, msg.drone.name if msg.drone is not None else None)
-    return ("ground", getattr(msg, "task", None) or "", msg.name)
+    return obj is not None and name in class_names(obj)
 
 
 def message_label(key: tuple) -> str:
@@ -141,6 +121,8 @@ class Plan:
     walks: dict  # drone name -> StateWalk
     dbs: dict  # drone name -> DBS
     task_spec: object  # callable task -> TaskSpec
+    graphs: dict = field(default_factory=dict)  # drone name -> DbsGraph (its DBS read once, see qblread)
+    cache: dict = field(default_factory=dict)  # what the rules compute once per plan (enlarged footprints, trees)
 
     def drone_index(self, name):
         for i, d in enumerate(self.drones):
@@ -199,9 +181,15 @@ def load_plan(ws, folder) -> Plan:
 
 
 def _task_graph(mission):
-    g = nx.DiGraph()
+    """(successors, predecessors) of every task node by name, each an insertion-ordered dict used as a set."""
+    succ, pred = {}, {}
+
+    def node(name):
+        succ.setdefault(name, {})
+        pred.setdefault(name, {})
+
     for t in mission.graph.tasks:
-        g.add_node(t.name)
+        node(t.name)
     for dep in mission.graph.dependencies:
         if _is(dep, "Sequencing"):
             pairs = [(dep.source, dep.target)]
@@ -214,8 +202,21 @@ def _task_graph(mission):
         for a, b in pairs:
             if a is None or b is None:
                 raise FlyaqError("a task dependency has no source or target")
-            g.add_edge(a.name, b.name)
-    return g
+            node(a.name), node(b.name)
+            succ[a.name][b.name] = None
+            pred[b.name][a.name] = None
+    return succ, pred
+
+
+def _descendants(succ, start) -> set:
+    """Every node reachable from ``start`` by one edge or more."""
+    seen, todo = set(), list(succ[start])
+    while todo:
+        n = todo.pop()
+        if n not in seen:
+            seen.add(n)
+            todo.extend(succ[n])
+    return seen
 
 
 def build_plan(ws, mission, qbl, cover=None, folder=None) -> Plan:
@@ -239,14 +240,14 @@ def build_plan(ws, mission, qbl, cover=None, folder=None) -> Plan:
             bottom = float(base.vertices[0].altitude or 0.0) if len(base.vertices) else 0.0
             zones.append(Zone(ob.name, "obstacle", _footprint(frame, base, f"obstacle '{ob.name}'"),
                               bottom, bottom + float(vol.height)))
-    graph = _task_graph(mission)
+    succ, pred = _task_graph(mission)
     tasks = {}
     for t in mission.graph.tasks:
         if _is(t, "Task"):
-            tasks[t.name] = TaskInfo(t.name, t, [d.name for d in t.drones], list(graph.predecessors(t.name)))
+            tasks[t.name] = TaskInfo(t.name, t, [d.name for d in t.drones], list(pred[t.name]))
     before = set()
-    for t in graph.nodes:
-        for u in nx.descendants(graph, t):
+    for t in succ:
+        for u in _descendants(succ, t):
             before.add((t, u))
 
     by_name = {d.name: d for d in drones}
@@ -258,40 +259,33 @@ def build_plan(ws, mission, qbl, cover=None, folder=None) -> Plan:
             raise FlyaqError(f"the plan has a behaviour for drone '{b.drone.name}', which the mission does not have")
         dbs_of[b.drone.name] = b
 
-    acc = _Acc()
-    walks = {}
+    rows = []
+    walks, graphs, keys = {}, {}, {}
     for i, d in enumerate(drones):
         b = dbs_of.get(d.name)
         if b is None:
             walks[d.name] = StateWalk()
             continue
-        walks[d.name] = _walk(b, i, d, tasks, acc)
-    segs = acc.finish(frame)
+        graphs[d.name] = g = read_dbs(b, d.name, keys)
+        walks[d.name] = _walk(g, i, d, tasks, rows)
+    segs = _segments(rows, frame)
+    graphs = {n: graphs[n] for n in dbs_of}  # in the QBL's order, as the rules that walk them report
     return Plan(Path(folder) if folder else None, mission, qbl, cover, frame, safety["safetyMargin"],
                 safety["minSeparation"], safety["ceiling"], drones, zones, tasks, before, segs, walks, dbs_of,
-                ws.task_spec)
+                ws.task_spec, graphs)
 
 
-class _Acc:
-    def __init__(self):
-        self.cols = {k: [] for k in ("drone", "g0", "g1", "kind", "state", "target", "src_task", "dst_task", "src_phase",
-                                     "exec_task", "action")}
-
-    def add(self, **kw):
-        for k, v in kw.items():
-            self.cols[k].append(v)
-
-    def finish(self, frame) -> Segments:
-        c = self.cols
-        g0 = np.asarray(c["g0"], dtype=float).reshape(-1, 3)
-        g1 = np.asarray(c["g1"], dtype=float).reshape(-1, 3)
-        return Segments(np.asarray(c["drone"], dtype=int), frame.xyz(g0), frame.xyz(g1), g0, g1, c["kind"],
-                        c["state"], c["target"], c["src_task"], c["dst_task"], c["src_phase"], c["exec_task"], c["action"])
+_COLUMNS = ("drone", "g0", "g1", "kind", "state", "target", "src_task", "dst_task", "src_phase", "exec_task",
+            "action")
 
 
-def _phase(state) -> str:
-    p = state.phase
-    return getattr(p, "name", str(p)) if p is not None else "entering"
+def _segments(rows, frame) -> Segments:
+    """The walk's rows (one tuple per segment, in :data:`_COLUMNS` order) as :class:`Segments`."""
+    c = dict(zip(_COLUMNS, (list(col) for col in zip(*rows)))) if rows else {k: [] for k in _COLUMNS}
+    g0 = np.asarray(c["g0"], dtype=float).reshape(-1, 3)
+    g1 = np.asarray(c["g1"], dtype=float).reshape(-1, 3)
+    return Segments(np.asarray(c["drone"], dtype=int), frame.xyz(g0), frame.xyz(g1), g0, g1, c["kind"],
+                    c["state"], c["target"], c["src_task"], c["dst_task"], c["src_phase"], c["exec_task"], c["action"])
 
 
 def _required(task_info, tasks, drone_name) -> frozenset:
@@ -307,72 +301,68 @@ def _required(task_info, tasks, drone_name) -> frozenset:
     return frozenset(req)
 
 
-def _walk(dbs, index, drone, tasks, acc) -> StateWalk:
+_MOVES = {"GoTo": "goto", "TakeOff": "takeoff", "Land": "land"}
+
+
+def _walk(g: DbsGraph, index, drone, tasks, rows) -> StateWalk:
+    """Walk one DBS from its initial state (each state expanded once, depth first), appending a row to ``rows``
+    for every segment flown."""
     w = StateWalk()
-    outgoing = {}
-    for t in dbs.transitions:
-        if t.source is None or t.target is None or t.operation is None:
-            raise FlyaqError(f"drone '{drone.name}': a transition has no source, target or operation")
-        outgoing.setdefault(id(t.source), []).append(t)
-    final = dbs.finalState
-    if dbs.initialState is None:
+    if g.initial is None:
         return w
+    final, names, stasks, phases, out = g.final, g.names, g.tasks, g.phases, g.out
+    dst, ops, args, actions = g.dst, g.op, g.arg, g.action
     required = {name: _required(info, tasks, drone.name) for name, info in tasks.items()}
     empty = frozenset()
     # context: (received messages, tasks entered by their enabler Hover, tasks notified done)
-    stack = [(dbs.initialState, drone.home, (empty, empty, empty))]
+    stack = [(g.initial, drone.home, (empty, empty, empty))]
     seen = set()
     while stack:
         s, pos, ctx = stack.pop()
-        if id(s) in seen:
+        if s in seen:
             continue
-        seen.add(id(s))
-        w.positions[s.name] = pos
-        if s is final:
+        seen.add(s)
+        sname = names[s]
+        w.positions[sname] = pos
+        if s == final:
             w.reached_final = True
-        outs = outgoing.get(id(s), [])
-        if not outs and s is not final:
-            w.dead_ends.append(s.name)
+        outs = out[s]
+        if not outs and s != final:
+            w.dead_ends.append(sname)
         received, entered, notified = ctx
-        phase = _phase(s)
-        task = s.task or ""
+        phase = phases[s]
+        task = stasks[s]
         ex = None
         if phase == "task" and task in tasks and task not in notified:
             if task in entered or not required[task]:
                 ex = task
             elif outs:
-                w.unentered.setdefault(task, s.name)
+                w.unentered.setdefault(task, sname)
         for tr in outs:
-            op = tr.operation
-            name = op.eClass.name
+            name = ops[tr]
+            tgt = dst[tr]
             new, nctx = pos, ctx
-            kind = None
+            kind = _MOVES.get(name)
             if name == "GoTo":
-                c = op.position
-                new = (float(c.longitude), float(c.latitude), float(c.altitude or 0.0))
-                kind = "goto"
+                new = args[tr]
             elif name == "TakeOff":
-                new = (pos[0], pos[1], float(op.altitude))
-                kind = "takeoff"
+                new = (pos[0], pos[1], float(args[tr]))
             elif name == "Land":
                 new = (pos[0], pos[1], 0.0)
-                kind = "land"
             elif name == "Hover":
-                rec = received | {message_key(m) for m in op.messages}
-                tgt = tr.target
+                rec = received | set(args[tr])
                 ent = entered
-                ttask = tgt.task or ""
-                if _phase(tgt) == "task" and ttask in tasks and required[ttask] <= rec:
+                ttask = stasks[tgt]
+                if phases[tgt] == "task" and ttask in tasks and required[ttask] <= rec:
                     ent = entered | {ttask}
                 nctx = (rec, ent, notified)
             elif name == "Notify":
-                if op.message is not None and _is(op.message, "Done"):
-                    nctx = (received, entered, notified | {op.message.task})
+                key = args[tr][0]
+                if key is not None and key[0] == "done":
+                    nctx = (received, entered, notified | {key[1]})
             if kind is not None:
-                acc.add(drone=index, g0=pos, g1=new, kind=kind, state=s.name, target=tr.target.name,
-                        src_task=task, dst_task=tr.target.task or "", src_phase=phase, exec_task=ex,
-                        action=(tr.action.name if tr.action is not None else None))
-            if tr.target is final:
-                w.final_entries.append((s.name, name, new))
-            stack.append((tr.target, new, nctx))
+                rows.append((index, pos, new, kind, sname, names[tgt], task, stasks[tgt], phase, ex, actions[tr]))
+            if tgt == final:
+                w.final_entries.append((sname, name, new))
+            stack.append((tgt, new, nctx))
     return w

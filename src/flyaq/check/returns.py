@@ -29,33 +29,29 @@ def return_legs(plan):
     (lon, lat, alt) to)], each once."""
     legs, seen = [], set()
     for index, drone in enumerate(plan.drones):
-        dbs = plan.dbs.get(drone.name)
-        if dbs is None or dbs.initialState is None:
+        g = plan.graphs.get(drone.name)
+        if g is None or g.initial is None:
             continue
-        outgoing = {}
-        for t in dbs.transitions:
-            outgoing.setdefault(id(t.source), []).append(t)
+        out, dst, ops, args, names = g.out, g.dst, g.op, g.arg, g.names
         # (state, position, take-off point or None while on the ground); a state is expanded once per take-off
         # point and position, which is all a return from it depends on
-        stack = [(dbs.initialState, tuple(drone.home), None)]
+        stack = [(g.initial, tuple(drone.home), None)]
         visited = set()
         while stack:
-            state, pos, top = stack.pop()
-            key = (id(state), pos, top)
-            if key in visited:
+            item = stack.pop()
+            if item in visited:
                 continue
-            visited.add(key)
-            for tr in outgoing.get(id(state), []):
-                op = tr.operation
-                kind = op.eClass.name if op is not None else ""
+            visited.add(item)
+            state, pos, top = item
+            for tr in out[state]:
+                kind = ops[tr]
                 new, ntop = pos, top
                 if kind == "TakeOff":
-                    new = (pos[0], pos[1], float(op.altitude))
+                    new = (pos[0], pos[1], float(args[tr]))
                     ntop = new
                     leg = (new, (pos[0], pos[1], 0.0))  # the return ends straight down this column
                 elif kind == "GoTo":
-                    c = op.position
-                    new = (float(c.longitude), float(c.latitude), float(c.altitude or 0.0))
+                    new = args[tr]
                     leg = (new, pos) if top is not None else None  # back to the waypoint reached before
                 elif kind == "Land":
                     new, ntop, leg = (pos[0], pos[1], 0.0), None, None
@@ -63,9 +59,8 @@ def return_legs(plan):
                     leg = None
                 if leg is not None and (index, leg) not in seen:
                     seen.add((index, leg))
-                    legs.append((index, state.name, leg[0], leg[1]))
-                if tr.target is not None:
-                    stack.append((tr.target, new, ntop))
+                    legs.append((index, names[state], leg[0], leg[1]))
+                stack.append((dst[tr], new, ntop))
     return legs
 
 
