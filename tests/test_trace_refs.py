@@ -110,3 +110,28 @@ def test_a_trace_reference_to_no_element_is_a_one_line_error(tmp_path):
     with pytest.raises(FlyaqError) as info:
         Workspace().load(out / "trace.xmi")
     assert "sources" in str(info.value) and "\n" not in str(info.value).strip()
+
+
+def test_any_reference_to_another_file_is_written_by_the_fast_writer_as_pyecore_writes_it(tmp_path, monkeypatch):
+    """The generic loop of the fast writer (the path of every element when the shape cache is off) writes a
+    single-valued reference into another file, beside references inside the file, with pyecore's bytes."""
+    from flyaq import resources
+
+    ws = Workspace()
+    mk = ws.models.create
+    other = ws.models.create("mml", "Mission", name="other", swarm=mk("mml", "Swarm", models=[
+        mk("mml", "DroneModel", name="q", maxSideLength=0.5, cruiseSpeed=8, climbRate=3, endurance=600)]))
+    ws.models.save(other, tmp_path / "sub" / "other.xmi")
+    local = mk("mml", "DroneModel", name="l", maxSideLength=0.5, cruiseSpeed=8, climbRate=3, endurance=600)
+    drones = [mk("mml", "Drone", name=f"d{i}", model=m, home=mk("mml", "Coordinate", longitude=1, latitude=2))
+              for i, m in enumerate((other.swarm.models[0], local))]
+    mission = mk("mml", "Mission", name="m", swarm=mk("mml", "Swarm", models=[local], drones=drones))
+    monkeypatch.setattr(resources, "_MAX_SHAPES", 0)
+    res = ws.models.new_resource(tmp_path / "m.xmi")
+    res.append(mission)
+    fast = resources._fast_xmi_bytes(res)
+    monkeypatch.setattr(resources, "FAST_XMI", False)
+    ws.models.save(mission, tmp_path / "m.xmi")
+    assert fast == (tmp_path / "m.xmi").read_bytes()
+    assert b'<model href="sub/other.xmi#//@swarm/@models.0" xsi:type="mml:DroneModel"/>' in fast
+    assert b'model="//@swarm/@models.0"' in fast

@@ -441,11 +441,12 @@ def _dangling_paths(path):
 # pyecore's XMIResource.save spends most of its time in per-element Python overhead (each reference path is found by
 # a linear ``index`` in its parent list, every reference looks for an iD attribute among all the class's
 # attributes). _fast_xmi_bytes writes, as text, the very document pyecore's lxml tree serialises to for a one-root
-# resource whose references all stay inside it -- same tags, attributes in the same order (features in ``_isset``
-# order), the same xsi:type and namespace prefixes, the same ``//@behaviours.0/@states.3`` paths, lxml's escapes and
-# pretty print -- so the bytes are the same (tests/test_xmi_fast.py compares them). Anything else (several roots, a
-# reference out of the resource or to a proxy, iD attributes, map entries, unset values) returns None: pyecore saves
-# it.
+# resource -- same tags, attributes in the same order (features in ``_isset`` order), the same xsi:type and namespace
+# prefixes, the same ``//@behaviours.0/@states.3`` paths, lxml's escapes and pretty print -- so the bytes are the same
+# (tests/test_xmi_fast.py compares them). A reference to an element of another saved resource (a trace's, typed
+# ecore:EObject) is written as pyecore writes it, ``<sources href="mission.xmi#//@swarm/@drones.0" xsi:type=...>``,
+# by the generic loop. Anything else (several roots, a proxy, an element of no resource, iD attributes, map entries,
+# unset values) returns None: pyecore saves it.
 
 FAST_XMI = True
 _PYECORE_XMI_SAVE = pyecore_xmi.XMIResource.save
@@ -805,7 +806,7 @@ def _signature_and_constants(feat, plan) -> tuple:
 
 def _fast_xmi_bytes(res):
     """The bytes pyecore would write for ``res`` (SERIALIZE_DEFAULT_VALUES, lxml's pretty print), or None when the
-    resource is out of this writer's scope (several roots, UUIDs, references outside it, ID attributes...)."""
+    resource is out of this writer's scope (several roots, UUIDs, proxies, ID attributes...)."""
     try:
         return _write_fast(res)
     except _NotFast:
