@@ -7,7 +7,8 @@
   its own rule if it has one, its parent's otherwise);
 * lazy rules (new targets at every call), unique lazy rules (one set of targets per source tuple), called rules
   (parameters, targets, imperative body) and helpers (queries, optionally cached);
-* a trace of links from source elements to the targets each rule made, with ATL's ``resolveTemp``;
+* a trace of links from source elements to the targets each rule made, with ATL's ``resolveTemp``, saved as a
+  ``trace.ecore`` model whose links refer to the source and target elements by cross-document references;
 * deterministic output: sources are visited in containment order, rules in declaration order.
 
 Example::
