@@ -233,9 +233,11 @@ def _register_plugins():
     from .export.cli import register as register_export
 
     from .simulate.cli import register as register_simulate
+    from .studio.cli import register as register_studio
 
     register_export(cli)
     register_simulate(cli)
+    register_studio(cli)
 
 
 def main(argv=None):
