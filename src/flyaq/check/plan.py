@@ -26,6 +26,8 @@ from .qblread import DbsGraph, class_names, message_key, read_dbs
 __all__ = ["Plan", "DroneInfo", "Zone", "TaskInfo", "Segments", "StateWalk", "load_plan", "build_plan",
            "message_key", "DbsGraph"]
 
+# The checker's own copy of the metamodel's safety defaults (it shares no code with the planner, so not
+# flyaq.safety); tests/test_safety.py checks these numbers against flyaq.safety.DEFAULTS and mml.ecore.
 DEFAULTS = {"safetyMargin": 2.0, "minSeparation": 5.0, "ceiling": 120.0}
 
 
