@@ -15,7 +15,7 @@ KNOWN_EXCEPTIONS = {
     "export/_leaflet.py",  # the map page's HTML and script
     "resources.py", "resources.py::_write_fast",  # model I/O: being split into flyaq/models (issue 14)
     "simulate/run.py", "sitl/autopilot.py", "sitl/vehicle.py",
-    "validate.py",  # 620 lines: the validator's rules
+    "validate.py",  # the validator's rules (620 lines at HEAD, more while issue 14 moves its parts)
     "check/coverage.py::check_coverage",
     "studio/app.py::create_app",
 }
