@@ -26,6 +26,7 @@ import jinja2
 from ..errors import FlyaqError
 from ..resources import ModelSet, atomic_write_text
 from .naming import comment_label
+from .skeleton import Skeletons
 from .viewmodel import build
 
 __all__ = ["FLAVORS", "Code", "py_literal", "make_environment", "render_script", "generate", "generate_dir",
@@ -101,6 +102,9 @@ def _label(value) -> Code:
 
 def _indent(code, width=4) -> Code:
     pad = " " * width
+    text = str(code)
+    if text.isprintable() and text.strip():  # one line: every line break splitlines knows is unprintable
+        return Code(pad + text)
     return Code("\n".join((pad + line) if line.strip() else "" for line in str(code).splitlines()))
 
 
@@ -220,6 +224,8 @@ class _Renderer:
         self._memo = {}
         self._patterns = {}
         self._context = env.context_class
+        # finalize passes what these filters return (Code) unchanged
+        self._skeletons = Skeletons(env, code_filters=(py_literal, _ident, _label, _indent))
 
     def template(self, name):
         entry = self._templates.get(name)
@@ -238,6 +244,17 @@ class _Renderer:
         except Exception:
             env.handle_exception()
 
+    def fast(self, name, ctx) -> str:
+        """What :meth:`render` returns, from the template's skeleton for this shape of ``ctx`` when it has one."""
+        skeletons = self._skeletons
+        skel = skeletons.skeleton(name, ctx)
+        if skel is not None:
+            try:
+                return skeletons.fill(skel, ctx)
+            except Exception:  # a value the filters refuse: the ordinary render raises the template's own error
+                pass
+        return self.render(name, ctx)
+
     def item(self, name, var, item) -> Code:
         """The code of one operation or action: ``name`` rendered with ``var`` = ``item`` and nothing else."""
         key = (name, repr(item))
@@ -249,7 +266,7 @@ class _Renderer:
     def script(self, script) -> str:
         """One drone script: each operation and action through its own template, then states, then the script."""
         item = self.item
-        render = self.render
+        render = self.fast
         state_codes = []
         uses = {}
         for s in script.states:
@@ -266,7 +283,7 @@ class _Renderer:
                     uses[act_code] = uses.get(act_code, 0) + 1
                 parts.append({"t": t, "op_code": op_code, "act_code": act_code})
             state_codes.append(Code(render(s.template, {"s": s, "parts": parts}).rstrip("\n")))
-        text = render("script.py.j2", {"script": script, "drone": script.drone, "states": state_codes,
+        text = self.render("script.py.j2", {"script": script, "drone": script.drone, "states": state_codes,
                                        "views": script.states})
         # a template bug must not produce a broken script: text must compile. Actions repeat (the same photo at every
         # waypoint) and their literals are the costliest part of compiling: each repeated one is checked once alone

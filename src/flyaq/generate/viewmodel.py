@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 from ..generators.runtime.flyaq_runtime import DEFAULT_TIMEOUTS as RUNTIME_TIMEOUTS
 from ..errors import FlyaqError
+from ..fresh import value_of
 from ..paths import element_path
 from .naming import comment_label, safe_name
 
@@ -217,17 +218,17 @@ class _Features(dict):
 def _coord(obj, c, what, features=None):
     if c is None:
         raise _err(obj, f"{what} has no position")
-    lat = _float(c, c.latitude, "latitude")
-    lon = _float(c, c.longitude, "longitude")
+    lat = _float(c, value_of(c, "latitude"), "latitude")
+    lon = _float(c, value_of(c, "longitude"), "longitude")
     if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
         raise _err(c, "coordinate out of range")
     is_set = c.eIsSet("altitude") if features is None else features.is_set(c, "altitude")
-    alt = _float(c, c.altitude, "altitude") if is_set else None
+    alt = _float(c, value_of(c, "altitude"), "altitude") if is_set else None
     return lat, lon, alt
 
 
 def _op(t, drone_ids, fluid=None, features=None) -> OpView:
-    op = t.operation
+    op = value_of(t, "operation")
     if op is None:
         raise _err(t, "transition has no operation")
     cls = op.eClass.name
@@ -253,8 +254,8 @@ def _op(t, drone_ids, fluid=None, features=None) -> OpView:
         angle = int(op.angle or 0) % 360
         return OpView("headto.j2", "headto", angle=angle)
     if cls == "GoTo":
-        lat, lon, alt = _coord(op, op.position, "GoTo", features)
-        heading = _float(op, op.heading, "heading") % 360.0 if features.is_set(op, "heading") else None
+        lat, lon, alt = _coord(op, value_of(op, "position"), "GoTo", features)
+        heading = _float(op, value_of(op, "heading"), "heading") % 360.0 if features.is_set(op, "heading") else None
         return OpView("goto.j2", "goto", latitude=lat, longitude=lon, altitude=alt, heading=heading, fluid=fluid)
     if cls == "Notify":
         if op.message is None:
@@ -330,7 +331,7 @@ def _script(dbs, drone: DroneView, mission: str, drone_ids) -> ScriptView:
             raise _err(dbs, f"the {what} state is missing or not among the states")
     outgoing = {i: [] for i in range(len(states))}
     for t in dbs.transitions:
-        source, target = t.source, t.target
+        source, target = value_of(t, "source"), value_of(t, "target")
         if source is None or target is None or id(source) not in index or id(target) not in index:
             raise _err(t, "transition source or target is not a state of this behaviour")
         outgoing[index[id(source)]].append((t, target))
@@ -339,30 +340,45 @@ def _script(dbs, drone: DroneView, mission: str, drone_ids) -> ScriptView:
     views = []
     counts = {"goto": 0, "headto": 0, "hover": 0, "notify": 0, "takeoff": 0, "land": 0, "noop": 0, "photo": 0,
               "action": 0, "choice": 0}
+    # a behaviour keeps each action and guard formula once, referred to by many transitions: one view of each
+    actions, guards = {}, {}
+
+    def action_view(a):
+        view = actions.get(id(a))
+        if view is None:
+            view = actions[id(a)] = (_action(a), a)  # the element kept, so its id stays its own
+        return view[0]
+
+    def guard(f):
+        entry = guards.get(id(f))
+        if entry is None:
+            g = compile_guard(f)
+            entry = guards[id(f)] = (None if g == ("true",) else g, f)
+        return entry[0]
+
     for i, s in enumerate(states):
         outs = outgoing[i]
         template = _state_template(s, outs, final_state)
         tviews = []
         for t, target in outs:
-            fluid = bool(t.fluid)
+            fluid = bool(value_of(t, "fluid"))
             op = _op(t, drone_ids, fluid, features)
-            act = _action(t.action)
+            act = action_view(value_of(t, "action"))
             counts[op.kind] += 1
             if act is not None:
                 counts["action"] += 1
                 counts["photo"] += int(act.photo and act.phase == "instant")
-            og, ag = compile_guard(t.operationGuard), compile_guard(t.actionGuard)
             tviews.append(TransitionView(
-                target=index[id(target)], target_label=comment_label(target.name), op=op, action=act,
-                fluid=fluid, op_guard=None if og == ("true",) else og,
-                act_guard=None if ag == ("true",) else ag))
+                target=index[id(target)], target_label=comment_label(value_of(target, "name")), op=op, action=act,
+                fluid=fluid, op_guard=guard(value_of(t, "operationGuard")),
+                act_guard=guard(value_of(t, "actionGuard"))))
         alternatives = []
         if template == "choice.j2":
             counts["hover"] -= len(tviews)
             counts["choice"] += 1
             alternatives = [list(tv.op.messages) for tv in tviews]
-        phase = _enum(s.phase, "task")
-        name, task = s.name, s.task
+        phase = _enum(value_of(s, "phase"), "task")
+        name, task = value_of(s, "name"), value_of(s, "task")
         views.append(StateView(
             index=i, func=f"state_{i}", name=_str(name), task=_str(task), phase=phase,
             label=comment_label(name), task_label=comment_label(task), template=template,
