@@ -1,6 +1,6 @@
 """Benchmark of ``flyaq transform``: the public-event example (wall, start-up included) and large synthetic
-missions (the command's wall time as a user sees it, its stages, peak memory, growth with drones, tasks and
-waypoints).
+missions (the command's wall time as a user sees it, its stages, the planner's self-check among them, peak memory,
+growth with drones, tasks and waypoints, and the time of ``flyaq check`` on the plan made).
 
 Run: ``python benchmarks/transform.py`` (or ``python benchmarks/run.py transform``). Prints a table; medians.
 ``--quick``: the public event and the 25-drone mission only; ``--repeats N``: runs per size (default 3);
@@ -29,20 +29,31 @@ from synthetic import large_mission  # noqa: E402
 __all__ = ["main"]
 
 
-def public_event_wall(repeats=5):
+def public_event_wall(repeats=5, with_stages=False):
     """Median wall time of ``flyaq transform`` on the public event, start-up included, as an installed flyaq runs:
     with its modules' bytecode (pip compiles it at install time; PYTHONDONTWRITEBYTECODE, set on some machines,
-    would make every run recompile flyaq from source) and jinja2's template cache, both written by one run first."""
+    would make every run recompile flyaq from source) and jinja2's template cache, both written by one run first.
+    ``with_stages``: also the median of each stage the command prints (``--timings``), as a dict."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-    cmd = [sys.executable, "-m", "flyaq", "transform", str(REPO / "examples" / "public_event" / "mission.xmi"), "-o"]
-    times = []
+    cmd = [sys.executable, "-m", "flyaq", "transform", str(REPO / "examples" / "public_event" / "mission.xmi"),
+           "--timings", "-o"]
+    times, stages = [], []
     with tempfile.TemporaryDirectory() as tmp:
         subprocess.run(cmd + [tmp], check=True, capture_output=True, env=env)  # warm-up: bytecode, template cache
         for _ in range(repeats):
             t0 = time.perf_counter()
-            subprocess.run(cmd + [tmp], check=True, capture_output=True, env=env)
+            out = subprocess.run(cmd + [tmp], check=True, capture_output=True, env=env, text=True).stdout
             times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+            stages.append(_stages(out))
+    if not with_stages:
+        return statistics.median(times)
+    return statistics.median(times), {k: statistics.median(s.get(k, 0.0) for s in stages) for k in stages[0]}
+
+
+def _stages(stdout) -> dict:
+    """The stage seconds of a ``--timings`` run's last line."""
+    line = [x for x in stdout.splitlines() if x.startswith("timings (s): ")][-1]
+    return {k: float(v) for k, v in (item.rsplit(" ", 1) for item in line[len("timings (s): "):].split(", "))}
 
 
 def _pss_mib(pid):
@@ -119,20 +130,20 @@ def large(drones, tasks, obstacles, waypoints, repeats=3, scripts=False):
         runs = []
         for _ in range(repeats):
             wall, peak, out = _run_measured(cmd, env)
-            line = [x for x in out.splitlines() if x.startswith("timings (s): ")][-1]
-            stages = {k: float(v) for k, v in (item.rsplit(" ", 1) for item in line[len("timings (s): "):].split(", "))}
-            runs.append((wall, peak, stages))
+            runs.append((wall, peak, _stages(out)))
         qbl = Workspace().models.load(Path(tmp) / "out" / "mission.qbl.xmi")
         n_goto = sum(1 for b in qbl.behaviours for t in b.transitions if t.operation.eClass.name == "GoTo")
         # the independent checker's verdict on the plan just made (a fast plan must also be a safe one)
+        t0 = time.perf_counter()
         chk = subprocess.run([sys.executable, "-m", "flyaq", "check", str(Path(tmp) / "out")], capture_output=True,
                              text=True, env=env)
+        check_s = time.perf_counter() - t0
         verdict = next((x for x in reversed(chk.stdout.splitlines()) if x.startswith("plan is")), chk.stdout[-200:])
         verdict = "safe" if chk.returncode == 0 else verdict.split(";")[0].replace("plan is NOT safe: ", "UNSAFE: ")
     runs.sort(key=lambda r: r[0])
     wall, peak, stages = runs[len(runs) // 2]
     return {"drones": drones, "tasks": tasks, "obstacles": obstacles, "gotos": n_goto, "scripts": scripts,
-            "check": verdict,
+            "check": verdict, "check_s": check_s,
             "wall_s": wall, "walls": [r[0] for r in runs], "peak_MiB": max(r[1] for r in runs), "stages": stages}
 
 
@@ -160,8 +171,10 @@ def cpu_reference(repeats=5):
     return statistics.median(times)
 
 
-STAGES = ("load", "validate", "plan", "record", "rules", "minimise", "write", "scripts", "report", "wait",
-          "print")
+STAGES = ("load", "validate", "plan", "record", "rules", "minimise", "selfcheck", "write", "scripts", "report",
+          "wait", "print")
+#: the column of a stage whose name is too wide for the table
+LABELS = {"selfcheck": "selfchk", "selfcheck-child": "chkchild"}
 
 
 def main(argv=None):
@@ -181,9 +194,9 @@ def main(argv=None):
 def table(quick=False, repeats=3):
     rows = []
     ref0 = cpu_reference()
-    pe = public_event_wall(3 if quick else 5)
+    pe, pe_stages = public_event_wall(3 if quick else 5, with_stages=True)
     print(f"public_event: flyaq transform, wall with start-up, median of {3 if quick else 5}: {pe:.2f} s "
-          f"(target <= 1 s)")
+          f"(target <= 1 s); its self-check {pe_stages.get('selfcheck', 0.0):.3f} s (target <= 0.15 s)")
     sizes = [(25, 5, 50, 12_500, False), (50, 10, 100, 25_000, False), (100, 20, 200, 50_000, False),
              (100, 20, 200, 50_000, True)]
     if quick:
@@ -196,14 +209,18 @@ def table(quick=False, repeats=3):
             print(f"{d} drones, {t} tasks, {o} obstacles: failed: {exc}")
     print("flyaq transform MISSION -o OUT (a new process each run; wall of the median run, its stages from "
           "--timings; peak = the largest sum of PSS of the command's processes, sampled every 100 ms)")
+    print("selfchk: the self-check's time in the command (reading the plan; the rules too when they run in place); "
+          "chkchild: the rules' time in the forked child (the command waits for it in 'wait'); check: the wall "
+          "time of `flyaq check OUT` (a new process: start-up, loading the three models, the rules)")
+    columns = STAGES + ("selfcheck-child",)
     hdr = f"{'drones':>6} {'tasks':>5} {'obst':>5} {'GoTos':>7} {'scripts':>7} " + \
-        " ".join(f"{s:>8}" for s in STAGES) + f" {'wall':>7} {'peak MiB':>9}  flyaq check"
+        " ".join(f"{LABELS.get(s, s):>8}" for s in columns) + f" {'wall':>7} {'peak MiB':>9} {'check':>7}  flyaq check"
     print(hdr)
     for r in rows:
         st = r["stages"]
         print(f"{r['drones']:>6} {r['tasks']:>5} {r['obstacles']:>5} {r['gotos']:>7} {'yes' if r['scripts'] else 'no':>7} "
-              + " ".join(f"{st.get(s, 0.0):>7.2f}s" for s in STAGES)
-              + f" {r['wall_s']:>6.2f}s {r['peak_MiB']:>9.0f}  {r['check']}")
+              + " ".join(f"{st.get(s, 0.0):>7.2f}s" for s in columns)
+              + f" {r['wall_s']:>6.2f}s {r['peak_MiB']:>9.0f} {r['check_s']:>6.2f}s  {r['check']}")
     models_only = [r for r in rows if not r["scripts"]]
     for a, b in zip(models_only, models_only[1:]):
         print(f"x{b['gotos'] / a['gotos']:.1f} waypoints, x{b['drones'] / a['drones']:.1f} drones, "
@@ -212,8 +229,9 @@ def table(quick=False, repeats=3):
     print(f"CPU reference (a fixed pure-Python workload in a new process, median of 5) before / after the runs: {ref0:.3f} s / "
           f"{ref1:.3f} s")
     print("targets: 100 drones / 20 tasks / 200 obstacles / >= 50,000 waypoints in <= 10 s and <= 1024 MiB "
-          "(the models: --no-scripts)")
-    return [{"public_event_wall_s": pe}, *rows]
+          "(the models: --no-scripts); the self-check (selfchk + the part of chkchild not hidden behind writing) "
+          "<= 1.0 s for 100 drones, <= 0.15 s for the public event")
+    return [{"public_event_wall_s": pe, "public_event_selfcheck_s": pe_stages.get("selfcheck", 0.0)}, *rows]
 
 
 if __name__ == "__main__":
