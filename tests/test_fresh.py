@@ -1,9 +1,9 @@
-"""flyaq.fresh: elements built on the direct path are the elements pyecore's own setters build."""
+"""flyaq.models.elements and makers (flyaq.fresh): elements built on the direct path are the elements pyecore's own setters build."""
 
 import pytest
 from pyecore.ecore import BadValueError
 
-from flyaq.resources import ModelSet
+from flyaq.models import ModelSet
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +101,7 @@ def test_extend_appends_in_order_and_keeps_a_set_unique(ms):
 
 
 def test_new_element_has_the_state_pyecore_gives_an_instance(ms):
-    from flyaq.fresh import new_element
+    from flyaq.models.elements import new_element
 
     for cls in ("State", "Transition", "GoTo", "Coordinate", "BehaviourModel"):
         eclass = ms.eclass("qbl", cls)
@@ -116,7 +116,7 @@ def test_new_element_has_the_state_pyecore_gives_an_instance(ms):
 def test_paused_gc_keep_freezes_what_was_made_and_resumes_collection():
     import gc
 
-    from flyaq.fresh import paused_gc
+    from flyaq.models.gcpause import paused_gc
 
     assert gc.isenabled()
     before = gc.get_freeze_count()
@@ -174,7 +174,7 @@ def _transition_features(ms, order):
                                    ("action", "fluid", "operation", "target", "source"),
                                    ("operation", "source"), ("fluid",), ()])
 def test_a_maker_gives_what_the_generic_loop_and_pyecore_give_for_any_order_of_names(ms, order):
-    from flyaq.fresh import create_fresh, create_generic
+    from flyaq.models.makers import create_fresh, create_generic
 
     eclass = ms.eclass("qbl", "Transition")
     made = [create_fresh(eclass, _transition_features(ms, order)) for _ in range(2)]  # the second: a cached maker
@@ -191,7 +191,7 @@ def test_a_maker_gives_what_the_generic_loop_and_pyecore_give_for_any_order_of_n
 
 
 def test_a_cached_maker_still_refuses_a_wrong_value_with_pyecores_error(ms):
-    from flyaq.fresh import create_generic
+    from flyaq.models.makers import create_generic
 
     ms.create("qbl", "Coordinate", longitude=1.0, latitude=2.0, altitude=3.0)  # the maker exists now
     for make in (ms.create, lambda p, c, **f: create_generic(ms.eclass(p, c), f)):
@@ -215,7 +215,7 @@ def test_a_cached_maker_moves_an_already_contained_value_as_pyecore_does(ms):
 def test_a_hostile_feature_name_is_never_compiled(ms):
     import builtins
 
-    from flyaq.fresh import create_fresh, create_generic, maker_source
+    from flyaq.models.makers import create_fresh, create_generic, maker_source
 
     eclass = ms.eclass("qbl", "State")
     hostile = '"); __import__("builtins").flyaq_pwned = True  # \n    import os; os._exit(3)\n'
@@ -230,7 +230,7 @@ def test_a_hostile_feature_name_is_never_compiled(ms):
 
 
 def test_a_full_maker_cache_falls_back_to_the_generic_loop(ms, monkeypatch):
-    from flyaq import fresh
+    from flyaq.models import makers as fresh
 
     monkeypatch.setattr(fresh, "_MAX_MAKERS", 0)
     eclass = ms.eclass("qbl", "Coordinate")
@@ -244,7 +244,7 @@ def test_new_element_registers_as_weakset_add_does():
 
     from pyecore.ecore import EObject
 
-    from flyaq.fresh import new_element
+    from flyaq.models.elements import new_element
 
     ms = ModelSet()
     eclass = ms.eclass("qbl", "State")

@@ -115,7 +115,7 @@ def test_a_trace_reference_to_no_element_is_a_one_line_error(tmp_path):
 def test_any_reference_to_another_file_is_written_by_the_fast_writer_as_pyecore_writes_it(tmp_path, monkeypatch):
     """The generic loop of the fast writer (the path of every element when the shape cache is off) writes a
     single-valued reference into another file, beside references inside the file, with pyecore's bytes."""
-    from flyaq import resources
+    from flyaq.models import writer
 
     ws = Workspace()
     mk = ws.models.create
@@ -126,11 +126,11 @@ def test_any_reference_to_another_file_is_written_by_the_fast_writer_as_pyecore_
     drones = [mk("mml", "Drone", name=f"d{i}", model=m, home=mk("mml", "Coordinate", longitude=1, latitude=2))
               for i, m in enumerate((other.swarm.models[0], local))]
     mission = mk("mml", "Mission", name="m", swarm=mk("mml", "Swarm", models=[local], drones=drones))
-    monkeypatch.setattr(resources, "_MAX_SHAPES", 0)
+    monkeypatch.setattr(writer, "_MAX_SHAPES", 0)
     res = ws.models.new_resource(tmp_path / "m.xmi")
     res.append(mission)
-    fast = resources._fast_xmi_bytes(res)
-    monkeypatch.setattr(resources, "FAST_XMI", False)
+    fast = writer.fast_xmi_bytes(res)
+    monkeypatch.setattr(writer, "FAST_XMI", False)
     ws.models.save(mission, tmp_path / "m.xmi")
     assert fast == (tmp_path / "m.xmi").read_bytes()
     assert b'<model href="sub/other.xmi#//@swarm/@models.0" xsi:type="mml:DroneModel"/>' in fast

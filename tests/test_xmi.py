@@ -7,7 +7,7 @@ import pytest
 from pyecore.resources import xmi as pyecore_xmi
 
 from flyaq.paths import element_path
-from flyaq.resources import atomic_write
+from flyaq.models import atomic_write
 from flyaq.workspace import Workspace
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -1,4 +1,4 @@
-"""The fast XMI writer (flyaq.resources._fast_xmi_bytes) writes exactly the bytes pyecore's XMIResource.save writes,
+"""The fast XMI writer (flyaq.models.writer.fast_xmi_bytes) writes exactly the bytes pyecore's XMIResource.save writes,
 for every model ``flyaq transform`` writes from every example, and leaves what it does not cover to pyecore."""
 
 import shutil
@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from flyaq import resources
+from flyaq.models import writer
 from flyaq.transform import build_models
 from flyaq.workspace import Workspace
 
@@ -19,14 +19,14 @@ EXAMPLES = [(p, ()) for p in sorted(ROOT.glob("examples/*/mission.xmi"))] + [(SO
 
 def save_both(ms, root, folder: Path, name: str, monkeypatch, extra_roots=()):
     """Save with pyecore and with the fast writer; return both files' bytes and whether the fast path was taken."""
-    monkeypatch.setattr(resources, "FAST_XMI", False)
+    monkeypatch.setattr(writer, "FAST_XMI", False)
     ms.save(root, folder / f"{name}.pyecore.xmi", extra_roots=extra_roots)
-    monkeypatch.setattr(resources, "FAST_XMI", True)
+    monkeypatch.setattr(writer, "FAST_XMI", True)
     res = ms.new_resource(folder / f"{name}.probe.xmi")
     res.append(root)
     for extra in extra_roots:
         res.append(extra)
-    taken = resources._fast_xmi_bytes(res) is not None
+    taken = writer.fast_xmi_bytes(res) is not None
     ms.save(root, folder / f"{name}.xmi", extra_roots=extra_roots)
     return (folder / f"{name}.pyecore.xmi").read_bytes(), (folder / f"{name}.xmi").read_bytes(), taken
 
@@ -102,7 +102,7 @@ def test_any_string_is_written_as_pyecore_writes_it_or_refused_by_both(name, cap
     try:
         slow, fast, taken = save_both(ws.models, mission, tmp_path, "any", monkeypatch)
     except ValueError:  # a character XML cannot hold: pyecore's lxml refuses it, and so does the fast writer
-        monkeypatch.setattr(resources, "FAST_XMI", True)
+        monkeypatch.setattr(writer, "FAST_XMI", True)
         with pytest.raises(ValueError):
             ws.models.save(mission, tmp_path / "any.fast.xmi")
         assert not (tmp_path / "any.fast.xmi").exists()

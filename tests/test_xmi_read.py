@@ -1,10 +1,11 @@
-"""flyaq.xmiread: the fast reader gives the model pyecore's reader gives, and leaves everything else to pyecore."""
+"""flyaq.models.reader (flyaq.xmiread): the fast reader gives the model pyecore's reader gives, and leaves everything else to pyecore."""
 
 from pathlib import Path
 
 import pytest
 
-from flyaq import resources, xmiread
+from flyaq.models import reader
+from flyaq.models.xmlsafe import safe_parse
 from flyaq.errors import ModelError
 from flyaq.workspace import Workspace
 
@@ -15,7 +16,7 @@ def _load_both(path, exts, monkeypatch):
     """The root loaded by the fast reader and by pyecore's (each in its own workspace)."""
     fast_ws, slow_ws = Workspace(extension_dirs=exts), Workspace(extension_dirs=exts)
     fast = fast_ws.load(path)
-    monkeypatch.setattr(xmiread, "read", lambda packages, tree: None)
+    monkeypatch.setattr(reader, "read", lambda packages, tree: None)
     slow = slow_ws.load(path)
     monkeypatch.undo()
     return (fast_ws, fast), (slow_ws, slow)
@@ -26,9 +27,11 @@ def test_fast_reader_gives_pyecores_model_for_every_output(path, exts, tmp_path,
     ws, models = output_models(path, exts)
     for name, root in models.items():
         ws.models.save(root, tmp_path / f"{name}.xmi")
+        # in scope, the fast path is taken; a trace's sources and targets are hrefs into the other files, which
+        # the fast reader leaves to pyecore's
         with open(tmp_path / f"{name}.xmi", "rb") as f:
-            assert xmiread.read({p.nsURI: p for p in ws.models.packages.values()},
-                                resources._safe_parse(f)) is not None, name  # in scope: the fast path is taken
+            taken = reader.read({p.nsURI: p for p in ws.models.packages.values()}, safe_parse(f)) is not None
+        assert taken == (name != "trace"), name
         (fws, fast), (sws, slow) = _load_both(tmp_path / f"{name}.xmi", exts, monkeypatch)
         assert fast.eResource is not None and fast.eResource.uri.normalize().endswith(f"{name}.xmi")
         # what pyecore's API offers on a loaded model works on the fast one
@@ -45,7 +48,7 @@ def _read(tmp_path, text):
     p.write_text(text)
     ws = Workspace()
     with open(p, "rb") as f:
-        return ws, p, xmiread.read({q.nsURI: q for q in ws.models.packages.values()}, resources._safe_parse(f))
+        return ws, p, reader.read({q.nsURI: q for q in ws.models.packages.values()}, safe_parse(f))
 
 
 HEAD = ('<?xml version="1.0" encoding="UTF-8"?>\n<qbl:BehaviourModel xmlns:xmi="http://www.omg.org/XMI" '

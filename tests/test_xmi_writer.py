@@ -1,4 +1,4 @@
-"""The fast XMI writer's specialised element writers (flyaq.resources.writer_source): they write the bytes of the
+"""The fast XMI writer's specialised element writers (flyaq.models.writersteps.writer_source): they write the bytes of the
 generic loop (and so of pyecore) whatever order and subset of features an element has set, no metamodel name is
 ever compiled, their caches stay bounded, and they unset emptied features as the generic loop does."""
 
@@ -8,7 +8,8 @@ import pytest
 from pyecore.ecore import EAttribute, EClass, EInt, EPackage, EReference, EString
 from pyecore.resources import URI, ResourceSet
 
-from flyaq import resources
+import flyaq
+from flyaq.models import writer, writersteps
 from flyaq.transform import build_models
 from flyaq.workspace import Workspace
 
@@ -19,18 +20,18 @@ def fast_bytes(root, path, monkeypatch, generic):
     """The fast writer's bytes for ``root``; ``generic``: every element through the generic loop."""
     with monkeypatch.context() as m:
         if generic:
-            m.setattr(resources, "_MAX_SHAPES", 0)
+            m.setattr(writer, "_MAX_SHAPES", 0)
         res = ResourceSet().create_resource(URI(str(path)))
         res.append(root)
         try:
-            return resources._fast_xmi_bytes(res)
+            return writer.fast_xmi_bytes(res)
         finally:
             res.remove(root)
 
 
 def pyecore_bytes(ms, root, path, monkeypatch):
     with monkeypatch.context() as m:
-        m.setattr(resources, "FAST_XMI", False)
+        m.setattr(writer, "FAST_XMI", False)
         ms.save(root, path)
     return path.read_bytes()
 
@@ -95,7 +96,7 @@ def test_an_emptied_feature_is_unset_by_the_specialised_writer_as_by_the_generic
     assert b"capabilities" not in sets[1][2]
 
 
-HOSTILE = '");__import__("flyaq.resources").HOSTILE_RAN = 1;("'
+HOSTILE = '");__import__("flyaq").HOSTILE_RAN = 1;("'
 
 
 def hostile_model():
@@ -118,36 +119,36 @@ def hostile_model():
 
 
 def test_no_metamodel_name_is_ever_compiled(tmp_path, monkeypatch):
-    monkeypatch.setattr(resources, "_WRITERS", {})
+    monkeypatch.setattr(writersteps, "_WRITERS", {})
     special = fast_bytes(hostile_model(), tmp_path / "h.xmi", monkeypatch, generic=False)
     generic = fast_bytes(hostile_model(), tmp_path / "h.xmi", monkeypatch, generic=True)
-    assert not hasattr(resources, "HOSTILE_RAN")
+    assert not hasattr(flyaq, "HOSTILE_RAN")
     assert special is not None and special == generic
-    assert resources._WRITERS  # the specialised path was taken
-    for signature in resources._WRITERS:
-        source = resources.writer_source(signature)
+    assert writersteps._WRITERS  # the specialised path was taken
+    for signature in writersteps._WRITERS:
+        source = writersteps.writer_source(signature)
         assert "HOSTILE" not in source and "hostile" not in source
-        assert set(signature) <= set(resources._W_STEP)  # signatures only hold the fixed vocabulary
+        assert set(signature) <= set(writersteps.STEPS)  # signatures only hold the fixed vocabulary
 
 
 def test_the_writer_caches_are_bounded(tmp_path, monkeypatch):
     ws = Workspace()
     expected = fast_bytes(coordinates_mission(ws), tmp_path / "b.xmi", monkeypatch, generic=True)
     # compiled builders: a full cache sends the elements of a new signature to the generic loop
-    monkeypatch.setattr(resources, "_WRITERS", {})
-    monkeypatch.setattr(resources, "_MAX_WRITERS", 2)
+    monkeypatch.setattr(writersteps, "_WRITERS", {})
+    monkeypatch.setattr(writersteps, "_MAX_WRITERS", 2)
     assert fast_bytes(coordinates_mission(ws), tmp_path / "b.xmi", monkeypatch, generic=False) == expected
-    assert len(resources._WRITERS) == 2
+    assert len(writersteps._WRITERS) == 2
     # writers of one save: beyond _MAX_SHAPES shapes, the generic loop
-    monkeypatch.setattr(resources, "_MAX_WRITERS", 1024)
+    monkeypatch.setattr(writersteps, "_MAX_WRITERS", 1024)
     made = []
-    real = resources._writer_builder
-    monkeypatch.setattr(resources, "_writer_builder", lambda sig: made.append(sig) or real(sig))
-    monkeypatch.setattr(resources, "_MAX_SHAPES", 3)
+    real = writersteps.writer_builder
+    monkeypatch.setattr(writersteps, "writer_builder", lambda sig: made.append(sig) or real(sig))
+    monkeypatch.setattr(writer, "_MAX_SHAPES", 3)
     assert fast_bytes(coordinates_mission(ws), tmp_path / "b.xmi", monkeypatch, generic=False) == expected
     assert len(made) == 3
 
 
-@pytest.mark.parametrize("signature", [(), ("skip",), tuple(resources._W_STEP)])
+@pytest.mark.parametrize("signature", [(), ("skip",), tuple(writersteps.STEPS)])
 def test_every_step_compiles(signature):
-    compile(resources.writer_source(signature), "<test>", "exec")
+    compile(writersteps.writer_source(signature), "<test>", "exec")
