@@ -151,7 +151,7 @@
   }
   map.on("moveend", drawGraticule);
   if (map.pm) {
-    map.pm.setGlobalOptions({ snappable: true, snapDistance: 15, allowSelfIntersection: false });
+    map.pm.setGlobalOptions({ snappable: true, snapDistance: 15, allowSelfIntersection: true });
   }
 
   function latlngsOf(polygonId) {
@@ -236,13 +236,14 @@
       layersById[id] = layer;
       all.push(layer);
     });
-    if (!fitted && all.length) {
+    // the view fits a mission when it is opened or imported into, never while it is being drawn
+    if (!fitted) {
       fitted = true;
-      map.fitBounds(modelLayer.getBounds(), { padding: [30, 30], maxZoom: 18 });
+      if (all.length) { map.fitBounds(modelLayer.getBounds(), { padding: [30, 30], maxZoom: 18 }); }
     }
     var sel = layersById[S.selected];
     if (sel && S.tool === "select" && sel.pm && !(sel instanceof L.CircleMarker)) {
-      sel.pm.enable({ snappable: true, allowSelfIntersection: false });
+      sel.pm.enable({ snappable: true, allowSelfIntersection: true });
       sel.on("pm:edit pm:markerdragend pm:vertexadded pm:vertexremoved", function () { reshapeLater(sel); });
     } else if (sel && sel instanceof L.CircleMarker && S.tool === "select" && sel.pm) {
       sel.pm.enable({ snappable: true });
