@@ -4,14 +4,12 @@ solar extension's attribute edited in its generated form; Plan (one path per dro
 table, timeline) and Watch (replay with slider and play); hostile names run no script."""
 
 import shutil
-import threading
 import time
 from pathlib import Path
 
 import pytest
 
-from flyaq.studio.app import create_app
-from flyaq.studio.cli import hosts_for, listen
+from flyaq.studio.cli import serve_in_thread
 from flyaq.studio.session import Session
 from flyaq.workspace import Workspace
 
@@ -50,16 +48,8 @@ class Studio:
     """A studio served on a free loopback port by uvicorn in a thread, and a page opened at its token URL."""
 
     def __init__(self, browser, folder, mission, extensions=()):
-        import uvicorn
-
         self.session = Session(folder, mission=mission, extension_dirs=extensions)
-        sock = listen("127.0.0.1", 0)
-        port = sock.getsockname()[1]
-        app = create_app(self.session, token=TOKEN, hosts=hosts_for("127.0.0.1", port))
-        self.server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="off"))
-        self.thread = threading.Thread(target=self.server.run, kwargs={"sockets": [sock]}, daemon=True)
-        self.thread.start()
-        self.url = f"http://127.0.0.1:{port}/"
+        self.url, self.stop = serve_in_thread(self.session, token=TOKEN)
         self.context = browser.new_context(viewport={"width": 1400, "height": 900})
         self.page = self.context.new_page()
         self.console, self.errors = [], []
@@ -70,8 +60,7 @@ class Studio:
 
     def close(self):
         self.context.close()
-        self.server.should_exit = True
-        self.thread.join(10)
+        self.stop()
         self.session.close()
 
     # -- driving the page -------------------------------------------------------------------------------------
@@ -148,7 +137,6 @@ def test_rebuild_the_public_event_by_drawing_and_typing(browser, tmp_path):
         for f in ("name", "maxSideLength", "cruiseSpeed", "climbRate", "endurance"):
             st.type_field(f, getattr(m, f))
         st.type_field("capabilities", " ".join(m.capabilities))
-        homes = [(d.home.longitude, d.home.latitude) for d in ref.swarm.drones]
         for d in ref.swarm.drones:  # drawn a little off, then typed exactly
             st.draw("drone", [(d.home.longitude + 2e-5, d.home.latitude + 1e-5)], False)
             st.type_coordinates(_coords([d.home]))

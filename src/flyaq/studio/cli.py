@@ -17,7 +17,7 @@ import click
 
 from ..errors import FlyaqError
 
-__all__ = ["register", "studio_command", "listen", "hosts_for"]
+__all__ = ["register", "studio_command", "listen", "hosts_for", "serve_in_thread"]
 
 
 def listen(host: str, port: int) -> socket.socket:
@@ -40,6 +40,29 @@ def hosts_for(host: str, port: int) -> list[str]:
     if host in ("127.0.0.1", "::1", "localhost"):
         hosts += [f"localhost:{port}", f"127.0.0.1:{port}"]
     return hosts
+
+
+def serve_in_thread(session, *, token: str, host: str = "127.0.0.1"):
+    """The studio over ``session`` served by uvicorn in a daemon thread on a free port, for tests and benchmarks:
+    (base URL, a function that stops the server)."""
+    import threading
+
+    import uvicorn
+
+    from .app import create_app
+
+    sock = listen(host, 0)
+    port = sock.getsockname()[1]
+    app = create_app(session, token=token, hosts=hosts_for(host, port))
+    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="off"))
+    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
+    thread.start()
+
+    def stop():
+        server.should_exit = True
+        thread.join(10)
+        sock.close()
+    return f"http://{host}:{port}/", stop
 
 
 def _tiles(value):
