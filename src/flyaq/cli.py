@@ -56,8 +56,21 @@ class _Group(click.Group):
         return super().list_commands(ctx)
 
 
+def _show_version(ctx, param, value):
+    """``flyaq --version``: the version, and whether the fast model paths run (and why not)."""
+    if not value or ctx.resilient_parsing:
+        return
+    from importlib.metadata import version
+
+    from .models.switch import describe
+
+    click.echo(f"{ctx.find_root().info_name}, version {version('flyaq')}\n{describe()}")
+    ctx.exit()
+
+
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(package_name="flyaq")
+@click.option("--version", is_flag=True, expose_value=False, is_eager=True, callback=_show_version,
+              help="Show the version (and whether the fast model paths run) and exit.")
 def cli():
     """flyaq: turn a high-level drone-swarm mission into collision-free flight plans and MAVLink scripts.
 
