@@ -1,11 +1,11 @@
-"""The self-check of a large plan runs in a forked child while transform writes the files: its refusal, or a child
-that gives no verdict, leaves the earlier plan in place and nothing else; a clean plan is written as without it."""
+"""The self-check of a large plan runs in a process of its own (flyaq.check.worker) while transform writes the
+files: its refusal, or a process that gives no verdict, leaves the earlier plan in place and nothing else; a clean
+plan is written as with the rules run in place."""
 
 from __future__ import annotations
 
 import hashlib
-import os
-import signal
+import sys
 
 import numpy as np
 import pytest
@@ -21,22 +21,21 @@ from flyaq.workspace import Workspace
 
 PUBLIC_EVENT = EXAMPLES / "public_event" / "mission.xmi"
 
-pytestmark = pytest.mark.skipif(not background.can_fork(), reason="needs fork and two cores")
+pytestmark = pytest.mark.skipif(background.usable_cores() < 2, reason="needs two cores")
 
 
 @pytest.fixture()
 def in_a_child(monkeypatch):
-    """Every plan's rules run in a child (not only the large ones'); the list of children started."""
+    """Every plan's rules run in a worker process (not only the large ones'); the list of checks started."""
     started = []
-    real = background.call_in_background
 
-    def spy(fn):
-        job = real(fn)
-        started.append(job)
-        return job
+    class Spy(selfcheck.PendingCheck):
+        def __init__(self, *args):
+            super().__init__(*args)
+            started.append(self)
 
     monkeypatch.setattr(selfcheck, "BACKGROUND_MIN_TRANSITIONS", 0)
-    monkeypatch.setattr(background, "call_in_background", spy)
+    monkeypatch.setattr(selfcheck, "PendingCheck", Spy)
     return started
 
 
@@ -80,20 +79,16 @@ def test_a_refusal_from_the_child_leaves_the_earlier_plan_and_nothing_else(tmp_p
     assert [p.name for p in tmp_path.iterdir()] == ["plan"]  # no temporary folder left
 
 
-def test_a_child_that_dies_is_an_error_not_a_pass(tmp_path, in_a_child, monkeypatch):
-    import flyaq.check.checker as checker
-
-    parent = os.getpid()
-
-    def killed(plan):
-        assert os.getpid() != parent, "the rules ran in the test's own process"
-        os.kill(os.getpid(), signal.SIGKILL)
-
-    monkeypatch.setattr(checker, "analyse_plan", killed)
+@pytest.mark.parametrize("worker, why", [
+    ("import os, signal; os.kill(os.getpid(), signal.SIGKILL)", "was killed by signal 9"),
+    ("import sys; sys.stderr.write('ValueError: boom'); sys.exit(1)", "exited with status 1: ValueError: boom"),
+    ("import sys; sys.stdout.write('not a pickle')", "sent no readable verdict")])
+def test_a_worker_that_gives_no_verdict_is_an_error_not_a_pass(tmp_path, in_a_child, monkeypatch, worker, why):
+    monkeypatch.setattr(selfcheck, "WORKER", (sys.executable, "-c", worker))
     out = tmp_path / "plan"
     with pytest.raises(FlyaqError) as err:
         transform(Workspace(), PUBLIC_EVENT, out, scripts=False)
-    assert str(err.value) == "the plan's self-check gave no verdict (its process was killed by signal 9); nothing written"
+    assert str(err.value) == f"the plan's self-check gave no verdict (its process {why}); nothing written"
     assert in_a_child and list(tmp_path.iterdir()) == []
 
 

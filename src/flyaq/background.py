@@ -156,12 +156,10 @@ class BackgroundCall(_Child):
         super().__init__(compute)
 
     def result(self, default=None):
-        """The child's value, or ``default`` if it gave none (``exit_code`` then says why: negative, the signal that
-        killed it; 0, a value that did not unpickle)."""
+        """The child's value, or ``default`` if it gave none."""
         if self.done:
             raise RuntimeError("result() was already taken")
         data, code = self._join()
-        self.exit_code = code
         if code != 0:
             return default
         try:

@@ -11,19 +11,27 @@ between their parts, so a strip ``min_sep - d`` wide along it stays uncovered, w
 >>> # self_check(ws, mission, models.qbl, models.cover)   # None, or FlyaqError naming the first fault
 
 On a large plan the checker's rules run on the second core (:func:`start_self_check`): the plan is read into the
-checker's plain data here (:func:`flyaq.check.plan.build_plan`, the only step that walks the models, so the child
-touches few of their pages), then a forked child runs the rules while this process writes the files, and
-:meth:`PendingCheck.wait` takes its verdict before the plan folder is swapped into place. A child that gives no
-verdict (killed, out of memory, a fault) is an error, never a pass.
+checker's plain data here (:func:`flyaq.check.plan.build_plan`, the only step that touches the models), pickled to
+a process of its own (:mod:`flyaq.check.worker`) that runs the rules while this one writes the files, and
+:meth:`PendingCheck.wait` takes its verdict before the plan folder is swapped into place. A process that gives no
+verdict (killed, out of memory, a fault) is an error, never a pass. (Not a forked child: it would hold the
+planner's pages, and each page the planner then touched would exist twice, +270 MiB on 100 drones.)
 
 >>> # pending = start_self_check(ws, mission, models.qbl, models.cover); ...write...; pending.wait()
 """
 
 from __future__ import annotations
 
+import os
+import pickle
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
 from .errors import FlyaqError
 
-__all__ = ["self_check", "start_self_check", "PendingCheck", "refusal", "BACKGROUND_MIN_TRANSITIONS"]
+__all__ = ["self_check", "start_self_check", "PendingCheck", "refusal", "BACKGROUND_MIN_TRANSITIONS", "WORKER"]
 
 #: below this many transitions the rules take a few hundredths of a second: no process for them
 BACKGROUND_MIN_TRANSITIONS = 5_000
@@ -40,31 +48,48 @@ def self_check(ws, mission, qbl, cover) -> None:
         raise FlyaqError(refusal(ws, mission, res))
 
 
-class PendingCheck:
-    """The verdict of a self-check running in a forked child; :meth:`wait` raises FlyaqError when the plan is
-    refused or the child gave no verdict, :meth:`cancel` stops the child. ``seconds``: the rules' time in the
-    child, once :meth:`wait` returned."""
+#: the process that runs the rules of a large plan (:mod:`flyaq.check.worker`)
+WORKER = (sys.executable, "-m", "flyaq.check.worker")
 
-    def __init__(self, ws, mission, job):
-        self._ws, self._mission, self._job = ws, mission, job
+
+class PendingCheck:
+    """The verdict of a self-check running in a process of its own (:mod:`flyaq.check.worker`); :meth:`wait`
+    raises FlyaqError when the plan is refused or the process gave no verdict, :meth:`cancel` stops it.
+    ``seconds``: the rules' time in that process, once :meth:`wait` returned."""
+
+    def __init__(self, ws, mission, proc):
+        self._ws, self._mission, self._proc = ws, mission, proc
         self.done, self.seconds = False, None
 
     def wait(self) -> None:
         if self.done:
             return
+        out, err = self._proc.communicate()
         self.done = True
-        got = self._job.result(None)
+        code = self._proc.returncode
+        got = None
+        if code == 0:
+            try:
+                got = pickle.loads(out)  # noqa: S301 - our own worker's bytes through a private pipe
+            except Exception:  # noqa: BLE001
+                got = None
         if got is None:
-            code = self._job.exit_code
-            why = (f"was killed by signal {-code}" if code < 0 else f"exited with status {code}" if code
-                   else "sent no readable verdict")
-            raise FlyaqError(f"the plan's self-check gave no verdict (its process {why}); nothing written")
+            why = (f"was killed by signal {-code}" if code < 0 else
+                   f"exited with status {code}" if code else "sent no readable verdict")
+            detail = " ".join(err.decode("utf-8", "replace").split())[-300:]
+            raise FlyaqError(f"the plan's self-check gave no verdict (its process {why}"
+                             f"{': ' + detail if detail else ''}); nothing written")
         res, self.seconds = got
         if res.violations:
             raise FlyaqError(refusal(self._ws, self._mission, res))
 
     def cancel(self) -> None:
-        self._job.cancel()
+        if self.done:
+            return
+        self.done = True
+        if self._proc.poll() is None:
+            self._proc.kill()
+        self._proc.communicate()
 
 
 class _Verdict:
@@ -81,29 +106,29 @@ class _Verdict:
 
 def start_self_check(ws, mission, qbl, cover):
     """Start the self-check of the models a transform is about to write: the plan is read here, and its rules run
-    in a forked child when the plan is large and a second core is free (:func:`flyaq.background.can_fork`), else
-    here and now. Returns an object whose ``wait()`` raises FlyaqError (one line) if the plan is refused (call it
-    before the plan is put in place) and whose ``cancel()`` stops the child. A model the checker cannot read is
-    refused at once."""
-    import time
-
-    from .background import call_in_background, can_fork
+    in a process of their own when the plan is large and a second core is there (its plain data pickled to it:
+    no model, so no page of the planner's is held twice), else here and now. Returns an object whose ``wait()``
+    raises FlyaqError (one line) if the plan is refused (call it before the plan is put in place) and whose
+    ``cancel()`` stops the process. A model the checker cannot read is refused at once."""
+    from .background import usable_cores
     from .check.checker import analyse_plan
     from .check.plan import build_plan
 
     plan = build_plan(ws, mission, qbl, cover)
-    if len(plan.segments) < BACKGROUND_MIN_TRANSITIONS or not can_fork():
+    if len(plan.segments) < BACKGROUND_MIN_TRANSITIONS or usable_cores() < 2:
         res = analyse_plan(plan)
         if res.violations:
             raise FlyaqError(refusal(ws, mission, res))
         return _Verdict()
-
-    def rules():
-        t0 = time.perf_counter()
-        res = analyse_plan(plan)
-        return res, time.perf_counter() - t0
-
-    return PendingCheck(ws, mission, call_in_background(rules))
+    env = dict(os.environ)  # the worker imports this flyaq, wherever it was imported from
+    here = str(Path(__file__).resolve().parents[1])
+    env["PYTHONPATH"] = here + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    with tempfile.TemporaryFile() as data:  # a file, not a pipe: this process goes on without waiting for a reader
+        pickle.dump(plan, data, protocol=pickle.HIGHEST_PROTOCOL)
+        data.seek(0)
+        proc = subprocess.Popen(list(WORKER), stdin=data, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+                                close_fds=True)
+    return PendingCheck(ws, mission, proc)
 
 
 def refusal(ws, mission, res) -> str:

@@ -25,7 +25,7 @@ from shapely.ops import unary_union
 from ..fresh import value_of
 from .violations import Violation
 
-__all__ = ["check_coverage", "free_area", "lane_angle", "COVER_TOL", "AREA_FRACTION"]
+__all__ = ["check_coverage", "read_inputs", "free_area", "lane_angle", "COVER_TOL", "AREA_FRACTION"]
 
 COVER_TOL = 0.5  # m: a recorded cover point must be a GoTo target this close
 AREA_FRACTION = 0.995
@@ -105,6 +105,42 @@ def _zone_polygon(plan, zone, what):
     return _footprint(plan.frame, zone, what), float(zone.vertices[0].altitude or 0.0), 0.0
 
 
+def read_inputs(plan) -> dict:
+    """What this rule needs of the models, as plain data (read when the plan is built, see
+    :func:`flyaq.check.plan.build_plan`): 'maps', the recorded cover points ``[(drone, task, [(lon, lat, alt)])]``
+    in the order of cover.xmi (None without it), and 'tasks', ``[(name, drones, grid, kind, zone)]`` for every task
+    with a zone and a strategy: kind 'area' (zone: footprint, altitude, height), 'line' ((lon, lat, alt) vertices,
+    the task's altitude or None), 'point' ((lon, lat, alt)) or None (nothing to cover)."""
+    maps = None
+    if plan.cover is not None:
+        maps = [(m.input.drone, m.input.task,
+                 [(value_of(p, "longitude"), value_of(p, "latitude"), value_of(p, "altitude") or 0.0)
+                  for p in m.output.points]) for m in plan.cover.mappings]
+    tasks = []
+    for name, info in plan.tasks.items():
+        spec = plan.task_spec(info.task)
+        zone = spec.zone
+        if zone is None or spec.strategy is None:
+            continue
+        d = float(spec.strategy.grid_size)
+        kinds = _names(zone)
+        if "Polygon" in kinds or "Volume" in kinds:
+            poly, alt, height = _zone_polygon(plan, zone, f"task '{name}' zone")
+            if spec.altitude is not None:
+                alt = float(spec.altitude)
+            kind, data = "area", (poly, alt, height)
+        elif "Line" in kinds:
+            kind, data = "line", ([(c.longitude, c.latitude, c.altitude or 0.0) for c in zone.coordinates],
+                                  spec.altitude)
+        elif "Point" in kinds:
+            c = zone.coordinate
+            kind, data = "point", (c.longitude, c.latitude, c.altitude or 0.0)
+        else:
+            kind, data = None, None
+        tasks.append((name, list(info.drones), d, kind, data))
+    return {"maps": maps, "tasks": tasks}
+
+
 def check_coverage(plan):
     out = []
     stats = {"tasks": {}, "cover_points": 0}
@@ -113,10 +149,11 @@ def check_coverage(plan):
     src_task = np.array(seg.src_task, dtype=object)
     dst_task = np.array(seg.dst_task, dtype=object)
     # -- (a) recorded cover points --------------------------------------------------------------------------
-    if plan.cover is not None:
+    maps_read = plan.inputs["coverage"]["maps"]
+    if maps_read is not None:
         groups = {}
-        for m in plan.cover.mappings:
-            groups.setdefault((m.input.drone, m.input.task), []).append(m)
+        for drone, task, pts in maps_read:
+            groups.setdefault((drone, task), []).append(pts)
         targets = {}
         for (drone, task), maps in groups.items():
             di = plan.drone_index(drone)
@@ -128,9 +165,7 @@ def check_coverage(plan):
                 targets[di] = _Targets(seg.p1[goto & (seg.drone == di)])
             flown = targets[di]
             best = None
-            for m in maps:
-                pts = [(value_of(p, "longitude"), value_of(p, "latitude"), value_of(p, "altitude") or 0.0)
-                       for p in m.output.points]
+            for pts in maps:
                 if not pts:
                     missing = []
                 else:
@@ -150,22 +185,13 @@ def check_coverage(plan):
                 out.append(Violation("cover-point", drone, None, None,
                                      f"... and {len(best) - 20} more cover points of task {task} never flown to"))
     # -- (b) the task zones at their grid size ----------------------------------------------------------------
-    for name, info in plan.tasks.items():
-        task = info.task
-        spec = plan.task_spec(task)
-        zone = spec.zone
-        if zone is None or spec.strategy is None:
-            continue
-        d = float(spec.strategy.grid_size)
-        kinds = _names(zone)
+    for name, drones, d, kind, zone in plan.inputs["coverage"]["tasks"]:
         # the task's waypoints: GoTos from or to one of its states (the last approach GoTo reaches the first point)
         sel = goto & ((src_task == name) | (dst_task == name))
         targets = seg.p1[sel]
-        if "Polygon" in kinds or "Volume" in kinds:
-            poly, alt, height = _zone_polygon(plan, zone, f"task '{name}' zone")
-            if spec.altitude is not None:
-                alt = float(spec.altitude)
-            rs = [plan.drones[plan.drone_index(n)].r for n in info.drones if plan.drone_index(n) is not None]
+        if kind == "area":
+            poly, alt, height = zone
+            rs = [plan.drones[plan.drone_index(n)].r for n in drones if plan.drone_index(n) is not None]
             r = max(rs) if rs else 0.0
             free = free_area(plan, poly, alt, alt + height, r)
             need = free.area
@@ -183,29 +209,28 @@ def check_coverage(plan):
                 holes = free.difference(cells) if len(targets) else free
                 c = holes.representative_point() if not holes.is_empty else free.representative_point()
                 lon, lat = plan.frame.lonlat(c.x, c.y)
-                out.append(Violation("coverage", ",".join(info.drones), None, (lon, lat, alt),
+                out.append(Violation("coverage", ",".join(drones), None, (lon, lat, alt),
                                      f"task {name}: the {d:g} m cells of its waypoints cover {100 * frac:.2f} % "
                                      f"of the {need:.0f} m2 free area (need {100 * AREA_FRACTION:g} %); "
                                      f"{(1 - frac) * need:.0f} m2 uncovered, e.g. here"))
-        elif "Line" in kinds:
-            coords = [(c.longitude, c.latitude, c.altitude or 0.0) for c in zone.coordinates]
+        elif kind == "line":
+            coords, altitude = zone
             xyz = plan.frame.xyz(coords)
             line = LineString(xyz[:, :2])
             frac, faults = _line_faults(line, targets, d)
             stats["tasks"][name] = frac
             for where, msg in faults:
                 lon, lat = plan.frame.lonlat(*where)
-                alt = spec.altitude if spec.altitude is not None else xyz[0, 2]
-                out.append(Violation("coverage", ",".join(info.drones), None, (lon, lat, float(alt)),
+                alt = altitude if altitude is not None else xyz[0, 2]
+                out.append(Violation("coverage", ",".join(drones), None, (lon, lat, float(alt)),
                                      f"task {name}: {msg}"))
-        elif "Point" in kinds:
-            c = zone.coordinate
-            p = plan.frame.xyz([(c.longitude, c.latitude, c.altitude or 0.0)])[0]
+        elif kind == "point":
+            c = zone
+            p = plan.frame.xyz([c])[0]
             ok = len(targets) and np.min(np.linalg.norm(targets[:, :2] - p[:2], axis=1)) <= COVER_TOL
             stats["tasks"][name] = 1.0 if ok else 0.0
             if not ok:
-                out.append(Violation("coverage", ",".join(info.drones), None,
-                                     (c.longitude, c.latitude, float(c.altitude or 0.0)),
+                out.append(Violation("coverage", ",".join(drones), None, (c[0], c[1], float(c[2])),
                                      f"task {name}: its point is never flown to"))
     return out, stats
 

@@ -27,6 +27,9 @@ class Frame:
         self._fwd = Transformer.from_crs(wgs, local, always_xy=True)
         self._inv = Transformer.from_crs(local, wgs, always_xy=True)
 
+    def __reduce__(self):  # pickled as its centre (pyproj's transformers are made again)
+        return Frame, (self.lon0, self.lat0)
+
     @classmethod
     def centred_on(cls, lonlats) -> "Frame":
         a = np.asarray(list(lonlats), dtype=float).reshape(-1, 2)

@@ -15,11 +15,12 @@ from __future__ import annotations
 from .plan import message_label
 from .violations import Violation
 
-__all__ = ["check_messages", "run_abstract"]
+__all__ = ["check_messages", "run_abstract", "read_inputs"]
 
 
-def _track_messages(plan):
-    """(restart keys, end keys) of every track task of the mission."""
+def read_inputs(plan):
+    """(restart keys, end keys) of every track task of the mission: what this rule needs of the models, read when
+    the plan is built."""
     restart, end = set(), set()
     for name, info in plan.tasks.items():
         st = plan.task_spec(info.task).strategy
@@ -97,7 +98,7 @@ def run_abstract(plan, ground_keys):
 
 def check_messages(plan):
     out = []
-    restart, end = _track_messages(plan)
+    restart, end = plan.inputs["messages"]
     senders = _senders(plan)
     # (a) every awaited message has a sender
     for name, g in plan.graphs.items():

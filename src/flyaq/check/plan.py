@@ -1,7 +1,7 @@
 """Load a transformation output folder and walk every drone behaviour specification into flown segments.
 
-This is the only part of the checker that touches the models; everything downstream works on the plain arrays
-and records it builds. Positions follow the paper's QBL semantics (section 3.2): ``GoTo(p)`` flies a straight
+This is the only part of the checker that touches the models (with each rule's ``read_inputs``, called here);
+everything downstream works on the plain arrays and records it builds, so a plan pickles without its models. Positions follow the paper's QBL semantics (section 3.2): ``GoTo(p)`` flies a straight
 segment from the current position to ``p``, ``TakeOff(h)`` climbs vertically to ``h``, ``Land`` descends
 vertically to the ground; ``Hover``, ``Notify``, ``HeadTo`` and ``NoOp`` do not move. Each DBS is walked from its
 initial state; a state reached twice (a track loop) is expanded once, branches are all explored.
@@ -125,6 +125,15 @@ class Plan:
     task_spec: object  # callable task -> TaskSpec
     graphs: dict = field(default_factory=dict)  # drone name -> DbsGraph (its DBS read once, see qblread)
     cache: dict = field(default_factory=dict)  # what the rules compute once per plan (enlarged footprints, trees)
+    inputs: dict = field(default_factory=dict)  # rule -> what it needs of the models, as plain data (read_inputs)
+
+    def __getstate__(self):
+        """Everything the rules need, without the models: a pickled plan is checked in another process (the
+        planner's self-check) on its plain data alone."""
+        state = dict(self.__dict__)
+        state.update(mission=None, qbl=None, cover=None, dbs=None, task_spec=None, cache={},
+                     tasks={n: TaskInfo(t.name, None, t.drones, t.prec) for n, t in self.tasks.items()})
+        return state
 
     def drone_index(self, name):
         for i, d in enumerate(self.drones):
@@ -272,9 +281,14 @@ def build_plan(ws, mission, qbl, cover=None, folder=None) -> Plan:
         walks[d.name] = _walk(g, i, d, tasks, rows)
     segs = _segments(rows, frame)
     graphs = {n: graphs[n] for n in dbs_of}  # in the QBL's order, as the rules that walk them report
-    return Plan(Path(folder) if folder else None, mission, qbl, cover, frame, safety["safetyMargin"],
+    plan = Plan(Path(folder) if folder else None, mission, qbl, cover, frame, safety["safetyMargin"],
                 safety["minSeparation"], safety["ceiling"], drones, zones, tasks, before, segs, walks, dbs_of,
                 ws.task_spec, graphs)
+    from . import coverage, landing, messages  # they import this module
+
+    plan.inputs = {"coverage": coverage.read_inputs(plan), "messages": messages.read_inputs(plan),
+                   "landing": landing.read_inputs(plan)}
+    return plan
 
 
 _COLUMNS = ("drone", "g0", "g1", "kind", "state", "target", "src_task", "dst_task", "src_phase", "exec_task",
