@@ -13,7 +13,6 @@ MAX_MODULE_LINES, MAX_FUNCTION_LINES = 600, 100
 
 KNOWN_EXCEPTIONS = {
     "export/_leaflet.py",  # the map page's HTML and script
-    "resources.py", "resources.py::_write_fast",  # model I/O: being split into flyaq/models (issue 14)
     "simulate/run.py", "sitl/autopilot.py", "sitl/vehicle.py",
     "validate.py",  # the validator's rules (620 lines at HEAD, more while issue 14 moves its parts)
     "check/coverage.py::check_coverage",
@@ -44,5 +43,5 @@ def test_no_module_or_function_grows_past_the_limits():
 
 def test_the_planner_and_geometry_keep_the_limits():
     # what issue 14 split: no exception may cover them
-    assert not {v for v in KNOWN_EXCEPTIONS if v.startswith(("planning", "geometry", "safety"))}
-    assert not {v for v in _violations() if v.startswith(("planning/", "geometry/", "safety.py"))}
+    assert not {v for v in KNOWN_EXCEPTIONS if v.startswith(("planning", "geometry", "safety", "models", "resources"))}
+    assert not {v for v in _violations() if v.startswith(("planning/", "geometry/", "safety.py", "models/"))}
