@@ -20,7 +20,7 @@ from __future__ import annotations
 from flyaq.ecoreutil import is_a
 from flyaq.engine import Transformation
 from flyaq.extensions import Search, Track
-from flyaq.fresh import value_of
+from flyaq.models.elements import value_of
 from flyaq.workspace import is_null_action
 
 __all__ = ["mml2qbl", "TOLERANCE_DEG"]

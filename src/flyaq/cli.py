@@ -148,7 +148,7 @@ def transform(mission, out_dir, flavor, no_scripts, timings, force, max_waypoint
     Writes mission.qbl.xmi, divide.xmi, appr.xmi, cover.xmi, trace.xmi (and scripts/, swarm.json) atomically.
     """
     from .export.stats import plan_statistics, statistics_lines
-    from .fresh import paused_gc
+    from .models.gcpause import paused_gc
     from .transform import transform as run_transform
 
     ws = _workspace(extensions)
@@ -184,7 +184,7 @@ def transform(mission, out_dir, flavor, no_scripts, timings, force, max_waypoint
 @EXTENSION_OPTION
 def generate(plan_dir, flavor, extensions):
     """Write one MAVLink script per drone (PLAN_DIR/scripts/) and PLAN_DIR/swarm.json from PLAN_DIR/mission.qbl.xmi."""
-    from .fresh import paused_gc
+    from .models.gcpause import paused_gc
     from .generate import generate_dir
 
     if not (plan_dir / "mission.qbl.xmi").is_file():
@@ -208,7 +208,7 @@ def check(plan_dir, telemetry, extensions):
     ws = _workspace(extensions)
     if not plan_dir.is_dir():
         raise FlyaqError(f"{plan_dir}: no such plan folder")
-    from .fresh import paused_gc
+    from .models.gcpause import paused_gc
 
     with paused_gc(keep=True):
         if telemetry:

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pyproj import Geod
 
-from .fresh import value_of
+from .models.elements import value_of
 
 __all__ = ["DroneSummary", "Segment", "summarize_qbl", "release_times", "STOP_S", "ACTION_S"]
 

@@ -14,10 +14,10 @@ from .ecoreutil import is_a
 from .errors import FlyaqError, ValidationFailed
 from .background import can_fork, save_in_background
 from .folderswap import StagedFolder, os_error_line, remove_stale
-from .fresh import paused_gc
+from .models.gcpause import paused_gc
 from .planfolder import MANIFEST, is_plan_folder, manifest_for
 from .planning import plan_mission, record_plan
-from .resources import atomic_write_text
+from .models.atomic import atomic_write_text
 from .simulate.procs import LOCK_NAME as SIMULATE_LOCK  # a plan being flown is not replaced
 
 __all__ = ["TransformResult", "Models", "build_models", "transform", "complete_graph", "default_output_dir", "OUTPUT_FILES"]

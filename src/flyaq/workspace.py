@@ -13,7 +13,7 @@ from .ecoreutil import class_lineage, lineage_names
 from .errors import FlyaqError, ModelError
 from .extensions import (Extension, MavCommand, Report, Search, Sweep, TaskSpec, Track, discover,
                          load_extension_dir)
-from .resources import ModelSet
+from .models.registry import ModelSet
 
 __all__ = ["Workspace", "class_lineage", "lineage_names"]
 

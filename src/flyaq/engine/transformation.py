@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from ..ecoreutil import class_lineage
-from ..fresh import create_fresh
+from ..models.makers import create_fresh
 from .trace import Link, Trace
 
 __all__ = ["Transformation", "Rule", "Context", "TransformationError"]

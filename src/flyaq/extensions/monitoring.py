@@ -1,6 +1,6 @@
 """The paper's monitoring extension (section 2): PhotoGridTask, RoadTask, TakePhoto, RecordVideo, VisualTarget."""
 
-from ..resources import metamodel_path
+from ..models.registry import metamodel_path
 from . import Extension, MavCommand, Sweep, TaskSpec
 
 __all__ = ["extension"]

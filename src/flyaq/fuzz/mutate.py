@@ -145,7 +145,7 @@ def duplicate_element(tree, rng) -> Change:
 def metamodel_classes() -> tuple:
     """(qualified name ``prefix:Class``, abstract, supertype names) of every class of the bundled metamodels and
     the solar extension, read from the .ecore files as data."""
-    from ..resources import metamodel_path
+    from ..models.registry import metamodel_path
 
     files = [metamodel_path("mml"), metamodel_path("extensions/monitoring")]
     solar = Path(__file__).resolve().parents[3] / "examples" / "extensions" / "solar" / "solar.ecore"

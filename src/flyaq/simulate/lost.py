@@ -26,7 +26,7 @@ POLICIES = ("return", "continue")
 def _root(path):
     from lxml import etree
 
-    from ..resources import SAFE_PARSER  # no DTD, no entities, no network: the plan is untrusted input
+    from ..models.xmlsafe import SAFE_PARSER  # no DTD, no entities, no network: the plan is untrusted input
 
     return etree.parse(str(path), SAFE_PARSER).getroot()
 
