@@ -23,6 +23,7 @@ from shapely.geometry import LineString
 from shapely.ops import unary_union
 
 from ..fresh import value_of
+from .qblread import class_names as _names
 from .violations import Violation
 
 __all__ = ["check_coverage", "read_inputs", "free_area", "lane_angle", "COVER_TOL", "AREA_FRACTION"]
@@ -32,15 +33,6 @@ AREA_FRACTION = 0.995
 LINE_SLACK = 1.01
 ENDPOINT_TOL = 0.5
 LINE_TOL = 1.0  # m: targets this close to the line count as visiting it
-
-
-def _names(obj):
-    out, queue = [], [obj.eClass]
-    while queue:
-        c = queue.pop(0)
-        out.append(c.name)
-        queue.extend(c.eSuperTypes)
-    return out
 
 
 def free_area(plan, zone_poly, zlo, zhi, r):

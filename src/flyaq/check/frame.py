@@ -49,9 +49,15 @@ class Frame:
         return np.asarray(lon, dtype=float), np.asarray(lat, dtype=float)
 
     def xyz(self, points) -> np.ndarray:
-        """(n, 3) lon, lat, alt -> (n, 3) x, y, alt."""
+        """(n, 3) lon, lat, alt -> (n, 3) x, y, alt. Each distinct (lon, lat) is projected once (a plan's points
+        repeat: every segment starts where the one before it ended), with the same result for each copy."""
         p = np.asarray(points, dtype=float).reshape(-1, 3)
         if len(p) == 0:
             return p.copy()
-        x, y = self._fwd.transform(p[:, 0], p[:, 1])
-        return np.column_stack([np.asarray(x, float), np.asarray(y, float), p[:, 2]])
+        if len(p) < 64:
+            x, y = self._fwd.transform(p[:, 0], p[:, 1])
+            return np.column_stack([np.asarray(x, float), np.asarray(y, float), p[:, 2]])
+        lonlat, back = np.unique(p[:, :2], axis=0, return_inverse=True)
+        x, y = self._fwd.transform(lonlat[:, 0], lonlat[:, 1])
+        back = back.reshape(-1)
+        return np.column_stack([np.asarray(x, float)[back], np.asarray(y, float)[back], p[:, 2]])

@@ -300,7 +300,8 @@ def _segments(rows, frame) -> Segments:
     c = dict(zip(_COLUMNS, (list(col) for col in zip(*rows)))) if rows else {k: [] for k in _COLUMNS}
     g0 = np.asarray(c["g0"], dtype=float).reshape(-1, 3)
     g1 = np.asarray(c["g1"], dtype=float).reshape(-1, 3)
-    return Segments(np.asarray(c["drone"], dtype=int), frame.xyz(g0), frame.xyz(g1), g0, g1, c["kind"],
+    both = frame.xyz(np.vstack([g0, g1]))  # one projection of the endpoints (most are shared)
+    return Segments(np.asarray(c["drone"], dtype=int), both[:len(g0)], both[len(g0):], g0, g1, c["kind"],
                     c["state"], c["target"], c["src_task"], c["dst_task"], c["src_phase"], c["exec_task"], c["action"])
 
 

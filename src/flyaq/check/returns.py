@@ -72,7 +72,8 @@ def check_returns(plan):
         return [], stats
     g0 = np.array([leg[2] for leg in legs], dtype=float)
     g1 = np.array([leg[3] for leg in legs], dtype=float)
-    p0, p1 = plan.frame.xyz(g0), plan.frame.xyz(g1)
+    both = plan.frame.xyz(np.vstack([g0, g1]))  # one projection of the legs' ends (most are shared)
+    p0, p1 = both[:len(g0)], both[len(g0):]
     out = []
     for k in np.nonzero(np.maximum(p0[:, 2], p1[:, 2]) > plan.ceiling + TOL)[0]:
         d, state = legs[k][0], legs[k][1]
