@@ -27,6 +27,7 @@ import pickle
 import subprocess
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 from .errors import FlyaqError
@@ -113,6 +114,7 @@ def start_self_check(ws, mission, qbl, cover):
     from .background import usable_cores
     from .check.checker import analyse_plan
     from .check.plan import build_plan
+    from .simulate.procs import die_with_parent
 
     plan = build_plan(ws, mission, qbl, cover)
     if len(plan.segments) < BACKGROUND_MIN_TRANSITIONS or usable_cores() < 2:
@@ -126,8 +128,10 @@ def start_self_check(ws, mission, qbl, cover):
     with tempfile.TemporaryFile() as data:  # a file, not a pipe: this process goes on without waiting for a reader
         pickle.dump(plan, data, protocol=pickle.HIGHEST_PROTOCOL)
         data.seek(0)
+        # the worker dies with this process (a killed transform leaves no checker running)
+        preexec = die_with_parent() if threading.active_count() == 1 else None
         proc = subprocess.Popen(list(WORKER), stdin=data, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
-                                close_fds=True)
+                                close_fds=True, preexec_fn=preexec)
     return PendingCheck(ws, mission, proc)
 
 
