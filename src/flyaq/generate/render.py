@@ -26,7 +26,8 @@ import jinja2
 from ..errors import FlyaqError
 from ..resources import ModelSet, atomic_write_text
 from .naming import comment_label
-from .skeleton import Skeletons
+from .skeleton import Skeletons, Unprobeable
+from .syntax import verify
 from .viewmodel import build
 
 __all__ = ["FLAVORS", "Code", "py_literal", "make_environment", "render_script", "generate", "generate_dir",
@@ -226,6 +227,10 @@ class _Renderer:
         self._context = env.context_class
         # finalize passes what these filters return (Code) unchanged
         self._skeletons = Skeletons(env, code_filters=(py_literal, _ident, _label, _indent))
+        self._filters = {"py": env.filters["py"], "ident": env.filters["ident"], "label": env.filters["label"],
+                         "block": env.filters["block"]}
+        self._proofs = {}
+        self._by_id = {}
 
     def template(self, name):
         entry = self._templates.get(name)
@@ -244,60 +249,157 @@ class _Renderer:
         except Exception:
             env.handle_exception()
 
-    def fast(self, name, ctx) -> str:
-        """What :meth:`render` returns, from the template's skeleton for this shape of ``ctx`` when it has one."""
+    def fast(self, name, ctx) -> tuple[str, object]:
+        """(what :meth:`render` returns, the skeleton it was filled from or None): from the template's skeleton for
+        this shape of ``ctx`` when it has one."""
         skeletons = self._skeletons
         skel = skeletons.skeleton(name, ctx)
         if skel is not None:
             try:
-                return skeletons.fill(skel, ctx)
+                return skeletons.fill(skel, ctx), skel
             except Exception:  # a value the filters refuse: the ordinary render raises the template's own error
                 pass
-        return self.render(name, ctx)
+        return self.render(name, ctx), None
+
+    def proof(self, skel, what):
+        """The syntax proof of a skeleton (:func:`flyaq.generate.syntax.verify`), made once."""
+        if skel is None:
+            return None
+        entry = self._proofs.get(id(skel))
+        if entry is None:
+            entry = self._proofs[id(skel)] = (verify(skel, what, self._filters), skel)
+        return entry[0]
 
     def item(self, name, var, item) -> Code:
         """The code of one operation or action: ``name`` rendered with ``var`` = ``item`` and nothing else."""
+        seen = self._by_id.get(id(item))  # the view model shares one view per action: its repr is made once
+        if seen is not None and seen[0] is item and seen[1] == name:
+            return seen[2]
         key = (name, repr(item))
         code = self._memo.get(key)
         if code is None:
             code = self._memo[key] = Code(self.render(name, {var: item}).rstrip("\n"))
+        if var == "a":  # actions are not changed once built; operations (GoTo aside) are few per script
+            self._by_id[id(item)] = (item, name, code)
         return code
 
+    def _proved_item(self, code) -> bool:
+        """Whether a memoised fragment compiles alone as flat statements of a function body (checked once)."""
+        if code not in self._patterns:
+            self._patterns[code] = _fragment_pattern(code)
+        return self._patterns[code] is not None
+
     def script(self, script) -> str:
-        """One drone script: each operation and action through its own template, then states, then the script."""
-        item = self.item
-        render = self.fast
-        state_codes = []
+        """One drone script: each operation and action through its own template, then states, then the script.
+
+        A template bug must not produce a broken script: the text must compile. What the skeletons prove
+        (:mod:`flyaq.generate.syntax`) is not compiled again: a state whose skeleton is proved and whose fragments
+        are proved stands in the check of the script as a placeholder, with its neighbours."""
+        item, fast, proof, proved_item = self.item, self.fast, self.proof, self._proved_item
+        getter = self._skeletons.getter
+        state_codes, state_ok = [], []
         uses = {}
         for s in script.states:
             parts = []
+            fragments = set()  # this state's fragments that compile alone
             for t in s.transitions:
                 op = t.op
                 if op.kind == "goto":
-                    op_code = Code(render(op.template, {"op": op}).rstrip("\n"))
+                    text, skel = fast(op.template, {"op": op})
+                    op_code = Code(text.rstrip("\n"))
+                    if proof(skel, "fragment") is not None:
+                        fragments.add(op_code)
                 else:
                     op_code = item(op.template, "op", op)
+                    if proved_item(op_code):
+                        fragments.add(op_code)
                 act_code = None
                 if t.action is not None:
                     act_code = item(t.action.template, "a", t.action)
                     uses[act_code] = uses.get(act_code, 0) + 1
+                    if proved_item(act_code):
+                        fragments.add(act_code)
                 parts.append({"t": t, "op_code": op_code, "act_code": act_code})
-            state_codes.append(Code(render(s.template, {"s": s, "parts": parts}).rstrip("\n")))
-        text = self.render("script.py.j2", {"script": script, "drone": script.drone, "states": state_codes,
-                                       "views": script.states})
-        # a template bug must not produce a broken script: text must compile. Actions repeat (the same photo at every
-        # waypoint) and their literals are the costliest part of compiling: each repeated one is checked once alone
-        # and stands as a placeholder in the check of the script (at most 8 of them, each is a scan of the text).
+            ctx = {"s": s, "parts": parts}
+            text, skel = fast(s.template, ctx)
+            state_codes.append(Code(text.rstrip("\n")))
+            sp = proof(skel, "state")
+            ok = sp is not None
+            if ok:
+                try:
+                    ok = all(getter(path)(ctx) in fragments for path in sp.blocks) and \
+                        all(getter(path)(ctx) != "__debug__" for path in sp.idents)
+                except Exception:  # a path this state does not have: compiled with the script
+                    ok = False
+            state_ok.append(ok)
+        frame = {"script": script, "drone": script.drone, "states": state_codes, "views": script.states}
+        text, check = self._frame(frame, state_ok)
+        if check is not None:
+            if _check_frame(check, script.file_name):
+                return text
+            compile(text, script.file_name, "exec")  # the exact error, or a script the shortcut could not see
+            return text
+        # no frame skeleton: repeated actions stand as placeholders in the check of the whole script (at most 8
+        # of them, each is a scan of the text)
         patterns = []
         for code, n in sorted(uses.items(), key=lambda kv: -kv[1])[:8]:
             if n < 2:
                 break
-            if code not in self._patterns:
-                self._patterns[code] = _fragment_pattern(code)
-            if self._patterns[code] is not None:
+            if proved_item(code):
                 patterns.append(self._patterns[code])
         _check_script(text, script.file_name, patterns)
         return text
+
+    def _frame(self, ctx, state_ok):
+        """(script text, check text or None): the script template probed with its states as holes, each printed
+        as it is; in the check text each run of proved states (only line breaks between them, from the start of a
+        line to its end) is one placeholder statement ``_flyaq_states_<k> = 0``."""
+        name = "script.py.j2"
+        try:
+            _, skel = self._skeletons.probe(name, ctx, probes=("states",))
+        except Unprobeable:
+            return self.render(name, ctx), None
+        codes = ctx["states"]
+        holes = skel.holes
+        if any(len(h) != 2 or h[0] != "states" or h[1][0] != "i" or type(h[1][1]) is not int for h in holes
+               if type(h) is tuple) or any(type(h) is not tuple for h in holes):
+            return self.render(name, ctx), None
+        lits = skel.literals
+        finalize = self.env.finalize
+        out, check = [lits[0]], [lits[0]]
+        run = None
+        for k, hole in enumerate(holes):
+            index = hole[1][1]
+            out.append(str(finalize(codes[index])))
+            out.append(lits[k + 1])
+            joinable = state_ok[index] and (check[-1] == "" or check[-1].endswith("\n"))
+            if run is not None and joinable and set(check[-1]) <= {"\n"}:
+                check.pop()  # the line breaks between two proved states: inside the run
+            elif joinable:
+                run = len(check)
+                check.append(f"_flyaq_states_{k} = 0")
+            else:
+                run = None
+                check.append(str(finalize(codes[index])))
+            if run is not None and not lits[k + 1].startswith("\n") and k + 1 < len(lits) - 1:
+                check[run] = str(finalize(codes[index]))  # not at a line end: no placeholder
+                run = None
+            check.append(lits[k + 1])
+        return "".join(out), "".join(check)
+
+
+def _check_frame(check, file_name) -> bool:
+    """Whether ``check`` (a script with runs of proved states as placeholders) compiles with every placeholder a
+    statement of the module (a name it stores at top level); then the script compiles too: a simple statement at
+    the top level can be replaced by complete top-level statements."""
+    if "\\" in check or _MARK in check or _DECLARATION.search(check):
+        return False
+    try:
+        module = compile(check, file_name, "exec")
+    except Exception:  # the script itself is compiled, for its exact error
+        return False
+    wanted = set(re.findall(r"^(_flyaq_states_\d+) = 0$", check, re.M))
+    return bool(wanted) and wanted <= set(module.co_names) and check.count("_flyaq_states_") == len(wanted)
 
 
 def render_script(env, script) -> str:

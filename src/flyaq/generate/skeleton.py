@@ -136,6 +136,7 @@ class Skeletons:
         self._finalize = env.finalize
         self._probe_env = self._make_probe_env(env)
         self._trees = {}
+        self._getters = {}
         self._refused = set()
 
     # -- the probing environment -------------------------------------------------------------------------------
@@ -183,14 +184,16 @@ class Skeletons:
         return bool(func(value, *args))
 
     # -- skeletons ----------------------------------------------------------------------------------------------
-    def probe(self, name, ctx) -> tuple[list, Skeleton]:
-        """Render ``name`` with probes for ``ctx``: (decisions, skeleton)."""
+    def probe(self, name, ctx, probes=None) -> tuple[list, Skeleton]:
+        """Render ``name`` with probes for ``ctx`` (for its keys in ``probes`` only, when given; the others are
+        passed as they are): (decisions, skeleton)."""
         session = _Session(self, ctx)
         tmpl = self._probe_env.get_template(name)
         holes = []
         token = _HOLES.set(holes)
         try:
-            out = tmpl.render({k: _Probe(session, (k,)) for k in ctx})
+            out = tmpl.render({k: _Probe(session, (k,)) if probes is None or k in probes else v
+                               for k, v in ctx.items()})
         except Unprobeable:
             raise
         except Exception as exc:  # anything the probes made fail: the ordinary render decides
@@ -248,9 +251,16 @@ class Skeletons:
                     child = node.children[outcome] = self._branch(decisions[k + 1][0])
                 node = child
 
+    def getter(self, path):
+        """A compiled function ``ctx -> value at path`` (as :meth:`resolve`), made once per path."""
+        func = self._getters.get(path)
+        if func is None:
+            func = self._getters[path] = self.compile(Skeleton(("", ""), (path,)), raw=True)
+        return func
+
     def _branch(self, decision):
         kind, path = decision
-        getter = self.compile(Skeleton(("", ""), (path,)), raw=True)
+        getter = self.getter(path)
         evaluate = self.evaluate
 
         if kind[0] == "test":
