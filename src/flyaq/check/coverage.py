@@ -22,7 +22,7 @@ from shapely import STRtree
 from shapely.geometry import LineString
 from shapely.ops import unary_union
 
-from ..fresh import value_of
+from ..models.elements import value_of
 from .qblread import class_names as _names
 from .violations import Violation
 

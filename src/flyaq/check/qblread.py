@@ -3,7 +3,7 @@
 The walks of the checker (flown segments, failsafe returns, the abstract execution of the messages) each visit
 every transition; reading pyecore's descriptors for every feature at every visit costs seconds on a 100-drone plan
 (~160,000 transitions). The DBS is read here once, each single-valued feature through
-:func:`flyaq.fresh.value_of` (model loading is the one thing the checker shares with the rest of flyaq), into
+:func:`flyaq.models.elements.value_of` (model loading is the one thing the checker shares with the rest of flyaq), into
 lists indexed by state and by transition that every rule then walks.
 
 >>> # g = read_dbs(dbs, "d1"); g.op[0], g.arg[0]          # ('TakeOff', 25.0)
@@ -17,12 +17,13 @@ from dataclasses import dataclass, field
 from ..errors import FlyaqError
 from pyecore.valuecontainer import EValue
 
-from ..fresh import FreshValue, value_of
+from ..models.elements import FAST, FreshValue, value_of
 
 __all__ = ["DbsGraph", "read_dbs", "class_names", "message_key"]
 
 _CLASS_NAMES: dict = {}
-_HOLDERS = (FreshValue, EValue)  # single-valued feature holders whose value is their ``_value`` (see value_of)
+# single-valued feature holders whose value is their ``_value`` (see value_of); none with the fast paths off
+_HOLDERS = (FreshValue, EValue) if FAST else ()
 
 
 def class_names(obj) -> tuple:
