@@ -83,14 +83,23 @@ def read_dbs(dbs, drone_name, keys=None) -> DbsGraph:
     g = DbsGraph(drone_name)
     index = {}
 
+    phase_names = {}  # phase literal -> its name (a few literals, read for every state)
+
     def state(s):
         i = index.get(id(s))
         if i is None:
             i = index[id(s)] = len(g.names)
-            g.names.append(value_of(s, "name"))
-            g.tasks.append(value_of(s, "task") or "")
-            p = value_of(s, "phase")
-            g.phases.append(getattr(p, "name", str(p)) if p is not None else "entering")
+            d = s.__dict__
+            h = d.get("name")
+            g.names.append(h._value if h.__class__ in _HOLDERS else s.name)
+            h = d.get("task")
+            g.tasks.append((h._value if h.__class__ in _HOLDERS else s.task) or "")
+            h = d.get("phase")
+            p = h._value if h.__class__ in _HOLDERS else s.phase
+            name = phase_names.get(id(p))
+            if name is None:
+                name = phase_names[id(p)] = (p, getattr(p, "name", str(p)) if p is not None else "entering")
+            g.phases.append(name[1])
             g.out.append([])
         return i
 
