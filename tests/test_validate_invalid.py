@@ -237,3 +237,21 @@ def test_planning_errors_give_wgs84_coordinates_not_local_metres(tmp_path):
     got = re.search(r"start \((\d+\.\d{7}), (\d+\.\d{7}), 25\.0 m\) is inside enlarged obstacle 'NF1'$", msg)
     assert got, msg  # degrees with 7 decimals (the local metres were rounded to 0.1 m: compare within 1e-6 deg)
     assert abs(float(got.group(1)) - lon) < 1e-6 and abs(float(got.group(2)) - lat) < 1e-6, msg
+
+
+def test_the_validators_walk_finds_every_element_once():
+    # flyaq.modelwalk replaces pyecore's eAllContents in the validator (3 s of 7 s for 2,000 no-fly zones)
+    from flyaq.modelwalk import all_contents, by_class
+    from flyaq.workspace import Workspace
+
+    root = (DATA / "../../..").resolve()
+    ws = Workspace([root / "examples" / "extensions" / "solar"])
+    for rel in ("public_event", "search_then_sweep", "volume_inspection", "extensions/solar"):
+        mission = ws.load_mission(root / "examples" / rel / "mission.xmi")
+        walked = all_contents(mission)
+        expected = [mission, *mission.eAllContents()]
+        assert len(walked) == len(expected) and {id(o) for o in walked} == {id(o) for o in expected}, rel
+        assert [o.eClass.name for o in all_contents(mission)] == [o.eClass.name for o in walked]  # a fixed order
+        groups = by_class(walked)
+        assert groups["Coordinate"] == [o for o in walked if o.eClass.name == "Coordinate"]
+        assert len(groups["Task"]) == sum(1 for o in walked if "Task" in {c.name for c in o.eClass.eAllSuperTypes()})

@@ -15,9 +15,27 @@ obstacles of the large mission are counted in it, so the estimate errs high). Th
 16 GiB (about 1.3 million waypoints), leave a 24 GiB machine room for the rest; ``flyaq transform --max-waypoints N``
 changes the first, and the memory bound follows a raised waypoint limit.
 
+Sizes of a mission. A few costs grow faster than the file's size, so the input cap does not bound them; each is a
+validation rule (``flyaq validate`` and so ``flyaq transform`` refuse it before planning, one line naming the
+element, its count and the limit):
+
+- every coordinate lies within :data:`MAX_MISSION_RADIUS_M` (50 km) of the mission's centre, the median of its
+  coordinates, so any two lie within 100 km of each other: the planner's local azimuthal-equidistant frame keeps
+  lengths within 5e-6 of the true ones there (0.4 m over 70 km) and a multirotor's range is well inside it; one
+  stray coordinate (a latitude of 1e-300 in L'Aquila's road task made a 4,690 km road of 23,456 photos, an hour
+  of the pipeline) is named instead of planned;
+- one polygon has at most :data:`MAX_ZONE_VERTICES` vertices (Divide and Cover grow about as n^1.2: the README's
+  20,000-vertex polygon with 50 holes divides in 2.2 s);
+- one line has at most :data:`MAX_LINE_VERTICES` coordinates (a 100 km road with a vertex every 5 m);
+- the no-fly zones and obstacles have at most :data:`MAX_CONTEXT_VERTICES` vertices in all (Appr's visibility
+  graph grows about as n^1.8: 5,000 vertices build in 11 s).
+
 >>> with using_limits(Limits(max_waypoints=1000)):
 ...     current_limits().max_waypoints
 1000
+>>> centre, far = distances_from_centre([(13.40, 42.35), (13.41, 42.35), (13.40, 1e-300)])
+>>> [round(v, 2) for v in centre], [round(d / 1000) for d in far]
+([13.4, 42.35], [0, 1, 4709])
 """
 
 from __future__ import annotations
@@ -26,15 +44,26 @@ from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass
 
+import numpy as np
+
 from .errors import FlyaqError
 
 __all__ = ["Limits", "BYTES_PER_WAYPOINT", "BASE_BYTES", "DEFAULT_MAX_WAYPOINTS", "DEFAULT_MAX_MEMORY",
-           "current_limits", "using_limits", "check_limits", "estimated_bytes"]
+           "MAX_MISSION_RADIUS_M", "MAX_ZONE_VERTICES", "MAX_LINE_VERTICES", "MAX_CONTEXT_VERTICES",
+           "distances_from_centre", "current_limits", "using_limits", "check_limits", "estimated_bytes"]
 
 BYTES_PER_WAYPOINT = 13_000  # measured, see the module docstring
 BASE_BYTES = 85 * 2 ** 20
 DEFAULT_MAX_WAYPOINTS = 2_000_000
 DEFAULT_MAX_MEMORY = 16 * 2 ** 30
+
+# Bounds on the geometry a mission may describe: costs that grow faster than the file's size (the input cap bounds
+# the rest). Each is refused by flyaq validate (and so by transform, before planning) in one line naming the element
+# and giving the count and the limit; see "Sizes of a mission" in the module docstring.
+MAX_MISSION_RADIUS_M = 50_000.0  # every coordinate within 50 km of the mission's centre
+MAX_ZONE_VERTICES = 50_000  # vertices of one polygon (a zone, a volume's base, a no-fly zone, an obstacle)
+MAX_LINE_VERTICES = 20_000  # coordinates of one line
+MAX_CONTEXT_VERTICES = 20_000  # vertices of all the no-fly zones and obstacles together
 
 
 @dataclass(frozen=True)
@@ -86,3 +115,22 @@ def check_limits(per_task: dict, limits: Limits | None = None) -> None:
         bound = f"more than the memory limit of {limits.max_memory / 2 ** 30:g} GiB"
     raise FlyaqError(f"the plan would have about {what}: {bound}; use a coarser grid or smaller zones, or raise the "
                      f"limit with flyaq transform {limits.option} N")
+
+
+_EARTH_RADIUS_M = 6_371_000.0
+
+
+def distances_from_centre(lonlats) -> tuple[tuple[float, float], np.ndarray]:
+    """The centre of ``lonlats`` (pairs of WGS84 degrees): the median longitude and latitude, which a few stray
+    coordinates do not move (a mean would, and would then call every good coordinate far); and each coordinate's
+    great-circle distance from it in metres (a sphere: a check of a 50 km bound, not a survey). Longitudes are taken
+    relative to the first one, so a mission across the antimeridian has its centre among its coordinates."""
+    a = np.asarray(lonlats, dtype=float).reshape(-1, 2)
+    ref = a[0, 0]
+    rel = (a[:, 0] - ref + 180.0) % 360.0 - 180.0
+    lon0 = (float(np.median(rel)) + ref + 180.0) % 360.0 - 180.0
+    lat0 = float(np.median(a[:, 1]))
+    lam, phi = np.radians(a[:, 0] - lon0), np.radians(a[:, 1])
+    phi0 = np.radians(lat0)
+    h = np.sin((phi - phi0) / 2) ** 2 + np.cos(phi) * np.cos(phi0) * np.sin(lam / 2) ** 2
+    return (lon0, lat0), 2 * _EARTH_RADIUS_M * np.arcsin(np.sqrt(np.clip(h, 0.0, 1.0)))

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from itertools import combinations
 
+import numpy as np
 from shapely import STRtree
 from shapely.geometry import LinearRing, LineString, Point, Polygon
 from shapely.ops import unary_union
@@ -29,6 +30,9 @@ from .ecoreutil import is_a
 from .fresh import value_of
 from .escaping import MAX_NAME_LENGTH, name_prefix
 from .geometry.frames import LocalFrame
+from .limits import (MAX_CONTEXT_VERTICES, MAX_LINE_VERTICES, MAX_MISSION_RADIUS_M, MAX_ZONE_VERTICES,
+                     distances_from_centre)
+from .modelwalk import all_contents, by_class
 from .paths import element_label, element_path
 from .safety import DEFAULTS as SAFETY_DEFAULTS  # the metamodel's defaults: one table for planner and validator
 from .workspace import is_null_action, lineage_names
@@ -45,6 +49,7 @@ STRATEGY_ZONES = {
 MODEL_NUMBERS = ("maxSideLength", "cruiseSpeed", "climbRate", "endurance")
 _DISTINCT_M = 1e-3  # vertices closer than a millimetre are the same vertex
 _SLIVER_M2 = 0.5  # free parts smaller than this (m²) after removing no-fly zones are not separate parts
+_MAX_FAR_LINES = 20  # elements with far coordinates named one by one; the rest are counted in one line
 
 
 def _names(eclass) -> set[str]:
@@ -71,33 +76,51 @@ class _Validator:
         self.ws = ws
         self.mission = mission
         self.problems: list[str] = []
-        self.objects = [mission, *mission.eAllContents()]
+        self.objects = all_contents(mission)
+        self.kinds = by_class(self.objects)  # class name -> its elements (subclasses' included), in model order
         safety = mission.safety
         self.safety = {}
         for key, default in SAFETY_DEFAULTS.items():
             value = _finite(getattr(safety, key)) if safety is not None else default
             self.safety[key] = value if value is not None and value > 0 else default
         self._frame = None
+        self._lonlat = None  # id(Coordinate) -> (lon, lat, alt) of every valid coordinate, see _valid_coordinates
         self._xy = {}  # id(Coordinate) -> local (x, y), see _project_all
+        self._named = {}  # eClass -> whether it has a 'name' feature (pyecore's look-up walks every feature)
+        self._far = False  # coordinates too far apart for one local frame: see check_extent
+        self._oversized = set()  # ids of polygons and lines over their vertex limits: see check_sizes
         self._index = None  # see _blockers
 
     def report(self, obj, text: str):
         self.problems.append(f"{element_path(obj)}: {text}")
 
+    def of_kind(self, class_name: str) -> list:
+        """The mission's elements that are instances of ``class_name`` (or of a subclass), in model order."""
+        return self.kinds.get(class_name, [])
+
+    def has_name(self, obj) -> bool:
+        cls = obj.eClass
+        got = self._named.get(cls)
+        if got is None:
+            got = self._named[cls] = cls.findEStructuralFeature("name") is not None
+        return got
+
     # -- the metamodel: multiplicities, types, finite numbers ---------------------------------------------------
     def check_structure(self):
         features = {}  # eClass -> the features to check: computed once per class, not once per element
         for obj in self.objects:
-            if obj.eClass.abstract:
-                self.report(obj, f"is an instance of the abstract class {obj.eClass.name}")
-            feats = features.get(obj.eClass)
-            if feats is None:
-                feats = features[obj.eClass] = [
-                    (f, f.name, f.many, f.lowerBound, f.upperBound, getattr(f, "is_attribute", False))
+            got = features.get(obj.eClass)
+            if got is None:
+                got = features[obj.eClass] = (obj.eClass.abstract, [
+                    (f, f.name, f.many, f.lowerBound, f.upperBound, getattr(f, "is_attribute", False),
+                     getattr(f, "is_attribute", False) and getattr(f.eType, "eType", None) is float)
                     for f in obj.eClass.eAllStructuralFeatures() if not (f.derived or f.transient) and not (
                         # a task's drones are reported by check_tasks with a clearer message
-                        f.name == "drones" and f.eContainingClass.name == "Task")]
-            for feat, name, many, lower, upper, is_attribute in feats:
+                        f.name == "drones" and f.eContainingClass.name == "Task")])
+            abstract, feats = got
+            if abstract:
+                self.report(obj, f"is an instance of the abstract class {obj.eClass.name}")
+            for feat, name, many, lower, upper, is_attribute, is_float in feats:
                 try:
                     value = value_of(obj, name)
                 except Exception as exc:
@@ -112,7 +135,8 @@ class _Validator:
                 elif lower >= 1 and (value is None or (is_attribute and not obj.eIsSet(feat))):
                     self.report(obj, f"required '{feat.name}' is not set")
                 for item in values:
-                    self._check_type(obj, feat, item)
+                    if not (is_float and type(item) is float and math.isfinite(item)):  # the common case, at once
+                        self._check_type(obj, feat, item)
 
     def _check_type(self, obj, feat, item):
         etype = feat.eType
@@ -137,8 +161,8 @@ class _Validator:
     # -- names ---------------------------------------------------------------------------------------------------
     def check_name_lengths(self) -> bool:
         """Names longer than MAX_NAME_LENGTH, each named by its class and a prefix; True if there is one."""
-        long = [o for o in self.objects if o.eClass.findEStructuralFeature("name") is not None
-                and isinstance(o.name, str) and len(o.name) > MAX_NAME_LENGTH]
+        long = [o for o in self.objects if self.has_name(o)
+                and isinstance(value_of(o, "name"), str) and len(o.name) > MAX_NAME_LENGTH]
         for obj in long:
             self.problems.append(f"{obj.eClass.name} '{name_prefix(obj.name)}': its name is {len(obj.name):,} "
                                  f"characters long, more than the limit of {MAX_NAME_LENGTH}")
@@ -146,8 +170,8 @@ class _Validator:
 
     def check_names(self):
         for obj in self.objects:
-            if obj.eClass.findEStructuralFeature("name") is not None:
-                name = obj.name
+            if self.has_name(obj):
+                name = value_of(obj, "name")
                 if isinstance(name, str) and not name.strip():
                     self.report(obj, "has an empty name")
         swarm, ctx, graph = self.mission.swarm, self.mission.context, self.mission.graph
@@ -169,20 +193,29 @@ class _Validator:
                                          f"names must be unique")
 
     # -- coordinates and geometry --------------------------------------------------------------------------------
+    def _valid_coordinates(self) -> dict:
+        """id(Coordinate) -> (lon, lat, alt) of every coordinate whose numbers are finite and in range, read once
+        (the rules below ask again and again)."""
+        if self._lonlat is None:
+            self._lonlat = {}
+            for c in self.of_kind("Coordinate"):
+                lon, lat, alt = (_finite(value_of(c, k)) for k in ("longitude", "latitude", "altitude"))
+                if lon is not None and lat is not None and alt is not None and -180 <= lon <= 180 \
+                        and -90 <= lat <= 90:
+                    self._lonlat[id(c)] = (lon, lat, alt)
+        return self._lonlat
+
     def _coord_ok(self, c) -> bool:
-        lon, lat = _finite(c.longitude), _finite(c.latitude)
-        return lon is not None and lat is not None and -180 <= lon <= 180 and -90 <= lat <= 90 \
-            and _finite(c.altitude) is not None
+        return id(c) in self._valid_coordinates()
 
     def frame(self):
-        """WGS84 -> local metres (azimuthal equidistant, centred on the mission's coordinates)."""
-        if self._frame is None:
-            coords = [o for o in self.objects if is_a(o, "Coordinate") and self._coord_ok(o)]
-            if not coords:
+        """WGS84 -> local metres (azimuthal equidistant, centred on the mission's coordinates); None when there is
+        no valid coordinate or when they are too far apart for one local frame (see check_extent)."""
+        if self._frame is None and not self._far:
+            valid = list(self._valid_coordinates().values())
+            if not valid:
                 return None
-            lon0 = sum(c.longitude for c in coords) / len(coords)
-            lat0 = sum(c.latitude for c in coords) / len(coords)
-            self._frame = LocalFrame(lon0, lat0)
+            self._frame = LocalFrame(sum(v[0] for v in valid) / len(valid), sum(v[1] for v in valid) / len(valid))
         return self._frame
 
     def xy(self, c):
@@ -192,36 +225,90 @@ class _Validator:
     def _project_all(self, coords):
         """Every valid coordinate in local metres with one projection call (one call per point cost seconds for
         a context of many zones)."""
-        ok = [c for c in coords if self._coord_ok(c)]
+        table = self._valid_coordinates()
+        ok = [c for c in coords if id(c) in table]
         if not ok or self.frame() is None:
             return
-        import numpy as np
-
-        xs, ys = self.frame().to_local(np.array([c.longitude for c in ok], float),
-                                       np.array([c.latitude for c in ok], float))
+        xs, ys = self.frame().to_local(np.array([table[id(c)][0] for c in ok], float),
+                                       np.array([table[id(c)][1] for c in ok], float))
         self._xy = {id(c): (x, y) for c, x, y in zip(ok, np.atleast_1d(xs).tolist(), np.atleast_1d(ys).tolist())}
 
+    def check_extent(self):
+        """Every coordinate within MAX_MISSION_RADIUS_M of the mission's centre (flyaq.limits explains the bound):
+        one line per element holding far coordinates, naming the farthest; the geometry rules are then skipped."""
+        table = self._valid_coordinates()
+        coords = [c for c in self.of_kind("Coordinate") if id(c) in table]
+        if not coords:
+            return
+        (lon0, lat0), dist = distances_from_centre([table[id(c)][:2] for c in coords])
+        far = np.flatnonzero(dist > MAX_MISSION_RADIUS_M).tolist()
+        if not far:
+            return
+        self._far = True
+        groups: dict = {}  # id(container) -> [index of its farthest coordinate, how many are far]
+        for i in far:
+            got = groups.setdefault(id(coords[i].eContainer()), [i, 0])
+            got[1] += 1
+            if dist[i] > dist[got[0]]:
+                got[0] = i
+        for n, (i, count) in enumerate(groups.values()):
+            if n == _MAX_FAR_LINES:
+                self.problems.append(f"{len(groups) - n:,} more elements hold coordinates farther than "
+                                     f"{MAX_MISSION_RADIUS_M / 1000:g} km from the mission's centre")
+                break
+            lon, lat = table[id(coords[i])][:2]
+            more = f"; so are {count - 1:,} more coordinates of its {coords[i].eContainer().eClass.name}" \
+                if count > 1 else ""
+            self.report(coords[i], f"({lon:.7f}, {lat:.7f}) is {dist[i] / 1000:,.1f} km from the mission's centre "
+                                   f"({lon0:.7f}, {lat0:.7f}: the median of its coordinates), farther than the limit "
+                                   f"of {MAX_MISSION_RADIUS_M / 1000:g} km{more}")
+
+    def check_sizes(self):
+        """The vertex counts whose costs grow faster than the file (flyaq.limits): one polygon, one line, the
+        context's zones in all. Oversized shapes are left out of the geometry rules."""
+        self._oversized = set()
+        for kind, feature, limit, what in (("Polygon", "vertices", MAX_ZONE_VERTICES, "vertices"),
+                                           ("Line", "coordinates", MAX_LINE_VERTICES, "coordinates")):
+            for obj in self.of_kind(kind):
+                n = len(value_of(obj, feature))
+                if n > limit:
+                    self._oversized.add(id(obj))
+                    self.report(obj, f"has {n:,} {what}, more than the limit of {limit:,} for one {kind.lower()}")
+        ctx = self.mission.context
+        if ctx is None:
+            return
+        bases = [z.base for z in ctx.noFlyZones] + [o.volume.base for o in ctx.obstacles if o.volume is not None]
+        total = sum(len(b.vertices) for b in bases if b is not None)
+        if total > MAX_CONTEXT_VERTICES:
+            zones, obstacles = _count(len(ctx.noFlyZones), "no-fly zone"), _count(len(ctx.obstacles), "obstacle")
+            self.report(ctx, f"its {zones} and {obstacles} have {total:,} vertices in all, more than the limit of "
+                             f"{MAX_CONTEXT_VERTICES:,}")
+
     def check_coordinates(self):
-        coords = [o for o in self.objects if is_a(o, "Coordinate")]
+        coords = self.of_kind("Coordinate")
         for c in coords:
-            lon, lat = _finite(c.longitude), _finite(c.latitude)
+            lon, lat = _finite(value_of(c, "longitude")), _finite(value_of(c, "latitude"))
             if lon is not None and not -180 <= lon <= 180:
                 self.report(c, f"longitude {lon} is out of range [-180, 180]")
             if lat is not None and not -90 <= lat <= 90:
                 self.report(c, f"latitude {lat} is out of range [-90, 90]")
-        for vol in (o for o in self.objects if is_a(o, "Volume")):
+        for vol in self.of_kind("Volume"):
             h = _finite(vol.height)
             if h is not None and h <= 0:
                 self.report(vol, f"height must be positive, is {_fmt(h)} m")
-        self._project_all(coords)
+        self.check_sizes()
+        self.check_extent()
         self.shapes = {}
-        for poly in (o for o in self.objects if is_a(o, "Polygon")):
-            shape = self._polygon(poly)
+        if self.frame() is None:
+            return
+        self._project_all(coords)
+        for poly in self.of_kind("Polygon"):
+            shape = self._polygon(poly) if id(poly) not in self._oversized else None
             if shape is not None:
                 self.shapes[id(poly)] = shape
-        for line in (o for o in self.objects if is_a(o, "Line")):
+        for line in self.of_kind("Line"):
             coords = list(line.coordinates)
-            if len(coords) >= 2 and all(self._coord_ok(c) for c in coords):
+            if id(line) not in self._oversized and len(coords) >= 2 and all(self._coord_ok(c) for c in coords):
                 pts = _dedupe([self.xy(c) for c in coords])
                 if len(pts) < 2:
                     self.report(line, "all points of the line are the same; a line needs two distinct points")
@@ -230,7 +317,8 @@ class _Validator:
         vertices = list(poly.vertices)
         if not vertices or not all(self._coord_ok(c) for c in vertices):
             return None
-        alts = sorted({round(c.altitude, 3) for c in vertices})
+        table = self._valid_coordinates()
+        alts = sorted({round(table[id(c)][2], 3) for c in vertices})
         if len(alts) > 1:
             self.report(poly, f"vertices lie at different altitudes ({_fmt(alts[0])} to {_fmt(alts[-1])} m); "
                               f"a polygon lies at one altitude")
@@ -258,7 +346,7 @@ class _Validator:
             return Point(self.xy(c)) if c is not None and self._coord_ok(c) else None
         if is_a(zone, "Line"):
             coords = list(zone.coordinates)
-            if len(coords) < 2 or not all(self._coord_ok(c) for c in coords):
+            if id(zone) in self._oversized or len(coords) < 2 or not all(self._coord_ok(c) for c in coords):
                 return None
             pts = _dedupe([self.xy(c) for c in coords])
             return LineString(pts) if len(pts) >= 2 else None
