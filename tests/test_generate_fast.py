@@ -178,3 +178,31 @@ def test_a_broken_template_gives_a_syntax_error_exactly_when_compile_does(qbls, 
             else:
                 with pytest.raises(SyntaxError):
                     R._Renderer(env).script(script)
+
+
+def _tree(folder):
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_two_processes_write_what_one_writes(qbls, tmp_path, monkeypatch):
+    """Half of the behaviours built and rendered by a forked child: the same files; a child that fails leaves the
+    parent to do it all, with the same result."""
+    from flyaq import background
+
+    qbl = qbls["public_event"]
+    monkeypatch.setattr(R, "PARALLEL_TRANSITIONS", 10**9)
+    generate(qbl, tmp_path / "one")
+    started = []
+    real_call = background.call_in_background
+    monkeypatch.setattr(background, "call_in_background", lambda fn: started.append(1) or real_call(fn))
+    monkeypatch.setattr(background, "can_fork", lambda: True)
+    monkeypatch.setattr(R, "PARALLEL_TRANSITIONS", 0)
+    generate(qbl, tmp_path / "two")
+    assert started and _tree(tmp_path / "two") == _tree(tmp_path / "one")
+
+    def failing_child():
+        raise RuntimeError("child died")
+
+    monkeypatch.setattr(background, "call_in_background", lambda fn: real_call(failing_child))
+    generate(qbl, tmp_path / "fallback")
+    assert _tree(tmp_path / "fallback") == _tree(tmp_path / "one")

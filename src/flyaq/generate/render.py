@@ -415,11 +415,10 @@ def generate(qbl_root, out_dir, *, flavor: str = "pymavlink", swarm: dict | None
     """Write ``out_dir/scripts/<drone>.py`` per behaviour, ``out_dir/scripts/flyaq_runtime.py`` and
     ``out_dir/swarm.json``; return the written paths (scripts first)."""
     env = make_environment(flavor)
-    view = build(qbl_root, swarm)
     out = Path(out_dir)
     scripts_dir = out / "scripts"
-    renderer = _Renderer(env)
-    rendered = [(scripts_dir / s.file_name, renderer.script(s)) for s in view.scripts]
+    view, texts = _scripts(env, qbl_root, swarm)
+    rendered = [(scripts_dir / name, text) for name, text in texts]
     written = []
     for path, text in rendered:
         atomic_write_text(path, text)
@@ -433,6 +432,42 @@ def generate(qbl_root, out_dir, *, flavor: str = "pymavlink", swarm: dict | None
     atomic_write_text(sj, json.dumps(data, indent=2, ensure_ascii=True) + "\n")
     written.append(sj)
     return written
+
+
+# transitions of a model worth a second process (the 100-drone benchmark has 53,000; a child costs ~10 ms)
+PARALLEL_TRANSITIONS = 20_000
+
+
+def _scripts(env, qbl_root, swarm):
+    """(view model, [(file name, script text)]): on a POSIX machine with two cores and a large model, a forked child
+    builds and renders the second half of the behaviours while this process does the first (each from the same
+    model, so the same texts). If either fails, everything is done again here in order, so the errors are those of
+    one process. The view model's swarm describes every drone either way."""
+    from ..background import call_in_background, can_fork
+
+    def texts(view):
+        renderer = _Renderer(env)
+        return [(s.file_name, renderer.script(s)) for s in view.scripts]
+
+    is_model = qbl_root is not None and qbl_root.eClass.name == "BehaviourModel"
+    behaviours = list(qbl_root.behaviours) if is_model else []
+    size = sum(len(b.transitions) for b in behaviours) if len(behaviours) >= 2 else 0
+    if size >= PARALLEL_TRANSITIONS and can_fork():
+        half = len(behaviours) // 2
+        job = call_in_background(lambda: texts(build(qbl_root, swarm, behaviours=range(half, len(behaviours)))))
+        try:
+            view = build(qbl_root, swarm, behaviours=range(half))
+            first = texts(view)
+        except Exception:  # noqa: BLE001 - done again below in order, for the first error of one process
+            first = None
+        except BaseException:
+            job.cancel()
+            raise
+        rest = job.result(None)
+        if first is not None and rest is not None:
+            return view, first + rest
+    view = build(qbl_root, swarm)
+    return view, texts(view)
 
 
 def generate_dir(directory, flavor: str = "pymavlink", swarm: dict | None = None, *, models=None) -> list[Path]:

@@ -387,8 +387,10 @@ def _script(dbs, drone: DroneView, mission: str, drone_ids) -> ScriptView:
                       final=index[id(dbs.finalState)], file_name=f"{drone.id}.py", counts=counts)
 
 
-def build(root, swarm: dict | None = None) -> "ModelView":
-    """The view model of a QBL BehaviourModel; ``swarm`` overrides DEFAULT_SWARM entries (and its timeouts)."""
+def build(root, swarm: dict | None = None, *, behaviours=None) -> "ModelView":
+    """The view model of a QBL BehaviourModel; ``swarm`` overrides DEFAULT_SWARM entries (and its timeouts).
+    ``behaviours``: the indices (in model order) of the behaviours whose scripts to build (default all; every
+    drone and the swarm are described either way), so two processes can build half each."""
     if root is None or root.eClass.name != "BehaviourModel":
         raise FlyaqError("the QBL model's root is not a BehaviourModel")
     cfg = dict(DEFAULT_SWARM)
@@ -418,13 +420,15 @@ def build(root, swarm: dict | None = None) -> "ModelView":
     drone_ids = {d: v.id for d, v in drone_views.items()}
     scripts = []
     seen = set()
-    for dbs in root.behaviours:
+    wanted = None if behaviours is None else set(behaviours)
+    for k, dbs in enumerate(root.behaviours):
         if dbs.drone in seen:
             raise _err(dbs, "a second behaviour for the same drone")
         seen.add(dbs.drone)
         dv = drone_views[dbs.drone]
         dv.script = f"scripts/{dv.id}.py"
-        scripts.append(_script(dbs, dv, _str(root.mission), drone_ids))
+        if wanted is None or k in wanted:
+            scripts.append(_script(dbs, dv, _str(root.mission), drone_ids))
     sv = SwarmView(mission=_str(root.mission), drones=list(drone_views.values()), scripts=scripts,
                    ground_endpoint=str(cfg["ground_endpoint"]), timeouts=cfg["timeouts"],
                    goto_method=str(cfg["goto_method"]))
