@@ -8,6 +8,11 @@ The model-to-text step of the FLYAQ paper (section 5: one Python script per dron
 are rendered with ``StrictUndefined`` and ``autoescape=False``; a ``finalize`` hook refuses to print anything that is
 not code the generator made itself, so a model string can reach the output only through the ``py`` filter, which
 prints it as an ASCII Python literal.
+
+Speed without a second path of truth: each construct template is rendered once per shape and filled per item
+(:mod:`flyaq.generate.skeleton`), its syntax proved once per shape (:mod:`flyaq.generate.syntax`), and a large
+model's behaviours are rendered half in a forked child; the text is byte for byte what ``Template.render`` of
+every construct gives (``tests/test_generate_fast.py``).
 """
 
 from __future__ import annotations
@@ -27,7 +32,8 @@ from ..errors import FlyaqError
 from ..resources import ModelSet, atomic_write_text
 from .naming import comment_label
 from .skeleton import Skeletons, Unprobeable
-from .syntax import verify
+from .syntax import FRAGMENT_LINE, PLACEHOLDER, verify
+from .syntax import locals_of as _locals
 from .viewmodel import build
 
 __all__ = ["FLAVORS", "Code", "py_literal", "make_environment", "render_script", "generate", "generate_dir",
@@ -145,10 +151,9 @@ def make_environment(flavor: str) -> jinja2.Environment:
 
 # The syntax check of a script (see _check_script). A fragment may stand in it as a one-line placeholder when its
 # lines are flat (printable ASCII without a leading blank: no tab, form feed, carriage return or other line break).
-_FRAGMENT_LINE = re.compile(r"[\x21-\x7e][\x20-\x7e]*\Z")
-_MARK = "_flyaq_fragment_"
+_FRAGMENT_LINE = FRAGMENT_LINE
+_MARK = PLACEHOLDER
 _DECLARATION = re.compile(r"\b(?:global|nonlocal)\b")
-_CO_VARARGS, _CO_VARKEYWORDS = 0x04, 0x08
 
 
 def _fragment_pattern(code):
@@ -162,17 +167,6 @@ def _fragment_pattern(code):
     except Exception:  # SyntaxError above all: the fragment is then only checked within the script
         return None
     return re.compile("^(?P<pad> *)" + "\n(?P=pad)".join(re.escape(line) for line in lines) + "$", re.M)
-
-
-def _locals(module):
-    """Local variables (not parameters) of the module's top-level functions."""
-    out = set()
-    for const in module.co_consts:
-        if hasattr(const, "co_varnames"):
-            nargs = (const.co_argcount + const.co_kwonlyargcount + bool(const.co_flags & _CO_VARARGS)
-                     + bool(const.co_flags & _CO_VARKEYWORDS))
-            out.update(const.co_varnames[nargs:])
-    return out
 
 
 def _check_script(text, file_name, patterns):
