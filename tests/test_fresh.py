@@ -1,4 +1,5 @@
-"""flyaq.models.elements and makers (flyaq.fresh): elements built on the direct path are the elements pyecore's own setters build."""
+"""flyaq.models.elements and makers (flyaq.fresh): elements built on the direct path are the elements pyecore's own
+setters build."""
 
 import pytest
 from pyecore.ecore import BadValueError

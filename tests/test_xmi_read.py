@@ -1,4 +1,5 @@
-"""flyaq.models.reader (flyaq.xmiread): the fast reader gives the model pyecore's reader gives, and leaves everything else to pyecore."""
+"""flyaq.models.reader (flyaq.xmiread): the fast reader gives the model pyecore's reader gives, and leaves everything
+else to pyecore."""
 
 from pathlib import Path
 

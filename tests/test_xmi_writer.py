@@ -1,5 +1,5 @@
-"""The fast XMI writer's specialised element writers (flyaq.models.writersteps.writer_source): they write the bytes of the
-generic loop (and so of pyecore) whatever order and subset of features an element has set, no metamodel name is
+"""The fast XMI writer's specialised element writers (flyaq.models.writersteps.writer_source): they write the bytes of
+the generic loop (and so of pyecore) whatever order and subset of features an element has set, no metamodel name is
 ever compiled, their caches stay bounded, and they unset emptied features as the generic loop does."""
 
 from pathlib import Path
