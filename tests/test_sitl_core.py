@@ -174,4 +174,5 @@ def test_gps_noise_moves_the_reported_position_only():
     assert v.true_latlon() == pytest.approx((47.0, 8.0))
     rms = math.sqrt(sum(e * e for e in errs) / len(errs))
     assert 1.0 < rms / math.sqrt(2) < 3.5  # per-axis standard deviation about SIM_GPS_NOISE
-    assert v.consumed_mah > 0 and v.battery_remaining_pct() == 100  # idle drain is small
+    # disarmed: the power model drains the pack only with the motors armed; the electronics' current is shown
+    assert v.consumed_mah == 0 and v.battery_remaining_pct() == 100 and v.current > 0

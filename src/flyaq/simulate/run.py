@@ -52,6 +52,7 @@ from pathlib import Path
 
 from ..errors import FlyaqError
 from ..escaping import visible_controls
+from ..vehicledata import add_vehicle_data, battery_params, drone_models
 from .link import Relays, parse_tcp
 from .lost import drone_lost_policy, messages_by_drone
 from .ordered import OrderedRows
@@ -127,35 +128,6 @@ def _free_port():
     port = s.getsockname()[1]
     s.close()
     return port
-
-
-def _endurances(plan_dir):
-    """Drone name -> its model's endurance (s), read from DIR/mission.xmi without loading metamodels."""
-    try:
-        from lxml import etree
-
-        root = etree.parse(str(Path(plan_dir) / "mission.xmi")).getroot()
-    except Exception:
-        return {}
-    models = [m.get("endurance") for m in root.iter("models")]
-    out = {}
-    for d in root.iter("drones"):
-        ref = d.get("model") or ""
-        try:
-            e = models[int(ref.rsplit(".", 1)[1])] if "@models." in ref else None
-            if e is not None:
-                out[d.get("name")] = float(e)
-        except (ValueError, IndexError):
-            continue
-    return out
-
-
-def battery_params(endurance_s):
-    """A simulated battery that lasts about ``endurance_s`` of hovering before its low-voltage failsafe (the
-    simulator's pack sags below BATT_LOW_VOLT with about 45 % of its charge used)."""
-    from ..sitl.vehicle import HOVER_CURRENT
-
-    return {"BATT_CAPACITY": int(math.ceil(HOVER_CURRENT * endurance_s / 3.6 / 0.45))}
 
 
 def _runtime():
@@ -264,6 +236,7 @@ class _Run:
         self.gs_seen = 0
         self.policy = drone_lost_policy(self.dir)  # the mission's onDroneLost, for the ground station
         self.sends = messages_by_drone(self.dir)  # drone name -> the done messages it sends
+        self.models = drone_models(self.dir)  # drone name -> its model's parameters (reserve, battery)
 
     # ---------------------------------------------------------------------------------------------- clocks
     def now(self, drone=None):
@@ -315,6 +288,7 @@ class _Run:
                          f"{MIN_WALL_SILENCE_S:g} s of wall time at {self.speedup:g}x")
         data["timeouts"] = timeouts
         data["on_drone_lost"] = self.policy
+        add_vehicle_data(data, self.dir)  # a swarm.json generated before the scripts set up their vehicles
         for d, entry in zip(self.drones, data["drones"]):
             entry["endpoint"] = f"127.0.0.1:{_free_port()}"
             entry["connect"] = d.link.endpoint
@@ -333,8 +307,7 @@ class _Run:
         else:
             from ..sitl import Simulator
 
-            endurance = _endurances(self.dir)
-            params = [battery_params(endurance[d.name]) if d.name in endurance else None for d in self.drones]
+            params = [battery_params(self.models[d.name]) if d.name in self.models else None for d in self.drones]
             self.sim = Simulator([(d.home[0], d.home[1], 0.0) for d in self.drones], speedup=self.speedup,
                                  port_base=0, telemetry_cap_hz=self.telemetry_cap_hz,
                                  on_event=self.sim_events.append, params=params)
@@ -447,13 +420,28 @@ class _Run:
                 self.event(t, d.name, "state", "vehicle armed" if e.get("armed") else
                            f"vehicle disarmed ({e.get('reason', '')})")
             elif kind == "landed":
-                self.event(t, d.name, "state", "vehicle landed", *pos)
+                left = e.get("remaining")
+                self.event(t, d.name, "state", "vehicle landed" if left is None else
+                           f"vehicle landed with {100 * left:.1f} % of its battery", *pos)
+                self._check_reserve(d, t, left)
             elif kind == "found":
                 self.event(t, d.name, "state", f"camera found target {e.get('target')}", *pos)
             elif kind == "fence":
                 self.event(t, d.name, "failsafe", f"fence breach {e.get('breach')}: {e.get('action')}", *pos)
             elif kind == "battery_failsafe":
-                self.event(t, d.name, "failsafe", "battery failsafe", *pos)
+                stage, left = e.get("stage", "low"), e.get("remaining")
+                what = f"battery failsafe ({stage}, {100 * left:.1f} % left)" if left is not None else \
+                    "battery failsafe"
+                self.event(t, d.name, "failsafe", what, *pos)
+                self.problems.append(f"{d.name}: {what} at t={t:.1f} s")
+
+    def _check_reserve(self, d, t, left):
+        """A landing below the drone model's reserve is a violation (the plan promised at least the reserve)."""
+        model = self.models.get(d.name)
+        if left is None or model is None or left >= model["reserve"]:
+            return
+        self.problems.append(f"{d.name}: landed at t={t:.1f} s with {100 * left:.1f} % of its battery, below its "
+                             f"reserve of {100 * model['reserve']:.0f} %")
 
     def _drain_script_events(self):
         for d in self.drones:

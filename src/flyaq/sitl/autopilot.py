@@ -79,7 +79,7 @@ class Autopilot:
         self.fence_breached = []
         self.fence_breach_count = 0
         self.fence_breach_time = 0
-        self.battery_failsafe = False
+        self.battery_failsafe = None  # None, 'low' or 'critical': the stage reached (never goes back)
         self.capture = None  # dict(interval, remaining, next)
         self.trigg_dist = 0.0
         self.trigg_from = None
@@ -644,7 +644,7 @@ class Autopilot:
         self.climb = None
         self.target = None
         self.rtl = None
-        self.emit("landed", **self.position_fields())
+        self.emit("landed", remaining=round(self.remaining_fraction(), 4), **self.position_fields())
         if self.mode == AUTO:
             items = self.store.items[MISSION]
             if self.mission_seq < len(items) and items[self.mission_seq].command in (NAV_LAND, NAV_RTL):
@@ -684,24 +684,53 @@ class Autopilot:
             self.set_mode(BRAKE, reason="fence")
 
     def check_battery(self):
+        """ArduCopter's battery failsafe: two stages, low (BATT_LOW_VOLT / BATT_LOW_MAH, action BATT_FS_LOW_ACT)
+        and critical (BATT_CRT_VOLT / BATT_CRT_MAH, action BATT_FS_CRT_ACT), each fired once, critical after low;
+        a threshold of 0 is not used; voltages are compared resting (sag removed, as ArduPilot estimates them).
+        An empty pack lands whatever the setting."""
         # Twice a vehicle second is plenty: ArduPilot itself waits seconds before declaring a low battery.
-        if self.battery_failsafe or not self.is_flying() or self.clock.now < self.next_battery_check:
+        if self.battery_failsafe == "critical" or not self.is_flying() or self.clock.now < self.next_battery_check:
             return
         self.next_battery_check = self.clock.now + 0.5
         p = self.params
-        act = int(p["BATT_FS_LOW_ACT"])
-        low = self.voltage() < p["BATT_LOW_VOLT"] or (
-            p["BATT_LOW_MAH"] > 0 and p["BATT_CAPACITY"] - self.consumed_mah < p["BATT_LOW_MAH"]) or \
-            self.battery_remaining_pct() <= 0
-        if not low:
+        volt, left = self.resting_voltage(), self.capacity() - self.consumed_mah
+
+        def below(v_param, mah_param):
+            return (0 < p[v_param] and volt < p[v_param]) or (0 < p[mah_param] and left < p[mah_param])
+
+        empty = self.battery_remaining_pct() <= 0
+        if below("BATT_CRT_VOLT", "BATT_CRT_MAH") or empty:
+            stage, act = "critical", int(p["BATT_FS_CRT_ACT"])
+        elif self.battery_failsafe is None and below("BATT_LOW_VOLT", "BATT_LOW_MAH"):
+            stage, act = "low", int(p["BATT_FS_LOW_ACT"])
+        else:
             return
-        self.battery_failsafe = True
-        self.text(2, "Battery 1 is low")
-        self.emit("battery_failsafe", **self.position_fields())
-        if act == 2 and self.mode not in (RTL, LAND):
-            self.set_mode(RTL, reason="battery")
-        elif (act == 1 or self.battery_remaining_pct() <= 0) and self.mode != LAND:
-            self.set_mode(LAND, reason="battery")
+        self.battery_failsafe = stage
+        self.text(2, f"Battery 1 is {stage} {volt:.2f}V used {self.consumed_mah:.0f} mAh")
+        self.emit("battery_failsafe", stage=stage, action=act, remaining=round(self.remaining_fraction(), 4),
+                  **self.position_fields())
+        if empty and act == 0:
+            act = 1
+        self.failsafe_action(act, "battery")
+
+    def failsafe_action(self, act, reason):
+        """ArduCopter's FS action numbers: 1 LAND, 2 RTL, 3 SmartRTL or RTL, 4 SmartRTL or LAND, 5 terminate
+        (here: LAND, a simulator does not drop vehicles); a mode already bringing the vehicle down is kept."""
+        if act <= 0 or self.mode == LAND:
+            return
+        if act in (3, 4):
+            if self.mode == SMART_RTL:
+                return
+            ok, _ = self.set_mode(SMART_RTL, reason=reason)
+            if ok:
+                return
+        if act in (2, 3) and self.mode != RTL:
+            ok, _ = self.set_mode(RTL, reason=reason)
+            if ok:
+                return
+        if act in (2, 3) and self.mode == RTL:
+            return
+        self.set_mode(LAND, reason=reason)
 
     def rebuild_fence(self):
         self.fence = Fence.from_items(self.store.items[FENCE], *offset_to_latlon(

@@ -65,9 +65,13 @@ DEFAULTS = (
     ("MIS_TOTAL", 0, _I16),
     ("BATT_MONITOR", 4, _I8),
     ("BATT_CAPACITY", 5000, _I32),  # mAh
-    ("BATT_LOW_VOLT", 10.5, _F),
-    ("BATT_FS_LOW_ACT", 0, _I8),  # 0 none, 1 LAND, 2 RTL
-    ("BATT_LOW_MAH", 0, _F),
+    ("BATT_LOW_VOLT", 10.5, _F),  # V, 0 = not used
+    ("BATT_CRT_VOLT", 0, _F),  # V, 0 = not used
+    ("BATT_LOW_MAH", 0, _F),  # mAh remaining, 0 = not used
+    ("BATT_CRT_MAH", 0, _F),
+    # 0 none, 1 LAND, 2 RTL, 3 SmartRTL or RTL, 4 SmartRTL or LAND, 5 terminate (the simulator lands instead)
+    ("BATT_FS_LOW_ACT", 0, _I8),
+    ("BATT_FS_CRT_ACT", 0, _I8),
     ("CAM1_TYPE", 1, _I8),
     ("CAM1_HFOV", 60, _F),  # deg: footprint radius = alt * tan(HFOV/2)
     ("EK3_ENABLE", 1, _I8),
@@ -85,6 +89,10 @@ DEFAULTS = (
     ("SIM_GPS_NUMSATS", 10, _I8),
     ("SIM_BATT_VOLTAGE", 12.6, _F),  # full 3S pack
     ("SIM_BATT_CAP_AH", 0, _F),
+    # the power model of the drone model (flyaq.flight): power / hover power = 1 on the ground armed, hovering or
+    # climbing, 1 + (SIM_BATT_CRUISE_PF - 1) * min(1, v / SIM_BATT_CRUISE_SPD) at horizontal speed v
+    ("SIM_BATT_CRUISE_PF", 1, _F),
+    ("SIM_BATT_CRUISE_SPD", 5, _F),  # m/s: the drone model's cruise speed
 )
 
 _INT_TYPES = (_I8, _I16, _I32)

@@ -25,6 +25,7 @@ from .autopilot import AUTO, FORCE_MAGIC, GUIDED, LAND, MODES, RTL, Autopilot
 from .link import Encoder
 from .mission import FENCE, MISSION, RALLY, Item, MissionProtocol, MissionStore
 from .params import ParamTable
+from ..vehicledata import HOVER_CURRENT_A
 from .physics import Body, latlon_to_offset, offset_to_latlon
 
 __all__ = ["Vehicle", "VehicleState"]
@@ -61,7 +62,7 @@ MSG_IDS = {name: getattr(M, "MAVLINK_MSG_ID_" + name) for name in
            [n for _, names in STREAM_GROUPS.values() for n in names]}
 MSG_NAMES = {v: k for k, v in MSG_IDS.items()}
 
-HOVER_CURRENT = 14.0  # A for a ~1.5 kg quad on 3S
+HOVER_CURRENT = HOVER_CURRENT_A  # A for a ~1.5 kg quad on 3S (the pack of a drone model is sized from it)
 IDLE_CURRENT = 0.4
 ARMED_GROUND_CURRENT = 2.0
 CELLS = 3
@@ -261,29 +262,51 @@ class Vehicle(Autopilot):
             self.gps_noise = [0.0, 0.0]
 
     def _battery(self, dt):
-        b = self.body
+        """Drain by the drone model's power model (see :meth:`power_ratio`): the pack holds ``BATT_CAPACITY`` mAh
+        and hovering draws ``HOVER_CURRENT``, so its endurance at hover is ``BATT_CAPACITY * 3.6 / HOVER_CURRENT``
+        seconds. A disarmed vehicle's electronics draw ``IDLE_CURRENT``, which the power model leaves out (the
+        motors are what the plan pays for), so it is reported but not drained."""
+        ratio = self.power_ratio()
+        if ratio is None:
+            self.current = IDLE_CURRENT
+            return
+        self.current = HOVER_CURRENT * ratio
+        self.consumed_mah += self.current * dt / 3.6
+
+    def power_ratio(self):
+        """Power / hover power now, or None when disarmed: 1 on the ground armed, hovering, climbing or
+        descending; ``1 + (SIM_BATT_CRUISE_PF - 1) * min(1, v / SIM_BATT_CRUISE_SPD)`` in forward flight at
+        horizontal air speed v (the formula of flyaq.flight, written again here on purpose: the simulator is the
+        independent side of the estimate)."""
         if not self.armed:
-            cur = IDLE_CURRENT
-        elif b.on_ground:
-            cur = ARMED_GROUND_CURRENT
-        else:
-            air = math.hypot(b.vn - self.wind()[0], b.ve - self.wind()[1])
-            # Hover power plus parasitic drag (~v^2) plus climbing work.
-            cur = HOVER_CURRENT * (1.0 + 0.004 * air * air) + 3.0 * max(b.vz, 0.0)
-        self.current = cur
-        self.consumed_mah += cur * dt / 3.6
+            return None
+        b = self.body
+        if b.on_ground:
+            return 1.0
+        wn, we = self.wind()
+        v = math.hypot(b.vn - wn, b.ve - we)
+        cruise = max(self.params["SIM_BATT_CRUISE_SPD"], 0.1)
+        return 1.0 + (self.params["SIM_BATT_CRUISE_PF"] - 1.0) * min(1.0, v / cruise)
 
     def capacity(self):
         return max(self.params["BATT_CAPACITY"], 1.0)
 
+    def remaining_fraction(self):
+        """The charge left, 0..1 (unrounded: the reserve check at landing compares this)."""
+        return max(0.0, 1.0 - self.consumed_mah / self.capacity())
+
     def battery_remaining_pct(self):
-        return max(0, min(100, int(round(100.0 * (1.0 - self.consumed_mah / self.capacity())))))
+        return max(0, min(100, int(round(100.0 * self.remaining_fraction()))))
+
+    def resting_voltage(self):
+        """Open-circuit voltage: linear from SIM_BATT_VOLTAGE (full) to 3.3 V per cell (empty)."""
+        full = self.params["SIM_BATT_VOLTAGE"]
+        empty = full * 3.3 / 4.2
+        return empty + (full - empty) * self.remaining_fraction()
 
     def voltage(self):
-        full = self.params["SIM_BATT_VOLTAGE"]
-        frac = max(0.0, 1.0 - self.consumed_mah / self.capacity())
-        empty = full * 3.3 / 4.2
-        return empty + (full - empty) * frac - self.current * INTERNAL_RESISTANCE * CELLS
+        """Voltage under load: the resting voltage less the sag of the current through the cells' resistance."""
+        return self.resting_voltage() - self.current * INTERNAL_RESISTANCE * CELLS
 
     # ------------------------------------------------------------------ reporting
     def true_latlon(self):
@@ -420,7 +443,18 @@ class Vehicle(Autopilot):
         return self.mav.battery_status_encode(0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, 32767, cells,
                                               int(self.current * 100), int(self.consumed_mah),
                                               int(self.consumed_mah * self.params["SIM_BATT_VOLTAGE"] * 36 / 1000),
-                                              self.battery_remaining_pct())
+                                              self.battery_remaining_pct(), self.time_remaining_s(),
+                                              self.charge_state())
+
+    def time_remaining_s(self):
+        """Seconds of charge left at the present draw (BATTERY_STATUS.time_remaining; 0 = unknown)."""
+        if self.current <= IDLE_CURRENT:
+            return 0
+        return int(max(0.0, self.capacity() - self.consumed_mah) * 3.6 / self.current)
+
+    def charge_state(self):
+        return {None: M.MAV_BATTERY_CHARGE_STATE_OK, "low": M.MAV_BATTERY_CHARGE_STATE_LOW,
+                "critical": M.MAV_BATTERY_CHARGE_STATE_CRITICAL}[self.battery_failsafe or None]
 
     def _msg_WIND(self):
         return self.mav.wind_encode(wrap_pi_deg(self.params["SIM_WIND_DIR"]), self.params["SIM_WIND_SPD"], 0.0)
