@@ -1,3 +1,6 @@
+"""Fixtures and settings of the whole suite; shared helper code lives in tests/helpers/ (imported by the test
+modules, which never import each other)."""
+
 import os
 import sys
 from pathlib import Path
@@ -5,14 +8,22 @@ from pathlib import Path
 import pytest
 from hypothesis import settings
 
+# tests/ on sys.path, so `import helpers` works under any --import-mode (pytest's default already puts it there)
+TESTS = str(Path(__file__).resolve().parent)
+if TESTS not in sys.path:
+    sys.path.insert(0, TESTS)
+
+from helpers import FUZZ_TABLES, REPO  # noqa: E402
+from helpers.flights import make_plan  # noqa: E402
+# still importable from here for test modules written before tests/helpers/ (test_code_shape flags such imports)
+from helpers import EXAMPLES  # noqa: E402,F401
+from helpers.cli import run_cli  # noqa: E402,F401
+
 # Property tests run 100 examples per property in the normal suite ("ci"), 500 when asked for ("deep":
 # HYPOTHESIS_PROFILE=deep, as `python benchmarks/run.py --deep` does); a test that needs fewer says so itself.
 settings.register_profile("ci", max_examples=100, deadline=None)
 settings.register_profile("deep", max_examples=500, deadline=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
-
-REPO = Path(__file__).resolve().parents[1]
-EXAMPLES = REPO / "examples"
 
 
 @pytest.fixture(scope="session")
@@ -27,18 +38,33 @@ def ws():
     return Workspace()
 
 
-def run_cli(*args, cwd=None, timeout=300):
-    """Run ``python -m flyaq ARGS`` in a subprocess; returns CompletedProcess (text)."""
-    import subprocess
+@pytest.fixture()
+def plan_factory(tmp_path):
+    """plan_factory(kind, n=...) -> a transformed synthetic plan folder (flyaq.simulate.synthetic) in tmp_path."""
+    def make(kind, n=2, **kw):
+        return make_plan(tmp_path, kind, n, **kw)
 
-    return subprocess.run([sys.executable, "-m", "flyaq", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, timeout=timeout)
-
-
-# the fuzzer's CI run stores its table of outcomes here; printed at the end of the test log, passing or not
-FUZZ_TABLES = []
+    return make
 
 
+@pytest.fixture
+def rig_factory(tmp_path):
+    """rig_factory(**kw) -> a helpers.rig.Rig flying in tmp_path; every rig made is closed after the test."""
+    from helpers.rig import Rig
+
+    rigs = []
+
+    def make(**kw):
+        r = Rig(tmp_path, **kw)
+        rigs.append(r)
+        return r
+
+    yield make
+    for r in rigs:
+        r.close()
+
+
+# the fuzzer's table of outcomes (helpers.FUZZ_TABLES): printed at the end of the test log, passing or not
 def pytest_terminal_summary(terminalreporter):
     for table in FUZZ_TABLES:
         terminalreporter.write_sep("=", "mutation fuzzer (tests/test_fuzz.py)")

@@ -6,7 +6,7 @@ import signal
 
 import pytest
 
-from conftest import EXAMPLES
+from helpers import EXAMPLES
 
 import flyaq.transform as T
 from flyaq.errors import FlyaqError

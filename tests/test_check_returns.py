@@ -11,7 +11,7 @@ from rich.console import Console
 from flyaq.check.checker import run_check
 from flyaq.check.plan import load_plan
 from flyaq.check.returns import check_returns, return_legs
-from conftest import EXAMPLES
+from helpers import EXAMPLES
 
 
 def _plan(ws, tmp_path, example, extension=None):

@@ -9,7 +9,7 @@ import pytest
 
 from flyaq.check.telemetry import check_telemetry, closest_approach, run_telemetry_check
 from flyaq.workspace import Workspace
-from test_check import LAWN_A, LAWN_B, two_tasks, wgs
+from helpers.plans import LAWN_A, LAWN_B, two_tasks, wgs
 
 T_COLS = ["time", "drone", "latitude", "longitude", "altitude", "heading", "groundspeed", "mode", "armed", "battery"]
 E_COLS = ["time", "drone", "kind", "detail", "latitude", "longitude", "altitude"]

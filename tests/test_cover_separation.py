@@ -4,7 +4,7 @@ minimum separation (flyaq.planning.check_cover_separation): deconfliction moves 
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES
+from helpers import EXAMPLES
 
 from flyaq.errors import FlyaqError
 from flyaq.geometry import registry

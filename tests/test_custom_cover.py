@@ -6,7 +6,8 @@ import importlib.util
 
 from shapely.geometry import LineString
 
-from conftest import EXAMPLES, run_cli
+from helpers import EXAMPLES
+from helpers.cli import run_cli
 
 from flyaq.geometry import registry
 from flyaq.geometry.stages import DEFAULT_POST, DEFAULT_PRE

@@ -8,7 +8,8 @@ import pytest
 from pyflakes.api import check as pyflakes_check
 from pyflakes.reporter import Reporter
 
-from conftest import EXAMPLES, run_cli
+from helpers import EXAMPLES
+from helpers.cli import run_cli
 
 EXAMPLE_RUNS = {
     "public_event": (EXAMPLES / "public_event" / "mission.xmi", []),

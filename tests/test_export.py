@@ -22,7 +22,7 @@ from flyaq.summary import release_times, summarize_qbl
 from flyaq.transform import transform
 from flyaq.workspace import Workspace
 
-from conftest import EXAMPLES
+from helpers import EXAMPLES
 
 TIMEOUT = 30.0
 CASES = {

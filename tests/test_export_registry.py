@@ -21,7 +21,7 @@ from flyaq.resources import atomic_write_text
 from flyaq.transform import transform
 from flyaq.workspace import Workspace
 
-from conftest import EXAMPLES
+from helpers import EXAMPLES
 
 # the whole of a new format, as a user would write it in a module of their own
 CSV_FORMAT = '''

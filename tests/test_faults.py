@@ -7,7 +7,7 @@ import csv
 import pytest
 
 from flyaq.simulate import parse_scenario, simulate
-from test_simulate import check_flight, plan_factory, read_csv  # noqa: F401  (fixture)
+from helpers.flights import check_flight, read_csv
 
 pytestmark = pytest.mark.slow
 

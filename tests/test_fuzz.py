@@ -15,13 +15,16 @@ from flyaq.fuzz.inert import (CHROMIUM, browser_findings, listing, output_findin
 from flyaq.fuzz.mutate import CLASSES, mutate
 from flyaq.fuzz.run import Variant, run_variants
 
-from conftest import EXAMPLES, FUZZ_TABLES
+from helpers import EXAMPLES, FUZZ_TABLES
 
 PE = (EXAMPLES / "public_event" / "mission.xmi").read_bytes()
 LEAFLET = EXAMPLES.parent / "src" / "flyaq" / "export" / "vendor" / "leaflet-1.9.4" / "leaflet.js"
 
-# the CI run: a fixed seed, a bounded number of variants, the whole run bounded (<= 90 s with the last variant)
-CI_SEED, CI_VARIANTS, CI_TIME_LIMIT, CI_VARIANT_TIMEOUT = 1, 40, 55.0, 20.0
+# The CI run: a fixed seed, 30 variants (every class three times; the size class started first), no start after
+# 55 s. A variant is every command of the pipeline (validate, transform, check, map --png, timeline, 4 exports,
+# generate, Chromium for planted strings); the largest of seed 1, a 20,000-vertex task zone (the README's Divide
+# benchmark size), took 20 s alone on the 2-core machine at load 3.5: 60 s leaves it three times that.
+CI_SEED, CI_VARIANTS, CI_TIME_LIMIT, CI_VARIANT_TIMEOUT = 1, 30, 55.0, 60.0
 
 
 def test_ci_run_on_a_fixed_seed_finds_no_bug():

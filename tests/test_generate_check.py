@@ -11,7 +11,7 @@ import pytest
 from flyaq.generate import render as R
 from flyaq.generate import make_environment
 from flyaq.generate.viewmodel import build
-from test_generate_models import build_mission
+from helpers.qbl import build_mission
 
 ACTION = ("# action TakePhoto (instant)\n"
           "m.action('TakePhoto', 'instant', [('mav', 203, (0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0))])")

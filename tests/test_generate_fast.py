@@ -20,7 +20,7 @@ from flyaq.generate.viewmodel import build
 from flyaq.transform import transform
 from flyaq.workspace import Workspace
 
-from conftest import EXAMPLES
+from helpers import EXAMPLES
 
 CASES = {
     "public_event": (EXAMPLES / "public_event" / "mission.xmi", ()),

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from flyaq.generate import generate
-from test_generate_models import build_mission, flakes
+from helpers.qbl import build_mission, flakes
 
 CORPUS = json.loads((Path(__file__).parent / "data" / "hostile" / "names.json").read_text())["strings"]
 

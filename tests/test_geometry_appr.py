@@ -12,7 +12,7 @@ from shapely.geometry.polygon import orient
 from flyaq.geometry.appr import ApproachPlanner, Unreachable, deconflict, target_points
 from flyaq.geometry.deconflict import min_distance, segment_distances
 from flyaq.geometry.types import Obstacle, PolygonZone, VolumeZone
-from test_geometry_helpers import obstacles, path_legal_3d
+from helpers.scenes import obstacles, path_legal_3d
 
 
 def length(p):

@@ -10,7 +10,7 @@ from shapely.geometry import LineString, Point, Polygon
 from flyaq.geometry.cover import compass_heading, cover, cover_polygon, decompose, merge_cells
 from flyaq.geometry.minwidth import min_width
 from flyaq.geometry.types import PolygonZone, VolumeZone
-from test_geometry_helpers import segments, square_coverage, zone_with_holes
+from helpers.scenes import segments, square_coverage, zone_with_holes
 
 
 def test_point_and_line():

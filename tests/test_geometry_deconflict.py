@@ -10,7 +10,7 @@ from hypothesis import given, settings, strategies as st
 
 from flyaq.geometry.appr import ApproachPlanner, Unreachable
 from flyaq.geometry.deconflict import conflicts, deconflict, min_distance
-from test_geometry_helpers import obstacles, path_legal_3d
+from helpers.scenes import obstacles, path_legal_3d
 
 
 def _star(cx, cy, k, r=60.0, z=20.0):

@@ -11,7 +11,7 @@ from shapely.geometry import LineString, Point, Polygon
 from flyaq.errors import FlyaqError
 from flyaq.geometry.divide import bottleneck_assignment, divide, partition
 from flyaq.geometry.types import Obstacle, PolygonZone, VolumeZone, enlarge
-from test_geometry_helpers import obstacles, zone_with_holes
+from helpers.scenes import obstacles, zone_with_holes
 
 
 def test_point_needs_one_drone():

@@ -9,7 +9,7 @@ from shapely import box
 from flyaq.geometry.appr import ApproachPlanner
 from flyaq.geometry.types import Obstacle
 from flyaq.geometry.visibility import VisibilityGraph
-from test_geometry_helpers import obstacles
+from helpers.scenes import obstacles
 
 
 def test_lazy_graph_straight_line_needs_no_edges():

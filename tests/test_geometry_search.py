@@ -12,7 +12,7 @@ from shapely import box
 
 from flyaq.geometry.frames import LocalFrame
 from flyaq.geometry.visibility import VisibilityGraph
-from test_geometry_helpers import obstacles
+from helpers.scenes import obstacles
 
 REPO_EXAMPLE = "examples/public_event/mission.xmi"
 

@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 from shapely import box
 
 from flyaq.geometry.types import Obstacle, PolygonZone, VolumeZone, buffer_containing, enlarge
-from test_geometry_helpers import star
+from helpers.scenes import star
 
 
 def test_enlarge_vertical_and_kind():

@@ -17,7 +17,8 @@ from flyaq.planfolder import plan_digest
 from flyaq.validate import validate_mission
 from flyaq.workspace import Workspace
 
-from conftest import EXAMPLES, run_cli
+from helpers import EXAMPLES
+from helpers.cli import run_cli
 
 CHROMIUM = "/usr/bin/chromium"
 PWN_HTML = ["</script><script>window.__pwned=1;console.log('pwned')</script>",

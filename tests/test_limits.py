@@ -3,12 +3,13 @@ line that gives the numbers and the way to raise the limit; nothing is written."
 
 import pytest
 
-from conftest import EXAMPLES, run_cli
+from helpers import EXAMPLES
+from helpers.cli import run_cli
 from flyaq.errors import FlyaqError
 from flyaq.limits import Limits, check_limits, estimated_bytes, using_limits
 from flyaq.resources import MAX_CONTEXT_ZONES
 from flyaq.transform import transform
-from missions import Builder
+from helpers.missions import Builder
 
 PUBLIC_EVENT = EXAMPLES / "public_event" / "mission.xmi"
 

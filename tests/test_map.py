@@ -21,7 +21,7 @@ from flyaq.export.staticmap import write_png
 from flyaq.transform import transform
 from flyaq.workspace import Workspace
 
-from conftest import EXAMPLES
+from helpers import EXAMPLES
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 COLLECTOR = ("<script>window.__errs=[];window.onerror=function(m,s,l){window.__errs.push(String(m)+' line '+l);};"

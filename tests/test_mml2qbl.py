@@ -2,8 +2,9 @@
 
 import pytest
 
-from conftest import EXAMPLES, run_cli
-from missions import Builder
+from helpers import EXAMPLES
+from helpers.cli import run_cli
+from helpers.missions import Builder
 
 from flyaq.transform import build_models, complete_graph
 

@@ -6,7 +6,7 @@ import os
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES
+from helpers import EXAMPLES
 
 import flyaq.planning as P
 import flyaq.planning.waves as W

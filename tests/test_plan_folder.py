@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from conftest import EXAMPLES
-from missions import Builder
+from helpers import EXAMPLES
+from helpers.missions import Builder
 
 import flyaq.transform as T
 from flyaq import folderswap, planfolder

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString
 
-from conftest import EXAMPLES, run_cli
+from helpers import EXAMPLES
+from helpers.cli import run_cli
 from flyaq.errors import FlyaqError
 from flyaq.geometry import registry
 from flyaq.geometry.frames import LocalFrame

@@ -6,7 +6,6 @@ import time
 
 import pytest
 
-from test_runtime_flight import rig_factory  # noqa: F401  (fixture)
 
 sitl = pytest.importorskip("flyaq.sitl")
 

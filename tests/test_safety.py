@@ -1,7 +1,7 @@
 """One table of mission-safety defaults (flyaq.safety), read from the metamodel; the planner and the validator
 use it, and the independent checker's own table holds the same documented numbers."""
 
-from conftest import EXAMPLES
+from helpers import EXAMPLES
 
 from flyaq import safety, validate
 from flyaq.check import plan as checker

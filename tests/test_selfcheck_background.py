@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString
 
-from conftest import EXAMPLES
+from helpers import EXAMPLES
 from flyaq import background, selfcheck
 from flyaq.errors import FlyaqError
 from flyaq.geometry import registry

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 import subprocess
 import sys
@@ -14,34 +13,10 @@ from click.testing import CliRunner
 from flyaq.errors import FlyaqError
 from flyaq.simulate import parse_scenario, simulate
 from flyaq.simulate.cli import register
-from conftest import EXAMPLES
+from helpers import EXAMPLES
+from helpers.flights import check_flight, read_csv
 
 CHECK_TIMEOUT = 300
-
-
-@pytest.fixture()
-def plan_factory(tmp_path):
-    """plan_factory(kind, n=...) -> a transformed synthetic plan folder (flyaq.simulate.synthetic)."""
-    def make(kind, n=2, **kw):
-        from flyaq.simulate.synthetic import join_mission, spread_mission
-        from flyaq.transform import transform
-        from flyaq.workspace import Workspace
-
-        ws = Workspace()
-        mission = spread_mission(ws, n, **kw) if kind == "spread" else join_mission(ws, **kw)
-        src = tmp_path / f"{kind}{n}.xmi"
-        ws.models.save(mission, src)
-        out = tmp_path / f"{kind}{n}-plan"
-        transform(ws, src, out)
-        return out
-
-    return make
-
-
-def read_csv(path):
-    """The rows of a run's CSV file (its ``# flyaq-plan`` stamp line skipped)."""
-    with open(path, newline="", encoding="utf-8") as fh:
-        return list(csv.DictReader(line for line in fh if not line.startswith("#")))
 
 
 # ------------------------------------------------------------------------------------------------ scenarios
@@ -102,21 +77,6 @@ def _transform(mission, out, extension=None, flavor=None):
         args += ["--flavor", flavor]
     r = subprocess.run(args, capture_output=True, text=True, timeout=CHECK_TIMEOUT)
     assert r.returncode == 0, r.stderr[-2000:]
-
-
-def check_flight(out, extension=None):
-    """``flyaq check OUT --telemetry`` in process: (exit status, printed text)."""
-    import io
-
-    from rich.console import Console
-
-    from flyaq.check.telemetry import run_telemetry_check
-    from flyaq.workspace import Workspace
-
-    buf = io.StringIO()
-    code = run_telemetry_check(Workspace(extension_dirs=[extension] if extension else ()), out,
-                               console=Console(file=buf, width=200))
-    return code, buf.getvalue()
 
 
 @pytest.mark.slow

@@ -18,8 +18,8 @@ from shapely.geometry import LineString
 
 from flyaq import planfolder
 from flyaq.simulate import parse_scenario, simulate
-from conftest import EXAMPLES
-from test_simulate import check_flight, plan_factory  # noqa: F401  (fixture)
+from helpers import EXAMPLES
+from helpers.flights import check_flight
 
 pytestmark = pytest.mark.slow
 

@@ -7,7 +7,6 @@ import csv
 import pytest
 
 from flyaq.simulate import simulate
-from test_simulate import plan_factory  # noqa: F401  (fixture)
 
 pytestmark = pytest.mark.slow
 

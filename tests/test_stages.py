@@ -9,7 +9,7 @@ import pytest
 from shapely import box
 from shapely.geometry import LineString
 
-from conftest import EXAMPLES
+from helpers import EXAMPLES
 
 from flyaq.geometry import registry
 from flyaq.geometry.stages import (DEFAULT_POST, CoverWork, follow_line_bends, pipeline, push_off_cuts,

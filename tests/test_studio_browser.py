@@ -13,8 +13,9 @@ from flyaq.studio.cli import serve_in_thread
 from flyaq.studio.session import Session
 from flyaq.workspace import Workspace
 
-from conftest import EXAMPLES
-from test_studio_api import SOLAR, TOKEN, model_diff
+from helpers import EXAMPLES
+from helpers import SOLAR
+from helpers.studio import TOKEN, model_diff
 
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",

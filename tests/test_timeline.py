@@ -15,7 +15,7 @@ from flyaq.planfolder import csv_stamp, plan_digest
 from flyaq.transform import transform
 from flyaq.workspace import Workspace
 
-from conftest import EXAMPLES
+from helpers import EXAMPLES
 
 
 @pytest.fixture(scope="module")

@@ -17,14 +17,14 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO
+from helpers import REPO
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")]
 
 DRIVER = r'''
 import json, os, signal, sys, time
 sys.path.insert(0, sys.argv[1])
-from missions import Builder
+from helpers.missions import Builder
 import shutil
 import flyaq.transform as T
 from flyaq import folderswap

@@ -2,42 +2,16 @@
 for every model ``flyaq transform`` writes from every example, and leaves what it does not cover to pyecore."""
 
 import shutil
-from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from flyaq.models import writer
-from flyaq.transform import build_models
 from flyaq.workspace import Workspace
 
-ROOT = Path(__file__).resolve().parent.parent
-SOLAR = ROOT / "examples" / "extensions" / "solar"
-EXAMPLES = [(p, ()) for p in sorted(ROOT.glob("examples/*/mission.xmi"))] + [(SOLAR / "mission.xmi", (SOLAR,))]
-
-
-def save_both(ms, root, folder: Path, name: str, monkeypatch, extra_roots=()):
-    """Save with pyecore and with the fast writer; return both files' bytes and whether the fast path was taken."""
-    monkeypatch.setattr(writer, "FAST_XMI", False)
-    ms.save(root, folder / f"{name}.pyecore.xmi", extra_roots=extra_roots)
-    monkeypatch.setattr(writer, "FAST_XMI", True)
-    res = ms.new_resource(folder / f"{name}.probe.xmi")
-    res.append(root)
-    for extra in extra_roots:
-        res.append(extra)
-    taken = writer.fast_xmi_bytes(res) is not None
-    ms.save(root, folder / f"{name}.xmi", extra_roots=extra_roots)
-    return (folder / f"{name}.pyecore.xmi").read_bytes(), (folder / f"{name}.xmi").read_bytes(), taken
-
-
-def output_models(path, exts):
-    ws = Workspace(extension_dirs=exts)
-    mission = ws.load_mission(path)
-    models = build_models(ws, mission)
-    trace = models.context.trace.to_model(ws.models, "mml2qbl", mission, models.qbl)
-    return ws, {"mission": mission, "mission.qbl": models.qbl, "divide": models.divide, "appr": models.appr,
-                "cover": models.cover, "trace": trace}
+from helpers import REPO as ROOT
+from helpers.xmi import BUNDLED_MISSIONS as EXAMPLES, output_models, save_both
 
 
 @pytest.mark.parametrize("path,exts", EXAMPLES, ids=[p.parent.name for p, _ in EXAMPLES])

@@ -10,7 +10,7 @@ from flyaq.models.xmlsafe import safe_parse
 from flyaq.errors import ModelError
 from flyaq.workspace import Workspace
 
-from test_xmi_fast import EXAMPLES, output_models
+from helpers.xmi import BUNDLED_MISSIONS as EXAMPLES, output_models
 
 
 def _load_both(path, exts, monkeypatch):

@@ -2,6 +2,8 @@
 
 from pyproj import CRS, Transformer
 
+__all__ = ["LON0", "LAT0", "Builder"]
+
 LON0, LAT0 = 13.40, 42.35
 _to_wgs = Transformer.from_crs(CRS.from_proj4(f"+proj=aeqd +lat_0={LAT0} +lon_0={LON0} +datum=WGS84 +units=m"),
                                CRS.from_epsg(4326), always_xy=True)

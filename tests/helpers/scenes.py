@@ -1,4 +1,5 @@
-"""Shared scene generators and checks for the geometry tests (no tests here)."""
+"""Random geometry scenes (star polygons, zones with holes, obstacles) and the geometry tests' own checks of a
+planned path (coverage by camera squares, 3D legality against enlarged prisms)."""
 
 import math
 
@@ -7,6 +8,8 @@ import shapely
 from shapely.geometry import Polygon
 
 from flyaq.geometry.types import Obstacle
+
+__all__ = ["star", "blob", "zone_with_holes", "obstacles", "square_coverage", "segments", "path_legal_3d"]
 
 
 def star(rng, centre, rmin, rmax, kmin=5, kmax=10):
