@@ -68,7 +68,7 @@ def _coords(b, xs, ys, alt):
     """Coordinates at local metres (xs, ys) around the Builder's origin, projected in one call."""
     import numpy as np
 
-    from missions import _to_wgs
+    from helpers.missions import _to_wgs
 
     lons, lats = _to_wgs.transform(np.asarray(xs, float), np.asarray(ys, float))
     return [b.mk("mml", "Coordinate", longitude=lon, latitude=lat, altitude=float(alt))

@@ -26,7 +26,8 @@ element, its count and the limit):
   of the pipeline) is named instead of planned;
 - one polygon has at most :data:`MAX_ZONE_VERTICES` vertices (Divide and Cover grow about as n^1.2: the README's
   20,000-vertex polygon with 50 holes divides in 2.2 s);
-- one line has at most :data:`MAX_LINE_VERTICES` coordinates (a 100 km road with a vertex every 5 m);
+- one line has at most :data:`MAX_LINE_VERTICES` coordinates (a 100 km road with a vertex every 10 m): the road's
+  bends and its coverage check cost n^2 today (5,000 coordinates: transform 5 s CPU; 20,000: 46 s);
 - the no-fly zones and obstacles have at most :data:`MAX_CONTEXT_VERTICES` vertices in all (Appr's visibility
   graph grows about as n^1.8: 5,000 vertices build in 11 s).
 
@@ -62,7 +63,7 @@ DEFAULT_MAX_MEMORY = 16 * 2 ** 30
 # and giving the count and the limit; see "Sizes of a mission" in the module docstring.
 MAX_MISSION_RADIUS_M = 50_000.0  # every coordinate within 50 km of the mission's centre
 MAX_ZONE_VERTICES = 50_000  # vertices of one polygon (a zone, a volume's base, a no-fly zone, an obstacle)
-MAX_LINE_VERTICES = 20_000  # coordinates of one line
+MAX_LINE_VERTICES = 10_000  # coordinates of one line
 MAX_CONTEXT_VERTICES = 20_000  # vertices of all the no-fly zones and obstacles together
 
 

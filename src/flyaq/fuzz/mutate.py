@@ -37,6 +37,8 @@ XSI_TYPE = "{http://www.w3.org/2001/XMLSchema-instance}type"
 XMI_ID = "{http://www.omg.org/XMI}id"
 # the input cap of flyaq's model reader is 64 MiB: stay inside it so that the cost of a large valid file is tested
 MAX_BYTES = 60 * 1024 * 1024
+# far-away no-fly zones: a grid of this many columns, this many degrees apart (2,000 zones: 20 km x 22 km)
+FAR_ZONE_COLUMNS, FAR_ZONE_STEP = 45, 0.005
 
 EXTREME_NUMBERS = ("0", "-1", "-0.0", "1e308", "-1e308", "1e400", "nan", "NaN", "inf", "-inf", "INF", "1e-300",
                    "-1e-300", "4.9e-324", "99999999999999999999999999999999", "-9223372036854775809", "1e15",
@@ -314,10 +316,14 @@ def huge_list(tree, rng) -> Change:
         zone = zones[0]
         text = etree.tostring(zone, encoding="unicode").strip()
         n = min(n, MAX_BYTES // (len(text) + 8))
-        lat = re.compile(r'latitude="([^"]+)"')
+        # a grid of copies FAR_ZONE_STEP apart, starting 5.5 km north of the zone: zones the routes never come
+        # near, inside the 50 km a mission may span (flyaq.limits), so that their cost is tested, not a refusal
+        degree = re.compile(r'(longitude|latitude)="([^"]+)"')
         copies = []
         for i in range(n):
-            shifted = lat.sub(lambda m: f'latitude="{float(m.group(1)) + 1.0 + i * 1e-3!r}"', text)
+            row, col = divmod(i, FAR_ZONE_COLUMNS)
+            shift = {"latitude": 0.05 + row * FAR_ZONE_STEP, "longitude": (col - FAR_ZONE_COLUMNS // 2) * FAR_ZONE_STEP}
+            shifted = degree.sub(lambda m: f'{m.group(1)}="{float(m.group(2)) + shift[m.group(1)]!r}"', text)
             copies.append(re.sub(r'name="[^"]*"', f'name="far{i}"', shifted, count=1))
         zone.addnext(etree.Element("fzhuge"))
         return Change("huge-list", f"{n} far-away no-fly zones", raw=_splice("fzhuge", "\n".join(copies)))

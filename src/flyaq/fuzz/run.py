@@ -34,7 +34,8 @@ from .inert import browser_findings, listing, output_findings, script_findings, 
 from .mutate import CLASSES, mutate
 from .outcomes import classify, is_bug
 
-__all__ = ["BASES", "Variant", "Result", "Report", "make_variant", "run_fuzz", "run_variants", "examples_dir"]
+__all__ = ["BASES", "SLOW_CLASSES", "Variant", "Result", "Report", "make_variant", "variant_kind", "run_fuzz",
+           "run_variants", "examples_dir"]
 
 # (name, mission file, extension folders), relative to the bundled examples
 BASES = (
@@ -44,6 +45,7 @@ BASES = (
     ("solar", "extensions/solar/mission.xmi", ("extensions/solar",)),
 )
 EXPORT_FORMATS = ("plan", "waypoints", "geojson", "kml")
+SLOW_CLASSES = ("huge-list",)  # mutation classes whose variants are started first (see run_fuzz)
 # what one command's output may keep in the facts sent back to the parent
 _KEEP_CHARS = 4000
 
@@ -96,11 +98,16 @@ class Report:
         return [(r.variant.kind, r.outcome) for r in self.results]
 
 
+def variant_kind(seed: int, index: int) -> str:
+    """The mutation class of variant ``index`` of ``seed``: the classes in turn."""
+    return CLASSES[(seed + index) % len(CLASSES)]
+
+
 def make_variant(seed: int, index: int) -> Variant:
     """Variant ``index`` of ``seed``: the mutation classes in turn (every class in any 10 consecutive variants), a
     base example and the operator's choices from a generator seeded by (seed, index)."""
     rng = random.Random(f"flyaq-fuzz:{seed}:{index}")
-    kind = CLASSES[(seed + index) % len(CLASSES)]
+    kind = variant_kind(seed, index)
     name, rel, exts = rng.choice(BASES)
     base = examples_dir() / rel
     data, change = mutate(base.read_bytes(), kind, rng)
@@ -304,6 +311,9 @@ def run_fuzz(seed=1, variants=40, time_limit=120.0, jobs=None, variant_timeout=3
     starts after ``time_limit`` seconds; each is killed after ``variant_timeout`` seconds (its browser check gets
     as long again). Bugs' mutated files are saved under ``keep``."""
     indices = list(only) if only is not None else list(range(variants))
+    # the size class first (longest first, as a scheduler of jobs on few cores does): its variants take ten times
+    # the others', and started last they would run alone after the small ones; results are sorted by index
+    indices.sort(key=lambda i: variant_kind(seed, i) not in SLOW_CLASSES)
     return run_variants(seed, (make_variant(seed, i) for i in indices), len(indices), time_limit, jobs,
                         variant_timeout, memory_limit, keep, progress)
 
