@@ -99,9 +99,9 @@ def plan_table(result):
     from rich.table import Table
 
     from .escaping import terminal_text as shown
-    from .summary import drone_speeds, summarize_qbl
+    from .summary import summarize_qbl
 
-    rows = summarize_qbl(result.qbl, drone_speeds(result.mission))
+    rows = summarize_qbl(result.qbl, mission=result.mission)
     # model names are data: rich must not read '[...]' in them as markup, nor the terminal their control codes
     table = Table(title=f"Plan of mission '{shown(result.mission.name)}'")
     for col in ("drone", "states", "transitions", "movements", "actions", "distance (m)", "est. time (s)",

@@ -1,17 +1,18 @@
 """Per-drone figures of a plan, read from the QBL model: what ``flyaq transform`` prints and the timeline draws.
 
 The walk follows each drone's behaviour from its initial state, taking the first outgoing transition that leaves a
-loop (a track loop is flown once); flight time is estimated from the drone model: horizontal legs at cruise speed,
-vertical legs at the climb rate, a stop of STOP_S at each non-fluid movement and ACTION_S per action.
+loop (a track loop is flown once). Every transition's time and energy come from the one flight model,
+:mod:`flyaq.flight` (trapezoid legs at the speed in force, climb and descent rates, landing, yaw, the actions'
+dwell), and so do the waits for messages (:func:`flyaq.flight.schedule`: a Hover on messages ends when the last of
+them is sent; a message nobody sends leaves its Hover ``blocked``; a ground-station message is taken as sent at
+once) and the battery left at every landing.
 
-A Hover on messages (the paper's enabler wait, Definition 6) ends when the last of its messages is sent: a done
-message ``done(t, d)`` when drone ``d``'s Notify of it happens. Those release times depend on the other drones'
-walks, so the walks are repeated until the release times no longer change (a fixed point; the task graph is acyclic,
-so it is reached after at most one pass per message). A message nobody sends leaves its Hover ``blocked``; a
-ground-station message (track's m, m') is taken as sent at once.
+The speed in force in a transition is its task's ``speed`` in the task's own phase (the cover, its lanes and
+photos) and the drone model's cruise speed elsewhere (approach, return), never above ``maxSpeed``
+(:func:`transition_speed`): the scripts and the exports command exactly these speeds.
 
->>> rows = summarize_qbl(qbl, {"d1": (6.0, 2.5)})    # doctest: +SKIP
->>> rows[0].time, rows[0].waiting                    # doctest: +SKIP
+>>> rows = summarize_qbl(qbl)                        # doctest: +SKIP
+>>> rows[0].time, rows[0].waiting, rows[0].sorties   # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -22,22 +23,27 @@ from dataclasses import dataclass, field
 import numpy as np
 from pyproj import Geod
 
+from .flight import DroneParams, Route, Step, params_of, schedule, speed_in_force, with_speeds
 from .models.elements import value_of
 
-__all__ = ["DroneSummary", "Segment", "summarize_qbl", "release_times", "STOP_S", "ACTION_S"]
+__all__ = ["DroneSummary", "Segment", "summarize_qbl", "release_times", "drone_speeds", "task_speeds",
+           "transition_speed", "ACTION_DWELL"]
 
-STOP_S = 1.0
-ACTION_S = 1.0
+#: seconds an action adds to its transition (the scripts send its commands and go on: the settling before a photo
+#: is part of the GoTo's stop)
+ACTION_DWELL = 0.0
 _GEOD = Geod(ellps="WGS84")
 
 
 @dataclass
 class Segment:
-    """One step of a drone's behaviour with its estimated start and end time (seconds from take-off command).
+    """One step of a drone's behaviour with its estimated start and end time (seconds from the first step).
 
-    ``messages`` are the names a Hover waits for; ``wait`` the part of the segment spent waiting for them;
-    ``blocked`` a Hover whose messages are never sent; ``sends`` the message a Notify sends; ``heading`` a GoTo's
-    or HeadTo's heading (degrees) when the plan fixes one; ``commands`` the action's (command, params) pairs."""
+    ``messages`` are the names a Hover waits for; ``wait`` the part of the segment spent waiting for them (or for
+    a battery swap before a TakeOff); ``blocked`` a Hover whose messages are never sent; ``sends`` the message a
+    Notify sends; ``heading`` a GoTo's or HeadTo's heading (degrees) when the plan fixes one; ``commands`` the
+    action's (command, params) pairs; ``speed`` the horizontal speed in force (m/s); ``battery`` the fraction of
+    the battery left at its end."""
 
     state: str
     target: str
@@ -58,10 +64,15 @@ class Segment:
     fluid: bool = False
     action_phase: str | None = None
     commands: tuple = ()
+    speed: float = 0.0
+    battery: float = 1.0
 
 
 @dataclass
 class DroneSummary:
+    """A drone's row of the plan table; ``sorties`` the flights (:class:`flyaq.flight.Sortie`: battery left at
+    each landing), ``params`` the drone model's :class:`flyaq.flight.DroneParams`."""
+
     drone: str
     states: int
     transitions: int
@@ -73,6 +84,13 @@ class DroneSummary:
     segments: list = field(default_factory=list)
     photos: list = field(default_factory=list)
     waiting: float = 0.0
+    sorties: tuple = ()
+    params: DroneParams | None = None
+
+    @property
+    def battery(self) -> float:
+        """The least battery fraction left at the end of a sortie (1.0 without any)."""
+        return min((s.battery for s in self.sorties), default=1.0)
 
 
 def _commands(action):
@@ -88,16 +106,38 @@ def _commands(action):
 _MOVES = ("GoTo", "TakeOff", "Land", "HeadTo")
 
 
+def task_speeds(mission) -> dict:
+    """Task name -> its ``speed`` (m/s) for the tasks of ``mission`` that set one."""
+    out = {}
+    graph = getattr(mission, "graph", None) if mission is not None else None
+    for t in (graph.tasks if graph is not None else ()):
+        feature = t.eClass.findEStructuralFeature("speed")
+        if feature is not None and t.eIsSet(feature) and t.speed is not None:
+            out[t.name] = float(t.speed)
+    return out
+
+
+def transition_speed(params: DroneParams, task: str, phase: str, speeds: dict) -> float:
+    """The horizontal speed in force in a transition from a state of ``task`` in ``phase``: the task's speed
+    (``speeds``: :func:`task_speeds`) in its 'task' phase, the cruise speed elsewhere; capped by maxSpeed."""
+    return speed_in_force(params, speeds.get(task) if phase == "task" else None)
+
+
+def drone_speeds(mission) -> dict:
+    """Drone name -> its :class:`flyaq.flight.DroneParams` (the drone model's parameters, metamodel defaults
+    where unset)."""
+    return {d.name: params_of(d) for d in mission.swarm.drones}
+
+
 @dataclass
 class _Route:
-    """What a drone's walk is, independent of any message's release time: its steps in order, each with the
-    time it takes without waiting (``base``); the waits are added by :func:`_timed`."""
+    """What a drone's walk is, independent of any message's release time: its steps in order (plain tuples, see
+    :func:`_route`), the flight model's steps, the lengths of the steps (3D metres)."""
 
-    steps: list  # (transition, op, state, target, task, phase, frm, to, heading, action, action_phase, commands)
-    base: list  # seconds of each step's flight and stop, without waiting and without its action
-    lengths: list  # metres of each step (3D: hypot of the horizontal geodesic and the vertical distance)
-    waits: list  # (step index, ((message name, is a done message), ...)) of the Hovers on messages
-    sends: list  # (step index, message name) of the Notifys
+    steps: list  # (transition, op, state, target, task, phase, frm, to, heading, action, action_phase, commands,
+    #              fluid, speed)
+    flight: Route
+    lengths: list
     tasks: list
     photos: list
 
@@ -111,7 +151,18 @@ def _state_info(state, memo):
     return info
 
 
-def _route(dbs, cruise, climb) -> _Route:
+def _hold(oper, memo):
+    # a Hover's given duration, where the metamodel has one (None: it waits for its messages only)
+    cls = oper.eClass
+    feature = memo.get(id(cls), False)
+    if feature is False:
+        feature = memo[id(cls)] = cls.findEStructuralFeature("duration")
+    if feature is None or not oper.eIsSet(feature):
+        return 0.0
+    return max(0.0, float(oper.eGet(feature) or 0.0))
+
+
+def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
     # the walk reads a few features of every transition of a DBS of thousands: value_of reads them directly
     outgoing = {}
     for t in dbs.transitions:
@@ -120,9 +171,10 @@ def _route(dbs, cruise, climb) -> _Route:
     pos = (home.longitude, home.latitude, 0.0)
     s, seen = dbs.initialState, set()
     final = dbs.finalState
-    actions, states = {}, {}
+    actions, states, holds = {}, {}, {}
     goto_heading = None  # the GoTo class's heading feature (looked up once: eIsSet by name searches the class)
-    steps, stop_extra, waits, sends, tasks, photos = [], [], [], [], [], []
+    steps, waits, sends, tasks, photos, extra = [], {}, {}, [], [], []
+    until = {}
     while s is not None and id(s) not in seen and s is not final:
         seen.add(id(s))
         outs = outgoing.get(id(s))
@@ -135,7 +187,7 @@ def _route(dbs, cruise, climb) -> _Route:
             t = next((o for o in outs if id(value_of(o, "target")) not in seen), outs[0])
         oper = value_of(t, "operation")
         op = oper.eClass.name
-        new, heading = pos, None
+        new, heading, hold = pos, None, 0.0
         if op == "GoTo":
             p = value_of(oper, "position")
             new = (value_of(p, "longitude"), value_of(p, "latitude"), value_of(p, "altitude") or 0.0)
@@ -152,12 +204,14 @@ def _route(dbs, cruise, climb) -> _Route:
         elif op == "HeadTo":
             heading = float(oper.angle)
         elif op == "Hover":
+            hold = _hold(oper, holds)
             if len(oper.messages):
-                waits.append((len(steps), tuple((m.name, m.eClass.name == "Done") for m in oper.messages)))
+                waits[len(steps)] = tuple((m.name, m.eClass.name == "Done") for m in oper.messages)
+                if oper.eIsSet("takeOffAt"):  # a wait on the ground ends at its take-off time at the latest
+                    until[len(steps)] = float(oper.takeOffAt)
         elif op == "Notify" and oper.message is not None:
-            sends.append((len(steps), oper.message.name))
+            sends[len(steps)] = oper.message.name
         fluid = bool(value_of(t, "fluid"))
-        extra = STOP_S if (not fluid and op in _MOVES) else 0.0
         act, act_phase, cmds = None, None, ()
         action = value_of(t, "action")
         if action is not None:
@@ -172,122 +226,81 @@ def _route(dbs, cruise, climb) -> _Route:
         if task and task not in tasks:
             tasks.append(task)
         target = value_of(t, "target")
+        speed = transition_speed(params, task, phase, speeds)
         steps.append((t, op, name, _state_info(target, states)[0], task, phase, pos, new, heading, act, act_phase,
-                      cmds, fluid))
-        stop_extra.append(extra)
+                      cmds, fluid, speed))
+        extra.append(hold)
         pos = new
         s = target
-    # every step's geodesic distance in one call (the same values, one call per step would cost 10x more)
+    # every step's geodesic distance and direction in one call (one call per step would cost 10x more)
     if steps:
         frm = np.array([st[6] for st in steps], float)
         to = np.array([st[7] for st in steps], float)
-        _, _, horiz = _GEOD.inv(frm[:, 0], frm[:, 1], to[:, 0], to[:, 1])
+        az, _, horiz = _GEOD.inv(frm[:, 0], frm[:, 1], to[:, 0], to[:, 1])
         horiz = np.asarray(horiz, float).tolist()
-        vert = np.abs(to[:, 2] - frm[:, 2]).tolist()
+        az = np.atleast_1d(np.asarray(az, float)).tolist()
     else:
-        horiz = vert = []
-    base = [h / cruise + v / climb + e for h, v, e in zip(horiz, vert, stop_extra)]
-    lengths = [math.hypot(h, v) for h, v in zip(horiz, vert)]
-    return _Route(steps, base, lengths, waits, sends, tasks, photos)
+        horiz = az = []
+    flight = []
+    for st, h, b, hold in zip(steps, horiz, az, extra):
+        frm, to = st[6], st[7]
+        flight.append(Step(st[1], horizontal=h, bearing=b % 360.0 if h > 1e-3 else None,
+                           climb=(to[2] or 0.0) - (frm[2] or 0.0), altitude=frm[2] or 0.0, fluid=st[12],
+                           speed=st[13], heading=st[8], dwell=ACTION_DWELL if st[9] is not None else 0.0,
+                           hold=hold))
+    lengths = [math.hypot(h, fs.climb) for h, fs in zip(horiz, flight)]
+    return _Route(steps, Route(params, flight, waits, sends, until), lengths, tasks, photos)
 
 
-def _step_time(route, i, wait):
-    # summed in the order a stopwatch would: the flight, the wait, then the action
-    dt = route.base[i] + wait
-    if route.steps[i][9] is not None:
-        dt += ACTION_S
-    return dt
-
-
-def _timed(route: _Route, release: dict):
-    """The waits of the route's Hovers under ``release`` (step index -> (wait, blocked)) and the first time each
-    message is sent."""
-    hovers = dict(route.waits)
-    notifies = dict(route.sends)
-    waits, sent = {}, {}
-    clock = 0.0
-    for i in range(len(route.base)):
-        wait = 0.0
-        what = hovers.get(i)
-        if what is not None:
-            until = max(release.get(name, math.inf if is_done else 0.0) for name, is_done in what)
-            if math.isinf(until):
-                waits[i] = (0.0, True)
-            else:
-                wait = max(0.0, until - clock)
-                waits[i] = (wait, False)
-        end = clock + _step_time(route, i, wait)
-        name = notifies.get(i)
-        if name is not None:
-            sent.setdefault(name, end)
-        clock = end
-    return waits, sent
-
-
-def _segments(route: _Route, waits: dict):
-    # the messages each Hover waits for and each Notify sends, as the route read them
-    hovers = {i: tuple(name for name, _ in what) for i, what in route.waits}
-    notifies = dict(route.sends)
-    segments, clock, dist, waiting = [], 0.0, 0.0, 0.0
-    for i, (st, length) in enumerate(zip(route.steps, route.lengths)):
-        t, op, state, target, task, phase, frm, to, heading, act, act_phase, cmds, fluid = st
-        wait, blocked = waits.get(i, (0.0, False))
-        messages = hovers.get(i, ())
-        sends = notifies.get(i)
-        end = clock + _step_time(route, i, wait)
-        segments.append(Segment(state, target, op, task, phase, clock, end, length, frm, to, act, messages, wait,
-                                blocked, sends, heading, fluid, act_phase, cmds))
-        clock = end
+def _segments(route: _Route, line):
+    hovers = {i: tuple(name for name, _ in what) for i, what in route.flight.waits.items()}
+    notifies = route.flight.sends
+    segments, dist = [], 0.0
+    for i, (st, length, span) in enumerate(zip(route.steps, route.lengths, line.spans)):
+        t, op, state, target, task, phase, frm, to, heading, act, act_phase, cmds, fluid, speed = st
+        segments.append(Segment(state, target, op, task, phase, span.start, span.end, length, frm, to, act,
+                                hovers.get(i, ()), span.wait, span.blocked, notifies.get(i), heading, fluid,
+                                act_phase, cmds, speed, span.battery_end))
         dist += length
-        waiting += wait
-    return segments, clock, dist, waiting
+    return segments, dist
 
 
-def release_times(qbl, speeds: dict | None = None) -> dict:
-    """Message name -> the estimated time it is sent (the fixed point described in the module docstring)."""
-    return _fixed_point(qbl, speeds or {})[1]
+def _params(dbs, speeds):
+    """The drone's parameters: ``speeds[name]`` (DroneParams, or an older (cruise, climb) pair over the metamodel's
+    defaults), the metamodel's defaults without one (a QBL model does not hold the drone models)."""
+    got = speeds.get(dbs.drone.name)
+    if isinstance(got, DroneParams):
+        return got
+    return DroneParams() if got is None else with_speeds(DroneParams(), *got)
 
 
-def _fixed_point(qbl, speeds):
-    """Each drone's route is walked once; only the waits are repeated until the release times settle."""
-    routes = {}
-    for dbs in qbl.behaviours:
-        cruise, climb = speeds.get(dbs.drone.name, (5.0, 2.5))
-        routes[id(dbs)] = _route(dbs, cruise, climb)
-    release: dict = {}
-    timed = {}
-    for _ in range(len(qbl.messages) + 2):
-        sent_all, timed = {}, {}
-        for dbs in qbl.behaviours:
-            waits, sent = timed[id(dbs)] = _timed(routes[id(dbs)], release)
-            for m, when in sent.items():
-                sent_all[m] = min(when, sent_all.get(m, math.inf))
-        if all(abs(sent_all.get(k, math.inf) - release.get(k, math.inf)) < 1e-9
-               for k in set(sent_all) | set(release)):
-            break
-        release = sent_all
-    return {key: (routes[key], timed[key][0]) for key in routes}, release
+def _fixed_point(qbl, speeds, mission=None):
+    """Each drone's route is walked once; :func:`flyaq.flight.schedule` settles the waits."""
+    if mission is not None:
+        speeds = {**drone_speeds(mission), **speeds}
+    by_task = task_speeds(mission)
+    routes = {id(dbs): _route(dbs, _params(dbs, speeds), by_task) for dbs in qbl.behaviours}
+    lines, release = schedule({k: r.flight for k, r in routes.items()})
+    return {k: (routes[k], lines[k]) for k in routes}, release
 
 
-def drone_speeds(mission) -> dict:
-    """Drone name -> (cruise speed m/s, climb rate m/s) from the mission's drone models; 5 and 2.5 where unset."""
-    speeds = {}
-    for d in mission.swarm.drones:
-        m = d.model
-        speeds[d.name] = (float(m.cruiseSpeed if m is not None and m.cruiseSpeed else 5.0),
-                          float(m.climbRate if m is not None and m.climbRate else 2.5))
-    return speeds
+def release_times(qbl, speeds: dict | None = None, *, mission=None) -> dict:
+    """Message name -> the estimated time it is sent (the fixed point of :func:`flyaq.flight.schedule`)."""
+    return _fixed_point(qbl, speeds or {}, mission)[1]
 
 
-def summarize_qbl(qbl, speeds: dict | None = None) -> list[DroneSummary]:
-    """``speeds`` maps drone name -> (cruise speed m/s, climb rate m/s); defaults 5 and 2.5.
+def summarize_qbl(qbl, speeds: dict | None = None, *, mission=None) -> list[DroneSummary]:
+    """One row per drone behaviour. ``mission``: the MML mission of the plan, whose drone models and task speeds
+    give every drone's parameters; ``speeds`` maps drone name -> :class:`flyaq.flight.DroneParams` or a (cruise
+    speed m/s, climb rate m/s) pair over the metamodel's defaults, over the mission's; without either, the
+    metamodel's defaults.
 
-    Times include the waits for messages (see the module docstring)."""
-    walks, _ = _fixed_point(qbl, speeds or {})
+    Times include the waits for messages and battery swaps (see the module docstring)."""
+    walks, _ = _fixed_point(qbl, speeds or {}, mission)
     out = []
     for dbs in qbl.behaviours:
-        route, waits = walks[id(dbs)]
-        segments, clock, dist, waiting = _segments(route, waits)
+        route, line = walks[id(dbs)]
+        segments, dist = _segments(route, line)
         movements = actions = 0
         for t in dbs.transitions:
             if t.operation.eClass.name in _MOVES:
@@ -295,5 +308,6 @@ def summarize_qbl(qbl, speeds: dict | None = None) -> list[DroneSummary]:
             if t.action is not None:
                 actions += 1
         out.append(DroneSummary(dbs.drone.name, len(dbs.states), len(dbs.transitions), movements, actions, dist,
-                                clock, route.tasks, segments, route.photos, waiting))
+                                line.end, route.tasks, segments, route.photos, line.waiting, line.sorties,
+                                route.flight.params))
     return out

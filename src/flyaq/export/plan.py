@@ -2,7 +2,8 @@
 
 ``load_plan_data(ws, folder)`` reads ``mission.xmi`` (the mission with its generated initial and final tasks) and
 ``mission.qbl.xmi``; ``plan_data(ws, mission, qbl)`` does the same from loaded models. Every drone's behaviour is
-walked into timed segments by :func:`flyaq.summary.summarize_qbl` (with message waits), and the context and task
+walked into timed segments by :func:`flyaq.summary.summarize_qbl` (times from the flight model
+:mod:`flyaq.flight`, with message waits), and the context and task
 zones are read from the mission through the extensions' task mappings (FLYAQ paper, Definitions 1-3 and 6).
 
 >>> plan = load_plan_data(Workspace(), "public_event-plan")     # doctest: +SKIP
@@ -130,11 +131,11 @@ def load_plan_data(ws, folder) -> PlanData:
 
 
 def plan_data(ws, mission, qbl, summaries=None) -> PlanData:
-    """``summaries``: :func:`flyaq.summary.summarize_qbl` of ``qbl`` with :func:`~flyaq.summary.drone_speeds`,
-    when the caller has them already."""
+    """``summaries``: :func:`flyaq.summary.summarize_qbl` of ``qbl`` with ``mission=mission``, when the caller has
+    them already."""
     speeds = drone_speeds(mission)
     if summaries is None:
-        summaries = summarize_qbl(qbl, speeds)
+        summaries = summarize_qbl(qbl, mission=mission)
     summaries = {s.drone: s for s in summaries}
     drones = []
     for i, dbs in enumerate(qbl.behaviours):
@@ -142,9 +143,10 @@ def plan_data(ws, mission, qbl, summaries=None) -> PlanData:
         if name not in summaries:
             raise FlyaqError(f"drone '{name}' of the QBL model has no behaviour")
         h = dbs.drone.home
-        cruise, climb = speeds.get(name, (5.0, 2.5))
+        params = summaries[name].params or speeds[name]
         drones.append(DroneData(name, i, DRONE_COLOURS[i % len(DRONE_COLOURS)],
-                                (float(h.longitude), float(h.latitude), 0.0), cruise, climb, summaries[name]))
+                                (float(h.longitude), float(h.latitude), 0.0), params.cruiseSpeed, params.climbRate,
+                                summaries[name]))
     tasks = []
     for t in mission.graph.tasks:
         if not is_a(t, "Task"):

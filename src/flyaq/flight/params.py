@@ -1,0 +1,98 @@
+"""A drone model's flight and energy parameters, read once from an MML ``DroneModel`` into a frozen dataclass.
+
+The field names are the metamodel's attribute names (one vocabulary from ``mml.ecore`` to the simulator); an unset
+attribute takes the metamodel's documented default, read from the metamodel itself, so no default is repeated here.
+
+>>> p = DroneParams()                 # every field at the metamodel's default (mml.ecore)
+>>> p.cruiseSpeed, p.endurance, p.reserve
+(5.0, 1200.0, 0.2)
+>>> speed_in_force(p, 12.0), speed_in_force(p, None), speed_in_force(DroneParams(maxSpeed=10.0), 12.0)
+(12.0, 5.0, 10.0)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+
+from ..errors import FlyaqError
+
+__all__ = ["DroneParams", "params_of", "read_params", "speed_in_force", "with_speeds", "NUMBERS"]
+
+
+@dataclass(frozen=True)
+class DroneParams:
+    """What the flight model needs of a drone model (units: m, s, m/s, m/s/s, deg/s; fractions of a battery).
+
+    The defaults equal ``mml.ecore``'s defaultValueLiteral (``tests/test_flight.py`` compares them); a model read
+    with :func:`read_params` gets its values from the metamodel, never from here."""
+
+    cruiseSpeed: float = 5.0
+    maxSpeed: float = 15.0
+    acceleration: float = 2.5
+    climbRate: float = 2.5
+    descentRate: float = 1.5
+    landingSpeed: float = 0.5
+    yawRate: float = 60.0
+    endurance: float = 1200.0
+    cruisePowerFactor: float = 1.0
+    reserve: float = 0.2
+    batterySwapTime: float = 120.0
+    name: str = ""
+
+
+#: the numeric attributes of DroneModel that DroneParams holds (all but ``name``)
+NUMBERS = tuple(f.name for f in fields(DroneParams) if f.name != "name")
+# these may be 0 (no reserve, an instant swap, no extra cruise power is still > 0): all others must be > 0
+_MAY_BE_ZERO = {"reserve", "batterySwapTime"}
+
+
+def _checked(values: dict, what: str) -> dict:
+    for key, v in values.items():
+        if key == "name":
+            continue
+        if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (v == 0 and key not in _MAY_BE_ZERO):
+            raise FlyaqError(f"{what}: {key} must be a finite number > 0{' (or 0)' if key in _MAY_BE_ZERO else ''}, "
+                             f"not {v!r}")
+    if values.get("reserve", 0.0) >= 1.0:
+        raise FlyaqError(f"{what}: reserve must be below 1 (a fraction of the battery), not {values['reserve']!r}")
+    return values
+
+
+def read_params(model, model_class) -> DroneParams:
+    """The parameters of ``model`` (an MML DroneModel, or None for a drone without one: every default), with
+    ``model_class`` the metamodel's DroneModel EClass whose defaults fill unset attributes.
+
+    FlyaqError (one line naming the model) for a value that is not a finite positive number."""
+    values = {}
+    for key in NUMBERS:
+        feature = model_class.findEStructuralFeature(key)
+        if feature is None:
+            raise FlyaqError(f"the metamodel's DroneModel has no attribute {key}")
+        v = getattr(model, key, None) if model is not None else None
+        values[key] = float(feature.get_default_value() if v is None else v)
+    name = str(getattr(model, "name", "") or "") if model is not None else ""
+    values["name"] = name
+    return DroneParams(**_checked(values, f"drone model '{name}'" if name else "drone model"))
+
+
+def params_of(drone) -> DroneParams:
+    """:func:`read_params` of an MML Drone's model (the metamodel found through the drone's own class)."""
+    model = getattr(drone, "model", None)
+    cls = drone.eClass.ePackage.getEClassifier("DroneModel")
+    try:
+        return read_params(model, cls)
+    except FlyaqError as e:
+        raise FlyaqError(f"drone '{drone.name}': {e}") from None
+
+
+def with_speeds(params: DroneParams, cruise: float, climb: float) -> DroneParams:
+    """``params`` with another cruise speed and climb rate (the older ``(cruise, climb)`` pairs of callers)."""
+    return replace(params, **_checked({"cruiseSpeed": float(cruise), "climbRate": float(climb)}, "speeds"))
+
+
+def speed_in_force(params: DroneParams, task_speed: float | None) -> float:
+    """The horizontal speed commanded in a task: its own speed when set, else the cruise speed; never above
+    ``maxSpeed`` (what MAV_CMD_DO_CHANGE_SPEED tells the vehicle, and what the vehicle then flies)."""
+    v = params.cruiseSpeed if task_speed is None else float(task_speed)
+    return min(v, params.maxSpeed)

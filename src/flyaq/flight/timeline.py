@@ -1,0 +1,140 @@
+"""A drone's timeline: when each transition starts and ends and how much battery is left, with the waits for the
+other drones' messages and the battery swaps between sorties.
+
+A Hover on messages (the paper's enabler wait, Definition 6) ends when the last of its messages is sent: a done
+message when the drone that sends it reaches its Notify, a ground-station message (track's m, m') at once. Those
+times depend on the other drones' timelines, so :func:`schedule` repeats the timelines until the release times no
+longer change (a fixed point: the task graph is acyclic, so one pass per message at most). A done message nobody
+sends leaves its Hover ``blocked``.
+
+A sortie is a flight from a TakeOff to the next Land; it starts on a full battery. A TakeOff after a landing waits
+until ``batterySwapTime`` has passed on the ground since it (the swap). Within a step the stopwatch runs the
+flight, then the wait, then the action.
+
+>>> from flyaq.flight.params import DroneParams
+>>> from flyaq.flight.transitions import Step
+>>> p = DroneParams(endurance=100.0)
+>>> up = [Step("TakeOff", climb=10.0), Step("Hover"), Step("Land", altitude=10.0)]
+>>> go = [Step("TakeOff", climb=10.0), Step("Notify"), Step("Land", altitude=10.0)]
+>>> lines, release = schedule({"a": Route(p, up, {1: (("done", True),)}), "b": Route(p, go, sends={1: "done"})})
+>>> release["done"], lines["a"].spans[1].wait, lines["a"].end
+(5.5, 0.0, 25.75)
+>>> round(lines["a"].sorties[0].battery, 4)     # 1 - 25.75 s / 100 s
+0.7425
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .power import hover_energy
+from .transitions import step_costs
+
+__all__ = ["Route", "Span", "Sortie", "Timeline", "drone_timeline", "schedule"]
+
+
+@dataclass
+class Route:
+    """One drone's steps under its parameters; ``waits``: step index -> ((message, is a done message), ...) of
+    its Hovers on messages; ``sends``: step index -> the message its Notify sends."""
+
+    params: object
+    steps: list
+    waits: dict = field(default_factory=dict)
+    sends: dict = field(default_factory=dict)
+    #: step index -> the latest time its wait ends: a wait on the ground's scheduled take-off (QBL Hover.takeOffAt)
+    until: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Span:
+    """A step on the clock (seconds from the drone's first step): ``wait`` for messages or a battery swap,
+    ``blocked`` a Hover on a message nobody sends, the battery fraction left before and after."""
+
+    start: float
+    end: float
+    wait: float
+    blocked: bool
+    battery_start: float
+    battery_end: float
+    airborne: bool
+
+
+@dataclass(frozen=True)
+class Sortie:
+    """A flight: steps ``first`` (its TakeOff) to ``last`` (its Land, or the last step when it never lands),
+    ``start``/``end`` times, ``battery`` left at the end, ``landed`` whether it ends with a Land."""
+
+    first: int
+    last: int
+    start: float
+    end: float
+    battery: float
+    landed: bool
+
+
+@dataclass(frozen=True)
+class Timeline:
+    spans: tuple
+    sorties: tuple
+    end: float
+    waiting: float
+
+
+def drone_timeline(route: Route, release: dict, costs=None) -> tuple[Timeline, dict]:
+    """(the timeline of ``route`` when each message is sent at ``release[name]``, {message: first time this
+    drone sends it}); ``costs``: :func:`~flyaq.flight.transitions.step_costs` of the route when known."""
+    params = route.params
+    costs = step_costs(params, route.steps) if costs is None else costs
+    spans, sorties, sent = [], [], {}
+    clock = waiting = 0.0
+    battery, landed_at, first, first_t = 1.0, None, None, 0.0
+    for i, (st, c) in enumerate(zip(route.steps, costs)):
+        wait, blocked = 0.0, False
+        what = route.waits.get(i)
+        if what:
+            until = min(max(release.get(name, math.inf if is_done else 0.0) for name, is_done in what),
+                        route.until.get(i, math.inf))
+            if math.isinf(until):
+                blocked = True
+            else:
+                wait = max(0.0, until - clock - (c.seconds - st.dwell))
+        if st.op == "TakeOff":
+            if landed_at is not None:  # a new sortie: the battery is swapped on the ground first
+                wait = max(wait, landed_at + params.batterySwapTime - clock)
+            battery, first, first_t = 1.0, i, clock
+        start = clock
+        used = c.energy + (hover_energy(params, wait) if c.airborne else 0.0)
+        clock = start + c.seconds + wait
+        spans.append(Span(start, clock, wait, blocked, battery, battery - used, c.airborne))
+        battery -= used
+        waiting += wait
+        name = route.sends.get(i)
+        if name is not None:
+            sent.setdefault(name, clock)
+        if st.op == "Land" and first is not None:
+            sorties.append(Sortie(first, i, first_t, clock, battery, True))
+            first, landed_at = None, clock
+    if first is not None:
+        sorties.append(Sortie(first, len(spans) - 1, first_t, clock, battery, False))
+    return Timeline(tuple(spans), tuple(sorties), clock, waiting), sent
+
+
+def schedule(routes: dict) -> tuple[dict, dict]:
+    """({drone: Timeline}, {message: time sent}) of drones that wait for each other's messages (the fixed point
+    of the module docstring); ``routes``: drone -> :class:`Route`."""
+    costs = {k: step_costs(r.params, r.steps) for k, r in routes.items()}
+    n_messages = len({m for r in routes.values() for m in r.sends.values()})
+    release: dict = {}
+    lines: dict = {}
+    for _ in range(n_messages + 2):
+        sent_all = {}
+        for k, r in routes.items():
+            lines[k], sent = drone_timeline(r, release, costs[k])
+            for m, when in sent.items():
+                sent_all[m] = min(when, sent_all.get(m, math.inf))
+        if all(abs(sent_all.get(m, math.inf) - release.get(m, math.inf)) < 1e-9 for m in set(sent_all) | set(release)):
+            break
+        release = sent_all
+    return lines, release
