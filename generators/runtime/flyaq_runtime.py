@@ -71,6 +71,28 @@ DEFAULT_TIMEOUTS = {
 }
 
 
+# the camera trigger of a drone model -> the one MAVLink command that takes its photo
+CAMERA_TRIGGERS = {"autopilot": 203, "mavlinkCamera": 2000}  # MAV_CMD_DO_DIGICAM_CONTROL, IMAGE_START_CAPTURE
+CAMERA_COMMANDS = frozenset(CAMERA_TRIGGERS.values())
+# modes a vehicle's own failsafe puts it in (battery, fence, GCS loss)
+VEHICLE_FAILSAFE_MODES = ("RTL", "SMART_RTL", "LAND")
+
+
+def camera_commands(commands, trigger):
+    """``commands`` with one camera command per photo: an action that carries both alternatives (the autopilot's
+    DO_DIGICAM_CONTROL and the MAVLink camera's IMAGE_START_CAPTURE) keeps the one of ``trigger``; with no trigger
+    known, the autopilot's (ArduCopter's default camera). An action with one of them keeps it.
+
+    >>> camera_commands([("mav", 203, ()), ("mav", 2000, ())], "mavlinkCamera")
+    [('mav', 2000, ())]
+    """
+    ids = {c[1] for c in commands if c[0] == "mav" and c[1] in CAMERA_COMMANDS}
+    if len(ids) < 2:
+        return list(commands)
+    keep = CAMERA_TRIGGERS.get(trigger, CAMERA_TRIGGERS["autopilot"])
+    return [c for c in commands if not (c[0] == "mav" and c[1] in CAMERA_COMMANDS and c[1] != keep)]
+
+
 class FlyaqRuntimeError(Exception):
     """A run that cannot go on (bad swarm file, vehicle refusing a command)."""
 
@@ -694,6 +716,7 @@ class Vehicle:
         self.conn = mavutil.mavlink_connection(connect, source_system=source_system, autoreconnect=True)
         self.target_system = sysid
         self.send_lock = threading.Lock()
+        self._pos_ms = self._seen_ms = None  # time_boot_ms of the latest position sample, of the one acted on
         self.thread = threading.Thread(target=self._read, name="mavlink-reader", daemon=True)
         self.thread.start()
 
@@ -741,6 +764,8 @@ class Vehicle:
                         self.target_system = msg.get_srcSystem()
                     self.last_heartbeat = self.clock.now()
                 self.state[mtype] = msg
+                if mtype == "GLOBAL_POSITION_INT":
+                    self._pos_ms = msg.time_boot_ms
                 self.cond.notify_all()
             if mtype == "STATUSTEXT":
                 text = msg.text if isinstance(msg.text, str) else str(msg.text)
@@ -767,6 +792,11 @@ class Vehicle:
             return None
         return p.lat / 1e7, p.lon / 1e7, p.relative_alt / 1000.0, math.hypot(p.vx, p.vy) / 100.0
 
+    def speed_3d(self):
+        """Speed in 3D (m/s, climb included) or None."""
+        p = self.get("GLOBAL_POSITION_INT")
+        return None if p is None else math.sqrt(p.vx * p.vx + p.vy * p.vy + p.vz * p.vz) / 100.0
+
     def heading(self):
         p = self.get("GLOBAL_POSITION_INT")
         if p is not None and p.hdg != 65535:
@@ -782,6 +812,34 @@ class Vehicle:
         return bool(ekf.flags & (EKF_PRED_POS_HORIZ_ABS | EKF_POS_HORIZ_ABS))
 
     # -- commands -----------------------------------------------------------------------------------------
+    def tick(self, timeout=0.05):
+        """One step of a wait loop: tell the vehicle the position sample the caller has acted on (LOCKSTEP), then
+        wait for the next one (at most ``timeout`` wall seconds). A simulator that honours LOCKSTEP steps no
+        further until the sample it sent is acknowledged, so every decision happens at the vehicle time of the
+        sample it was made on, whatever the speed-up; a real autopilot ignores the message."""
+        with self.cond:
+            seen = self._seen_ms
+            self._send_lockstep(seen if seen is not None else -1)
+            end = time.monotonic() + timeout
+            while self._pos_ms == seen:
+                left = end - time.monotonic()
+                if left <= 0:
+                    break
+                self.cond.wait(left)
+            self._seen_ms = self._pos_ms
+
+    def release(self):
+        """No decision waits on the telemetry for now (a hover for messages): the simulator runs free."""
+        with self.cond:
+            self._send_lockstep(-1)
+
+    def _send_lockstep(self, ms):
+        try:
+            with self.send_lock:
+                self.conn.mav.named_value_int_send(max(int(ms), 0), b"LOCKSTEP", int(ms))
+        except Exception:
+            pass
+
     def wait_heartbeat(self, timeout):
         deadline = time.monotonic() + timeout
         with self.cond:
@@ -860,6 +918,14 @@ class Mission:
         self.trail = []
         self.returning = False
         self.lost = {}  # message name -> (drone, policy) for the messages of drones the ground station lost
+        self.commanded_mode = None  # the last mode this script asked for (a mode it did not ask for is a failsafe)
+        self.vehicle_failsafe = None
+        self.battery_text = None  # the vehicle's last "Battery ... low/critical" STATUSTEXT
+        entry = swarm.drones.get(drone_id) or {}
+        self.vehicle_data = entry.get("vehicle") or {}  # the drone model's ArduCopter setup (swarm.json)
+        self.task_speeds = swarm.data.get("task_speeds") or {}
+        self.speed = None  # the horizontal speed last commanded with DO_CHANGE_SPEED
+        self.target = None  # (lat, lon, alt) of the last go-to: where an instantaneous action is taken
         self.clock = vehicle.clock if vehicle is not None else VehicleClock()
         if start_mailbox:
             host, port = swarm.endpoint(drone_id)
@@ -891,6 +957,8 @@ class Mission:
             self.guards.set_found(str(data.get("target", "")))
 
     def _on_statustext(self, text):
+        if text.startswith("Battery"):
+            self.battery_text = text
         if text.startswith("FOUND"):
             target = text[5:].strip()
             self.guards.set_found(target)
@@ -923,7 +991,14 @@ class Mission:
         return self.vehicle.last_heartbeat if self.vehicle is not None else None
 
     def check(self):
-        """Raise Failsafe when the vehicle's heartbeat has been missing too long."""
+        """Raise Failsafe when the vehicle's heartbeat has been missing too long, or when the vehicle's own failsafe
+        (battery, fence, GCS) took it out of GUIDED: the mission is abandoned there, no further mission command."""
+        if self.vehicle_failsafe is None and not self.returning and self.commanded_mode == "GUIDED":
+            mode = self.mode_name()
+            if mode in VEHICLE_FAILSAFE_MODES:
+                self.vehicle_failsafe = mode
+                why = self.battery_text or "vehicle switched to %s" % mode
+                raise Failsafe("vehicle", "vehicle failsafe: %s (mode %s)" % (why, mode))
         last = self.last_heartbeat()
         if last is None:
             return
@@ -931,12 +1006,20 @@ class Mission:
         if silent > self.t["heartbeat_loss_s"]:
             raise Failsafe("heartbeat", "no HEARTBEAT for %.1f s" % silent)
 
+    def _tick(self):
+        """Wait for the next telemetry sample (lock step with a simulator, see Vehicle.tick) or 50 ms."""
+        tick = getattr(self.vehicle, "tick", None)
+        if tick is not None:
+            tick()
+        else:
+            time.sleep(0.05)
+
     def sleep(self, seconds):
         """Sleep ``seconds`` of vehicle time, checking failsafes."""
         end = self.now() + seconds
         while self.now() < end:
             self.check()
-            time.sleep(0.05)
+            self._tick()
 
     def _wait(self, cond, timeout, what, kind="move"):
         end = self.now() + timeout
@@ -944,16 +1027,41 @@ class Mission:
             self.check()
             if self.now() > end:
                 raise Failsafe(kind, "%s not reached within %.0f s" % (what, timeout))
-            time.sleep(0.05)
+            self._tick()
 
     # -- state machine ------------------------------------------------------------------------------------
     def enter(self, index, state, task):
+        if self.vehicle is not None and self.vehicle_data:
+            self.command_speed(self.task_speeds.get(task) if task else None)
         self.current = (index, state, task)
         self.log("state %d %s (task %s)" % (index, ascii(state)[:60], ascii(task)[:60]))
         self.event("state", "%s (task %s)" % (state, task) if task else str(state))
 
     def guard(self, g):
         return self.guards.eval(g)
+
+    # -- the drone model on the vehicle -------------------------------------------------------------------
+    def setup_vehicle(self):
+        """Write the drone model's ArduCopter parameters (swarm.json's ``vehicle.params``: speeds, acceleration,
+        climb, descent, landing speed, yaw rate, battery failsafe actions) and command its cruise speed, as an
+        integrator configures a real vehicle before the flight."""
+        for name, value in sorted((self.vehicle_data.get("params") or {}).items()):
+            self.set_param(str(name), float(value))
+        if self.vehicle_data:
+            self.command_speed(None)
+
+    def command_speed(self, task_speed):
+        """MAV_CMD_DO_CHANGE_SPEED (ground speed) to ``task_speed`` capped by the model's maximum, or its cruise
+        speed when None; sent only when it changes."""
+        cruise = float(self.vehicle_data.get("cruise_speed") or 0.0)
+        top = float(self.vehicle_data.get("max_speed") or cruise or 0.0)
+        want = min(float(task_speed), top) if task_speed else cruise
+        if want <= 0 or want == self.speed:
+            return
+        self.speed = want
+        v = self.vehicle
+        v.command(v.mavlink.MAV_CMD_DO_CHANGE_SPEED, 1, want, -1, 0)
+        self.event("sent", "DO_CHANGE_SPEED %.2f m/s" % want)
 
     # -- operations ---------------------------------------------------------------------------------------
     def noop(self):
@@ -962,13 +1070,14 @@ class Mission:
     def _set_mode(self, name, timeout=15.0):
         v = self.vehicle
         want = MODES[name]
+        self.commanded_mode = name
         end = self.now() + timeout
         while v.mode() != want:
             v.send_set_mode(name)
             t_next = self.now() + 1.0
             while self.now() < t_next and v.mode() != want:
                 self.check()
-                time.sleep(0.05)
+                self._tick()
             if self.now() > end:
                 raise Failsafe("vehicle", "mode %s refused" % name)
 
@@ -986,7 +1095,7 @@ class Mission:
             t_next = self.now() + 1.0
             while self.now() < t_next and not v.armed():
                 self.check()
-                time.sleep(0.05)
+                self._tick()
             if self.now() > end:
                 raise Failsafe("vehicle", "arming refused")
         here = v.position()
@@ -1008,6 +1117,7 @@ class Mission:
             p = v.position()
             alt = p[2] if p is not None else (self.takeoff_alt or 10.0)
         radius = self.t["acceptance_radius_m"]
+        self.target = (lat, lon, alt)
         v.goto_target(lat, lon, alt, self.goto_method)
         if heading is not None:
             v.command(v.mavlink.MAV_CMD_CONDITION_YAW, heading % 360.0, 0, 1, 0)
@@ -1039,19 +1149,40 @@ class Mission:
 
         self._wait(turned, 60.0, "heading %d" % angle)
 
-    def hover(self, names):
-        """Hover until every message in ``names`` has arrived (Hover(empty) is NoOp)."""
+    def hover(self, names, timeout=None):
+        """Hover until every message in ``names`` has arrived (Hover(empty) is NoOp); ``timeout``: the plan's
+        (QBL Hover.timeout, from the schedule and the sortie's spare energy), else the swarm file's."""
         if not names:
             return 0
-        return self.hover_any([names])
+        return self.hover_any([names], timeout)
 
-    def hover_any(self, alternatives):
+    def ground_wait(self, names, take_off_at):
+        """Wait on the ground, disarmed, until every message in ``names`` has arrived or ``take_off_at`` seconds
+        of vehicle time have passed, whichever comes first (QBL Hover.takeOffAt: the drone's first operation, so
+        its start is the mission's). No timeout: a drone on the ground spends no energy; a lost sender is handled
+        as in the air. Consumes nothing: the Hover at the task's entry takes the messages."""
+        # the wait is measured on the vehicle's clock: wait for its first report of its time
+        self._wait(lambda: self.clock.t_vehicle is not None, self.t["heartbeat_loss_s"], "vehicle time", "heartbeat")
+        end = self.now() + float(take_off_at)
+        names = list(names)
+        self.event("state", "waiting on the ground until %.1f s or %s" % (float(take_off_at), ",".join(names)))
+        mb = self.mailbox
+        while self.now() < end:
+            self.check()
+            self._check_lost([names])
+            with mb.cond:
+                if all(mb._find(n, ("done", "ground")) is not None for n in dict.fromkeys(names)):
+                    return 0
+            self._tick()
+        return 0
+
+    def hover_any(self, alternatives, timeout=None):
         """Hover until one alternative set of messages has all arrived (the paper's NotifyTrack pair)."""
         alts = [list(a) for a in alternatives]
         if any(not a for a in alts):
             return [i for i, a in enumerate(alts) if not a][0]
         start = self.now()
-        timeout = self.t["hover_timeout_s"]
+        timeout = self.t["hover_timeout_s"] if timeout is None else float(timeout)
 
         def check():
             self.check()
@@ -1059,6 +1190,9 @@ class Mission:
             if self.now() - start > timeout:
                 raise Failsafe("hover", "hover waited more than %.0f s for %s" % (timeout, ascii(alts)[:200]))
 
+        release = getattr(self.vehicle, "release", None)
+        if release is not None:
+            release()
         try:
             return self.mailbox.wait_any(alts, check=check)
         except _Released as r:
@@ -1111,13 +1245,36 @@ class Mission:
         return {"index": self.current[0], "state": self.current[1], "task": self.current[2]}
 
     def action(self, name, phase, commands):
-        """A QBL Action: ('mav', command id, params) as COMMAND_LONG, ('report', text) to the ground station."""
+        """A QBL Action: ('mav', command id, params) as COMMAND_LONG, ('report', text) to the ground station.
+        An instantaneous camera action waits until the drone is settled at its point (settle) and sends the one
+        camera command of the drone model's trigger (camera_commands)."""
+        commands = camera_commands(commands, self.vehicle_data.get("camera_trigger"))
+        if phase == "instant" and any(c[0] == "mav" and c[1] in CAMERA_COMMANDS for c in commands):
+            self.settle()
         for cmd in commands:
             if cmd[0] == "mav":
                 if self.vehicle is not None:
                     self.vehicle.command(cmd[1], *cmd[2])
             elif cmd[0] == "report":
                 self.report(cmd[1])
+
+    def settle(self):
+        """Wait until the drone is within ``photo_radius_m`` of its last go-to point in 3D (altitude included) and
+        its speed in 3D is below ``settled_speed_mps``: a photo is taken where it was planned, not on the way."""
+        v = self.vehicle
+        if v is None or self.target is None:
+            return
+        lat, lon, alt = self.target
+        radius = self.t.get("photo_radius_m", 0.5)
+        slow = self.t.get("settled_speed_mps", 0.2)
+
+        def settled():
+            p, speed = v.position(), v.speed_3d()
+            if p is None or speed is None:
+                return False
+            return math.hypot(distance_m(p[0], p[1], lat, lon), p[2] - alt) <= radius and speed <= slow
+
+        self._wait(settled, self.t["move_timeout_s"], "photo point %.7f,%.7f,%.1f" % (lat, lon, alt))
 
     def photo(self):
         self.action("photo", "instant", [("mav", 203, (0, 0, 0, 0, 1, 0, 0)), ("mav", 2000, (0, 0, 1, 0, 0, 0, 0))])
@@ -1240,7 +1397,7 @@ class Mission:
                 self.log("mode command failed: %s" % exc)
             t_next = self.now() + 1.0
             while self.now() < t_next and self.is_armed() and self.mode_name() not in modes:
-                time.sleep(0.05)
+                self._tick()
         self.log("%s not confirmed by the vehicle within %.0f s" % ("/".join(modes), self.t.get("rtl_confirm_s", 60.0)))
 
     # -- failsafes ----------------------------------------------------------------------------------------
@@ -1269,7 +1426,7 @@ class Mission:
                     except Exception as exc:
                         self.log("hold failed: %s" % exc)
                     next_send = self.now() + 0.5
-                time.sleep(0.05)
+                self._tick()
         try:
             self.return_home()
         except (Failsafe, FlyaqRuntimeError, OSError) as exc:
@@ -1293,6 +1450,7 @@ class Mission:
         cur = initial
         self.configure_vehicle_failsafe()
         try:
+            self.setup_vehicle()
             while cur != final:
                 cur = states[cur](self)
             self.log("mission complete")

@@ -63,6 +63,12 @@ class SimClock:
             n = max_steps
         return max(n, 0)
 
+    def hold(self, steps):
+        """``steps`` that fell due were not run (the swarm waited for a client in lock step): they are not due
+        any more, as for a host that could not keep up."""
+        self._tick0 -= steps
+        self.lagged_steps += steps
+
     def advance(self):
         self.ticks += 1
 

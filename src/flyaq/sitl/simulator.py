@@ -175,17 +175,27 @@ class Simulator:
         # beyond that the clock re-anchors and the achieved speed-up drops, as SITL's does under load.
         max_steps = max(1, int(math.ceil(0.5 * clock.speedup / dt)))
         prune_at = 0
+        held = False
         while not self._stop.is_set():
-            timeout = min(max(clock.wall_of_next_step() - time.monotonic(), 0.0), 0.05)
+            # held: a client in lock step has not acted on its last position sample; its answer wakes the select
+            timeout = 0.05 if held else min(max(clock.wall_of_next_step() - time.monotonic(), 0.0), 0.05)
             events = self.selector.select(timeout)
             with self.lock:
                 for key, _ in events:
                     key.data()
                 n = clock.steps_due(max_steps=max_steps)
-                for _ in range(n):
+                held = any(v.lockstep_holds() for v in self.vehicles)
+                for i in range(n):
+                    if held:
+                        clock.hold(n - i)  # the steps not run are not owed later (no burst)
+                        break
                     clock.advance()
                     for v in self.vehicles:
                         v.step(dt)
+                    # telemetry on the step it falls due, so a client in lock step sees every sample's time
+                    for v in self.vehicles:
+                        v.telemetry()
+                    held = any(v.lockstep_holds() for v in self.vehicles)
                 for v in self.vehicles:
                     v.telemetry()
                     v.missions.poll()

@@ -17,6 +17,7 @@ Example::
 import math
 import random
 import threading
+import time
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -67,6 +68,7 @@ IDLE_CURRENT = 0.4
 ARMED_GROUND_CURRENT = 2.0
 CELLS = 3
 INTERNAL_RESISTANCE = 0.02  # ohm
+LOCKSTEP_WALL_S = 0.5  # wall seconds the clock waits for a LOCKSTEP client before it goes on without it
 
 
 @dataclass
@@ -139,6 +141,9 @@ class Vehicle(Autopilot):
         self.next_due = 0.0
         self.last_mission_current = None
         self._after_ack = []
+        self.lockstep_ack = None  # time_boot_ms acknowledged by a LOCKSTEP client, None = none in lock step
+        self.lockstep_wall = 0.0
+        self.pos_sent_ms = None  # time_boot_ms of the last GLOBAL_POSITION_INT sent
         self._init_autopilot()
 
     # ------------------------------------------------------------------ hooks used by Autopilot
@@ -348,11 +353,16 @@ class Vehicle(Autopilot):
                 continue
             if now >= s[1]:
                 msg = self.encode_stream(name)
+                # the samples a client in lock step decides on come at their vehicle rate, uncapped
+                gap = period if name == "GLOBAL_POSITION_INT" and self.lockstep_ack is not None else \
+                    max(period, floor)
                 if msg is not None:
                     self.broadcast(msg)
-                s[1] = max(s[1] + max(period, floor), now)
+                    if name == "GLOBAL_POSITION_INT":
+                        self.pos_sent_ms = msg.time_boot_ms
+                s[1] = max(s[1] + gap, now)
                 if s[1] <= now:
-                    s[1] = now + max(period, floor)
+                    s[1] = now + gap
             nxt = min(nxt, s[1])
         self.next_due = nxt
 
@@ -516,6 +526,22 @@ class Vehicle(Autopilot):
         # the GCS failsafe listens to the ground station of SYSID_MYGCS only, as ArduPilot does
         if m.type == M.MAV_TYPE_GCS and m.get_srcSystem() == int(self.params["SYSID_MYGCS"]):
             self.last_gcs_heartbeat = self.clock.now
+
+    def _on_NAMED_VALUE_INT(self, peer, m):
+        """LOCKSTEP (flyaq's simulator protocol, ignored by ArduPilot): a client acts on the position samples;
+        value = the time_boot_ms of the sample it has acted on, -1 = not waiting on telemetry now."""
+        if _param_name(m.name) != "LOCKSTEP":
+            return
+        self.lockstep_ack = None if m.value < 0 else m.value
+        self.lockstep_wall = time.monotonic()
+
+    def lockstep_holds(self):
+        """True while the position sample last sent waits for its client's LOCKSTEP acknowledgement (for at most
+        LOCKSTEP_WALL_S of wall time: a client that stops answering does not stop the swarm)."""
+        ack = self.lockstep_ack
+        if ack is None or self.pos_sent_ms is None or ack >= self.pos_sent_ms or not self.peers:
+            return False
+        return time.monotonic() - self.lockstep_wall < LOCKSTEP_WALL_S
 
     def _on_PARAM_REQUEST_LIST(self, peer, m):
         for i in range(len(self.params)):
