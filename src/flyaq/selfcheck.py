@@ -15,7 +15,8 @@ checker's plain data here (:func:`flyaq.check.plan.build_plan`, the only step th
 a process of its own (:mod:`flyaq.check.worker`) that runs the rules while this one writes the files, and
 :meth:`PendingCheck.wait` takes its verdict before the plan folder is swapped into place. A process that gives no
 verdict (killed, out of memory, a fault) is an error, never a pass. (Not a forked child: it would hold the
-planner's pages, and each page the planner then touched would exist twice, +270 MiB on 100 drones.)
+planner's pages, and each page the planner then touched would exist twice: +250 to +280 MiB at the peak of a
+100-drone transform.)
 
 >>> # pending = start_self_check(ws, mission, models.qbl, models.cover); ...write...; pending.wait()
 """
