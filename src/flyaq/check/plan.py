@@ -1,10 +1,11 @@
 """Load a transformation output folder and walk every drone behaviour specification into flown segments.
 
 This is the only part of the checker that touches the models (with each rule's ``read_inputs``, called here);
-everything downstream works on the plain arrays and records it builds, so a plan pickles without its models. Positions follow the paper's QBL semantics (section 3.2): ``GoTo(p)`` flies a straight
-segment from the current position to ``p``, ``TakeOff(h)`` climbs vertically to ``h``, ``Land`` descends
-vertically to the ground; ``Hover``, ``Notify``, ``HeadTo`` and ``NoOp`` do not move. Each DBS is walked from its
-initial state; a state reached twice (a track loop) is expanded once, branches are all explored.
+everything downstream works on the plain arrays and records it builds, so a plan pickles without its models.
+Positions follow the paper's QBL semantics (section 3.2): ``GoTo(p)`` flies a straight segment from the current
+position to ``p``, ``TakeOff(h)`` climbs vertically to ``h``, ``Land`` descends vertically to the ground; ``Hover``,
+``Notify``, ``HeadTo`` and ``NoOp`` do not move. Each DBS is walked from its initial state; a state reached twice (a
+track loop) is expanded once, branches are all explored.
 
 >>> # plan = load_plan(Workspace(), "out/")   # doctest: +SKIP
 >>> # plan.segments.p0.shape                   # (n, 3) metres in plan.frame
@@ -284,10 +285,10 @@ def build_plan(ws, mission, qbl, cover=None, folder=None) -> Plan:
     plan = Plan(Path(folder) if folder else None, mission, qbl, cover, frame, safety["safetyMargin"],
                 safety["minSeparation"], safety["ceiling"], drones, zones, tasks, before, segs, walks, dbs_of,
                 ws.task_spec, graphs)
-    from . import coverage, landing, messages  # they import this module
+    from . import coverage, energy, landing, messages  # they import this module
 
     plan.inputs = {"coverage": coverage.read_inputs(plan), "messages": messages.read_inputs(plan),
-                   "landing": landing.read_inputs(plan)}
+                   "landing": landing.read_inputs(plan), "energy": energy.read_inputs(plan)}
     return plan
 
 

@@ -3,8 +3,9 @@
 
 A forked child would share the planner's pages copy-on-write, and every page the planner touches while the child
 checks (writing the files, the plan table) would then exist twice: +250 to +280 MiB at the peak of a 100-drone
-transform (1101-1129 MiB instead of 831-866 MiB without a self-check). This process holds only the plan's plain data (:meth:`flyaq.check.plan.Plan.__getstate__`: no model). Its exit
-status is 0 with a result, 1 if the rules raised (the one line on stderr).
+transform (1101-1129 MiB instead of 831-866 MiB without a self-check). This process holds only the plan's plain data
+(:meth:`flyaq.check.plan.Plan.__getstate__`: no model). Its exit status is 0 with a result, 1 if the rules raised
+(the one line on stderr).
 
 >>> # subprocess.run([sys.executable, "-m", "flyaq.check.worker"], stdin=plan_file, capture_output=True)
 """
