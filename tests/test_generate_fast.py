@@ -206,3 +206,35 @@ def test_two_processes_write_what_one_writes(qbls, tmp_path, monkeypatch):
     monkeypatch.setattr(background, "call_in_background", lambda fn: real_call(failing_child))
     generate(qbl, tmp_path / "fallback")
     assert _tree(tmp_path / "fallback") == _tree(tmp_path / "one")
+
+
+# the script template: where the states stand decides whether they may be placeholders in the check
+FRAME_TAIL = "STATES = {\n{% for s in views %}    {{ s.index|py }}: {{ s.func|ident }},\n{% endfor %}}\n"
+FRAMES = {
+    "as is": "import sys\n{% for code in states %}\n\n{{ code }}\n{% endfor %}\n" + FRAME_TAIL,
+    "in a class": "class C:\n{% for code in states %}\n{{ code }}\n{% endfor %}\n" + FRAME_TAIL,
+    "in a string": "X = '''\n{% for code in states %}\n{{ code }}\n{% endfor %}'''\n" + FRAME_TAIL,
+    "same line": "x = 1; {% for code in states %}{{ code }}\n{% endfor %}\n" + FRAME_TAIL,
+    "joined": "{% for code in states %}{{ code }}{% endfor %}\n" + FRAME_TAIL,
+    "after a colon": "if True:\n{% for code in states %}{{ code }}\n{% endfor %}\n" + FRAME_TAIL,
+    "in brackets": "X = (\n{% for code in states %}{{ code }}\n{% endfor %})\n" + FRAME_TAIL,
+    "continued": "x = 1 + \\\n{% for code in states %}{{ code }}\n{% endfor %}\n" + FRAME_TAIL,
+}
+
+
+@pytest.mark.parametrize("frame", sorted(FRAMES))
+def test_a_script_template_gives_a_syntax_error_exactly_when_compile_does(qbls, frame):
+    env = make_environment("pymavlink")
+    env.loader = jinja2.ChoiceLoader([jinja2.DictLoader({"script.py.j2": FRAMES[frame]}), env.loader])
+    for script in build(qbls["public_event"]).scripts:
+        plain = plain_script(env, script)
+        try:
+            compile(plain, "x.py", "exec")
+            ok = True
+        except SyntaxError:
+            ok = False
+        if ok:
+            assert R._Renderer(env).script(script) == plain, frame
+        else:
+            with pytest.raises(SyntaxError):
+                R._Renderer(env).script(script)

@@ -360,25 +360,28 @@ class _Renderer:
             return self.render(name, ctx), None
         lits = skel.literals
         finalize = self.env.finalize
-        out, check = [lits[0]], [lits[0]]
-        run = None
-        for k, hole in enumerate(holes):
-            index = hole[1][1]
-            out.append(str(finalize(codes[index])))
-            out.append(lits[k + 1])
-            joinable = state_ok[index] and (check[-1] == "" or check[-1].endswith("\n"))
-            if run is not None and joinable and set(check[-1]) <= {"\n"}:
-                check.pop()  # the line breaks between two proved states: inside the run
-            elif joinable:
-                run = len(check)
-                check.append(f"_flyaq_states_{k} = 0")
+        texts = [str(finalize(codes[h[1][1]])) for h in holes]
+        out = [lits[0]]
+        for text, lit in zip(texts, lits[1:]):
+            out += [text, lit]
+        n = len(holes)
+        # a proved state from the start of a line to the end of one may stand in a placeholder, with the proved
+        # states after it that only line breaks separate from it
+        place = [state_ok[h[1][1]] and (lits[k].endswith("\n") or (k == 0 and lits[0] == ""))
+                 and (lits[k + 1].startswith("\n") or (k == n - 1 and lits[k + 1] == ""))
+                 for k, h in enumerate(holes)]
+        check = [lits[0]]
+        k = 0
+        while k < n:
+            if place[k]:
+                j = k
+                while j + 1 < n and place[j + 1] and lits[j + 1] and set(lits[j + 1]) <= {"\n"}:
+                    j += 1
+                check += [f"_flyaq_states_{k} = 0", lits[j + 1]]
+                k = j + 1
             else:
-                run = None
-                check.append(str(finalize(codes[index])))
-            if run is not None and not lits[k + 1].startswith("\n") and k + 1 < len(lits) - 1:
-                check[run] = str(finalize(codes[index]))  # not at a line end: no placeholder
-                run = None
-            check.append(lits[k + 1])
+                check += [texts[k], lits[k + 1]]
+                k += 1
         return "".join(out), "".join(check)
 
 
