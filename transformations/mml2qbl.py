@@ -5,7 +5,9 @@ IN_COVER : COVER, IN_DIVIDE : DIVIDE``: the mission, and the Divide, Appr and Co
 :mod:`flyaq.planning` recorded. Every rule is named after the paper's concept:
 
 * ``Mission2BehaviourModel`` and ``DroneTasks`` (matched rules);
-* ``MissionEntering`` / ``MissionEntering_TAKEOFF`` (ME rule), ``MissionTasks`` / ``MissionTask`` (MTE rule),
+* ``MissionEntering`` / ``MissionEntering_WAIT`` / ``MissionEntering_TAKEOFF`` (ME rule; the wait on the ground
+  is flyaq's addition: a drone whose first task waits for messages waits for them before it takes off),
+  ``MissionTasks`` / ``MissionTask`` (MTE rule),
   ``MissionLeaving`` / ``MissionLeaving_LAND`` (ML rule) (called rules);
 * ``Approach`` (the notation s -p-> v: fluid GoTos, the last one non-fluid), ``CoverPoint`` (s -p,a,tg-> s'),
   ``NotifyTrack`` and ``NotifyDone`` (called rules);
@@ -251,11 +253,30 @@ def MissionEntering(ctx, drone, b):
         p = ctx.appr(drone, "", b.home)
     airborne = [pt for pt in p if pt[2] > 0.0]
     altitude = airborne[0][2] if airborne else 0.0
+    start = b.dbs.initialState
+    if tasks and altitude > 0.0:
+        start = ctx.call("MissionEntering_WAIT", b, start, tasks[0])
     s1 = b.state(phase="entering")
-    ctx.call("MissionEntering_TAKEOFF", b, b.dbs.initialState, s1, altitude)
+    ctx.call("MissionEntering_TAKEOFF", b, start, s1, altitude)
     # the first approach was planned from the ground at home; its take-off column is what TakeOff flew
     b.approach_start = b.home
     return s1
+
+
+@mml2qbl.called_rule()
+def MissionEntering_WAIT(ctx, b, s0, task):
+    """A first task that waits for enabler messages is waited for on the ground, disarmed (no energy spent):
+    (s0, Hover(enabler(t_1)), s0', ⊥, f, t, t) before the TakeOff. The schedule (:mod:`.schedule`) sets the Hover's
+    take-off time, when the messages are estimated to be one flight to the task's entry away; the entry Hover
+    still waits for the messages. Returns the state the TakeOff starts from (``s0`` when nothing is waited for)."""
+    messages = ctx.enabler(task)
+    if not messages:
+        return s0
+    wait = ctx.create("Hover")
+    wait.messages.extend(messages)
+    s0w = b.state(phase="entering", name="s0w")
+    b.transition(s0, wait, s0w, fluid=False)
+    return s0w
 
 
 @mml2qbl.called_rule(to={"op": "TakeOff"})

@@ -100,6 +100,7 @@ class Models:
 STAGE_WORDS = {"load": "loading the mission", "validate": "validating the mission",
                "plan": "planning (Divide, Appr, Cover)", "record": "recording the Divide, Appr and Cover models",
                "rules": "running the MML2QBL rules", "minimise": "minimising the behaviours",
+               "schedule": "scheduling the waits",
                "write": "writing the models", "scripts": "generating the scripts",
                "report": "computing the plan table", "wait": "writing the models"}
 
@@ -136,6 +137,7 @@ def _build_models(ws, mission, *, algorithms, minimised, timings, recorded=None)
     from flyaq.engine import TransformationError
     from flyaq.transformations.minimise import minimise
     from flyaq.transformations.mml2qbl import mml2qbl
+    from flyaq.transformations.schedule import schedule_waits
 
     with _stage(timings, "plan"):
         complete_graph(ws, mission)
@@ -157,6 +159,8 @@ def _build_models(ws, mission, *, algorithms, minimised, timings, recorded=None)
         with _stage(timings, "minimise"):
             for dbs in qbl.behaviours:
                 minimise(dbs)
+    with _stage(timings, "schedule"):
+        schedule_waits(qbl, mission)  # ground waits' take-off times, Hover timeouts (transformations.schedule)
     return Models(plan, div, appr, cov, ctx, qbl)
 
 

@@ -68,6 +68,8 @@ class OpView:
     ground: bool = False
     message: str | None = None
     data: dict | None = None
+    take_off_at: float | None = None  # Hover: a wait on the ground's scheduled take-off time (QBL takeOffAt)
+    timeout: float | None = None  # Hover: seconds it may wait in the air (QBL timeout; None: the swarm file's)
 
 
 @dataclass
@@ -249,7 +251,11 @@ def _op(t, drone_ids, fluid=None, features=None) -> OpView:
         names = list(dict.fromkeys(_str(m.name) for m in op.messages))
         if not names:
             return OpView("noop.j2", "noop")
-        return OpView("hover.j2", "hover", messages=names)
+        if op.eIsSet("takeOffAt"):  # the drone waits on the ground, disarmed (transformations.schedule)
+            return OpView("groundwait.j2", "hover", messages=names,
+                          take_off_at=_float(op, op.takeOffAt, "takeOffAt"))
+        timeout = _float(op, op.timeout, "timeout") if op.eIsSet("timeout") else None
+        return OpView("hover.j2", "hover", messages=names, timeout=timeout)
     if cls == "HeadTo":
         angle = int(op.angle or 0) % 360
         return OpView("headto.j2", "headto", angle=angle)

@@ -1,0 +1,133 @@
+"""The schedule of a QBL model's waits: when a drone waiting on the ground takes off, how long a Hover may wait.
+
+A drone whose first task waits for enabler messages waits for them on the ground, disarmed (the ME rule's
+``MissionEntering_WAIT``). It should not take off when they arrive (it would then fly to the task's entry while the
+task could already start), nor at once (it would hover at the entry for the whole wait, burning the battery):
+:func:`schedule_waits` sets that Hover's ``takeOffAt`` to the estimated time of its last message minus the drone's
+flight time from the ground to the task's entry, so the drone arrives as the messages do. The runtime takes off at
+that time or when the messages have all arrived, whichever comes first, and the entry Hover waits for them again.
+
+Each Hover on messages in the air gets a ``timeout`` from the same schedule: its planned wait plus what the sortie's
+energy can spare at hover power (``endurance x (1 - reserve)`` minus the sortie's planned consumption, the power
+model of issue 15: ``p = 1`` hovering or climbing, ``p = 1 + (cruisePowerFactor - 1) min(1, v / cruiseSpeed)`` in
+cruise, here taken at cruise speed), at least :data:`MIN_MARGIN_S`. A message later than that would make the drone
+land below its reserve; earlier than that no timeout ends a task before its message comes.
+
+Times come from the plan's estimate (:func:`flyaq.summary.summarize_qbl`); release times of one drone's messages
+depend on the other drones' take-off times, so the schedule is repeated until no take-off time moves (the task
+graph is acyclic: at most one round per drone).
+
+>>> schedule_waits(qbl, mission)          # doctest: +SKIP
+{'d2': 183.4}
+"""
+
+from __future__ import annotations
+
+import math
+
+from flyaq.summary import drone_speeds, release_times, summarize_qbl
+
+__all__ = ["schedule_waits", "ground_waits", "MIN_MARGIN_S"]
+
+MIN_MARGIN_S = 10.0  # the least a Hover in the air may wait beyond its planned wait
+_EPS_S = 1e-6
+
+
+def ground_waits(dbs) -> tuple:
+    """The Hover a drone waits on before its TakeOff (its first transition, followed by the TakeOff), or None."""
+    init = dbs.initialState
+    first = [t for t in dbs.transitions if t.source is init]
+    if len(first) != 1 or first[0].operation.eClass.name != "Hover" or not len(first[0].operation.messages):
+        return None
+    after = [t for t in dbs.transitions if t.source is first[0].target]
+    if len(after) != 1 or after[0].operation.eClass.name != "TakeOff":
+        return None
+    return first[0].operation
+
+
+def _entry_flight(summary) -> float | None:
+    """Seconds from the end of the ground wait (segment 0) to the first Hover on messages after the TakeOff."""
+    segs = summary.segments
+    for seg in segs[1:]:
+        if seg.op == "Hover" and seg.messages:
+            return seg.start - segs[0].end
+    return None
+
+
+def schedule_waits(qbl, mission) -> dict:
+    """Set ``takeOffAt`` on every ground wait and ``timeout`` on every Hover on messages in the air (see the module
+    docstring); returns drone name -> scheduled take-off time."""
+    speeds = drone_speeds(mission)
+    waits = {dbs.drone.name: ground_waits(dbs) for dbs in qbl.behaviours}
+    waits = {name: hover for name, hover in waits.items() if hover is not None}
+    scheduled = {}
+    for _ in range(len(waits) + 1):
+        release = release_times(qbl, speeds)
+        rows = {row.drone: row for row in summarize_qbl(qbl, speeds)} if waits else {}
+        moved = False
+        for name, hover in waits.items():
+            when = max((release.get(m.name, math.inf) for m in hover.messages), default=math.inf)
+            flight = _entry_flight(rows[name])
+            if math.isinf(when) or flight is None:
+                continue  # nobody sends them: the drone waits for the messages (the checker reports it)
+            t = max(0.0, when - flight)
+            if abs(t - scheduled.get(name, -1.0)) > _EPS_S:
+                hover.takeOffAt = t = round(t, 1)
+                scheduled[name] = t
+                moved = True
+        if not moved:
+            break
+    _set_timeouts(qbl, mission, speeds)
+    return scheduled
+
+
+def _model_numbers(drone) -> tuple:
+    """(endurance s, reserve fraction, cruisePowerFactor) of a mission drone (the model's documented defaults)."""
+    m = drone.model
+    if m is None:
+        return 1200.0, 0.2, 1.0
+    return float(m.endurance), float(m.reserve), float(m.cruisePowerFactor)
+
+
+def _set_timeouts(qbl, mission, speeds):
+    models = {d.name: _model_numbers(d) for d in mission.swarm.drones}
+    hovers = {}
+    for dbs in qbl.behaviours:
+        for t in dbs.transitions:
+            op = t.operation
+            if op.eClass.name == "Hover" and len(op.messages) and not op.eIsSet("takeOffAt"):
+                hovers[(dbs.drone.name, t.source.name, t.target.name)] = op
+    for row in summarize_qbl(qbl, speeds):
+        endurance, reserve, factor = models.get(row.drone, (1200.0, 0.2, 1.0))
+        for sortie in _sorties(row.segments):
+            used = sum(_energy_s(seg, factor) for seg in sortie)
+            spare = endurance * (1.0 - reserve) - used
+            for seg in sortie:
+                op = hovers.get((row.drone, seg.state, seg.target))
+                if op is not None:
+                    op.timeout = round(seg.wait + max(spare, MIN_MARGIN_S), 1)
+
+
+def _sorties(segments):
+    """The segments flown between each TakeOff and the Land that follows it."""
+    out, cur = [], None
+    for seg in segments:
+        if seg.op == "TakeOff":
+            cur = []
+        if cur is not None:
+            cur.append(seg)
+        if seg.op == "Land" and cur is not None:
+            out.append(cur)
+            cur = None
+    if cur:
+        out.append(cur)
+    return out
+
+
+def _energy_s(seg, factor) -> float:
+    """Battery used by one segment in seconds of hover: horizontal flight at the cruise power factor (never taken
+    below hover power: a conservative bound), everything else at hover power."""
+    dt = seg.end - seg.start
+    if seg.op == "GoTo" and seg.distance > 0.0 and abs(seg.to[2] - seg.frm[2]) < seg.distance:
+        return (dt - seg.wait) * max(1.0, factor) + seg.wait
+    return dt
