@@ -174,3 +174,20 @@ def test_flown_the_waiting_drone_stays_on_the_ground_and_lands_with_its_reserve(
         assert float(mine[-1]["battery"]) >= reserve, (name, mine[-1]["battery"])
     r = run_cli("check", out, "--telemetry")
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_the_checker_does_not_take_the_ground_wait_for_the_messages(ws, tmp_path):
+    """The ground wait may end at its take-off time before the messages: a plan whose entry Hover no longer waits
+    for them (hand-edited) flies the task unenabled, and the checker says so."""
+    b = sequenced_mission(ws)
+    src = b.save(tmp_path / "mission.xmi")
+    out = tmp_path / "plan"
+    assert run_cli("transform", src, "-o", out).returncode == 0
+    qbl = out / "mission.qbl.xmi"
+    text = qbl.read_text()
+    entry = [line for line in text.splitlines() if 'xsi:type="qbl:Hover"' in line and "timeout=" in line]
+    assert len(entry) == 1
+    qbl.write_text(text.replace(entry[0], entry[0].replace(' messages="//@messages.0"', "")))
+    r = run_cli("check", out)
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "flies task second without first waiting" in r.stdout

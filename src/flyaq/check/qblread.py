@@ -56,7 +56,8 @@ class DbsGraph:
     """One DBS as parallel lists. States are numbered in order of first mention (the DBS's own states first),
     transitions in the DBS's order; ``out[s]`` lists the transitions leaving state ``s`` in that order.
 
-    ``arg[t]`` by operation: GoTo (lon, lat, alt); TakeOff its altitude; Hover the keys of its messages (in order);
+    ``arg[t]`` by operation: GoTo (lon, lat, alt); TakeOff its altitude; Hover the keys of its messages (in order; none for a
+    wait on the ground with a take-off time, which may end first);
     Notify (the message's key or None, the recipients' names); anything else None."""
 
     drone: str
@@ -134,7 +135,8 @@ def read_dbs(dbs, drone_name, keys=None) -> DbsGraph:
         elif kind == "TakeOff":
             arg = value_of(op, "altitude")
         elif kind == "Hover":
-            arg = tuple(key(m) for m in op.messages)
+            # a wait on the ground with a take-off time (takeOffAt) may end before its messages: it guarantees none
+            arg = () if op.eIsSet("takeOffAt") else tuple(key(m) for m in op.messages)
         elif kind == "Notify":
             m = value_of(op, "message")
             arg = (key(m) if m is not None else None, tuple(value_of(r, "name") for r in op.drones))
