@@ -10,6 +10,7 @@ Run: ``python benchmarks/generate.py [--repeats N] [--drones D]`` (or ``python b
 from __future__ import annotations
 
 import argparse
+import resource
 import statistics
 import subprocess
 import sys
@@ -42,6 +43,12 @@ def _plan(tmp: Path, drones: int) -> Path:
     return out
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and of its reaped children (the forked half of a large model's scripts)."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def measure(plan: Path, flavor: str, repeats: int = 5) -> dict:
     """Median wall and CPU seconds of ``generate`` of the plan's QBL model (loaded once), and the script count."""
     from flyaq.generate import generate
@@ -51,10 +58,10 @@ def measure(plan: Path, flavor: str, repeats: int = 5) -> dict:
     walls, cpus, n = [], [], 0
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(repeats):
-            w0, c0 = time.perf_counter(), time.process_time()
+            w0, c0 = time.perf_counter(), _cpu()
             paths = generate(qbl, Path(tmp) / f"run{k}", flavor=flavor)
             walls.append(time.perf_counter() - w0)
-            cpus.append(time.process_time() - c0)
+            cpus.append(_cpu() - c0)
             n = len(paths) - 2  # the runtime and swarm.json aside
     return {"flavor": flavor, "scripts": n, "wall_s": statistics.median(walls), "cpu_s": statistics.median(cpus),
             "walls": walls}
@@ -78,7 +85,8 @@ def main(argv=None):
             for flavor in ("pymavlink", "dronekit"):
                 rows.append((name, measure(plan, flavor, args.repeats)))
     ref1 = cpu_reference()
-    print(f"flyaq.generate.generate in process (view model, render, syntax check, write), median of {args.repeats}")
+    print(f"flyaq.generate.generate in process (view model, render, syntax check, write), median of {args.repeats}; "
+          "CPU: this process and its forked child together")
     print(f"{'plan':<22} {'flavour':<10} {'scripts':>7} {'wall':>8} {'CPU':>8} {'scripts/s':>10}")
     for name, r in rows:
         print(f"{name:<22} {r['flavor']:<10} {r['scripts']:>7} {r['wall_s']:>7.2f}s {r['cpu_s']:>7.2f}s "
