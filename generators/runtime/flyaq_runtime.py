@@ -648,6 +648,7 @@ class VehicleClock:
         self.t_wall = None
         self.rate = 1.0
         self._first = None
+        self.max_ahead = None  # vehicle seconds the extrapolation may run past the last sample (None: no limit)
 
     def sample(self, time_boot_ms):
         now = time.monotonic()
@@ -669,7 +670,10 @@ class VehicleClock:
         with self.lock:
             if self.t_vehicle is None:
                 return time.monotonic()
-            return self.t_vehicle + (time.monotonic() - self.t_wall) * self.rate
+            ahead = (time.monotonic() - self.t_wall) * self.rate
+            if self.max_ahead is not None:  # in lock step the vehicle waits: it is never far past its last sample
+                ahead = min(ahead, self.max_ahead)
+            return self.t_vehicle + ahead
 
     def wall_for(self, seconds):
         """Wall time that lasts ``seconds`` on the vehicle clock."""
@@ -687,6 +691,7 @@ GCS_SYSID = 250  # the source system of a script's MAVLink link; the vehicle's S
 # retraces its own flown path home, as the script's failsafe would; with no path kept, it lands where it is
 FS_GCS_SMARTRTL_OR_LAND = 4
 EKF_POS_HORIZ_ABS = 16
+LOCKSTEP_AHEAD_S = 0.3  # a sample period (4 Hz streams) and a step: how far a vehicle in lock step can be ahead
 EKF_PRED_POS_HORIZ_ABS = 512
 
 
@@ -820,6 +825,7 @@ class Vehicle:
         with self.cond:
             seen = self._seen_ms
             self._send_lockstep(seen if seen is not None else -1)
+            self.clock.max_ahead = LOCKSTEP_AHEAD_S if seen is not None else None
             end = time.monotonic() + timeout
             while self._pos_ms == seen:
                 left = end - time.monotonic()
@@ -832,6 +838,7 @@ class Vehicle:
         """No decision waits on the telemetry for now (a hover for messages): the simulator runs free."""
         with self.cond:
             self._send_lockstep(-1)
+            self.clock.max_ahead = None
 
     def _send_lockstep(self, ms):
         try:

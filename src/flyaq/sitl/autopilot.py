@@ -237,6 +237,7 @@ class Autopilot:
         self.hold_here()
         self.breadcrumbs = Breadcrumbs(self.here())
         self.emit("arm", armed=True)
+        self.on_mode_changed()
         return True, ""
 
     def disarm(self, force=False, reason="GCS"):
@@ -250,6 +251,7 @@ class Autopilot:
         self.takeoff_alt = None
         self.breadcrumbs = None
         self.emit("arm", armed=False, reason=reason)
+        self.on_mode_changed()
         return True, ""
 
     def takeoff(self, alt):

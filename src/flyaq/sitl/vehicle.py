@@ -68,6 +68,7 @@ IDLE_CURRENT = 0.4
 ARMED_GROUND_CURRENT = 2.0
 CELLS = 3
 INTERNAL_RESISTANCE = 0.02  # ohm
+LOCKSTEP_STREAMS = ("GLOBAL_POSITION_INT", "HEARTBEAT")  # what a script decides on: position, mode, armed
 LOCKSTEP_WALL_S = 0.5  # wall seconds the clock waits for a LOCKSTEP client before it goes on without it
 
 
@@ -354,7 +355,7 @@ class Vehicle(Autopilot):
             if now >= s[1]:
                 msg = self.encode_stream(name)
                 # the samples a client in lock step decides on come at their vehicle rate, uncapped
-                gap = period if name == "GLOBAL_POSITION_INT" and self.lockstep_ack is not None else \
+                gap = period if name in LOCKSTEP_STREAMS and self.lockstep_ack is not None else \
                     max(period, floor)
                 if msg is not None:
                     self.broadcast(msg)
