@@ -2,6 +2,10 @@
 
 Run: ``python benchmarks/geometry.py``. Prints one table (medians of several runs) and returns the rows from
 :func:`main` so ``benchmarks/run.py`` can collect them. Peak memory is the process's maximum resident set size.
+
+The Appr rows compare path lengths with a peer, extremitypathfinder's exact visibility-graph solver, when it is
+installed (``pip install '.[bench]'``; it pins numpy<2, so the test extras leave it out: the test suite measures
+against its own reference, tests/helpers/shortest.py). Without it the rows say so and the rest runs.
 """
 
 from __future__ import annotations
@@ -95,9 +99,19 @@ def _obstacles(rng, n_vertices):
     return obs
 
 
+def _peer():
+    """extremitypathfinder's PolygonEnvironment, or None when the bench extra is not installed."""
+    try:
+        from extremitypathfinder import PolygonEnvironment
+    except ImportError:
+        return None
+    return PolygonEnvironment
+
+
 def bench_appr(rows, runs=3):
-    from extremitypathfinder import PolygonEnvironment
     from shapely.geometry.polygon import orient
+
+    PolygonEnvironment = _peer()
     for nv in (100, 500, 1000, 2000, 5000):
         rng = np.random.default_rng(nv)
         obs = _obstacles(rng, nv)
@@ -119,8 +133,8 @@ def bench_appr(rows, runs=3):
             t = time.perf_counter()
             paths.append(pl.path(s, e))
             tq.append(time.perf_counter() - t)
-        ratio = ""
-        if nv <= 1000:
+        ratio = "" if PolygonEnvironment or nv > 1000 else ", no peer comparison (pip install '.[bench]')"
+        if nv <= 1000 and PolygonEnvironment:
             union = shapely.union_all([o.footprint for o in pl.enlarged])
             polys = [shapely.Polygon(p.exterior) for p in getattr(union, "geoms", [union])]
             env = PolygonEnvironment()

@@ -3,16 +3,15 @@ import math
 import numpy as np
 import pytest
 import shapely
-from extremitypathfinder import PolygonEnvironment
 from hypothesis import assume, example, given, settings, strategies as st
 from shapely import box
 from shapely.geometry import LineString, Point
-from shapely.geometry.polygon import orient
 
 from flyaq.geometry.appr import ApproachPlanner, Unreachable, deconflict, target_points
 from flyaq.geometry.deconflict import min_distance, segment_distances
 from flyaq.geometry.types import Obstacle, PolygonZone, VolumeZone
 from helpers.scenes import obstacles, path_legal_3d
+from helpers.shortest import exact_shortest_path
 
 
 def length(p):
@@ -69,30 +68,30 @@ def test_cached_layer_graphs():
 
 
 def _env(enlarged):
+    """The enlarged obstacles as disjoint polygons with their holes filled, and their union."""
     union = shapely.union_all([o.footprint for o in enlarged])
     polys = [shapely.Polygon(g.exterior) for g in getattr(union, "geoms", [union])]
-    env = PolygonEnvironment()
-    env.store([(-2000, -2000), (2000, -2000), (2000, 2000), (-2000, 2000)],
-              [list(orient(p, -1.0).exterior.coords)[:-1] for p in polys], validate=False)
-    return env, shapely.union_all(polys)
+    return polys, shapely.union_all(polys)
 
 
 @settings(deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(1, 8))
-@example(8528, 5)  # the reference solver's path cuts 3.9 m through an obstacle: ours (162.996 m) is the legal one
+@example(8528, 5)  # extremitypathfinder's path cut 3.9 m through an obstacle here: ours (162.996 m) is the legal one
 def test_single_altitude_paths_match_exact_shortest(seed, n_obs):
+    # the reference is tests/helpers/shortest.py (no code shared with flyaq.geometry); the peer comparison with
+    # extremitypathfinder is in benchmarks/geometry.py (pip install '.[bench]': it pins numpy<2)
     rng = np.random.default_rng(seed)
     obs = obstacles(rng, n_obs, 200, r=(5, 40), nofly_p=1.0)  # no-fly: the path must stay at one altitude
     pl = ApproachPlanner(obs, clearance=3.0, ceiling=120)
-    env, filled = _env(pl.enlarged)
+    polys, filled = _env(pl.enlarged)
     s, g = rng.uniform(-260, 260, 2), rng.uniform(-260, 260, 2)
     assume(not filled.buffer(1e-3).contains(Point(s)) and not filled.buffer(1e-3).contains(Point(g)))
     p = pl.path([*s, 15.0], [*g, 15.0])
     assert np.allclose(p[:, 2], 15.0)
-    ref, exact = env.find_shortest_path(tuple(s), tuple(g))
+    ref, exact = exact_shortest_path(polys, s, g)
     assert path_legal_3d(p, pl.enlarged)[0]
-    # the comparison holds against a legal reference: extremitypathfinder occasionally returns a path through an
-    # obstacle (shorter than any legal one), which says nothing about ours
+    # the comparison holds against a legal reference (a path through an obstacle, shorter than any legal one, would
+    # say nothing about ours)
     if ref is not None and len(ref) >= 2 and LineString(ref).intersection(filled.buffer(-1e-6)).length <= 1e-9:
         assert length(p) <= exact * (1 + 1e-6) + 1e-9
 
