@@ -135,6 +135,8 @@ def report(run_check, folder) -> str:
     buf = io.StringIO()
     code = run_check(Workspace(), folder, console=Console(file=buf, width=100_000, highlight=False, soft_wrap=True))
     text = buf.getvalue().rstrip("\n").replace(str(folder), "PLAN")
+    # the static timeline (issue 15) came after these reports: its lines are tested in test_flight.py
+    text = "\n".join(line for line in text.split("\n") if not line.startswith("timeline: "))
     return f"exit {code}\n" + re.sub(r", [0-9.]+ s$", ", <t> s", text, flags=re.M) + "\n"
 
 

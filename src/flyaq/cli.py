@@ -198,12 +198,15 @@ def generate(plan_dir, flavor, extensions):
 @click.argument("plan_dir", type=click.Path(file_okay=False, path_type=Path))
 @click.option("--telemetry", is_flag=True, help="Check the flown telemetry (telemetry.csv, events.csv) instead of "
               "the plan.")
+@click.option("--deadline", type=click.FloatRange(min=0.0, min_open=True), default=None, metavar="SECONDS",
+              help="Fail a plan in which a drone's timeline ends later than SECONDS.")
 @EXTENSION_OPTION
-def check(plan_dir, telemetry, extensions):
+def check(plan_dir, telemetry, deadline, extensions):
     """Check a plan folder independently of the generator: exit 1 on any violation, 0 when safe.
 
     Plan: obstacles and no-fly zones (enlarged by body size + safety margin, in 3D), ceiling, coverage, separation
-    between drones, landing at home, messages and deadlocks. --telemetry: the same properties on the flight.
+    between drones, landing at home, messages and deadlocks, each drone's timeline and each flight's battery at
+    landing against its reserve. --telemetry: the same properties on the flight.
     """
     ws = _workspace(extensions)
     if not plan_dir.is_dir():
@@ -220,7 +223,7 @@ def check(plan_dir, telemetry, extensions):
         else:
             from .check import run_check
 
-            code = run_check(ws, plan_dir)
+            code = run_check(ws, plan_dir, deadline=deadline)
     if code:
         raise click.exceptions.Exit(code)
 

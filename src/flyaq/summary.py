@@ -23,15 +23,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from pyproj import Geod
 
-from .flight import DroneParams, Route, Step, params_of, schedule, speed_in_force, with_speeds
+from .flight import ACTION_DWELL, DroneParams, Route, Step, params_of, schedule, task_speeds, transition_speed, with_speeds
 from .models.elements import value_of
 
 __all__ = ["DroneSummary", "Segment", "summarize_qbl", "release_times", "drone_speeds", "task_speeds",
-           "transition_speed", "ACTION_DWELL"]
+           "transition_speed"]
 
-#: seconds an action adds to its transition (the scripts send its commands and go on: the settling before a photo
-#: is part of the GoTo's stop)
-ACTION_DWELL = 0.0
 _GEOD = Geod(ellps="WGS84")
 
 
@@ -104,23 +101,6 @@ def _commands(action):
 
 
 _MOVES = ("GoTo", "TakeOff", "Land", "HeadTo")
-
-
-def task_speeds(mission) -> dict:
-    """Task name -> its ``speed`` (m/s) for the tasks of ``mission`` that set one."""
-    out = {}
-    graph = getattr(mission, "graph", None) if mission is not None else None
-    for t in (graph.tasks if graph is not None else ()):
-        feature = t.eClass.findEStructuralFeature("speed")
-        if feature is not None and t.eIsSet(feature) and t.speed is not None:
-            out[t.name] = float(t.speed)
-    return out
-
-
-def transition_speed(params: DroneParams, task: str, phase: str, speeds: dict) -> float:
-    """The horizontal speed in force in a transition from a state of ``task`` in ``phase``: the task's speed
-    (``speeds``: :func:`task_speeds`) in its 'task' phase, the cruise speed elsewhere; capped by maxSpeed."""
-    return speed_in_force(params, speeds.get(task) if phase == "task" else None)
 
 
 def drone_speeds(mission) -> dict:

@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass, field
 
 from .coverage import check_coverage
+from .energy import check_deadline, check_energy, timeline_lines
 from .landing import check_landing
 from .messages import check_messages
 from .obstacles import check_obstacles
@@ -38,7 +39,8 @@ class CheckResult:
 def analyse_plan(plan) -> CheckResult:
     res = CheckResult([], len(plan.drones), len(plan.segments))
     for name, fn in (("obstacles", check_obstacles), ("returns", check_returns), ("coverage", check_coverage),
-                     ("separation", check_separation), ("landing", check_landing), ("messages", check_messages)):
+                     ("separation", check_separation), ("landing", check_landing), ("messages", check_messages),
+                     ("energy", check_energy)):
         t0 = time.perf_counter()
         got = fn(plan)
         if isinstance(got, tuple):
@@ -49,18 +51,21 @@ def analyse_plan(plan) -> CheckResult:
     return res
 
 
-def analyse(ws, folder) -> CheckResult:
+def analyse(ws, folder, deadline: float | None = None) -> CheckResult:
+    """The check of the plan in ``folder``; ``deadline`` (s): a drone whose timeline ends later is a violation."""
     t0 = time.perf_counter()
     plan = load_plan(ws, folder)
     t1 = time.perf_counter()
     res = analyse_plan(plan)
     res.seconds = {"load": t1 - t0, **res.seconds}
+    if deadline is not None:
+        res.violations.extend(check_deadline(res.stats["energy"], deadline))
     return res
 
 
-def check_plan(ws, folder) -> list[Violation]:
+def check_plan(ws, folder, deadline: float | None = None) -> list[Violation]:
     """Every violation of the plan in ``folder`` (a ``flyaq transform`` output); [] when it is safe."""
-    return analyse(ws, folder).violations
+    return analyse(ws, folder, deadline).violations
 
 
 def summary_line(res: CheckResult) -> str:
@@ -77,13 +82,15 @@ def summary_line(res: CheckResult) -> str:
     return ", ".join(parts)
 
 
-def run_check(ws, folder, *, console=None) -> int:
-    """Print every violation and a summary; 1 on any violation, 0 when the plan is safe.
+def run_check(ws, folder, *, console=None, deadline: float | None = None) -> int:
+    """Print every violation, each drone's timeline and a summary; 1 on any violation, 0 when the plan is safe.
     A bad folder or model raises flyaq.errors.FlyaqError (the CLI's exit 2)."""
     from rich.console import Console
 
     console = console or Console(highlight=False, soft_wrap=True)
-    res = analyse(ws, folder)
+    res = analyse(ws, folder, deadline)
+    for line in timeline_lines(res.stats["energy"]):
+        console.print(line, markup=False, highlight=False)
     if res.violations:
         # one whole line per violation (no table that folds words): greppable, and readable on any terminal
         console.print(f"{len(res.violations)} violation(s) in {folder}:", markup=False)

@@ -4,7 +4,10 @@ The DBS is walked as :func:`flyaq.summary.summarize_qbl` walks it (a track loop 
 the items a stock autopilot mission can hold: TakeOff -> NAV_TAKEOFF (22), GoTo -> NAV_WAYPOINT (16) followed by a
 CONDITION_YAW (115) when the plan fixes a new heading there, HeadTo -> CONDITION_YAW, the action's MavCommands
 (camera triggers 203/2000, video 2500/2501...) after the waypoint they belong to (ArduPilot runs the commands
-between two waypoints on reaching the first), Land -> NAV_LAND (21) or NAV_RETURN_TO_LAUNCH (20). A Hover on
+between two waypoints on reaching the first), Land -> NAV_LAND (21) or NAV_RETURN_TO_LAUNCH (20). The speed in
+force (the flight model's: the drone model's cruise speed, a task's own speed in its task phase, capped by maxSpeed)
+is commanded by DO_CHANGE_SPEED (178, ground speed in m/s) before the first waypoint and before every waypoint
+whose leg is flown at another speed, so the vehicle flies the legs at the speeds the estimates assume. A Hover on
 messages becomes NAV_LOITER_TIME (19) for the estimated wait, with a warning: a plain ground station cannot
 synchronise drones. Notify, NoOp and empty Hovers have no mission item.
 
@@ -19,7 +22,7 @@ from dataclasses import dataclass
 from ..errors import FlyaqError
 from ..escaping import name_prefix, terminal_text
 
-__all__ = ["Item", "mission_items", "FRAME_GLOBAL_RELATIVE_ALT", "FRAME_MISSION", "NAN"]
+__all__ = ["Item", "mission_items", "FRAME_GLOBAL_RELATIVE_ALT", "FRAME_MISSION", "NAN", "MAV_CMD_DO_CHANGE_SPEED"]
 
 FRAME_MISSION = 2
 FRAME_GLOBAL_RELATIVE_ALT = 3
@@ -31,6 +34,8 @@ MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
 MAV_CMD_NAV_LAND = 21
 MAV_CMD_NAV_TAKEOFF = 22
 MAV_CMD_CONDITION_YAW = 115
+MAV_CMD_DO_CHANGE_SPEED = 178
+SPEED_TYPE_GROUND = 1.0  # DO_CHANGE_SPEED param1: ground speed
 _POSITIONAL = {MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LOITER_TIME, MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_CMD_NAV_LAND,
                MAV_CMD_NAV_TAKEOFF}
 
@@ -60,6 +65,12 @@ def _nav(command, lat, lon, alt, p1=0.0, p4=NAN, **kw):
 
 def _yaw(angle, **kw):
     return Item(MAV_CMD_CONDITION_YAW, FRAME_MISSION, (float(angle) % 360.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), **kw)
+
+
+def _speed(speed, **kw):
+    # param3 -1: throttle unchanged; param4 0: an absolute speed
+    return Item(MAV_CMD_DO_CHANGE_SPEED, FRAME_MISSION, (SPEED_TYPE_GROUND, float(speed), -1.0, 0.0, 0.0, 0.0, 0.0),
+                f"speed {speed:g} m/s", **kw)
 
 
 def _retranslated(plan, task_name, action_name, phase):
@@ -99,7 +110,7 @@ def mission_items(plan, drone, *, end: str = "land") -> tuple[list, list]:
     if end not in ("land", "rtl"):
         raise FlyaqError(f"unknown end of mission '{end}' (land or rtl)")
     items, warnings, waits = [], [], []
-    yaw = None
+    yaw = speed = None
     home = drone.home
     for seg in drone.segments:
         where = {"state": seg.state, "task": seg.task, "phase": seg.phase}
@@ -107,6 +118,10 @@ def mission_items(plan, drone, *, end: str = "land") -> tuple[list, list]:
         if seg.op == "TakeOff":
             items.append(_nav(MAV_CMD_NAV_TAKEOFF, home[1], home[0], alt, label="take-off", **where))
         elif seg.op == "GoTo":
+            # ArduPilot runs a DO command on reaching the waypoint before it: this one sets the speed of this leg
+            if seg.speed > 0 and (speed is None or abs(seg.speed - speed) > 1e-9):
+                items.append(_speed(seg.speed, **where))
+                speed = seg.speed
             items.append(_nav(MAV_CMD_NAV_WAYPOINT, lat, lon, alt, label="waypoint", **where))
         elif seg.op == "Land":
             if end == "land":

@@ -19,12 +19,14 @@ simulated vehicle flies by the same parameters and the same power model with its
 """
 
 from .motion import Profile, landing_seconds, trapezoid, yaw_seconds
-from .params import DroneParams, params_of, read_params, speed_in_force, with_speeds
+from .params import (DroneParams, params_of, read_params, speed_in_force, task_speeds, transition_speed,
+                     with_speeds)
 from .power import hover_energy, power, profile_energy
 from .timeline import Route, Sortie, Span, Timeline, drone_timeline, schedule
-from .transitions import MOVES, PASS_RADIUS, Cost, Step, step_costs
+from .transitions import ACTION_DWELL, MOVES, PASS_RADIUS, Cost, Step, step_costs
 
-__all__ = ["DroneParams", "params_of", "read_params", "speed_in_force", "with_speeds", "Profile", "trapezoid",
+__all__ = ["DroneParams", "params_of", "read_params", "speed_in_force", "with_speeds", "task_speeds",
+           "transition_speed", "Profile", "trapezoid",
            "landing_seconds", "yaw_seconds", "power", "profile_energy", "hover_energy", "Step", "Cost",
-           "step_costs", "MOVES", "PASS_RADIUS", "Route", "Span", "Sortie", "Timeline", "drone_timeline",
+           "step_costs", "MOVES", "PASS_RADIUS", "ACTION_DWELL", "Route", "Span", "Sortie", "Timeline", "drone_timeline",
            "schedule"]

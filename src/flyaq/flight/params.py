@@ -17,7 +17,8 @@ from dataclasses import dataclass, fields, replace
 
 from ..errors import FlyaqError
 
-__all__ = ["DroneParams", "params_of", "read_params", "speed_in_force", "with_speeds", "NUMBERS"]
+__all__ = ["DroneParams", "params_of", "read_params", "speed_in_force", "with_speeds", "task_speeds",
+           "transition_speed", "NUMBERS"]
 
 
 @dataclass(frozen=True)
@@ -96,3 +97,21 @@ def speed_in_force(params: DroneParams, task_speed: float | None) -> float:
     ``maxSpeed`` (what MAV_CMD_DO_CHANGE_SPEED tells the vehicle, and what the vehicle then flies)."""
     v = params.cruiseSpeed if task_speed is None else float(task_speed)
     return min(v, params.maxSpeed)
+
+
+def task_speeds(mission) -> dict:
+    """Task name -> its ``speed`` (m/s) for the tasks of an MML ``mission`` that set one (None: no mission)."""
+    out = {}
+    graph = getattr(mission, "graph", None) if mission is not None else None
+    for t in (graph.tasks if graph is not None else ()):
+        feature = t.eClass.findEStructuralFeature("speed")
+        if feature is not None and t.eIsSet(feature) and t.speed is not None:
+            out[t.name] = float(t.speed)
+    return out
+
+
+def transition_speed(params: DroneParams, task: str, phase: str, speeds: dict) -> float:
+    """The horizontal speed in force in a QBL transition from a state of ``task`` in ``phase``: the task's speed
+    (``speeds``: :func:`task_speeds`) in its 'task' phase (its cover: lanes, photos), the cruise speed elsewhere
+    (approach, return); capped by maxSpeed. The scripts and the exports command these speeds."""
+    return speed_in_force(params, speeds.get(task) if phase == "task" else None)

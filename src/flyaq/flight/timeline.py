@@ -5,7 +5,7 @@ A Hover on messages (the paper's enabler wait, Definition 6) ends when the last 
 message when the drone that sends it reaches its Notify, a ground-station message (track's m, m') at once. Those
 times depend on the other drones' timelines, so :func:`schedule` repeats the timelines until the release times no
 longer change (a fixed point: the task graph is acyclic, so one pass per message at most). A done message nobody
-sends leaves its Hover ``blocked``.
+sends leaves its Hover ``blocked``, and so do the messages of a wait-for cycle (no fixed point: they never come).
 
 A sortie is a flight from a TakeOff to the next Land; it starts on a full battery. A TakeOff after a landing waits
 until ``batterySwapTime`` has passed on the ground since it (the swap). Within a step the stopwatch runs the
@@ -127,14 +127,25 @@ def schedule(routes: dict) -> tuple[dict, dict]:
     costs = {k: step_costs(r.params, r.steps) for k, r in routes.items()}
     n_messages = len({m for r in routes.values() for m in r.sends.values()})
     release: dict = {}
-    lines: dict = {}
     for _ in range(n_messages + 2):
-        sent_all = {}
-        for k, r in routes.items():
-            lines[k], sent = drone_timeline(r, release, costs[k])
-            for m, when in sent.items():
-                sent_all[m] = min(when, sent_all.get(m, math.inf))
-        if all(abs(sent_all.get(m, math.inf) - release.get(m, math.inf)) < 1e-9 for m in set(sent_all) | set(release)):
-            break
+        lines, sent_all = _pass(routes, costs, release)
+        moved = {m for m in set(sent_all) | set(release)
+                 if not abs(sent_all.get(m, math.inf) - release.get(m, math.inf)) < 1e-9}
+        if not moved:
+            return lines, release
         release = sent_all
+    # no fixed point: the messages still moving wait for each other (a wait-for cycle): none of them is ever sent
+    release = {m: t for m, t in release.items() if m not in moved}
+    release.update({m: math.inf for m in moved})
+    lines, _ = _pass(routes, costs, release)
     return lines, release
+
+
+def _pass(routes, costs, release):
+    """Every drone's timeline under ``release``, and when each message is first sent."""
+    lines, sent_all = {}, {}
+    for k, r in routes.items():
+        lines[k], sent = drone_timeline(r, release, costs[k])
+        for m, when in sent.items():
+            sent_all[m] = min(when, sent_all.get(m, math.inf))
+    return lines, sent_all

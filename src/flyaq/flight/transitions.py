@@ -34,12 +34,15 @@ from dataclasses import dataclass
 from .motion import VERTICAL_ACCEL, landing_seconds, trapezoid, yaw_seconds
 from .power import hover_energy, profile_energy
 
-__all__ = ["Step", "Cost", "step_costs", "PASS_RADIUS", "TAKEOFF_FRACTION", "MOVES"]
+__all__ = ["Step", "Cost", "step_costs", "PASS_RADIUS", "TAKEOFF_FRACTION", "MOVES", "ACTION_DWELL"]
 
 #: m: a fluid waypoint is passed once the drone is this close to it (the scripts' acceptance radius)
 PASS_RADIUS = 2.0
 #: the script's take-off is done at this fraction of the take-off altitude
 TAKEOFF_FRACTION = 0.95
+#: seconds an action adds to its transition (the scripts send its commands and go on: the settling before a photo
+#: is part of the stop of its non-fluid GoTo)
+ACTION_DWELL = 0.0
 #: the operations that move the drone
 MOVES = frozenset(("TakeOff", "Land", "GoTo", "HeadTo"))
 
