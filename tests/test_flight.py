@@ -109,8 +109,8 @@ def test_exports_command_the_models_and_the_tasks_speed(tmp_path):
     ws, _, out = _plan(tmp_path, speed=3.0)
     res = CliRunner().invoke(cli, ["export", str(out), "--format", "waypoints"])
     assert res.exit_code == 0, res.output
-    # cruise (8 m/s) to the line, the task's 3 m/s along it, cruise home
-    assert _speeds(out / "d1.waypoints") == [8.0, 3.0, 8.0]
+    # the task's 3 m/s in its states (approach, lane, return: as the scripts command it), cruise (8 m/s) after
+    assert _speeds(out / "d1.waypoints") == [3.0, 8.0]
     ws, _, out = _plan(tmp_path, name="cruise")
     assert CliRunner().invoke(cli, ["export", str(out), "--format", "plan"]).exit_code == 0
     import json

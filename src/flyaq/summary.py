@@ -7,9 +7,9 @@ dwell), and so do the waits for messages (:func:`flyaq.flight.schedule`: a Hover
 them is sent; a message nobody sends leaves its Hover ``blocked``; a ground-station message is taken as sent at
 once) and the battery left at every landing.
 
-The speed in force in a transition is its task's ``speed`` in the task's own phase (the cover, its lanes and
-photos) and the drone model's cruise speed elsewhere (approach, return), never above ``maxSpeed``
-(:func:`transition_speed`): the scripts and the exports command exactly these speeds.
+The speed in force in a transition is its state's task's ``speed`` when the task sets one, the drone model's
+cruise speed otherwise, never above ``maxSpeed`` (:func:`flyaq.flight.transition_speed`): the scripts and the
+exports command exactly these speeds.
 
 >>> rows = summarize_qbl(qbl)                        # doctest: +SKIP
 >>> rows[0].time, rows[0].waiting, rows[0].sorties   # doctest: +SKIP

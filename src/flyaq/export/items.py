@@ -5,7 +5,7 @@ the items a stock autopilot mission can hold: TakeOff -> NAV_TAKEOFF (22), GoTo 
 CONDITION_YAW (115) when the plan fixes a new heading there, HeadTo -> CONDITION_YAW, the action's MavCommands
 (camera triggers 203/2000, video 2500/2501...) after the waypoint they belong to (ArduPilot runs the commands
 between two waypoints on reaching the first), Land -> NAV_LAND (21) or NAV_RETURN_TO_LAUNCH (20). The speed in
-force (the flight model's: the drone model's cruise speed, a task's own speed in its task phase, capped by maxSpeed)
+force (the flight model's: a task's own speed in its states, the drone model's cruise speed elsewhere, capped by maxSpeed)
 is commanded by DO_CHANGE_SPEED (178, ground speed in m/s) before the first waypoint and before every waypoint
 whose leg is flown at another speed, so the vehicle flies the legs at the speeds the estimates assume. A Hover on
 messages becomes NAV_LOITER_TIME (19) for the estimated wait, with a warning: a plain ground station cannot

@@ -111,7 +111,8 @@ def task_speeds(mission) -> dict:
 
 
 def transition_speed(params: DroneParams, task: str, phase: str, speeds: dict) -> float:
-    """The horizontal speed in force in a QBL transition from a state of ``task`` in ``phase``: the task's speed
-    (``speeds``: :func:`task_speeds`) in its 'task' phase (its cover: lanes, photos), the cruise speed elsewhere
-    (approach, return); capped by maxSpeed. The scripts and the exports command these speeds."""
-    return speed_in_force(params, speeds.get(task) if phase == "task" else None)
+    """The horizontal speed in force in a QBL transition from a state of ``task`` (any ``phase``): the task's speed
+    (``speeds``: :func:`task_speeds`) when it sets one, the cruise speed otherwise and in states of no task; capped
+    by maxSpeed. The scripts command these speeds on entering each state (DO_CHANGE_SPEED), and so do the
+    exports."""
+    return speed_in_force(params, speeds.get(task) if task else None)
