@@ -3,6 +3,7 @@ with the same bytes; the compatibility shims give the objects of flyaq.models.""
 
 import hashlib
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -108,11 +109,18 @@ def _transform_digests(tmp_path, label, env):
 
 
 def test_every_example_transforms_to_the_same_bytes_with_and_without_the_fast_paths(tmp_path):
+    """What CI runs both ways: every file of every bundled example's plan, and the checker's report of one."""
     fast = _transform_digests(tmp_path, "fast", {})
     plain = _transform_digests(tmp_path, "plain", {"FLYAQ_FAST": "0"})
     assert {name for name, _ in fast} == {"public_event", "search_then_sweep", "volume_inspection", "solar"}
     assert any(path.startswith("scripts/") for _, path in fast)  # the scripts are compared too
     assert plain == fast
+    # and a plan read back (flyaq check loads every model: the fast reader, or pyecore's) gets the same verdict
+    plan = tmp_path / "fast" / "public_event"
+    checks = [_run(["-m", "flyaq", "check", str(plan)], **env) for env in ({}, {"FLYAQ_FAST": "0"})]
+    assert checks[0].returncode == checks[1].returncode == 0, checks[1].stderr[-500:]
+    reports = [re.sub(r"\b\d+\.\d+ s\b", "(time) s", c.stdout) for c in checks]  # the report says how long it took
+    assert reports[0] == reports[1] and "plan is safe" in reports[0]
 
 
 def test_the_shims_re_export_the_objects_of_flyaq_models():
