@@ -210,7 +210,7 @@ def table(quick=False, repeats=3):
     print("flyaq transform MISSION -o OUT (a new process each run; wall of the median run, its stages from "
           "--timings; peak = the largest sum of PSS of the command's processes, sampled every 100 ms)")
     print("selfchk: the self-check's time in the command (reading the plan; the rules too when they run in place); "
-          "chkchild: the rules' time in the forked child (the command waits for it in 'wait'); check: the wall "
+          "chkchild: the rules' time in the self-check's worker process (the command waits for it in 'wait'); check: the wall "
           "time of `flyaq check OUT` (a new process: start-up, loading the three models, the rules)")
     columns = STAGES + ("selfcheck-child",)
     hdr = f"{'drones':>6} {'tasks':>5} {'obst':>5} {'GoTos':>7} {'scripts':>7} " + \
