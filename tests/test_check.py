@@ -45,7 +45,8 @@ def test_goto_into_no_fly_zone(ws, tmp_path, capsys):
     sc.standard("d1", (0, 0), "A", LAWN_A, wait=(15, -25))  # the approach goes into NF1
     sc.standard("d2", (0, 60), "B", LAWN_B)
     vs = check(ws, sc, tmp_path)
-    assert kinds(vs) == ["no-fly"]
+    # the failsafe return retraces that approach, so it enters NF1 too: both are reported
+    assert kinds(vs) == ["no-fly", "return"]
     assert all(v.drone == "d1" and "NF1" in v.message for v in vs)
     assert "enters no-fly zone 'NF1'" in format_violation(vs[0])
     assert run_check(Workspace(), tmp_path / "plan") == 1
@@ -94,7 +95,9 @@ def test_ceiling_breach(ws, tmp_path):
     sc.dbs["d1"].transitions[1].operation.position.altitude = 55.0
     sc.standard("d2", (0, 60), "B", LAWN_B)
     vs = check(ws, sc, tmp_path)
-    assert kinds(vs) == ["ceiling"] and "55.00 m" in vs[0].message and vs[0].drone == "d1"
+    # the failsafe return retraces the leg above the ceiling: reported as a return fault as well
+    assert kinds(vs) == ["ceiling", "return"] and "55.00 m" in vs[0].message
+    assert all(v.drone == "d1" for v in vs)
 
 
 # ---- rule 3: separation --------------------------------------------------------------------------------------
