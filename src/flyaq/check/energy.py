@@ -8,7 +8,7 @@ flight model, :mod:`flyaq.flight` (a model of the vehicle, not the planner's cod
 energy of every transition and the waits for the other drones' messages. A flight (TakeOff to Land) that lands
 with less than ``reserve`` of its battery, or a plan that ends after ``--deadline``, is a violation.
 
->>> # violations, stats = check_energy(plan); stats["end"]     # the mission's end, seconds   # doctest: +SKIP
+>>> # violations, stats = check_energy(plan); stats["end"]     # the mission's end, seconds
 """
 
 from __future__ import annotations
