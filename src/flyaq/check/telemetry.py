@@ -57,6 +57,7 @@ class TelemetryResult:
     duration: float
     min_pair: dict = field(default_factory=dict)  # (a, b) -> (distance, time)
     photos: tuple = (0, 0)  # (taken, planned)
+    required: float = 0.0  # the separation the flight is held to (the mission's minimum unless overridden)
 
 
 def _time(value, where):
@@ -249,7 +250,7 @@ def check_telemetry(ws, folder, *, photo_tol=PHOTO_TOL, home_tol=HOME_TOL, separ
             out.append(Violation("failsafe", e["drone"], None, pos,
                                  f"failsafe at t = {e['time'] - _t0(tracks):.1f} s: {e['detail']}"))
     duration = (max(tr.t[-1] for tr in tracks.values()) - _t0(tracks)) if tracks else 0.0
-    return TelemetryResult(out, float(duration), min_pair, (taken, planned))
+    return TelemetryResult(out, float(duration), min_pair, (taken, planned), sep)
 
 
 def _t0(tracks):
@@ -279,7 +280,7 @@ def run_telemetry_check(ws, folder, *, console=None, **kw) -> int:
         console.print(table)
     closest = min((v[0] for v in res.min_pair.values()), default=None)
     summary = (f"duration {res.duration:.1f} s, photos {res.photos[0]}/{res.photos[1]}, "
-               f"closest approach {closest:.2f} m" if closest is not None else
+               f"closest approach {closest:.2f} m (minimum {res.required:g} m)" if closest is not None else
                f"duration {res.duration:.1f} s, photos {res.photos[0]}/{res.photos[1]}")
     if res.violations:
         console.print(f"flight is NOT safe: {len(res.violations)} violation(s); {summary}")

@@ -63,6 +63,10 @@ class Planner:
         self.obstacles = local_obstacles(self.frame, mission)
         self.safety = safety.of_mission(mission)
         self._planners = {}
+        # what the paths flown at the same time keep: the mission's minimum plus two drones' tracking tolerances
+        # (the position error around the planned path; the largest of the fleet, so every pair is covered)
+        self.separation = self.safety.min_separation + 2.0 * max(
+            (float(d.model.trackingTolerance) for d in mission.swarm.drones if d.model is not None), default=0.0)
         self.drones = {}
         for d in mission.swarm.drones:
             hx, hy = self.frame.to_local(d.home.longitude, d.home.latitude)
@@ -98,7 +102,7 @@ class Planner:
         for name, dp in self.drones.items():
             dp.leave = self.return_home(name, cp[name])
         self.separate_transits()
-        check_cover_separation(self.drones, self.graph, self.safety.min_separation)
+        check_cover_separation(self.drones, self.graph, self.separation)
         s = self.safety
         cdigest = digest(sorted((o.name, o.footprint.wkt, o.bottom, o.top) for o in self.obstacles), s.margin,
                          s.ceiling)
@@ -120,14 +124,14 @@ class Planner:
         spec = self.ws.task_spec(task)
         zone = local_zone(self.frame, spec.zone, spec.altitude)
         clearance = max(self.drones[d.name].clearance for d in task.drones)
-        gap = {"min_gap": self.safety.min_separation} if "min_gap" in self.divide.accepts else {}
+        gap = {"min_gap": self.separation} if "min_gap" in self.divide.accepts else {}
         try:
             result = self.divide.fn(zone, starts, self.obstacles, clearance=clearance, **gap)
         except FlyaqError:
             raise
         except Exception as exc:
             raise FlyaqError(f"task '{task.name}': Divide failed: {in_wgs84(self.frame, exc)}") from None
-        work = self.divide.run(self.divide.post, DivideWork(result, result.open_edges, self.safety.min_separation))
+        work = self.divide.run(self.divide.post, DivideWork(result, result.open_edges, self.separation))
         # a divided polygon / volume: every part swept in the lane direction of the whole free area (aligned
         # grids; see cover_polygon), when the Cover algorithm takes one
         lanes = None
@@ -152,7 +156,7 @@ class Planner:
             # the footprints of the task's other parts (Cover's waypoints must keep min_sep / 2 from them)
             others = shapely.union_all([footprint(p) for j, p in enumerate(work.result.parts)
                                         if j != i and isinstance(p, _AREAS)])
-        cw = self.cover.run(self.cover.pre, CoverWork(path[-1], part, part, others, self.safety.min_separation,
+        cw = self.cover.run(self.cover.pre, CoverWork(path[-1], part, part, others, self.separation,
                                                       spec.heading))
         extra = {"lane_angle": lanes} if lanes is not None and isinstance(part, _AREAS) else {}
         try:
@@ -188,7 +192,7 @@ class Planner:
         owner = lambda key: key.rsplit("|", 1)[0]  # noqa: E731  (drone names may contain '|'; leg labels do not)
         planner = self.planner_for(max(dp.clearance for dp in self.drones.values()))
         try:
-            separated = deconflict(transits, fixed, self.safety.min_separation, planner, owner=owner)
+            separated = deconflict(transits, fixed, self.separation, planner, owner=owner)
         except Exception as exc:
             raise FlyaqError(f"cannot separate the drones' paths: {in_wgs84(self.frame, exc)}") from None
         for key, path in separated.items():

@@ -15,7 +15,8 @@ __all__ = ["check_cover_separation"]
 
 def check_cover_separation(drones: dict, graph: MissionGraph, min_sep: float):
     """The cover paths of different drones that may be flown at the same time (one task, or two tasks neither of
-    which precedes the other) keep ``min_sep`` in 3D; FlyaqError naming the drones and tasks otherwise.
+    which precedes the other) keep ``min_sep`` in 3D (the planner passes the mission's minimum separation plus two
+    tracking tolerances); FlyaqError naming the drones and tasks otherwise.
 
     Deconfliction moves transits only: a cover path flies at its task's altitude, so two parts whose paths come
     too close (a Cover that ignores its neighbours, a registered algorithm) cannot be separated by planning; such
@@ -31,4 +32,5 @@ def check_cover_separation(drones: dict, graph: MissionGraph, min_sep: float):
         where = f"task '{ta.name}'" if ta is tb else f"tasks '{ta.name}' and '{tb.name}'"
         gap = min_distance(paths[ka], paths[kb])
         raise FlyaqError(f"{where}: the cover paths of drones '{ka[0]}' and '{kb[0]}' come {gap:.2f} m close, "
-                         f"less than the minimum separation {min_sep:g} m")
+                         f"less than the {min_sep:g} m kept between drones (minimum separation plus tracking "
+                         f"tolerances)")
