@@ -283,10 +283,14 @@ def deep_nesting(tree, rng) -> Change:
     e = rng.choice(_elements(tree))
     depth = rng.choice((64, 300, 3000, 100_000))
     tag = rng.choice(("fz", e.tag))
-    cur = e
-    for _ in range(depth):
-        cur = etree.SubElement(cur, tag)
-    return Change("deep-nesting", f"{depth} nested <{_local(tag)}> inside {_label(e)}")
+    # spliced as text: lxml takes minutes to build and serialise 100,000 nested elements (the parent making the
+    # variant stops reading the running ones meanwhile: 154 s for one, which the variants beside it were charged)
+    ns, local = (tag[1:].split("}", 1) if tag.startswith("{") else (None, tag))
+    prefix = next((p for p, uri in (e.nsmap or {}).items() if uri == ns and p), None) if ns else None
+    name = f"{prefix}:{local}" if prefix else local
+    e.append(etree.Element("fzdeep"))
+    return Change("deep-nesting", f"{depth} nested <{_local(tag)}> inside {_label(e)}",
+                  raw=_splice("fzdeep", f"<{name}>" * depth + f"</{name}>" * depth))
 
 
 def _coordinate_lists(tree):
