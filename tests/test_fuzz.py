@@ -65,6 +65,18 @@ def test_size_operators_stay_inside_the_input_cap():
         etree.fromstring(data, etree.XMLParser(huge_tree=True))  # still well-formed XML
 
 
+def test_deep_nesting_writes_every_level():
+    # 100,000 levels are spliced as text (lxml took minutes, in the runner's parent); libxml2 parses at most a few
+    # thousand levels, so the count is of the tags themselves, each opened and closed once, in nesting order
+    data, change = mutate(PE, "deep-nesting", random.Random(11))
+    assert change.description == "100000 nested <vertices> inside vertices in base", change.description
+    run = b"<vertices>" * 100_000 + b"</vertices>" * 100_000
+    start = data.index(run)
+    assert data.count(b"<vertices>") == 100_000 and data.count(b"</vertices>") == 100_001  # and the host's own
+    assert data[:start].rsplit(b"<", 1)[1].startswith(b"vertices ")  # inside the element the operator chose
+    assert len(PE) < len(data) <= 60 * 1024 * 1024
+
+
 def test_hostile_placeholders_reach_the_file():
     for i in range(40):
         data, change = mutate(PE, "hostile-string", random.Random(i))
