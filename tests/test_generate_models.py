@@ -107,7 +107,8 @@ def test_dronekit_flavor(tmp_path):
     n, out = flakes(d1)
     assert n == 0, out
     tree = ast.parse(text)
-    assert len(calls(tree, "simple_goto")) == 7
+    # the plan's 7 GoTos, plus the one the failsafe return flies its retrace with (script.py.j2)
+    assert len(calls(tree, "simple_goto")) == 7 + 1
     assert len(calls(tree, "simple_takeoff")) == 1
     assert len(paths) == 4
 
