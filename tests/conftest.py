@@ -2,6 +2,7 @@
 modules, which never import each other)."""
 
 import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -38,11 +39,33 @@ def ws():
     return Workspace()
 
 
+@pytest.fixture(scope="session")
+def plan_templates(tmp_path_factory):
+    """Synthetic plans transformed once per session: (kind, n, options) -> plan folder. Never flown or changed
+    (plan_factory hands out copies), so a test cannot see another's run."""
+    root = tmp_path_factory.mktemp("plan-templates")
+    made = {}
+
+    def template(kind, n, **kw):
+        key = (kind, n, tuple(sorted(kw.items())))
+        if key not in made:
+            folder = root / str(len(made))
+            folder.mkdir()
+            made[key] = make_plan(folder, kind, n, **kw)
+        return made[key]
+
+    return template
+
+
 @pytest.fixture()
-def plan_factory(tmp_path):
-    """plan_factory(kind, n=...) -> a transformed synthetic plan folder (flyaq.simulate.synthetic) in tmp_path."""
+def plan_factory(tmp_path, plan_templates):
+    """plan_factory(kind, n=...) -> a transformed synthetic plan folder (flyaq.simulate.synthetic) in tmp_path:
+    a copy of the session's one transform of that mission (the plan holds no absolute path)."""
     def make(kind, n=2, **kw):
-        return make_plan(tmp_path, kind, n, **kw)
+        template = plan_templates(kind, n, **kw)
+        out = tmp_path / template.name
+        shutil.copytree(template, out, symlinks=True)
+        return out
 
     return make
 

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import click
 import pytest
@@ -15,8 +13,6 @@ from flyaq.simulate import parse_scenario, simulate
 from flyaq.simulate.cli import register
 from helpers import EXAMPLES
 from helpers.flights import check_flight, read_csv
-
-CHECK_TIMEOUT = 300
 
 
 # ------------------------------------------------------------------------------------------------ scenarios
@@ -70,13 +66,12 @@ def test_register_adds_simulate_and_demo():
 
 # ------------------------------------------------------------------------------------------------ flights
 def _transform(mission, out, extension=None, flavor=None):
-    args = [sys.executable, "-m", "flyaq", "transform", str(mission), "-o", str(out)]
-    if extension:
-        args[4:4] = ["--extension", str(extension)]
-    if flavor:
-        args += ["--flavor", flavor]
-    r = subprocess.run(args, capture_output=True, text=True, timeout=CHECK_TIMEOUT)
-    assert r.returncode == 0, r.stderr[-2000:]
+    # in process: what `flyaq transform` writes (the command itself is tested by test_examples.py), without a
+    # second interpreter importing flyaq for each flight
+    from flyaq.transform import transform
+    from flyaq.workspace import Workspace
+
+    transform(Workspace(extension_dirs=[extension] if extension else ()), mission, out, flavor=flavor or "pymavlink")
 
 
 @pytest.mark.slow

@@ -1,19 +1,20 @@
-"""Time under a speed-up: the same mission flown at two speed-ups gives the same events on the vehicle clock."""
+"""Time under a speed-up: the same mission flown at two speed-ups gives the same events on the vehicle clock.
+
+Only the vehicle clock is compared (the events' times, the run's vehicle seconds): wall time depends on the load
+of the machine; how fast a simulation runs is measured by benchmarks/simulate.py."""
 
 from __future__ import annotations
-
-import csv
 
 import pytest
 
 from flyaq.simulate import simulate
+from helpers.flights import read_csv
 
 pytestmark = pytest.mark.slow
 
 
 def script_events(out, drone="d1"):
-    with open(out / "events.csv", newline="", encoding="utf-8") as fh:
-        rows = [r for r in csv.DictReader(fh) if r["drone"] == drone]
+    rows = [r for r in read_csv(out / "events.csv") if r["drone"] == drone]
     seq = [(r["kind"], r["detail"]) for r in rows if r["kind"] in ("state", "sent") and
            not r["detail"].startswith(("vehicle", "script"))]
     times = [float(r["time"]) for r in rows if r["kind"] == "state" and not r["detail"].startswith("vehicle")]
@@ -21,14 +22,16 @@ def script_events(out, drone="d1"):
     return seq, times[-1] - times[0], photos
 
 
-def test_two_speedups_give_the_same_flight(plan_factory):  # noqa: F811
+def test_two_speedups_give_the_same_flight(plan_factory):
     out = plan_factory("spread", 1, length=20.0)
     res = simulate(out, speedup=4.0, timeout=600.0)
     assert res.code == 0, res.problems
-    slow_seq, slow_dur, _ = script_events(out)
+    slow_seq, slow_dur, slow_photos = script_events(out)
     res = simulate(out, speedup=25.0, timeout=600.0)
     assert res.code == 0, res.problems
-    fast_seq, fast_dur, _ = script_events(out)
+    fast_seq, fast_dur, fast_photos = script_events(out)
     assert fast_seq == slow_seq and len(slow_seq) > 5
     assert abs(fast_dur - slow_dur) <= 0.15 * slow_dur, (slow_dur, fast_dur)
-    assert res.real_time_factor > 10
+    # the same photos at both speed-ups (this replaces real_time_factor > 10, a wall-clock ratio that a loaded
+    # machine failed: the speed itself is benchmarks/simulate.py's table)
+    assert fast_photos == slow_photos
