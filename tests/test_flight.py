@@ -54,6 +54,10 @@ def test_a_model_value_is_read_and_a_bad_one_names_the_model():
 def test_transition_times_follow_the_vehicle():
     # 100 m at 5 m/s, 2.5 m/s/s: 2 s up, 18 s at speed, 2 s down
     assert trapezoid(100.0, 5.0, 2.5).seconds == pytest.approx(22.0)
+    # entering at 3 m/s, stopping after 60 m: 0.8 s (3.2 m) up to 5 m/s, at 5 m/s, 2 s (5 m) braking
+    prof = trapezoid(60.0, 5.0, 2.5, v_in=3.0)
+    assert prof.peak == 5.0 and prof.seconds == pytest.approx(0.8 + (60.0 - 3.2 - 5.0) / 5.0 + 2.0)
+    assert trapezoid(1.0, 5.0, 2.5, v_in=3.0).seconds == pytest.approx((3.0 - 2.0) / 2.5)  # brakes all the way
     # 25 m landing: 15 m at 1.5 m/s (1 m/s/s), then 10 m at 0.5 m/s
     assert landing_seconds(25.0, 1.5, 0.5) == pytest.approx(1.5 + 13.875 / 1.5 + 1.0 + 9.0 / 0.5)
     p = DroneParams()

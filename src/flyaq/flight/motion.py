@@ -56,12 +56,12 @@ def trapezoid(distance: float, v_max: float, accel: float, v_in: float = 0.0, v_
     v_out = min(max(0.0, v_out), v_max)
     if d <= 0.0:
         return Profile(v_in, v_in, v_in, 0.0, 0.0, 0.0)
-    # can the exit speed be reached at all? (accelerating or braking all the way)
-    reach = math.sqrt(max(0.0, v_in * v_in + 2.0 * accel * d)) if v_out >= v_in else \
-        math.sqrt(max(0.0, v_in * v_in - 2.0 * accel * d))
-    if v_out > v_in and reach <= v_out:
+    # can the exit speed be reached at all? (accelerating, or braking, all the way)
+    if v_out > v_in and v_in * v_in + 2.0 * accel * d <= v_out * v_out:
+        reach = math.sqrt(v_in * v_in + 2.0 * accel * d)
         return Profile(v_in, reach, reach, (reach - v_in) / accel, 0.0, 0.0)
-    if v_out < v_in and reach >= v_out:
+    if v_out < v_in and v_in * v_in - 2.0 * accel * d >= v_out * v_out:
+        reach = math.sqrt(v_in * v_in - 2.0 * accel * d)
         return Profile(v_in, v_in, reach, 0.0, 0.0, (v_in - reach) / accel)
     peak = math.sqrt((2.0 * accel * d + v_in * v_in + v_out * v_out) / 2.0)
     if peak <= v_max:
