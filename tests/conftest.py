@@ -57,6 +57,25 @@ def plan_templates(tmp_path_factory):
     return template
 
 
+@pytest.fixture(scope="session")
+def example_plans(tmp_path_factory):
+    """example_plans(name) -> the plan folder of examples/NAME/mission.xmi, transformed once per session without
+    scripts. Shared by every test that asks: read it only; a test that writes into a plan copies it first."""
+    from flyaq.transform import transform
+    from flyaq.workspace import Workspace
+
+    root = tmp_path_factory.mktemp("example-plans")
+    made = {}
+
+    def plan(name):
+        if name not in made:
+            transform(Workspace(), EXAMPLES / name / "mission.xmi", root / name, scripts=False)
+            made[name] = root / name
+        return made[name]
+
+    return plan
+
+
 @pytest.fixture()
 def plan_factory(tmp_path, plan_templates):
     """plan_factory(kind, n=...) -> a transformed synthetic plan folder (flyaq.simulate.synthetic) in tmp_path:

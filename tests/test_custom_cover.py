@@ -3,6 +3,7 @@ without touching the core: it gets the option it declared and the default fix-up
 ``flyaq check``."""
 
 import importlib.util
+import shutil
 
 from shapely.geometry import LineString
 
@@ -52,11 +53,11 @@ def test_the_example_stage_gets_its_option_and_the_default_fixups(ws, monkeypatc
     assert road and any(not p for leg in road for p in leg.poi)
 
 
-def test_the_example_stage_plans_a_safe_plan_unlike_the_default(ws, tmp_path):
+def test_the_example_stage_plans_a_safe_plan_unlike_the_default(ws, tmp_path, example_plans):
     _load_example()
     out, ref = tmp_path / "cross", tmp_path / "default"
     transform(ws, PUBLIC_EVENT, out, algorithms={"cover": "cross-lanes"}, scripts=False)
-    transform(ws, PUBLIC_EVENT, ref, scripts=False)
+    shutil.copytree(example_plans("public_event"), ref)  # the default stages: the session's one transform
     assert (out / "cover.xmi").read_bytes() != (ref / "cover.xmi").read_bytes()
     assert 'algorithm="cross-lanes"' in (out / "cover.xmi").read_text()
     checked = run_cli("check", out)

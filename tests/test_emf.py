@@ -84,9 +84,10 @@ def test_emf_resolves_every_reference_of_the_trace_of_every_example(classpath, t
     assert not any(line.startswith("FAIL") for line in r.stdout.splitlines()), r.stdout
 
 
-def test_emf_reports_a_trace_reference_that_does_not_resolve_or_names_the_wrong_file(classpath, tmp_path):
+def test_emf_reports_a_trace_reference_that_does_not_resolve_or_names_the_wrong_file(classpath, tmp_path,
+                                                                                    example_plans):
     good = tmp_path / "plan"
-    transform(Workspace(), ROOT / "examples/public_event/mission.xmi", good, scripts=False)
+    shutil.copytree(example_plans("public_event"), good)  # the session's one transform of the public event
     text = (good / "trace.xmi").read_text()
     cases = {"dangling": ('href="mission.xmi#//@swarm/@drones.0"', 'href="mission.xmi#//@swarm/@drones.9"'),
              "wrong_file": ('<sources href="mission.xmi#//@swarm/@drones.0" xsi:type="mml:Drone"/>',

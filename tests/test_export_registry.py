@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import os
+import shutil
 import subprocess
 import sys
 
@@ -18,10 +19,8 @@ from flyaq import export
 from flyaq.export import drone_paths, export_plan, mission_items, register_format
 from flyaq.export.cli import register
 from flyaq.resources import atomic_write_text
-from flyaq.transform import transform
 from flyaq.workspace import Workspace
 
-from helpers import EXAMPLES
 
 # the whole of a new format, as a user would write it in a module of their own
 CSV_FORMAT = '''
@@ -41,9 +40,9 @@ def write_csv(plan, out_dir, *, end="land"):
 
 
 @pytest.fixture(scope="module")
-def plan_dir(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("public_event")
-    transform(Workspace(), EXAMPLES / "public_event" / "mission.xmi", folder, scripts=False)
+def plan_dir(tmp_path_factory, example_plans):
+    folder = tmp_path_factory.mktemp("public_event") / "plan"
+    shutil.copytree(example_plans("public_event"), folder)  # the session's one transform of the public event
     return folder
 
 

@@ -18,10 +18,8 @@ from flyaq.export.cli import register
 from flyaq.export.mapview import drone_classes, map_html, read_tracks
 from flyaq.planfolder import csv_stamp, plan_digest
 from flyaq.export.staticmap import write_png
-from flyaq.transform import transform
 from flyaq.workspace import Workspace
 
-from helpers import EXAMPLES
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 COLLECTOR = ("<script>window.__errs=[];window.onerror=function(m,s,l){window.__errs.push(String(m)+' line '+l);};"
@@ -39,11 +37,10 @@ def _with_collector(text):
 
 
 @pytest.fixture(scope="module")
-def pe(tmp_path_factory):
-    ws = Workspace()
-    folder = tmp_path_factory.mktemp("pe")
-    transform(ws, EXAMPLES / "public_event" / "mission.xmi", folder, scripts=False)
-    return ws, folder
+def pe(tmp_path_factory, example_plans):
+    folder = tmp_path_factory.mktemp("pe") / "plan"
+    shutil.copytree(example_plans("public_event"), folder)  # the session's one transform of the public event
+    return Workspace(), folder
 
 
 def _telemetry(plan, folder):
