@@ -425,6 +425,12 @@ def generate(qbl_root, out_dir, *, flavor: str = "pymavlink", swarm: dict | None
     written.append(rt)
     data = view.swarm.to_json()
     data["flavor"] = flavor
+    if (out / "mission.xmi").is_file():
+        # what each script tells its vehicle at start-up (speeds, rates, battery failsafe), as an integrator
+        # configures a real vehicle: from the drone models of the plan's mission
+        from ..vehicledata import add_vehicle_data
+
+        add_vehicle_data(data, out)
     sj = out / "swarm.json"
     atomic_write_text(sj, json.dumps(data, indent=2, ensure_ascii=True) + "\n")
     written.append(sj)
