@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from ..errors import FlyaqError
 from ..escaping import name_prefix, terminal_text
 
-__all__ = ["Item", "mission_items", "FRAME_GLOBAL_RELATIVE_ALT", "FRAME_MISSION", "NAN", "MAV_CMD_DO_CHANGE_SPEED"]
+__all__ = ["Item", "mission_items", "camera_trigger", "CAMERA_TRIGGERS", "FRAME_GLOBAL_RELATIVE_ALT", "FRAME_MISSION", "NAN", "MAV_CMD_DO_CHANGE_SPEED"]
 
 FRAME_MISSION = 2
 FRAME_GLOBAL_RELATIVE_ALT = 3
@@ -88,12 +88,32 @@ def _retranslated(plan, task_name, action_name, phase):
     return []
 
 
-def _action_items(plan, seg, where):
+# the drone model's cameraTrigger -> the one command that takes a photo (DO_DIGICAM_CONTROL, IMAGE_START_CAPTURE)
+CAMERA_TRIGGERS = {"autopilot": 203, "mavlinkCamera": 2000}
+
+
+def camera_trigger(plan, drone) -> str:
+    """The ``cameraTrigger`` of ``drone``'s model in the plan's mission (the metamodel's default, autopilot, when the
+    plan has no mission at hand)."""
+    mission = getattr(plan, "mission", None)
+    for d in (mission.swarm.drones if mission is not None and mission.swarm is not None else ()):
+        if d.name == drone.name and d.model is not None:
+            return str(d.model.cameraTrigger)
+    return "autopilot"
+
+
+def _action_items(plan, seg, where, trigger="autopilot"):
     out = []
     fresh = None
+    # an action may carry both ways of taking a photo; the drone's camera gets exactly one of them
+    present = {int(c) for c, _, _ in seg.commands if c != "report"}
+    unwanted = set(CAMERA_TRIGGERS.values()) - {CAMERA_TRIGGERS.get(trigger, 203)}
+    drop = unwanted if present >= set(CAMERA_TRIGGERS.values()) else set()
     for command, params, label in seg.commands:
         if command == "report":
             continue  # a report to the ground station has no mission item
+        if int(command) in drop:
+            continue
         if len(params) != 7:
             # the plan dropped the parameters: take them from the mission's action through its extension
             if fresh is None:
@@ -111,6 +131,7 @@ def mission_items(plan, drone, *, end: str = "land") -> tuple[list, list]:
         raise FlyaqError(f"unknown end of mission '{end}' (land or rtl)")
     items, warnings, waits = [], [], []
     yaw = speed = None
+    trigger = camera_trigger(plan, drone)
     home = drone.home
     for seg in drone.segments:
         where = {"state": seg.state, "task": seg.task, "phase": seg.phase}
@@ -138,7 +159,7 @@ def mission_items(plan, drone, *, end: str = "land") -> tuple[list, list]:
             items.append(_yaw(seg.heading, label="heading", **where))
             yaw = seg.heading
         if seg.action is not None:
-            items.extend(_action_items(plan, seg, where))
+            items.extend(_action_items(plan, seg, where, trigger))
     if waits:
         names = sorted({m for s in waits for m in s.messages})
         warnings.append(f"{terminal_text(drone.name, markup=False)}: {len(waits)} wait(s) for messages "
