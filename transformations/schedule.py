@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 
-from flyaq.summary import drone_speeds, release_times, summarize_qbl
+from flyaq.summary import PlanTimes, plan_times, summarize_qbl
 
 __all__ = ["schedule_waits", "ground_waits", "MIN_MARGIN_S"]
 
@@ -45,39 +45,43 @@ def ground_waits(dbs) -> tuple:
     return first[0].operation
 
 
-def _entry_flight(summary) -> float | None:
-    """Seconds from the end of the ground wait (segment 0) to the first Hover on messages after the TakeOff."""
-    segs = summary.segments
-    for seg in segs[1:]:
-        if seg.op == "Hover" and seg.messages:
-            return seg.start - segs[0].end
-    return None
+def _entry_flight(walk, line) -> float | None:
+    """Seconds from the end of the ground wait (step 0) to the first Hover on messages after the TakeOff."""
+    later = [i for i in walk.flight.waits if i > 0]
+    if not later:
+        return None
+    return line.spans[min(later)].start - line.spans[0].end
 
 
-def schedule_waits(qbl, mission) -> dict:
+def schedule_waits(qbl, mission, times: PlanTimes | None = None) -> dict:
     """Set ``takeOffAt`` on every ground wait and ``timeout`` on every Hover on messages in the air (see the module
-    docstring); returns drone name -> scheduled take-off time."""
-    speeds = drone_speeds(mission)
-    waits = {dbs.drone.name: ground_waits(dbs) for dbs in qbl.behaviours}
-    waits = {name: hover for name, hover in waits.items() if hover is not None}
+    docstring); returns drone name -> scheduled take-off time. ``times``: the plan's
+    :func:`flyaq.summary.plan_times` (with ``mission=mission``) when the caller has it; it is kept up to date (its
+    timelines are then the final plan's, for the plan table)."""
+    if times is None:
+        times = plan_times(qbl, mission=mission)
+    # the ground wait is the walk's first step (its DBS's only transition from the initial state)
+    waits = {id(dbs): (dbs.drone.name, ground_waits(dbs)) for dbs in qbl.behaviours}
+    waits = {key: got for key, got in waits.items() if got[1] is not None}
     scheduled = {}
     for _ in range(len(waits) + 1):
-        release = release_times(qbl, speeds)
-        rows = {row.drone: row for row in summarize_qbl(qbl, speeds)} if waits else {}
+        release = times.release
         moved = False
-        for name, hover in waits.items():
+        for key, (name, hover) in waits.items():
             when = max((release.get(m.name, math.inf) for m in hover.messages), default=math.inf)
-            flight = _entry_flight(rows[name])
+            flight = _entry_flight(times.walks[key], times.lines[key])
             if math.isinf(when) or flight is None:
                 continue  # nobody sends them: the drone waits for the messages (the checker reports it)
             t = max(0.0, when - flight)
             if abs(t - scheduled.get(name, -1.0)) > _EPS_S:
                 hover.takeOffAt = t = round(t, 1)
+                times.walks[key].flight.until[0] = float(hover.takeOffAt)
                 scheduled[name] = t
                 moved = True
         if not moved:
             break
-    _set_timeouts(qbl, mission, speeds)
+        times.settle()
+    _set_timeouts(qbl, mission, times)
     return scheduled
 
 
@@ -89,7 +93,7 @@ def _model_numbers(drone) -> tuple:
     return float(m.endurance), float(m.reserve), float(m.cruisePowerFactor)
 
 
-def _set_timeouts(qbl, mission, speeds):
+def _set_timeouts(qbl, mission, times):
     models = {d.name: _model_numbers(d) for d in mission.swarm.drones}
     hovers = {}
     for dbs in qbl.behaviours:
@@ -97,7 +101,7 @@ def _set_timeouts(qbl, mission, speeds):
             op = t.operation
             if op.eClass.name == "Hover" and len(op.messages) and not op.eIsSet("takeOffAt"):
                 hovers[(dbs.drone.name, t.source.name, t.target.name)] = op
-    for row in summarize_qbl(qbl, speeds):
+    for row in summarize_qbl(qbl, times=times):
         endurance, reserve, factor = models.get(row.drone, (1200.0, 0.2, 1.0))
         for sortie in _sorties(row.segments):
             used = sum(_energy_s(seg, factor) for seg in sortie)

@@ -101,7 +101,8 @@ def plan_table(result):
     from .escaping import terminal_text as shown
     from .summary import summarize_qbl
 
-    rows = summarize_qbl(result.qbl, mission=result.mission)
+    # the schedule stage's estimate when the transform kept it (each DBS is then not walked again)
+    rows = summarize_qbl(result.qbl, mission=result.mission, times=getattr(result, "times", None))
     # model names are data: rich must not read '[...]' in them as markup, nor the terminal their control codes
     table = Table(title=f"Plan of mission '{shown(result.mission.name)}'")
     for col in ("drone", "states", "transitions", "movements", "actions", "distance (m)", "est. time (s)",

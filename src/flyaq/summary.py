@@ -23,11 +23,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from pyproj import Geod
 
-from .flight import ACTION_DWELL, DroneParams, Route, Step, params_of, schedule, task_speeds, transition_speed, with_speeds
+from .flight import (ACTION_DWELL, DroneParams, Route, Step, params_of, schedule, step_costs, task_speeds,
+                     transition_speed, with_speeds)
 from .models.elements import value_of
 
-__all__ = ["DroneSummary", "Segment", "summarize_qbl", "release_times", "drone_speeds", "task_speeds",
-           "transition_speed"]
+__all__ = ["DroneSummary", "Segment", "PlanTimes", "plan_times", "summarize_qbl", "release_times", "drone_speeds",
+           "task_speeds", "transition_speed"]
 
 _GEOD = Geod(ellps="WGS84")
 
@@ -120,6 +121,8 @@ class _Route:
     lengths: list
     tasks: list
     photos: list
+    movements: int = 0  # transitions of the DBS (all of them, not only the walk's) that move, that have an action
+    actions: int = 0
 
 
 def _state_info(state, memo):
@@ -145,8 +148,13 @@ def _hold(oper, memo):
 def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
     # the walk reads a few features of every transition of a DBS of thousands: value_of reads them directly
     outgoing = {}
+    movements = actions_n = 0
     for t in dbs.transitions:
         outgoing.setdefault(id(value_of(t, "source")), []).append(t)
+        if value_of(t, "operation").eClass.name in _MOVES:
+            movements += 1
+        if value_of(t, "action") is not None:
+            actions_n += 1
     home = dbs.drone.home
     pos = (home.longitude, home.latitude, 0.0)
     s, seen = dbs.initialState, set()
@@ -229,7 +237,7 @@ def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
                            speed=st[13], heading=st[8], dwell=ACTION_DWELL if st[9] is not None else 0.0,
                            hold=hold))
     lengths = [math.hypot(h, fs.climb) for h, fs in zip(horiz, flight)]
-    return _Route(steps, Route(params, flight, waits, sends, until), lengths, tasks, photos)
+    return _Route(steps, Route(params, flight, waits, sends, until), lengths, tasks, photos, movements, actions_n)
 
 
 def _segments(route: _Route, line):
@@ -254,40 +262,61 @@ def _params(dbs, speeds):
     return DroneParams() if got is None else with_speeds(DroneParams(), *got)
 
 
-def _fixed_point(qbl, speeds, mission=None):
-    """Each drone's route is walked once; :func:`flyaq.flight.schedule` settles the waits."""
+@dataclass
+class PlanTimes:
+    """A plan's estimate, computed once and shared by every stage that needs it (the schedule of the waits, the
+    plan table, the survey statistics): each DBS read once into plain data (``walks``: id(dbs) -> its walk), each
+    drone's :class:`flyaq.flight.Timeline` (``lines``, same keys) and the messages' release times. Only what the
+    walk read from the model is in it: a caller that changes a Hover's ``takeOffAt`` updates the walk's
+    ``flight.until`` and calls :meth:`settle` (no other change to the QBL is allowed while it is in use)."""
+
+    walks: dict
+    lines: dict
+    release: dict
+    costs: dict = field(default_factory=dict)  # id(dbs) -> flyaq.flight.step_costs of its walk (waits aside)
+
+    def settle(self) -> None:
+        """Recompute the timelines and release times from the walks (after a change of their ``until``)."""
+        routes = {k: r.flight for k, r in self.walks.items()}
+        if not self.costs:
+            self.costs = {k: step_costs(r.params, r.steps) for k, r in routes.items()}
+        self.lines, self.release = schedule(routes, self.costs)
+
+
+def plan_times(qbl, speeds: dict | None = None, *, mission=None) -> PlanTimes:
+    """The :class:`PlanTimes` of ``qbl`` (``speeds`` and ``mission`` as in :func:`summarize_qbl`)."""
+    speeds = speeds or {}
     if mission is not None:
         speeds = {**drone_speeds(mission), **speeds}
     by_task = task_speeds(mission)
-    routes = {id(dbs): _route(dbs, _params(dbs, speeds), by_task) for dbs in qbl.behaviours}
-    lines, release = schedule({k: r.flight for k, r in routes.items()})
-    return {k: (routes[k], lines[k]) for k in routes}, release
+    walks = {id(dbs): _route(dbs, _params(dbs, speeds), by_task) for dbs in qbl.behaviours}
+    times = PlanTimes(walks, {}, {})
+    times.settle()
+    return times
 
 
 def release_times(qbl, speeds: dict | None = None, *, mission=None) -> dict:
     """Message name -> the estimated time it is sent (the fixed point of :func:`flyaq.flight.schedule`)."""
-    return _fixed_point(qbl, speeds or {}, mission)[1]
+    return plan_times(qbl, speeds, mission=mission).release
 
 
-def summarize_qbl(qbl, speeds: dict | None = None, *, mission=None) -> list[DroneSummary]:
+def summarize_qbl(qbl, speeds: dict | None = None, *, mission=None, times: PlanTimes | None = None
+                  ) -> list[DroneSummary]:
     """One row per drone behaviour. ``mission``: the MML mission of the plan, whose drone models and task speeds
     give every drone's parameters; ``speeds`` maps drone name -> :class:`flyaq.flight.DroneParams` or a (cruise
     speed m/s, climb rate m/s) pair over the metamodel's defaults, over the mission's; without either, the
     metamodel's defaults.
 
-    Times include the waits for messages and battery swaps (see the module docstring)."""
-    walks, _ = _fixed_point(qbl, speeds or {}, mission)
+    Times include the waits for messages and battery swaps (see the module docstring). ``times``: the plan's
+    :class:`PlanTimes` when the caller has it (``speeds`` and ``mission`` are then not read): no DBS is walked
+    again."""
+    if times is None:
+        times = plan_times(qbl, speeds, mission=mission)
     out = []
     for dbs in qbl.behaviours:
-        route, line = walks[id(dbs)]
+        route, line = times.walks[id(dbs)], times.lines[id(dbs)]
         segments, dist = _segments(route, line)
-        movements = actions = 0
-        for t in dbs.transitions:
-            if t.operation.eClass.name in _MOVES:
-                movements += 1
-            if t.action is not None:
-                actions += 1
-        out.append(DroneSummary(dbs.drone.name, len(dbs.states), len(dbs.transitions), movements, actions, dist,
-                                line.end, route.tasks, segments, route.photos, line.waiting, line.sorties,
-                                route.flight.params))
+        out.append(DroneSummary(dbs.drone.name, len(dbs.states), len(dbs.transitions), route.movements,
+                                route.actions, dist, line.end, route.tasks, segments, route.photos, line.waiting,
+                                line.sorties, route.flight.params))
     return out

@@ -33,6 +33,7 @@ class TransformResult:
     out_dir: Path
     files: list
     report: object = None  # what transform's while_writing returned
+    times: object = None  # the plan's estimate (flyaq.summary.PlanTimes) as the schedule stage left it
 
 
 
@@ -94,6 +95,7 @@ class Models:
     cover: object
     context: object
     qbl: object
+    times: object = None  # flyaq.summary.PlanTimes of qbl, computed once by the schedule stage
 
 
 # what the one line of the CLI says a stage was doing when memory ran out (MemoryError.flyaq_stage)
@@ -160,8 +162,11 @@ def _build_models(ws, mission, *, algorithms, minimised, timings, recorded=None)
             for dbs in qbl.behaviours:
                 minimise(dbs)
     with _stage(timings, "schedule"):
-        schedule_waits(qbl, mission)  # ground waits' take-off times, Hover timeouts (transformations.schedule)
-    return Models(plan, div, appr, cov, ctx, qbl)
+        from .summary import plan_times
+
+        times = plan_times(qbl, mission=mission)  # each DBS walked once: the schedule, then the plan table
+        schedule_waits(qbl, mission, times)  # ground waits' take-off times, Hover timeouts (transformations.schedule)
+    return Models(plan, div, appr, cov, ctx, qbl, times)
 
 
 BACKGROUND_SAVE_MIN_ELEMENTS = 20_000  # below this a QBL is saved in a fraction of a second: no process for it
@@ -225,7 +230,7 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
             check = start_self_check(ws, mission, models.qbl, models.cover)
             jobs.append(check)
         div, appr, cov, ctx, qbl = models.divide, models.appr, models.cover, models.context, models.qbl
-        result = TransformResult(mission, qbl, models.plan, out_dir, [])
+        result = TransformResult(mission, qbl, models.plan, out_dir, [], times=models.times)
         tmp = stage_folder()
         with _os_errors(out_dir, tmp):
             with _stage(timings, "write"):

@@ -121,31 +121,56 @@ def drone_timeline(route: Route, release: dict, costs=None) -> tuple[Timeline, d
     return Timeline(tuple(spans), tuple(sorties), clock, waiting), sent
 
 
-def schedule(routes: dict) -> tuple[dict, dict]:
+def schedule(routes: dict, costs: dict | None = None) -> tuple[dict, dict]:
     """({drone: Timeline}, {message: time sent}) of drones that wait for each other's messages (the fixed point
-    of the module docstring); ``routes``: drone -> :class:`Route`."""
-    costs = {k: step_costs(r.params, r.steps) for k, r in routes.items()}
+    of the module docstring); ``routes``: drone -> :class:`Route`; ``costs``: drone -> its
+    :func:`~flyaq.flight.transitions.step_costs` when known (they depend on the steps and parameters only, not on
+    the waits: a caller that reschedules after changing a wait's ``until`` passes them again).
+
+    Each pass recomputes only the drones that wait for a message whose release time changed in the last one (a
+    drone's timeline depends on nothing else): in practice a few passes over a few drones, not passes x drones."""
+    if costs is None:
+        costs = {k: step_costs(r.params, r.steps) for k, r in routes.items()}
     n_messages = len({m for r in routes.values() for m in r.sends.values()})
+    waits_on: dict = {}  # message -> the drones that wait for it
+    for k, r in routes.items():
+        for what in r.waits.values():
+            for name, _ in what:
+                waits_on.setdefault(name, set()).add(k)
     release: dict = {}
+    lines, sent_by = {}, {}
+    todo = set(routes)
     for _ in range(n_messages + 2):
-        lines, sent_all = _pass(routes, costs, release)
+        for k in todo:
+            lines[k], sent_by[k] = drone_timeline(routes[k], release, costs[k])
+        sent_all = _first_sent(routes, sent_by)
         moved = {m for m in set(sent_all) | set(release)
                  if not abs(sent_all.get(m, math.inf) - release.get(m, math.inf)) < 1e-9}
         if not moved:
-            return lines, release
+            return _ordered(routes, lines), release
+        # exact comparison: a drone is recomputed whenever a value it reads changes at all (the same result as
+        # recomputing every drone, to the last bit)
+        changed = {m for m in set(sent_all) | set(release) if sent_all.get(m, _ABSENT) != release.get(m, _ABSENT)}
+        todo = {k for m in changed for k in waits_on.get(m, ())}
         release = sent_all
     # no fixed point: the messages still moving wait for each other (a wait-for cycle): none of them is ever sent
     release = {m: t for m, t in release.items() if m not in moved}
     release.update({m: math.inf for m in moved})
-    lines, _ = _pass(routes, costs, release)
+    lines = {k: drone_timeline(r, release, costs[k])[0] for k, r in routes.items()}
     return lines, release
 
 
-def _pass(routes, costs, release):
-    """Every drone's timeline under ``release``, and when each message is first sent."""
-    lines, sent_all = {}, {}
-    for k, r in routes.items():
-        lines[k], sent = drone_timeline(r, release, costs[k])
-        for m, when in sent.items():
+_ABSENT = object()
+
+
+def _first_sent(routes, sent_by):
+    """Message -> the first time any drone sends it (drones in ``routes`` order, as a full pass would take them)."""
+    sent_all: dict = {}
+    for k in routes:
+        for m, when in sent_by[k].items():
             sent_all[m] = min(when, sent_all.get(m, math.inf))
-    return lines, sent_all
+    return sent_all
+
+
+def _ordered(routes, lines):
+    return {k: lines[k] for k in routes}
