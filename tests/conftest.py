@@ -50,6 +50,7 @@ def plan_templates(tmp_path_factory):
         key = (kind, n, tuple(sorted(kw.items())))
         if key not in made:
             folder = root / str(len(made))
+            shutil.rmtree(folder, ignore_errors=True)  # left by a transform that failed: each test sees the error
             folder.mkdir()
             made[key] = make_plan(folder, kind, n, **kw)
         return made[key]
