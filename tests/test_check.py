@@ -247,12 +247,10 @@ def test_area_coverage_excludes_enlarged_obstacles(ws, tmp_path):
 
 # ---- the real plan -------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def public_event_plan(tmp_path_factory, repo):
-    from flyaq.transform import transform
-
+def public_event_plan(tmp_path_factory, example_plans):
     out = tmp_path_factory.mktemp("public_event") / "plan"
     try:
-        transform(Workspace(), repo / "examples" / "public_event" / "mission.xmi", out, scripts=False)
+        shutil.copytree(example_plans("public_event"), out)  # the session's one transform of the public event
     except Exception as exc:  # the transformation is still being finished: nothing to check yet
         pytest.skip(f"flyaq transform does not work yet: {type(exc).__name__}: {exc}")
     return out
