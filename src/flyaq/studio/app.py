@@ -10,7 +10,8 @@ Routes (every one behind :class:`flyaq.studio.guard.Guard`):
 - ``POST /api/edit`` ``{"ops": [...]}``, ``/api/undo``, ``/api/redo``, ``/api/open`` ``{"path"}``,
   ``/api/new`` ``{"path"}``, ``/api/save`` ``{"path"?, "confirm"?}``, ``/api/import``
   ``{"format": "geojson" | "kml", "text", "role", "taskClass"?, "height"?}``: each answers with the new state;
-- ``POST /api/plan``: :func:`flyaq.studio.planview.run_plan`; ``GET /api/plan/timeline.png``; ``GET /api/flight``.
+- ``POST /api/plan``: :func:`flyaq.studio.planview.run_plan`; ``GET /api/plan/timeline.png``; ``GET /api/flight``;
+  ``GET /api/live``: server-sent events following a running ``flyaq simulate`` (:mod:`flyaq.studio.live`).
 
 Errors are JSON ``{"error": "one line"}`` with status 400 (``problems`` too for validation), 409 when saving
 needs a confirmation; an unexpected failure is a 500 with one line, never a traceback.
@@ -28,6 +29,7 @@ from starlette.responses import JSONResponse, Response
 from starlette.routing import Route
 
 from ..errors import FlyaqError, ValidationFailed
+from ..planfolder import plan_digest
 from .guard import Guard
 from .session import NeedsConfirmation, locate_problems
 
@@ -205,12 +207,25 @@ def create_app(session, *, token: str, hosts, tiles=None):
 
         return JSONResponse(flight_json(session))
 
+    def live(request):
+        from starlette.responses import StreamingResponse
+
+        from .live import live_stream
+        from .planview import plan_folder_of
+
+        folder = plan_folder_of(session)
+        if plan_digest(folder) is None:
+            raise FlyaqError(f"{folder.name}: no plan yet (press Plan first)")
+        return StreamingResponse(live_stream(folder, request.is_disconnected), media_type="text/event-stream",
+                                 headers={"x-accel-buffering": "no"})
+
     routes = [Route("/", page), Route("/static/{name}", static),
               Route("/favicon.ico", lambda request: Response(status_code=204)),
               Route("/tiles/{z:int}/{x:int}/{y:int}.png", tile),
               Route("/api/config", guarded(config)), Route("/api/state", guarded(state)),
               Route("/api/classes", guarded(classes)), Route("/api/files", guarded(file_list)),
-              Route("/api/plan/timeline.png", guarded(timeline)), Route("/api/flight", guarded(flight))]
+              Route("/api/plan/timeline.png", guarded(timeline)), Route("/api/flight", guarded(flight)),
+              Route("/api/live", guarded(live))]
     for path, handler in (("/api/edit", edit), ("/api/undo", undo), ("/api/redo", redo), ("/api/open", open_file),
                           ("/api/new", new_file), ("/api/save", save), ("/api/import", import_areas),
                           ("/api/plan", plan)):
