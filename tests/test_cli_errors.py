@@ -24,7 +24,7 @@ def test_simulate_result_table_shows_names_as_text():
 
     from rich.console import Console
 
-    from flyaq.simulate.cli import print_result
+    from flyaq.simulate.report import print_result
 
     console = Console(record=True, width=200, force_terminal=True)
     drone = NS(name="[red]x[/red]\x1b[31m", code=0, mode="LAND", landed=True, armed=False, photos=3)

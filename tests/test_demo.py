@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 
@@ -19,4 +20,6 @@ def test_demo_runs_from_any_folder(tmp_path):
     assert "flight is safe" in r.stdout and "plan check: ok  flight: ok  flight check: ok" in r.stdout
     assert str((out / "telemetry.csv").resolve()) in r.stdout
     photos = [line for line in (out / "events.csv").read_text().splitlines() if ",d1,photo," in line]
-    assert len(photos) >= 85  # the public event's d1 photographs ~85 waypoints
+    # one image per planned photo point (the camera command of the drone model only), every point taken
+    planned = int(re.search(r"d1 +\u2502 +\d+ \u2502 +\d+ \u2502 +\d+ \u2502 +(\d+) \u2502", r.stdout).group(1))
+    assert planned >= 60 and len(photos) == planned

@@ -14,6 +14,15 @@ import click
 
 __all__ = ["register", "simulate_command", "demo_command"]
 
+
+def __getattr__(name):
+    # print_result moved to flyaq.simulate.report (the demo imports it without importing this command module)
+    if name == "print_result":
+        from .report import print_result
+
+        return print_result
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 EXTENSIONS = click.option(
     "--extension", "extensions", multiple=True, type=click.Path(file_okay=False, path_type=Path),
     help="Folder of an extension outside any installed package (holds extension.py and its .ecore files).")
@@ -23,24 +32,6 @@ def _console():
     from rich.console import Console
 
     return Console(highlight=False)
-
-
-def print_result(console, result):
-    from rich.table import Table
-
-    from ..escaping import terminal_text, visible_controls
-
-    tab = Table(title=f"simulated {result.vehicle_seconds:,.1f} s in {result.wall_seconds:,.1f} s wall "
-                      f"({result.real_time_factor:.1f}x real time)")
-    for col in ("drone", "script", "mode", "landed", "photos"):
-        tab.add_column(col)
-    for d in result.drones:
-        tab.add_row(terminal_text(d.name), "-" if d.code is None else f"exit {d.code}", terminal_text(d.mode),
-                    "yes" if d.landed and not d.armed else "NO", str(d.photos))
-    console.print(tab)
-    for p in result.problems:
-        console.print(f"problem: {visible_controls(p)}", markup=False)
-    console.print(f"telemetry: {result.telemetry}\nevents:    {result.events}", markup=False)
 
 
 @click.command("simulate")
@@ -65,6 +56,7 @@ def simulate_command(plan_dir, speedup, scenario, connect, timeout, quiet, exten
     with `flyaq check PLAN_DIR --telemetry`.
     """
     from ..errors import FlyaqError
+    from .report import print_result
     from .run import simulate
 
     if not plan_dir.is_dir():

@@ -43,10 +43,10 @@ def run_demo(out_dir="flyaq-demo", *, speedup=None, console=None, live=None, ext
 
     from ..check import run_check
     from ..check.telemetry import run_telemetry_check
-    from ..cli import print_plan_table
+    from ..plantable import print_plan_table
     from ..transform import transform
     from ..workspace import Workspace
-    from .cli import print_result
+    from .report import print_result
     from .run import simulate
 
     console = console or Console(highlight=False)
