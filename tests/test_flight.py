@@ -4,6 +4,7 @@ exports' speed commands, and flyaq check's timeline and energy rule (issue 15 it
 from __future__ import annotations
 
 import math
+import re
 
 import pytest
 from click.testing import CliRunner
@@ -158,5 +159,6 @@ def test_a_plan_below_its_reserve_is_never_written(tmp_path):
         _plan(tmp_path, endurance=60.0)
     msg = str(err.value)
     assert "\n" not in msg and "nothing written" in msg
-    assert "drone d1" in msg and "below its reserve of 20.0 %" in msg and "short by" in msg
+    # refused by the planner (not even sorties fit: issue 15 item 4) or, as a backstop, by the self-check
+    assert re.search(r"drone '?d1'?", msg) and "reserve of 20.0 %" in msg and "short by" in msg
     assert not (tmp_path / "p").exists()

@@ -4,7 +4,7 @@ Removes, where the source state has a single outgoing transition and the removal
 does:
 
 * GoTo to where the drone already is, with no action;
-* NoOp, Hover(∅) and Notify(∅, m) without the ground station;
+* NoOp, Hover(∅) (without a duration) and Notify(∅, m) without the ground station;
 * a drone's messages to itself: a drone's tasks are totally ordered (section 3.1), so a done message it would
   send itself is always already "received" — it is dropped from Notify and from the Hovers that wait for it.
 
@@ -41,7 +41,8 @@ def _is_noop(t, op, name, pos):
     if name == "NoOp":
         return True
     if name == "Hover":
-        return len(op.messages) == 0
+        # a Hover with a duration is a battery swap between sorties: it takes time, so it stays
+        return len(op.messages) == 0 and not op.eIsSet("duration")
     if name == "Notify":
         return len(op.drones) == 0 and not op.groundStation
     if name == "GoTo":

@@ -22,6 +22,7 @@ from __future__ import annotations
 from flyaq.ecoreutil import is_a
 from flyaq.engine import Transformation
 from flyaq.extensions import Search, Track
+from flyaq.flight import params_of
 from flyaq.models.elements import value_of
 from flyaq.workspace import is_null_action
 
@@ -316,11 +317,30 @@ def MissionTask(ctx, drone, b, task, s_j):
         nxt = b.state(task)
         b.transition(v1, head, nxt, fluid=False)
         v1 = nxt
-    # v_j^k -p_k,a,tg-> v_j^{k+1} for every enriched point of Cover(cp_i, l_i, d)
-    points = ctx.cover(drone, task, b.cp)
+    # v_j^k -p_k,a,tg-> v_j^{k+1} for every enriched point of Cover(cp_i, l_i, d); a task flown in several
+    # sorties has one Cover record per sortie, with a sortie break between them (SortieBreak)
     first_cover_state = v1
     cur = v1
     action = None if is_null_action(spec.action) else spec.action
+    pieces = _records(ctx, "cover", lambda i: (i.drone, i.task)).get((drone.name, task.name), ())
+    for n in range(max(1, len(pieces))):
+        points = ctx.cover(drone, task, b.cp)
+        cur = ctx.call("CoverPoints", b, task, cur, points, action, spec)
+        if n + 1 < len(pieces):
+            cur = ctx.call("SortieBreak", drone, b, task, cur, pieces[n + 1])
+    # NotifyTrack(v_j^1, m', v_j^{n+1}, m, r_j, t_j)
+    r = ctx.call("NotifyTrack", b, task, spec, cur, first_cover_state)
+    # (r_j, Notify(S(t'), done_j^i), s_{j+1}, ⊥, t, t, t)
+    nxt = ctx.call("NotifyDone", drone, b, task, r)
+    if pieces and pieces[-1].output.sortieEnds:
+        # the next task does not fit this sortie: home, swap, and the next approach from home
+        nxt = ctx.call("SortieBreak", drone, b, task, nxt, None)
+    return nxt
+
+
+@mml2qbl.called_rule()
+def CoverPoints(ctx, b, task, cur, points, action, spec):
+    """The cover points of one sortie; returns the state after the last."""
     continuous = action is not None and _continuous(action)
     interesting = [k for k, p in enumerate(points) if p[4]]
     first, last = (interesting[0], interesting[-1]) if interesting else (None, None)
@@ -344,10 +364,48 @@ def MissionTask(ctx, drone, b, task, s_j):
         nxt = b.state(task)
         ctx.call("CoverPoint", b, cur, None, action, "stop", spec, nxt)
         cur = nxt
-    # NotifyTrack(v_j^1, m', v_j^{n+1}, m, r_j, t_j)
-    r = ctx.call("NotifyTrack", b, task, spec, cur, first_cover_state)
-    # (r_j, Notify(S(t'), done_j^i), s_{j+1}, ⊥, t, t, t)
-    return ctx.call("NotifyDone", drone, b, task, r)
+    return cur
+
+
+@mml2qbl.called_rule()
+def SortieBreak(ctx, drone, b, task, s, resume):
+    """The end of a sortie at ``s``: GoTo along the Appr path home, Land, Hover(duration = batterySwapTime) on the
+    ground while the battery is swapped, TakeOff, then (``resume``: the task's next Cover record) Appr from home to
+    where the task resumes; without ``resume`` the next task's approach starts at home. Returns the last state."""
+    p = ctx.appr(drone, "", b.cp)
+    points = [pt for pt in p if pt[2] > 0.0 and not _near(pt, b.cp)]
+    for pt in points:
+        nxt = b.state(task)
+        b.transition(s, b.goto(pt), nxt, fluid=False)
+        s = nxt
+    landed = b.state(task)
+    b.transition(s, ctx.create("Land"), landed, fluid=False)
+    b.cp = b.home
+    swap = ctx.create("Hover", duration=float(params_of(drone).batterySwapTime))
+    swapped = b.state(task)
+    b.transition(landed, swap, swapped, fluid=False)
+    if resume is None:
+        q = ctx.appr(drone, ctx.S(drone)[ctx.S(drone).index(task) + 1].name, b.home)
+    else:
+        start = resume.input.start
+        q = _resume_path(ctx, drone, task, (start.longitude, start.latitude, start.altitude or 0.0))
+    airborne = [pt for pt in q if pt[2] > 0.0]
+    up = b.state(task)
+    ctx.call("MissionEntering_TAKEOFF", b, swapped, up, airborne[0][2] if airborne else 0.0)
+    if resume is None:
+        b.approach_start = b.home
+        return up
+    return ctx.call("Approach", b, up, q, task, "task")
+
+
+def _resume_path(ctx, drone, task, target):
+    """The Appr record of ``drone`` towards ``task`` from home that ends at ``target`` (where a sortie resumes)."""
+    home = (drone.home.longitude, drone.home.latitude, 0.0)
+    for m in _records(ctx, "appr", lambda i: (i.drone, i.task)).get((drone.name, task.name), ()):
+        path = m.output.path
+        if same_coordinates(m.input.start, home) and path and same_coordinates(path[-1], target):
+            return [(c.longitude, c.latitude, c.altitude) for c in path]
+    raise LookupError(f"no Appr record for drone '{drone.name}' from home back to task '{task.name}'")
 
 
 def _continuous(action):

@@ -74,6 +74,10 @@ DEFAULT_TIMEOUTS = {
 # the camera trigger of a drone model -> the one MAVLink command that takes its photo
 CAMERA_TRIGGERS = {"autopilot": 203, "mavlinkCamera": 2000}  # MAV_CMD_DO_DIGICAM_CONTROL, IMAGE_START_CAPTURE
 CAMERA_COMMANDS = frozenset(CAMERA_TRIGGERS.values())
+# ArduPilot's "reset battery capacity" command (its dialect's MAV_CMD_BATTERY_RESET): param 1 the battery mask,
+# param 2 the percentage the pack now holds
+MAV_CMD_BATTERY_RESET = 42651
+
 # modes a vehicle's own failsafe puts it in (battery, fence, GCS loss)
 VEHICLE_FAILSAFE_MODES = ("RTL", "SMART_RTL", "LAND")
 
@@ -924,6 +928,7 @@ class Mission:
         # flies it backwards (the plan's own path, which the checker verified against every zone), then lands
         self.trail = []
         self.returning = False
+        self.swapping = False  # landed by the plan between two sorties: LAND is not a vehicle failsafe then
         self.lost = {}  # message name -> (drone, policy) for the messages of drones the ground station lost
         self.commanded_mode = None  # the last mode this script asked for (a mode it did not ask for is a failsafe)
         self.vehicle_failsafe = None
@@ -1000,7 +1005,8 @@ class Mission:
     def check(self):
         """Raise Failsafe when the vehicle's heartbeat has been missing too long, or when the vehicle's own failsafe
         (battery, fence, GCS) took it out of GUIDED: the mission is abandoned there, no further mission command."""
-        if self.vehicle_failsafe is None and not self.returning and self.commanded_mode == "GUIDED":
+        if self.vehicle_failsafe is None and not self.returning and not self.swapping and \
+                self.commanded_mode == "GUIDED":
             mode = self.mode_name()
             if mode in VEHICLE_FAILSAFE_MODES:
                 self.vehicle_failsafe = mode
@@ -1309,6 +1315,30 @@ class Mission:
     def wait_disarmed(self, timeout=None):
         v = self.vehicle
         self._wait(lambda: not v.armed(), timeout or self.t["move_timeout_s"], "disarmed", "vehicle")
+
+    def swap_battery(self, seconds):
+        """Between two sorties (QBL Hover.duration after a Land): stay landed and disarmed for ``seconds`` of
+        vehicle time while the pack is swapped, then tell the autopilot's battery monitor that the pack is full
+        (MAV_CMD_BATTERY_RESET, battery 1 to 100 %, as ArduPilot takes it for a monitor that counts the charge
+        used). The next TakeOff starts the new sortie."""
+        self.wait_disarmed()
+        end = self.now() + float(seconds)
+        self.event("state", "battery swap: %.0f s on the ground" % float(seconds))
+        while self.now() < end:
+            self.check()
+            self._tick()
+        self.battery_reset()
+        self.event("sent", "BATTERY_RESET 100 %")
+        # out of LAND (where the landing left it) into GUIDED on the ground, for the next TakeOff
+        self.swapping = True
+        try:
+            self.enter_guided()
+        finally:
+            self.swapping = False
+
+    def battery_reset(self):
+        v = self.vehicle
+        v.command(MAV_CMD_BATTERY_RESET, 1, 100)
 
     # -- the vehicle, as the failsafes see it (a flavour overrides these) -------------------------------------
     def mode_name(self):

@@ -105,7 +105,8 @@ def drone_timeline(route: Route, release: dict, costs=None) -> tuple[Timeline, d
                 wait = max(wait, landed_at + params.batterySwapTime - clock)
             battery, first, first_t = 1.0, i, clock
         start = clock
-        used = c.energy + (hover_energy(params, wait) if c.airborne else 0.0)
+        # a TakeOff waits on the ground (a battery swap, a scheduled take-off): no energy
+        used = c.energy + (hover_energy(params, wait) if c.airborne and st.op != "TakeOff" else 0.0)
         clock = start + c.seconds + wait
         spans.append(Span(start, clock, wait, blocked, battery, battery - used, c.airborne))
         battery -= used

@@ -70,6 +70,7 @@ class OpView:
     data: dict | None = None
     take_off_at: float | None = None  # Hover: a wait on the ground's scheduled take-off time (QBL takeOffAt)
     timeout: float | None = None  # Hover: seconds it may wait in the air (QBL timeout; None: the swarm file's)
+    seconds: float | None = None  # Hover: a battery swap's seconds on the ground (QBL duration)
 
 
 @dataclass
@@ -249,6 +250,8 @@ def _op(t, drone_ids, fluid=None, features=None) -> OpView:
         return OpView("land.j2", "land")
     if cls == "Hover":
         names = list(dict.fromkeys(_str(m.name) for m in op.messages))
+        if op.eIsSet("duration"):  # landed between two sorties: the battery swap (mml2qbl's SortieBreak)
+            return OpView("swap.j2", "hover", seconds=_float(op, op.duration, "duration"))
         if not names:
             return OpView("noop.j2", "noop")
         if op.eIsSet("takeOffAt"):  # the drone waits on the ground, disarmed (transformations.schedule)

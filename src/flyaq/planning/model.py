@@ -23,6 +23,8 @@ class TaskLeg:
     open_edges: list = field(default_factory=list)
     grid: float = 0.0
     poi: np.ndarray | None = None  # cover[k] is a point of interest (the action happens there)
+    #: sortie ends within or after this leg, (k, home path, path back to cover[k] or None): see planning.sorties
+    breaks: list = field(default_factory=list)
 
 
 @dataclass

@@ -33,6 +33,7 @@ from .graph import mission_graph
 from .local import cover_estimate, in_wgs84, local_obstacles, local_zone, lonlat_all, zone_altitude
 from .model import DronePlan, Plan, TaskLeg
 from .separation import check_cover_separation
+from .sorties import plan_sorties
 
 __all__ = ["Planner", "plan_mission"]
 
@@ -100,6 +101,7 @@ class Planner:
                     self.drones[d.name].legs.append(leg)
                     cp[d.name] = np.asarray(leg.cover[-1, :3], float)
         for name, dp in self.drones.items():
+            plan_sorties(self, name)
             dp.leave = self.return_home(name, cp[name])
         self.separate_transits()
         check_cover_separation(self.drones, self.graph, self.separation)
@@ -177,6 +179,18 @@ class Planner:
         except Exception as exc:
             raise FlyaqError(f"drone '{name}': no path back home: {in_wgs84(self.frame, exc)}") from None
 
+    def approach_from_home(self, name, leg, k):
+        """A new sortie: from the ground at home, up to the altitude of ``leg``'s cover point ``k`` and along an
+        Appr path to it (where the drone resumes its cover path)."""
+        dp = self.drones[name]
+        x, y, z = (float(v) for v in leg.cover[k, :3])
+        try:
+            path = self.approach(np.array([dp.home[0], dp.home[1], z]), Point(x, y, z), None, dp.clearance)
+        except Exception as exc:
+            raise FlyaqError(f"drone '{name}', task '{leg.task.name}': no path from home to resume the task: "
+                             f"{in_wgs84(self.frame, exc)}") from None
+        return np.vstack([dp.home[None, :3], path])
+
     def separate_transits(self):
         """The paper's trade-off: transits of different drones that come too close fly at distinct altitudes
         there (cover paths are fixed: they fly at their task's altitude)."""
@@ -187,6 +201,13 @@ class Planner:
                 transits[key] = leg.approach
                 fixed[f"{name}|cover {leg.task.name}"] = leg.cover[:, :3]
                 legs[key] = (name, j)
+                for b, (_, ret, out) in enumerate(leg.breaks):
+                    # a sortie's way home and back (its legs' labels keep the drone name before the last '|')
+                    transits[f"{name}|return {leg.task.name} {b}"] = ret
+                    legs[f"{name}|return {leg.task.name} {b}"] = (name, (j, b, 1))
+                    if out is not None:
+                        transits[f"{name}|resume {leg.task.name} {b}"] = out
+                        legs[f"{name}|resume {leg.task.name} {b}"] = (name, (j, b, 2))
             transits[f"{name}|home"] = dp.leave
             legs[f"{name}|home"] = (name, None)
         owner = lambda key: key.rsplit("|", 1)[0]  # noqa: E731  (drone names may contain '|'; leg labels do not)
@@ -199,5 +220,10 @@ class Planner:
             name, j = legs[key]
             if j is None:
                 self.drones[name].leave = path
+            elif isinstance(j, tuple):
+                leg = self.drones[name].legs[j[0]]
+                brk = list(leg.breaks[j[1]])
+                brk[j[2]] = path
+                leg.breaks[j[1]] = tuple(brk)
             else:
                 self.drones[name].legs[j].approach = path

@@ -81,22 +81,38 @@ def record_plan(ms, plan: Plan):
                                                           np.asarray(path[:, 2], float).tolist())])
         appr.mappings.append(m)
 
+    def cover_mapping(name, leg, start, lo, hi, ends):
+        m = ms.create("cover", "Mapping", algorithm=plan.algorithms["cover"])
+        m.input = ms.create("cover", "Input", drone=name, task=leg.task.name, resolution=float(leg.grid),
+                            start=_coord(ms, "cover", frame, *start))
+        cover = leg.cover[lo:hi]
+        lons, lats = frame.to_wgs84(cover[:, 0], cover[:, 1])
+        poi = leg.poi[lo:hi] if leg.poi is not None else np.ones(len(cover), dtype=bool)
+        # plain Python floats and bools (tolist), as the model's EDouble / EBoolean attributes hold
+        points = [ms.create("cover", "EnrichedPoint", longitude=lon, latitude=lat, altitude=z, heading=h,
+                            pointOfInterest=p)
+                  for lon, lat, z, h, p in zip(np.atleast_1d(lons).tolist(), np.atleast_1d(lats).tolist(),
+                                               cover[:, 2].tolist(), cover[:, 3].tolist(),
+                                               np.asarray(poi, dtype=bool).tolist())]
+        m.output = ms.create("cover", "Output", points=points)
+        if ends:
+            m.output.sortieEnds = True  # set only where a sortie ends: other records are written as before
+        cov.mappings.append(m)
+
     for name, dp in plan.drones.items():
         for leg in dp.legs:
             appr_mapping(name, leg.task.name, leg.approach)
-            m = ms.create("cover", "Mapping", algorithm=plan.algorithms["cover"])
-            m.input = ms.create("cover", "Input", drone=name, task=leg.task.name,
-                                resolution=float(leg.grid),
-                                start=_coord(ms, "cover", frame, *leg.approach[-1]))
-            lons, lats = frame.to_wgs84(leg.cover[:, 0], leg.cover[:, 1])
-            poi = leg.poi if leg.poi is not None else np.ones(len(leg.cover), dtype=bool)
-            # plain Python floats and bools (tolist), as the model's EDouble / EBoolean attributes hold
-            points = [ms.create("cover", "EnrichedPoint", longitude=lon, latitude=lat, altitude=z, heading=h,
-                                pointOfInterest=p)
-                      for lon, lat, z, h, p in zip(np.atleast_1d(lons).tolist(), np.atleast_1d(lats).tolist(),
-                                                   leg.cover[:, 2].tolist(), leg.cover[:, 3].tolist(),
-                                                   np.asarray(poi, dtype=bool).tolist())]
-            m.output = ms.create("cover", "Output", points=points)
-            cov.mappings.append(m)
+            # one Cover record per sortie: the points flown up to each break, then the ways home and back
+            lo, start = 0, leg.approach[-1]
+            for k, home, back in leg.breaks:
+                cover_mapping(name, leg, start, lo, k, True)
+                appr_mapping(name, "", home)
+                if back is not None:
+                    appr_mapping(name, leg.task.name, back)
+                    lo, start = k, back[-1]
+                else:
+                    lo = k
+            if lo < len(leg.cover):
+                cover_mapping(name, leg, start, lo, len(leg.cover), False)
         appr_mapping(name, "", dp.leave)
     return div, appr, cov

@@ -294,6 +294,17 @@ class Vehicle(Autopilot):
         cruise = max(self.params["SIM_BATT_CRUISE_SPD"], 0.1)
         return 1.0 + (self.params["SIM_BATT_CRUISE_PF"] - 1.0) * min(1.0, v / cruise)
 
+    def reset_battery(self, percent) -> bool:
+        """MAV_CMD_BATTERY_RESET: the pack now holds ``percent`` of its capacity (a pack swapped by the ground
+        crew; ArduPilot's monitor takes the same command). Refused while armed: packs are swapped on the ground,
+        motors off. A new pack clears the battery failsafe's stage."""
+        if self.armed or not 0.0 <= float(percent) <= 100.0:
+            return False
+        self.consumed_mah = self.capacity() * (1.0 - float(percent) / 100.0)
+        self.battery_failsafe = None
+        self.emit("battery_reset", remaining=round(self.remaining_fraction(), 4))
+        return True
+
     def capacity(self):
         return max(self.params["BATT_CAPACITY"], 1.0)
 
@@ -745,6 +756,8 @@ class Vehicle(Autopilot):
             return A if ok else F
         if cmd == M.MAV_CMD_CONDITION_YAW:
             return A if self.condition_yaw(p[0], p[1], p[2], p[3]) else F
+        if cmd == M.MAV_CMD_BATTERY_RESET:
+            return A if self.reset_battery(p[1]) else D
         if cmd == M.MAV_CMD_DO_CHANGE_SPEED:
             return A if self.change_speed(p[0], p[1]) else F
         if cmd in (M.MAV_CMD_DO_DIGICAM_CONTROL, M.MAV_CMD_IMAGE_START_CAPTURE, M.MAV_CMD_IMAGE_STOP_CAPTURE,

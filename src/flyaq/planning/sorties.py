@@ -1,0 +1,164 @@
+"""Sorties: a drone whose remaining work does not fit its remaining energy flies it in several flights.
+
+After the walk has planned every leg (:mod:`flyaq.planning.planner`), :func:`plan_sorties` follows each drone's
+legs with its battery, estimated by :mod:`flyaq.flight` (each waypoint taken as a stop: the estimate errs on the
+long side, and ``flyaq check`` re-checks the written plan with its own walk). Before each lane of a cover path
+(a run of waypoints between two turns) and before each leg's approach it asks whether the drone can fly that and
+still come home (Appr path, landing) with its reserve left; when it cannot, the sortie ends at that lane
+boundary: home along an Appr path, land, the battery swapped on the ground, take off and back along an Appr path
+to the first waypoint not yet flown. Every waypoint stays in the one cover path it was planned in, so the zone is
+still covered once.
+
+A break is recorded on the leg (:attr:`~flyaq.planning.model.TaskLeg.breaks`) as ``(k, home, back)``: after the
+leg's first ``k`` cover points, the path ``home`` (from the last point flown to the ground at home) and ``back``
+(from the ground at home to cover point ``k``; None when ``k`` is the whole cover path: the next leg's approach
+then starts at home). Work that cannot fit even a full battery is refused: FlyaqError naming the drone, the task
+and the shortfall.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from shapely.geometry import LineString
+
+from ..errors import FlyaqError
+from ..flight import Step, params_of, step_costs
+
+__all__ = ["plan_sorties", "path_energy", "lane_ends"]
+
+#: battery fraction kept on top of the reserve: the estimate's margin against the flown consumption
+MARGIN = 0.02
+#: the way home is estimated before the transits are separated, which may lift them (metres) and lengthen them
+TRANSIT_CLIMB = 15.0
+DETOUR = 1.15
+#: a turn sharper than this (degrees) between two cover segments ends a lane
+LANE_TURN_DEG = 30.0
+
+
+def path_energy(params, points, *, airborne=True, land=False, speed=0.0, fluid=False) -> float:
+    """Battery fraction used to fly through ``points`` ((n, >=3) local metres, from the first), each a stop
+    (``fluid``: passed at speed but the last, as an Appr path is flown), taking off first when the first point is
+    on the ground (or ``airborne`` is False) and landing at the end when ``land``."""
+    pts = np.asarray(points, float)[:, :3]
+    steps, pos = [], pts[0]
+    for i, p in enumerate(pts[1:], start=2):
+        if pos[2] <= 0.0 or not airborne:
+            if p[0] == pos[0] and p[1] == pos[1]:
+                steps.append(Step("TakeOff", climb=float(p[2] - pos[2])))
+                pos, airborne = p, True
+                continue
+            steps.append(Step("TakeOff", climb=float(max(p[2], 1.0))))
+            pos, airborne = np.array([pos[0], pos[1], max(p[2], 1.0)]), True
+        dx, dy = float(p[0] - pos[0]), float(p[1] - pos[1])
+        h = math.hypot(dx, dy)
+        if h < 1e-6 and abs(p[2] - pos[2]) < 1e-6:
+            continue
+        if land and p[2] <= 0.0 and h < 1e-6:
+            break  # the final column down is the landing
+        steps.append(Step("GoTo", horizontal=h, bearing=math.degrees(math.atan2(dx, dy)) % 360.0 if h > 1e-3
+                          else None, climb=float(p[2] - pos[2]), altitude=float(pos[2]), speed=speed,
+                          fluid=fluid and i < len(pts)))
+        pos = p
+    if land:
+        steps.append(Step("Land", altitude=float(pos[2])))
+    return float(sum(c.energy for c in step_costs(params, steps)))
+
+
+def lane_ends(cover, every=False) -> list[int]:
+    """Indices ``k`` after which a sortie may end (the first ``k`` points flown): the ends of the lanes, where the
+    path turns by more than :data:`LANE_TURN_DEG` or climbs, and the end of the path; ``every`` point of a path
+    that follows a line (a road has no lanes)."""
+    pts = np.asarray(cover, float)[:, :3]
+    if every:
+        return list(range(1, len(pts) + 1))
+    out = []
+    for k in range(1, len(pts) - 1):
+        a, b = pts[k] - pts[k - 1], pts[k + 1] - pts[k]
+        ha, hb = math.hypot(a[0], a[1]), math.hypot(b[0], b[1])
+        if ha < 1e-6 or hb < 1e-6 or abs(a[2]) > 1e-6 or abs(b[2]) > 1e-6:
+            out.append(k + 1)
+            continue
+        cos = (a[0] * b[0] + a[1] * b[1]) / (ha * hb)
+        if math.degrees(math.acos(max(-1.0, min(1.0, cos)))) > LANE_TURN_DEG:
+            out.append(k + 1)
+    out.append(len(pts))
+    return sorted(set(out))
+
+
+def plan_sorties(planner, name):
+    """Cut drone ``name``'s legs into sorties that each fit its battery (see the module docstring); changes the
+    legs of ``planner.drones[name]`` in place. ``planner`` gives ``return_home(name, position)`` and
+    ``approach_from_home(name, leg, k)``."""
+    dp = planner.drones[name]
+    params = params_of(dp.drone)
+    budget = 1.0 - params.reserve - MARGIN
+    home = dp.home
+    used = 0.0  # battery used in the current sortie so far
+    pos = home
+    for j, leg in enumerate(dp.legs):
+        leg.breaks = []
+        cover = leg.cover[:, :3]
+        ends = lane_ends(cover, every=isinstance(leg.part, LineString))
+        approach = np.asarray(leg.approach, float)
+        # the approach and the first lane, then home: does it fit what is left, else a full battery?
+        first = cover[:ends[0]]
+        need = _there(params, approach, first) + _home_energy(planner, params, name, first[-1])
+        if used + need > budget and pos is not home:
+            prev = dp.legs[j - 1]
+            prev.breaks.append((len(prev.cover), planner.return_home(name, prev.cover[-1, :3]), None))
+            leg.approach = approach = planner.approach_from_home(name, leg, 0)
+            used = 0.0
+            need = _there(params, approach, first) + _home_energy(planner, params, name, first[-1])
+        if need > budget:
+            _refuse(name, leg.task, need, budget, params)
+        used += _there(params, approach, first)
+        last = ends[0]
+        for end in ends[1:]:
+            lane = cover[last - 1:end]
+            cost = path_energy(params, lane)
+            back = _home_energy(planner, params, name, cover[end - 1])
+            if used + cost + back > budget:
+                # end the sortie after point `last`; resume at point `last` from home
+                ret = planner.return_home(name, cover[last - 1])
+                out = planner.approach_from_home(name, leg, last)
+                again = _there(params, out, cover[last:end]) + _lift(params)
+                if again + back > budget:
+                    _refuse(name, leg.task, again + back, budget, params)
+                leg.breaks.append((last, ret, out))
+                used = again
+            else:
+                used += cost
+            last = end
+        pos = cover[-1]
+
+
+def _there(params, approach, points) -> float:
+    """Battery used along an Appr path (fluid) and then through cover ``points`` (each a stop)."""
+    return path_energy(params, approach, fluid=True) + path_energy(params, np.vstack([approach[-1:], points]))
+
+
+def _lift(params) -> float:
+    """What separating a path from home may add to it: a climb and a descent of TRANSIT_CLIMB."""
+    return path_energy(params, np.array([[0.0, 0.0, 10.0], [0.0, 0.0, 10.0 + TRANSIT_CLIMB], [0.0, 0.0, 10.0]]))
+
+
+def _home_energy(planner, params, name, point) -> float:
+    """Battery used from ``point`` back home: the straight way there at its altitude, down, a landing (the Appr
+    path is planned only where a sortie really ends; a detour around obstacles is what MARGIN and the checker
+    are for)."""
+    home = planner.drones[name].home
+    p = np.asarray(point, float)[:3]
+    up = p[2] + TRANSIT_CLIMB
+    way = np.array([p, [p[0], p[1], up], [home[0], home[1], up]])
+    return DETOUR * path_energy(params, way, land=True, fluid=True)
+
+
+def _refuse(name, task, need, budget, params):
+    short = need - budget
+    raise FlyaqError(f"drone '{name}', task '{task.name}' does not fit its battery even in sorties, nothing "
+                     f"written: one lane with its way there and back needs {need * params.endurance:.0f} s of "
+                     f"hover energy, a full battery gives {budget * params.endurance:.0f} s above its reserve of "
+                     f"{100 * params.reserve:.1f} % (and a {100 * MARGIN:g} % margin): short by "
+                     f"{short * params.endurance:.0f} s (endurance {params.endurance:g} s)")
