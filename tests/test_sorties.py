@@ -111,3 +111,21 @@ def test_sorties_are_flown_with_every_landing_above_the_reserve(sortie_plan):
     assert "photos 135/135" in text  # every planned photo taken
     shots = [e for e in events if e["kind"] == "photo"]
     assert len(shots) == 135  # once each: no point photographed twice (the resumed lane starts after the last)
+
+
+def test_the_simulated_pack_is_reset_on_the_ground_only():
+    # MAV_CMD_BATTERY_RESET, as the scripts send it after a swap: honoured disarmed, refused armed (in flight)
+    from pymavlink.dialects.v20 import ardupilotmega as mav
+
+    from flyaq.sitl.clock import SimClock
+    from flyaq.sitl.vehicle import Vehicle
+
+    v = Vehicle(1, (47.0, 8.0, 400.0), SimClock(speedup=1.0, step=0.05))
+    v.consumed_mah = 0.7 * v.capacity()
+    v.battery_failsafe = "low"
+    v.armed = True
+    assert v.run_command(None, mav.MAV_CMD_BATTERY_RESET, [1, 100, 0, 0, 0, 0, 0], None) == mav.MAV_RESULT_DENIED
+    assert v.remaining_fraction() == pytest.approx(0.3)
+    v.armed = False
+    assert v.run_command(None, mav.MAV_CMD_BATTERY_RESET, [1, 100, 0, 0, 0, 0, 0], None) == mav.MAV_RESULT_ACCEPTED
+    assert v.remaining_fraction() == 1.0 and v.battery_failsafe is None
