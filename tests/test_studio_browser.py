@@ -298,3 +298,46 @@ def test_hostile_names_run_no_script(browser, tmp_path):
         assert any(PWN[1] in t for t in tips), tips
     finally:
         st.close()
+
+
+@pytest.mark.slow
+def test_live_view_follows_a_real_flyaq_simulate(browser, tmp_path):
+    """Live on, then `flyaq simulate` of the planned public event at 40x (about 17 s): the three markers move as
+    the run goes, mode and battery show as text, events arrive, and the feed ends with the run."""
+    import subprocess
+    import sys
+
+    from flyaq.check.telemetry import read_telemetry
+
+    shutil.copy(EXAMPLES / "public_event" / "mission.xmi", tmp_path / "pe.xmi")
+    st = Studio(browser, tmp_path, "pe.xmi")
+    run = None
+    try:
+        page = st.page
+        page.click("#plan")
+        page.wait_for_selector("#verdict", timeout=30000)
+        page.click("#watch")  # nothing flown yet: the Watch view opens with its Live toggle
+        page.click("#live")
+        assert "waiting" in page.inner_text("#live-status")
+        plan = tmp_path / "public_event-plan"
+        run = subprocess.Popen([sys.executable, "-m", "flyaq", "simulate", str(plan), "--speedup", "40", "--quiet"],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        wait_js(page, "() => document.querySelectorAll('path.flyaq-live-drone').length === 3", timeout=30)
+        moves = "() => Object.values(window.flyaqStudio.live.drones).map(d => d.moves)"
+        away = "() => Object.values(window.flyaqStudio.live.drones).map(d => d.away)"
+        wait_js(page, "() => Object.values(window.flyaqStudio.live.drones).some(d => d.away > 1e-4)", timeout=30)
+        assert run.poll() is None  # still flying: a marker moved (> ~10 m) during the run, not from a finished file
+        assert "d1 \u00b7 " in page.inner_text("#live-state") and "battery" in page.inner_text("#live-state")
+        wait_js(page, "() => document.getElementById('live-status').textContent === 'the run ended'", timeout=60)
+        assert run.wait(30) == 0, run.stderr.read().decode()[-2000:]
+        assert min(page.evaluate(moves)) > 20 and min(page.evaluate(away)) > 1e-4  # every marker travelled
+        last = read_telemetry(plan / "telemetry.csv")["d1"].lonlatalt[-1]
+        shown = page.evaluate("() => window.flyaqStudio.live.drones.d1.marker.getLatLng()")
+        assert abs(shown["lat"] - float(last[1])) < 1e-7 and abs(shown["lng"] - float(last[0])) < 1e-7
+        assert "mission complete" in page.inner_text("#live-events")
+        assert page.inner_text("#live") == "Live" and not st.errors, st.errors
+    finally:
+        if run is not None and run.poll() is None:
+            run.terminate()
+            run.wait(30)
+        st.close()

@@ -115,3 +115,34 @@ def test_no_token_or_another_plans_files_are_refused(studio):
         lock.close()
     events = list(messages(r))
     assert events[-1][0] == "refused" and "another plan" in events[-1][1], events
+
+
+def _collect(folder, disconnected_after=None, **kw):
+    import asyncio
+
+    from flyaq.studio.live import live_stream
+
+    turns = []
+
+    async def gone():
+        turns.append(1)
+        return disconnected_after is not None and len(turns) > disconnected_after
+
+    async def run():
+        return [chunk async for chunk in live_stream(folder, gone, poll=0.01, **kw)]
+
+    return asyncio.run(run()), len(turns)
+
+
+def test_the_feed_is_bounded_by_the_client_and_by_a_run_that_never_starts(example_plans, tmp_path):
+    plan = tmp_path / "plan"
+    shutil.copytree(example_plans("public_event"), plan)
+    lock = lock_plan(plan)  # a run flying forever: only the client's leaving ends the feed
+    try:
+        chunks, turns = _collect(plan, disconnected_after=5, heartbeat=0.0)
+    finally:
+        lock.close()
+    assert turns == 6 and chunks[0].startswith(b":") and b": heartbeat\n\n" in chunks
+    assert not any(c.startswith(b"event:") for c in chunks)
+    chunks, _ = _collect(plan, wait_start=0.05)  # no run holds the lock
+    assert chunks[-1] == b'event: end\ndata: {"reason":"no flyaq simulate started"}\n\n'

@@ -1111,13 +1111,74 @@
     showAt(t0);
   }
   $("watch").addEventListener("click", function () {
+    $("watch-panel").hidden = false;  // the Live toggle is there even before anything was flown
     api("/api/flight").then(function (f) { startWatch(f); status("flight loaded"); }, function (err) {
       status(err.message, true);
     });
   });
 
+  // -- watch: live view of a running flyaq simulate (server-sent events from /api/live) -----------------------------
+  var live = { source: null, layer: L.featureGroup().addTo(map), drones: {} };
+  var MAX_LIVE_EVENTS = 200;
+  function liveText(p) {
+    return p.drone + " \u00b7 " + p.mode + " \u00b7 " + (p.alt === null ? "?" : p.alt.toFixed(1)) + " m" +
+      (p.battery === null ? "" : " \u00b7 battery " + p.battery + " %") + " \u00b7 t " + (p.t === null ? "?" : p.t.toFixed(1)) + " s";
+  }
+  function livePosition(p) {
+    if (p.latlng[0] === null || p.latlng[1] === null) { return; }
+    var d = live.drones[p.drone];
+    if (!d) {
+      var k = Object.keys(live.drones).length;
+      // first and away (the farthest it went from there, in degrees) let a test see the marker travel
+      d = live.drones[p.drone] = { tip: el("span", p.drone, "flyaq-tip"), line: el("div"), moves: 0,
+                                   first: p.latlng, away: 0 };
+      d.marker = L.circleMarker(p.latlng, { radius: 6, color: "#000", weight: 2, fillColor: "#00c8ff", fillOpacity: 1,
+                                            className: "flyaq-live-drone flyaq-live-" + k });
+      d.marker.bindTooltip(d.tip, { permanent: true, direction: "right", offset: [8, 0] });
+      live.layer.addLayer(d.marker);
+      $("live-state").appendChild(d.line);
+    }
+    d.marker.setLatLng(p.latlng);
+    d.moves += 1;
+    d.away = Math.max(d.away, Math.abs(p.latlng[0] - d.first[0]) + Math.abs(p.latlng[1] - d.first[1]));
+    d.tip.textContent = d.line.textContent = liveText(p);
+  }
+  function liveEvent(e) {
+    var list = $("live-events");
+    list.appendChild(el("li", (e.t === null ? "?" : e.t.toFixed(1)) + " s \u00b7 " + e.drone + " \u00b7 " + e.kind +
+                              " \u00b7 " + e.detail));
+    while (list.childNodes.length > MAX_LIVE_EVENTS) { list.removeChild(list.firstChild); }
+    list.scrollTop = list.scrollHeight;
+  }
+  function stopLive(text, isError) {
+    if (live.source) { live.source.close(); live.source = null; }
+    $("live").classList.remove("active");
+    $("live").textContent = "Live";
+    $("live-status").textContent = text || "";
+    if (isError) { status(text, true); }
+  }
+  function data(m) { return JSON.parse(m.data); }
+  $("live").addEventListener("click", function () {
+    if (live.source) { stopLive("stopped"); return; }
+    live.layer.clearLayers();
+    live.drones = {};
+    clear($("live-state"));
+    clear($("live-events"));
+    var src = live.source = new EventSource("/api/live");
+    $("live").classList.add("active");
+    $("live").textContent = "Stop live";
+    $("live-status").textContent = "waiting for flyaq simulate\u2026";
+    src.addEventListener("position", function (m) { $("live-status").textContent = "flying"; livePosition(data(m)); });
+    src.addEventListener("flight", function (m) { liveEvent(data(m)); });
+    src.addEventListener("end", function (m) { stopLive(data(m).reason); });
+    src.addEventListener("refused", function (m) { stopLive(data(m), true); });
+    src.onerror = function () {  // a refusal (no plan) or a lost server: no blind reconnection
+      if (live.source === src) { stopLive("live view unavailable (press Plan first, or the studio stopped)", true); }
+    };
+  });
+
   // -- start -----------------------------------------------------------------------------------------------------
-  window.flyaqStudio = { map: map, S: S, select: select, setTool: setTool, ready: false, planShown: null };
+  window.flyaqStudio = { map: map, S: S, live: live, select: select, setTool: setTool, ready: false, planShown: null };
   Promise.all([api("/api/classes"), api("/api/config"), api("/api/state")]).then(function (r) {
     S.classes = r[0];
     if (r[1].tiles) { L.tileLayer(r[1].tiles, { maxZoom: 20 }).addTo(map); }
