@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from helpers.cli import run_cli
 from helpers.flights import check_flight, read_csv
+from helpers.missions import Builder
 
 from flyaq.planning.sorties import lane_ends, path_energy
 from flyaq.flight import DroneParams
@@ -129,3 +130,32 @@ def test_the_simulated_pack_is_reset_on_the_ground_only():
     v.armed = False
     assert v.run_command(None, mav.MAV_CMD_BATTERY_RESET, [1, 100, 0, 0, 0, 0, 0], None) == mav.MAV_RESULT_ACCEPTED
     assert v.remaining_fraction() == 1.0 and v.battery_failsafe is None
+
+
+def test_a_sortie_ends_between_two_tasks_and_inside_one(ws, tmp_path):
+    # one drone, two 150 x 20 m fields in sequence, an endurance of 260 s: the second field does not fit after the
+    # first (the sortie ends between them: the next approach starts at home), nor in one flight (cut at a lane)
+    from flyaq.transform import transform
+
+    b = Builder(ws, "two_fields")
+    d1 = b.drone("d1", 0.0, 0.0)
+    first = b.task("first", b.rect(0.0, 20.0, 150.0, 40.0, 20.0), b.sweep(10.0), [d1], b.photo())
+    second = b.task("second", b.rect(0.0, 60.0, 150.0, 80.0, 20.0), b.sweep(10.0), [d1], b.photo())
+    start, end = b.mk("mml", "InitialTask", name="start"), b.mk("mml", "FinalTask", name="end")
+    b.mission.graph.tasks.insert(0, start)
+    b.mission.graph.tasks.append(end)
+    b.seq(start, first)
+    b.seq(first, second)
+    b.seq(second, end)
+    b.model.endurance = 260.0
+    src, out = tmp_path / "m.xmi", tmp_path / "plan"
+    ws.models.save(b.mission, src)
+    transform(ws, src, out)
+    cover = ws.models.load(out / "cover.xmi")
+    pieces = [(m.input.task, len(m.output.points), bool(m.output.sortieEnds)) for m in cover.mappings]
+    assert [(t, e) for t, _, e in pieces] == [("first", True), ("second", True), ("second", False)]
+    assert pieces[1][1] + pieces[2][1] == 30  # the second field's 30 points, each in one sortie
+    res = run_cli("check", out)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert re.search(r"battery at landing: \d+ % >= reserve 20 %, \d+ % >= reserve 20 %, \d+ % >= reserve 20 %$",
+                     res.stdout, re.M), res.stdout
