@@ -40,7 +40,8 @@ def test_parallel_cover_paths_too_close_are_refused_naming_drones_and_tasks():
         check_cover_separation(drones, _graph([a, b], []), 5.0)
     msg = str(info.value)
     assert "tasks 'north field' and 'south field'" in msg and "'d1' and 'd2'" in msg
-    assert "3.00 m" in msg and "minimum separation 5 m" in msg
+    # 5 m is what planning keeps between them: the minimum separation plus both drones' tracking tolerances
+    assert "3.00 m" in msg and "less than the 5 m kept between drones" in msg
 
 
 def test_tasks_one_after_the_other_may_share_their_airspace():

@@ -20,11 +20,14 @@ from helpers import EXAMPLES, FUZZ_TABLES
 PE = (EXAMPLES / "public_event" / "mission.xmi").read_bytes()
 LEAFLET = EXAMPLES.parent / "src" / "flyaq" / "export" / "vendor" / "leaflet-1.9.4" / "leaflet.js"
 
-# The CI run: a fixed seed, 30 variants (every class three times; the size class started first), no start after
-# 55 s. A variant is every command of the pipeline (validate, transform, check, map --png, timeline, 4 exports,
-# generate, Chromium for planted strings); the largest of seed 1, a 20,000-vertex task zone (the README's Divide
-# benchmark size), took 20 s alone on the 2-core machine at load 3.5: 60 s leaves it three times that.
-CI_SEED, CI_VARIANTS, CI_TIME_LIMIT, CI_VARIANT_TIMEOUT = 1, 30, 55.0, 60.0
+# The CI run: a fixed seed, 20 variants (every class twice; the size class started first), each run to its end
+# whatever the machine's load (a start deadline made the count depend on the load: 15 of 30 ran at load 7). A
+# variant is every command of the pipeline (validate, transform, check, map --png, timeline, 4 exports, generate,
+# Chromium for planted strings); the largest of seed 1, a 20,000-vertex task zone (the README's Divide benchmark
+# size), and #6, 2,000 no-fly zones, took 20-22 s alone on the 2-core machine at load 3.5-6 (15.6 s CPU) and over
+# 60 s beside the other variants on a machine loaded by other jobs: 120 s leaves them a margin of 5. The time
+# limit only guards against a run that never ends.
+CI_SEED, CI_VARIANTS, CI_TIME_LIMIT, CI_VARIANT_TIMEOUT = 1, 20, 900.0, 120.0
 
 
 def test_ci_run_on_a_fixed_seed_finds_no_bug():
@@ -34,7 +37,7 @@ def test_ci_run_on_a_fixed_seed_finds_no_bug():
     FUZZ_TABLES.append(text)
     # the run exercised every mutation class and got exit-0 plans through check, map and exports
     assert {r.variant.kind for r in report.results} == set(CLASSES), text
-    assert len(report.results) >= 20, text
+    assert len(report.results) == CI_VARIANTS, text
     assert any(r.outcome == "valid plan, check safe" for r in report.results), text
     assert not [r.outcome for r in report.bugs], text
 
