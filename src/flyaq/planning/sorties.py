@@ -24,7 +24,7 @@ import numpy as np
 from shapely.geometry import LineString
 
 from ..errors import FlyaqError
-from ..flight import Step, params_of, step_costs
+from ..flight import Step, params_of, speed_in_force, step_costs, task_speeds
 
 __all__ = ["plan_sorties", "path_energy", "lane_ends"]
 
@@ -97,33 +97,35 @@ def plan_sorties(planner, name):
     home = dp.home
     used = 0.0  # battery used in the current sortie so far
     pos = home
+    speeds = task_speeds(planner.mission)
     for j, leg in enumerate(dp.legs):
         leg.breaks = []
+        v = speed_in_force(params, speeds.get(leg.task.name))  # a slow task costs more per metre
         cover = leg.cover[:, :3]
         ends = lane_ends(cover, every=isinstance(leg.part, LineString))
         approach = np.asarray(leg.approach, float)
         # the approach and the first lane, then home: does it fit what is left, else a full battery?
         first = cover[:ends[0]]
-        need = _there(params, approach, first) + _home_energy(planner, params, name, first[-1])
+        need = _there(params, approach, first, v) + _home_energy(planner, params, name, first[-1])
         if used + need > budget and pos is not home:
             prev = dp.legs[j - 1]
             prev.breaks.append((len(prev.cover), planner.return_home(name, prev.cover[-1, :3]), None))
             leg.approach = approach = planner.approach_from_home(name, leg, 0)
             used = 0.0
-            need = _there(params, approach, first) + _home_energy(planner, params, name, first[-1])
+            need = _there(params, approach, first, v) + _home_energy(planner, params, name, first[-1])
         if need > budget:
             _refuse(name, leg.task, need, budget, params)
-        used += _there(params, approach, first)
+        used += _there(params, approach, first, v)
         last = ends[0]
         for end in ends[1:]:
             lane = cover[last - 1:end]
-            cost = path_energy(params, lane)
+            cost = path_energy(params, lane, speed=v)
             back = _home_energy(planner, params, name, cover[end - 1])
             if used + cost + back > budget:
                 # end the sortie after point `last`; resume at point `last` from home
                 ret = planner.return_home(name, cover[last - 1])
                 out = planner.approach_from_home(name, leg, last)
-                again = _there(params, out, cover[last:end]) + _lift(params)
+                again = _there(params, out, cover[last:end], v) + _lift(params)
                 if again + back > budget:
                     _refuse(name, leg.task, again + back, budget, params)
                 leg.breaks.append((last, ret, out))
@@ -134,9 +136,11 @@ def plan_sorties(planner, name):
         pos = cover[-1]
 
 
-def _there(params, approach, points) -> float:
-    """Battery used along an Appr path (fluid) and then through cover ``points`` (each a stop)."""
-    return path_energy(params, approach, fluid=True) + path_energy(params, np.vstack([approach[-1:], points]))
+def _there(params, approach, points, speed) -> float:
+    """Battery used along an Appr path (fluid, at cruise speed) and then through cover ``points`` (each a stop, at
+    the task's ``speed``)."""
+    return path_energy(params, approach, fluid=True) + path_energy(params, np.vstack([approach[-1:], points]),
+                                                                   speed=speed)
 
 
 def _lift(params) -> float:
@@ -145,9 +149,9 @@ def _lift(params) -> float:
 
 
 def _home_energy(planner, params, name, point) -> float:
-    """Battery used from ``point`` back home: the straight way there at its altitude, down, a landing (the Appr
-    path is planned only where a sortie really ends; a detour around obstacles is what MARGIN and the checker
-    are for)."""
+    """Battery used from ``point`` back home, estimated before the Appr path is planned (it is planned only where
+    a sortie really ends): up TRANSIT_CLIMB (the separated transits may fly higher), straight home, DETOUR
+    longer (around obstacles), and the landing from there. ``flyaq check`` re-checks the paths as written."""
     home = planner.drones[name].home
     p = np.asarray(point, float)[:3]
     up = p[2] + TRANSIT_CLIMB
