@@ -674,8 +674,12 @@ class VehicleClock:
         with self.lock:
             if self.t_vehicle is None:
                 return time.monotonic()
-            ahead = (time.monotonic() - self.t_wall) * self.rate
-            if self.max_ahead is not None:  # in lock step the vehicle waits: it is never far past its last sample
+            gap = time.monotonic() - self.t_wall
+            ahead = gap * self.rate
+            # in lock step the vehicle waits: it is never far past its last sample, but a vehicle waits only
+            # LOCKSTEP_HOLD_WALL_S for anyone; silence beyond that (and beyond two samples) is a vehicle running
+            # on unheard (a cut link): its clock is extrapolated in full so that the heartbeat loss is seen
+            if self.max_ahead is not None and gap < max(LOCKSTEP_HOLD_WALL_S, 2.0 * LOCKSTEP_SAMPLE_S / self.rate):
                 ahead = min(ahead, self.max_ahead)
             return self.t_vehicle + ahead
 
@@ -696,6 +700,8 @@ GCS_SYSID = 250  # the source system of a script's MAVLink link; the vehicle's S
 FS_GCS_SMARTRTL_OR_LAND = 4
 EKF_POS_HORIZ_ABS = 16
 LOCKSTEP_AHEAD_S = 0.3  # a sample period (4 Hz streams) and a step: how far a vehicle in lock step can be ahead
+LOCKSTEP_SAMPLE_S = 0.25  # vehicle seconds between the position samples of a vehicle in lock step (4 Hz)
+LOCKSTEP_HOLD_WALL_S = 0.3  # wall seconds past the simulator's hold on a silent client (flyaq.sitl: 0.25 s)
 EKF_PRED_POS_HORIZ_ABS = 512
 
 

@@ -517,15 +517,22 @@ class _Run:
                     d.proc.kill()
                 self.event(t, d.name, "state", "fault: script killed (SIGKILL)")
             else:
-                d.link.down = True
+                self._set_link_down(d, True)
                 self.links_down.append((t + f.duration, d))
                 self.event(t, d.name, "state", f"fault: link down for {f.duration:g} s")
         for item in list(self.links_down):
             until, d = item
             if t >= until:
-                d.link.down = False
+                self._set_link_down(d, False)
                 self.links_down.remove(item)
                 self.event(t, d.name, "state", "fault: link up")
+
+    def _set_link_down(self, d, down):
+        """Cut or restore ``d``'s link at its relay, and tell our simulator (if we run one): a vehicle whose link
+        is cut must not hold the clock waiting for lock-step answers that cannot come."""
+        d.link.down = down
+        if self.sim is not None:
+            self.sim.set_link_down(self.drones.index(d), down)
 
     # ---------------------------------------------------------------------------------------------- processes
     def _poll_scripts(self, t):

@@ -86,6 +86,12 @@ class Simulator:
         with self.lock:
             self._targets.append((str(name), float(lat), float(lon)))
 
+    def set_link_down(self, index, down):
+        """Vehicle ``index`` (0-based) has its link cut (``down``) or restored by a fault outside the simulator
+        (a relay): a cut link does not hold the lock-step clock (see Vehicle.set_link_down)."""
+        with self.lock:
+            self.vehicles[index].set_link_down(down)
+
     @property
     def real_time_factor(self):
         """Vehicle seconds per wall second achieved since start (equals ``speedup`` when keeping up)."""

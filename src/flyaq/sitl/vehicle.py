@@ -69,7 +69,9 @@ ARMED_GROUND_CURRENT = 2.0
 CELLS = 3
 INTERNAL_RESISTANCE = 0.02  # ohm
 LOCKSTEP_STREAMS = ("GLOBAL_POSITION_INT", "HEARTBEAT")  # what a script decides on: position, mode, armed
-LOCKSTEP_WALL_S = 0.5  # wall seconds the clock waits for a LOCKSTEP client before it goes on without it
+# wall seconds the clock waits for a LOCKSTEP client before it goes on without it: short, as its scripts'
+# clocks stop their estimate for as long (flyaq_runtime LOCKSTEP_HOLD_WALL_S), 2.5 vehicle s at a speed-up of 10
+LOCKSTEP_WALL_S = 0.25
 
 
 @dataclass
@@ -145,6 +147,8 @@ class Vehicle(Autopilot):
         self.lockstep_ack = None  # time_boot_ms acknowledged by a LOCKSTEP client, None = none in lock step
         self.lockstep_wall = 0.0
         self.pos_sent_ms = None  # time_boot_ms of the last GLOBAL_POSITION_INT sent
+        self.pos_sent_wall = 0.0  # wall time it was sent: a hold on it lasts LOCKSTEP_WALL_S at most
+        self.link_down = False  # set by the simulation while a fault cuts this vehicle's link: never held then
         self._init_autopilot()
 
     # ------------------------------------------------------------------ hooks used by Autopilot
@@ -372,6 +376,7 @@ class Vehicle(Autopilot):
                     self.broadcast(msg)
                     if name == "GLOBAL_POSITION_INT":
                         self.pos_sent_ms = msg.time_boot_ms
+                        self.pos_sent_wall = time.monotonic()
                 s[1] = max(s[1] + gap, now)
                 if s[1] <= now:
                     s[1] = now + gap
@@ -544,16 +549,27 @@ class Vehicle(Autopilot):
         value = the time_boot_ms of the sample it has acted on, -1 = not waiting on telemetry now."""
         if _param_name(m.name) != "LOCKSTEP":
             return
-        self.lockstep_ack = None if m.value < 0 else m.value
+        self.lockstep_ack = None if m.value < 0 or self.link_down else m.value
         self.lockstep_wall = time.monotonic()
 
+    def set_link_down(self, down):
+        """A fault cuts (``down``) or restores this vehicle's link. A cut link never holds the clock: the script
+        hears nothing, and the vehicle time its failsafes count must run on. After it the client is out of lock
+        step until its next acknowledgement (one in flight from before the cut is stale)."""
+        self.link_down = bool(down)
+        self.lockstep_ack = None
+
     def lockstep_holds(self):
-        """True while the position sample last sent waits for its client's LOCKSTEP acknowledgement (for at most
-        LOCKSTEP_WALL_S of wall time: a client that stops answering does not stop the swarm)."""
+        """True while the position sample last sent waits for its client's LOCKSTEP acknowledgement, for at most
+        LOCKSTEP_WALL_S of wall time: a client that lets it pass is taken out of lock step until it acknowledges
+        again (a script that stopped answering costs the swarm one wait, not one per sample)."""
         ack = self.lockstep_ack
-        if ack is None or self.pos_sent_ms is None or ack >= self.pos_sent_ms or not self.peers:
+        if ack is None or self.link_down or self.pos_sent_ms is None or ack >= self.pos_sent_ms or not self.peers:
             return False
-        return time.monotonic() - self.lockstep_wall < LOCKSTEP_WALL_S
+        if time.monotonic() - max(self.pos_sent_wall, self.lockstep_wall) < LOCKSTEP_WALL_S:
+            return True
+        self.lockstep_ack = None
+        return False
 
     def _on_PARAM_REQUEST_LIST(self, peer, m):
         for i in range(len(self.params)):
