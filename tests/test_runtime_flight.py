@@ -23,7 +23,9 @@ def test_full_flight_with_track_loop(rig_factory):
     assert rig.gs.send_track("m_prime", timeout=20) == []
     assert rig.wait_exit() == 0, rig.log()[-3000:]
     c = rig.copter
-    assert c.photos() == 4 and sum(1 for x in c.commands if x[0] == 2000) == 4
+    # one camera command per photo: the autopilot's DO_DIGICAM_CONTROL (no camera trigger in the rig's swarm),
+    # never a second IMAGE_START_CAPTURE beside it (two images of one point)
+    assert c.photos() == 4 and sum(1 for x in c.commands if x[0] == 2000) == 0
     assert not c.armed and c.alt == 0.0
     assert abs(c.lat - 44.0) < 1e-5 and abs(c.lon - 11.0) < 1e-5
     assert [m["name"] for m in rig.gs.received("done")] == ["done_PGT_d1"]
