@@ -25,6 +25,7 @@ from ..geometry.deconflict import deconflict
 from ..geometry.frames import LocalFrame
 from ..geometry.minwidth import min_width
 from ..geometry.stages import CoverWork, DivideWork, pipeline
+from ..flight import task_speeds
 from ..geometry.types import PolygonZone, VolumeZone, footprint
 from ..limits import check_limits
 from ..resources import digest
@@ -100,8 +101,9 @@ class Planner:
                 for d, leg in zip(task.drones, legs):
                     self.drones[d.name].legs.append(leg)
                     cp[d.name] = np.asarray(leg.cover[-1, :3], float)
+        speeds = task_speeds(self.mission)
         for name, dp in self.drones.items():
-            plan_sorties(self, name)
+            plan_sorties(self, name, speeds)
             dp.leave = self.return_home(name, cp[name])
         self.separate_transits()
         check_cover_separation(self.drones, self.graph, self.separation)

@@ -24,7 +24,7 @@ import numpy as np
 from shapely.geometry import LineString
 
 from ..errors import FlyaqError
-from ..flight import Step, params_of, speed_in_force, step_costs, task_speeds
+from ..flight import Step, params_of, speed_in_force, step_costs
 
 __all__ = ["plan_sorties", "path_energy", "lane_ends"]
 
@@ -87,17 +87,19 @@ def lane_ends(cover, every=False) -> list[int]:
     return sorted(set(out))
 
 
-def plan_sorties(planner, name):
+def plan_sorties(planner, name, speeds):
     """Cut drone ``name``'s legs into sorties that each fit its battery (see the module docstring); changes the
-    legs of ``planner.drones[name]`` in place. ``planner`` gives ``return_home(name, position)`` and
+    legs of ``planner.drones[name]`` in place. ``speeds``: the mission's :func:`~flyaq.flight.task_speeds` (read
+    once per mission). ``planner`` gives ``return_home(name, position)`` and
     ``approach_from_home(name, leg, k)``."""
     dp = planner.drones[name]
     params = params_of(dp.drone)
     budget = 1.0 - params.reserve - MARGIN
     home = dp.home
+    if not dp.legs or _whole(planner, params, name, speeds) <= budget:
+        return  # one flight does it all (the bundled examples): no lane is walked
     used = 0.0  # battery used in the current sortie so far
     pos = home
-    speeds = task_speeds(planner.mission)
     for j, leg in enumerate(dp.legs):
         leg.breaks = []
         v = speed_in_force(params, speeds.get(leg.task.name))  # a slow task costs more per metre
@@ -134,6 +136,14 @@ def plan_sorties(planner, name):
                 used += cost
             last = end
         pos = cover[-1]
+
+
+def _whole(planner, params, name, speeds) -> float:
+    """Battery used by the drone's whole mission in one flight (the estimate the cuts use, summed)."""
+    legs = planner.drones[name].legs
+    total = sum(_there(params, np.asarray(leg.approach, float), leg.cover[:, :3],
+                       speed_in_force(params, speeds.get(leg.task.name))) for leg in legs)
+    return total + _home_energy(planner, params, name, legs[-1].cover[-1, :3])
 
 
 def _there(params, approach, points, speed) -> float:
