@@ -146,3 +146,55 @@ def test_the_feed_is_bounded_by_the_client_and_by_a_run_that_never_starts(exampl
     assert not any(c.startswith(b"event:") for c in chunks)
     chunks, _ = _collect(plan, wait_start=0.05)  # no run holds the lock
     assert chunks[-1] == b'event: end\ndata: {"reason":"no flyaq simulate started"}\n\n'
+
+
+def test_only_whole_rows_of_this_run_are_read(example_plans, tmp_path):
+    import os
+
+    from flyaq.studio.live import CsvTail
+
+    plan = tmp_path / "plan"
+    shutil.copytree(example_plans("public_event"), plan)
+    fh = _open(plan / "events.csv", plan_digest(plan), EVENT_COLUMNS)
+    tail = CsvTail(plan, "events.csv")
+    fh.write('1.000,d1,state,"a, b')  # a row being written: not read yet
+    fh.flush()
+    assert tail.rows() == []
+    fh.write('",0,0,0\n2.000,d2,photo,x,1,2,3\n')
+    fh.flush()
+    assert [(r["drone"], r["detail"]) for r in tail.rows()] == [("d1", "a, b"), ("d2", "x")]
+    assert tail.rows() == []
+    fh.close()
+    # a file older than the run lock was left by an earlier run: not read until the new run rewrites it
+    st = os.stat(plan / "events.csv")
+    assert CsvTail(plan, "events.csv").rows(not_before_ns=st.st_mtime_ns + 1) == []
+
+
+def test_a_client_that_leaves_ends_its_feed_on_the_server(studio, monkeypatch):
+    import time
+
+    import flyaq.studio.live as live
+
+    plan, url = studio
+    probes = []
+    real = live.run_is_flying
+    monkeypatch.setattr(live, "run_is_flying", lambda folder: probes.append(1) or real(folder))
+    lock = lock_plan(plan)  # a run that never ends: only the client's leaving can end the feed
+    try:
+        with httpx.Client(headers={"X-Flyaq-Token": TOKEN}, timeout=10) as client:
+            with client.stream("GET", url + "api/live") as r:
+                lines = r.iter_lines()  # kept: a dropped iterator closes the response
+                next(lines)
+                deadline = time.monotonic() + 10
+                while len(probes) < 3:  # it polls (every 0.25 s)
+                    assert time.monotonic() < deadline, "the feed does not poll"
+                    time.sleep(0.05)
+        deadline = time.monotonic() + 5
+        while True:  # within a few polls of the client leaving, the polling stops for good
+            seen = len(probes)
+            time.sleep(1.0)
+            if len(probes) == seen:
+                break
+            assert time.monotonic() < deadline, "the feed kept polling after its client left"
+    finally:
+        lock.close()
