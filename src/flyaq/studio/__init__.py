@@ -3,12 +3,13 @@
 For operators who are not programmers: the mission is drawn on a map (task zones, no-fly zones, obstacles, drones
 at their homes), its elements are edited in forms made from the metamodel (an extension's classes included), its
 tasks ordered in a small dependency-graph view, and every edit is checked by ``flyaq validate``'s rules. Plan runs
-``flyaq transform`` and the independent checker and shows the plan; Watch replays a recorded flight. The browser
-side only draws: loading, validation, transformation, checking and export are the project's own Python code.
+``flyaq transform`` and the independent checker and shows the plan; Watch replays a recorded flight or, with Live,
+follows a running ``flyaq simulate``. The browser side only draws: loading, validation, transformation, checking and export are the project's own Python code.
 
 Modules: :mod:`.modeljson` (models and metamodels as JSON), :mod:`.edits` and :mod:`.graphedit` (edit steps),
 :mod:`.session` (the mission, its file, undo/redo), :mod:`.importzones` (GeoJSON/KML), :mod:`.planview` (plan and
-flight as JSON), :mod:`.guard` (token, Host, origin, CSP), :mod:`.app` (routes), :mod:`.cli` (the command).
+flight as JSON), :mod:`.live` (server-sent events of a running simulation), :mod:`.guard` (token, Host, origin,
+CSP), :mod:`.app` (routes), :mod:`.cli` (the command).
 
 >>> # flyaq studio examples/public_event/mission.xmi --no-browser
 """
