@@ -4,7 +4,8 @@ For operators who are not programmers: the mission is drawn on a map (task zones
 at their homes), its elements are edited in forms made from the metamodel (an extension's classes included), its
 tasks ordered in a small dependency-graph view, and every edit is checked by ``flyaq validate``'s rules. Plan runs
 ``flyaq transform`` and the independent checker and shows the plan; Watch replays a recorded flight or, with Live,
-follows a running ``flyaq simulate``. The browser side only draws: loading, validation, transformation, checking and export are the project's own Python code.
+follows a running ``flyaq simulate``. The browser side only draws: loading, validation, transformation, checking
+and export are the project's own Python code.
 
 Modules: :mod:`.modeljson` (models and metamodels as JSON), :mod:`.edits` and :mod:`.graphedit` (edit steps),
 :mod:`.session` (the mission, its file, undo/redo), :mod:`.importzones` (GeoJSON/KML), :mod:`.planview` (plan and
