@@ -1122,7 +1122,8 @@
   var MAX_LIVE_EVENTS = 200;
   function liveText(p) {
     return p.drone + " \u00b7 " + p.mode + " \u00b7 " + (p.alt === null ? "?" : p.alt.toFixed(1)) + " m" +
-      (p.battery === null ? "" : " \u00b7 battery " + p.battery + " %") + " \u00b7 t " + (p.t === null ? "?" : p.t.toFixed(1)) + " s";
+      (p.battery === null ? "" : " \u00b7 battery " + p.battery + " %") +
+      " \u00b7 t " + (p.t === null ? "?" : p.t.toFixed(1)) + " s";
   }
   function livePosition(p) {
     if (p.latlng[0] === null || p.latlng[1] === null) { return; }
