@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-from test_ground_wait import sequenced_mission
+from helpers.missions import sequenced_mission
 
 from flyaq.flight import DroneParams, Route, Step, drone_timeline, schedule
 from flyaq.summary import summarize_qbl

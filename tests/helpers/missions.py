@@ -64,3 +64,24 @@ class Builder:
     def save(self, path):
         self.ws.models.save(self.mission, path)
         return path
+
+
+# a task waiting for another's messages (tests of the ground wait and of the plan's shared estimate)
+def line_zone(b, *xy, alt=20.0):
+    return b.mk("mml", "Line", coordinates=[b.coord(x, y, alt) for x, y in xy])
+
+
+def sequenced_mission(ws):
+    """d1 photographs a 300 m line; then d2 (whose only task it is) photographs a 60 m line farther north."""
+    b = Builder(ws, "ground_wait")
+    d1, d2 = b.drone("d1", 0.0, 0.0), b.drone("d2", 20.0, 0.0)
+    first = b.task("first", line_zone(b, (0.0, 30.0), (300.0, 30.0)), b.sweep(30.0), [d1], b.photo())
+    second = b.task("second", line_zone(b, (0.0, 90.0), (60.0, 90.0)), b.sweep(30.0), [d2], b.photo())
+    start = b.mk("mml", "InitialTask", name="start")
+    end = b.mk("mml", "FinalTask", name="end")
+    b.mission.graph.tasks.insert(0, start)
+    b.mission.graph.tasks.append(end)
+    b.seq(start, first)
+    b.seq(first, second)
+    b.seq(second, end)
+    return b
