@@ -77,6 +77,7 @@ CAMERA_COMMANDS = frozenset(CAMERA_TRIGGERS.values())
 # ArduPilot's "reset battery capacity" command (its dialect's MAV_CMD_BATTERY_RESET): param 1 the battery mask,
 # param 2 the percentage the pack now holds
 MAV_CMD_BATTERY_RESET = 42651
+MAV_CMD_DO_CHANGE_SPEED = 178
 
 # modes a vehicle's own failsafe puts it in (battery, fence, GCS loss)
 VEHICLE_FAILSAFE_MODES = ("RTL", "SMART_RTL", "LAND")
@@ -651,6 +652,7 @@ class VehicleClock:
         self.t_vehicle = None
         self.t_wall = None
         self.rate = 1.0
+        self.rate_known = False  # True once ``rate`` is measured (samples over half a wall second)
         self._first = None
         self.max_ahead = None  # vehicle seconds the extrapolation may run past the last sample (None: no limit)
 
@@ -666,6 +668,7 @@ class VehicleClock:
                 dv, dw = tv - self._first[0], now - self._first[1]
                 if dw > 0.5:
                     self.rate = min(1000.0, max(0.05, dv / dw))
+                    self.rate_known = True
                 if dw > 10.0:  # follow speed changes
                     self._first = (tv - dv / 2, now - dw / 2)
             self.t_vehicle, self.t_wall = tv, now
@@ -689,6 +692,45 @@ class VehicleClock:
             return seconds / self.rate if self.t_vehicle is not None else seconds
 
 
+class LockStep:
+    """The script's side of flyaq's simulator lock step, over any MAVLink connection (pymavlink's, DroneKit's):
+    the reader calls ``sample`` with each GLOBAL_POSITION_INT's time_boot_ms, the wait loops ``tick`` and
+    ``release``; ``send(ms)`` sends the LOCKSTEP NAMED_VALUE_INT (a real autopilot ignores it). A simulator that
+    honours it steps no further until the sample it sent is acknowledged, so every decision happens at the
+    vehicle time of the sample it was made on, whatever the speed-up."""
+
+    def __init__(self, clock, send, cond=None):
+        self.clock = clock
+        self.send = send
+        self.cond = cond if cond is not None else threading.Condition()
+        self.pos_ms = self.seen_ms = None  # time_boot_ms of the latest position sample, of the one acted on
+
+    def sample(self, time_boot_ms):
+        with self.cond:
+            self.pos_ms = time_boot_ms
+            self.cond.notify_all()
+
+    def tick(self, timeout=0.05):
+        """Acknowledge the sample acted on, then wait for the next one (at most ``timeout`` wall seconds)."""
+        with self.cond:
+            seen = self.seen_ms
+            self.send(seen if seen is not None else -1)
+            self.clock.max_ahead = LOCKSTEP_AHEAD_S if seen is not None else None
+            end = time.monotonic() + timeout
+            while self.pos_ms == seen:
+                left = end - time.monotonic()
+                if left <= 0:
+                    break
+                self.cond.wait(left)
+            self.seen_ms = self.pos_ms
+
+    def release(self):
+        """No decision waits on the telemetry for now (a hover for messages): the simulator runs free."""
+        with self.cond:
+            self.send(-1)
+            self.clock.max_ahead = None
+
+
 # ---------------------------------------------------------------------------------------------------------------
 # vehicle (pymavlink)
 # ---------------------------------------------------------------------------------------------------------------
@@ -700,6 +742,7 @@ GCS_SYSID = 250  # the source system of a script's MAVLink link; the vehicle's S
 FS_GCS_SMARTRTL_OR_LAND = 4
 EKF_POS_HORIZ_ABS = 16
 LOCKSTEP_AHEAD_S = 0.3  # a sample period (4 Hz streams) and a step: how far a vehicle in lock step can be ahead
+RATE_WAIT_WALL_S = 10.0  # wall seconds a script waits for the vehicle's clock rate before its GCS failsafe is set
 LOCKSTEP_SAMPLE_S = 0.25  # vehicle seconds between the position samples of a vehicle in lock step (4 Hz)
 LOCKSTEP_HOLD_WALL_S = 0.3  # wall seconds past the simulator's hold on a silent client (flyaq.sitl: 0.25 s)
 EKF_PRED_POS_HORIZ_ABS = 512
@@ -731,7 +774,7 @@ class Vehicle:
         self.conn = mavutil.mavlink_connection(connect, source_system=source_system, autoreconnect=True)
         self.target_system = sysid
         self.send_lock = threading.Lock()
-        self._pos_ms = self._seen_ms = None  # time_boot_ms of the latest position sample, of the one acted on
+        self.lockstep = LockStep(self.clock, self._send_lockstep, self.cond)
         self.thread = threading.Thread(target=self._read, name="mavlink-reader", daemon=True)
         self.thread.start()
 
@@ -780,7 +823,7 @@ class Vehicle:
                     self.last_heartbeat = self.clock.now()
                 self.state[mtype] = msg
                 if mtype == "GLOBAL_POSITION_INT":
-                    self._pos_ms = msg.time_boot_ms
+                    self.lockstep.sample(msg.time_boot_ms)
                 self.cond.notify_all()
             if mtype == "STATUSTEXT":
                 text = msg.text if isinstance(msg.text, str) else str(msg.text)
@@ -828,27 +871,12 @@ class Vehicle:
 
     # -- commands -----------------------------------------------------------------------------------------
     def tick(self, timeout=0.05):
-        """One step of a wait loop: tell the vehicle the position sample the caller has acted on (LOCKSTEP), then
-        wait for the next one (at most ``timeout`` wall seconds). A simulator that honours LOCKSTEP steps no
-        further until the sample it sent is acknowledged, so every decision happens at the vehicle time of the
-        sample it was made on, whatever the speed-up; a real autopilot ignores the message."""
-        with self.cond:
-            seen = self._seen_ms
-            self._send_lockstep(seen if seen is not None else -1)
-            self.clock.max_ahead = LOCKSTEP_AHEAD_S if seen is not None else None
-            end = time.monotonic() + timeout
-            while self._pos_ms == seen:
-                left = end - time.monotonic()
-                if left <= 0:
-                    break
-                self.cond.wait(left)
-            self._seen_ms = self._pos_ms
+        """One step of a wait loop, in lock step with a simulator (LockStep.tick)."""
+        self.lockstep.tick(timeout)
 
     def release(self):
-        """No decision waits on the telemetry for now (a hover for messages): the simulator runs free."""
-        with self.cond:
-            self._send_lockstep(-1)
-            self.clock.max_ahead = None
+        """No decision waits on the telemetry for now: the simulator runs free (LockStep.release)."""
+        self.lockstep.release()
 
     def _send_lockstep(self, ms):
         try:
@@ -945,6 +973,8 @@ class Mission:
         self.speed = None  # the horizontal speed last commanded with DO_CHANGE_SPEED
         self.target = None  # (lat, lon, alt) of the last go-to: where an instantaneous action is taken
         self.clock = vehicle.clock if vehicle is not None else VehicleClock()
+        # the lock step with a simulator (LockStep); a flavour with its own connection sets its own
+        self.lockstep = getattr(vehicle, "lockstep", None)
         if start_mailbox:
             host, port = swarm.endpoint(drone_id)
             self.mailbox = Mailbox(drone_id, host, port, swarm.store_path(drone_id), on_message=self._on_message)
@@ -1026,10 +1056,9 @@ class Mission:
             raise Failsafe("heartbeat", "no HEARTBEAT for %.1f s" % silent)
 
     def _tick(self):
-        """Wait for the next telemetry sample (lock step with a simulator, see Vehicle.tick) or 50 ms."""
-        tick = getattr(self.vehicle, "tick", None)
-        if tick is not None:
-            tick()
+        """Wait for the next telemetry sample (lock step with a simulator, see LockStep.tick) or 50 ms."""
+        if self.lockstep is not None:
+            self.lockstep.tick()
         else:
             time.sleep(0.05)
 
@@ -1078,8 +1107,7 @@ class Mission:
         if want <= 0 or want == self.speed:
             return
         self.speed = want
-        v = self.vehicle
-        v.command(v.mavlink.MAV_CMD_DO_CHANGE_SPEED, 1, want, -1, 0)
+        self.command(MAV_CMD_DO_CHANGE_SPEED, 1, want, -1, 0)
         self.event("sent", "DO_CHANGE_SPEED %.2f m/s" % want)
 
     # -- operations ---------------------------------------------------------------------------------------
@@ -1209,9 +1237,8 @@ class Mission:
             if self.now() - start > timeout:
                 raise Failsafe("hover", "hover waited more than %.0f s for %s" % (timeout, ascii(alts)[:200]))
 
-        release = getattr(self.vehicle, "release", None)
-        if release is not None:
-            release()
+        if self.lockstep is not None:
+            self.lockstep.release()
         try:
             return self.mailbox.wait_any(alts, check=check)
         except _Released as r:
@@ -1272,25 +1299,38 @@ class Mission:
             self.settle()
         for cmd in commands:
             if cmd[0] == "mav":
-                if self.vehicle is not None:
-                    self.vehicle.command(cmd[1], *cmd[2])
+                self.command(cmd[1], *cmd[2])
             elif cmd[0] == "report":
                 self.report(cmd[1])
+
+    def command(self, cmd, *params):
+        """One COMMAND_LONG to the vehicle (none without one); a flavour with its own connection overrides it."""
+        if self.vehicle is not None:
+            self.vehicle.command(cmd, *params)
+
+    def flying(self):
+        """(lat, lon, relative alt m) and the speed in 3D (m/s) of the vehicle, or None while unknown or without
+        a vehicle; a flavour with its own connection overrides it."""
+        v = self.vehicle
+        if v is None:
+            return None
+        p, speed = v.position(), v.speed_3d()
+        return None if p is None or speed is None else (p[:3], speed)
 
     def settle(self):
         """Wait until the drone is within ``photo_radius_m`` of its last go-to point in 3D (altitude included) and
         its speed in 3D is below ``settled_speed_mps``: a photo is taken where it was planned, not on the way."""
-        v = self.vehicle
-        if v is None or self.target is None:
+        if self.target is None:  # no go-to flown yet (or no vehicle): nowhere to settle at
             return
         lat, lon, alt = self.target
         radius = self.t.get("photo_radius_m", 0.5)
         slow = self.t.get("settled_speed_mps", 0.2)
 
         def settled():
-            p, speed = v.position(), v.speed_3d()
-            if p is None or speed is None:
+            here = self.flying()
+            if here is None:
                 return False
+            p, speed = here
             return math.hypot(distance_m(p[0], p[1], lat, lon), p[2] - alt) <= radius and speed <= slow
 
         self._wait(settled, self.t["move_timeout_s"], "photo point %.7f,%.7f,%.1f" % (lat, lon, alt))
@@ -1372,7 +1412,11 @@ class Mission:
         """The vehicle's own failsafe for a script that dies or hangs: SmartRTL (else land) after ``FS_GCS_TIMEOUT``
         without this script's heartbeat; the timeout is the script's own heartbeat-loss timeout."""
         # at K times real time a heartbeat every ``gcs_heartbeat_wall_s`` of wall time is K times as many vehicle
-        # seconds apart: the timeout covers three of those gaps
+        # seconds apart: the timeout covers three of those gaps, so K must be measured first (a timeout set at the
+        # assumed 1x made a DroneKit script, one heartbeat a wall second, trip it at 40x during its take-off)
+        deadline = time.monotonic() + RATE_WAIT_WALL_S
+        while not self.clock.rate_known and time.monotonic() < deadline:
+            self._tick()
         timeout = max(self.t.get("gcs_failsafe_s", self.t["heartbeat_loss_s"]),
                       3.0 * self.gcs_heartbeat_wall_s * self.clock.rate)
         try:
