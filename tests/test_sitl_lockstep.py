@@ -99,3 +99,34 @@ def test_the_simulator_passes_a_link_fault_to_its_vehicle():
     assert [v.link_down for v in sim.vehicles] == [False, True]
     sim.set_link_down(1, False)
     assert not sim.vehicles[1].link_down
+
+
+def test_a_script_clock_stops_at_its_last_sample_only_while_a_hold_can_last(monkeypatch):
+    """The script's side: in lock step its estimate of the vehicle clock goes at most LOCKSTEP_AHEAD_S past the
+    last sample (the vehicle is waiting for it), but silence longer than the simulator's hold is a vehicle running
+    on unheard (a cut link), extrapolated in full so that the heartbeat loss is seen on time."""
+    from flyaq.generators.runtime import flyaq_runtime as rt
+
+    assert rt.LOCKSTEP_HOLD_WALL_S > vmod.LOCKSTEP_WALL_S  # the script waits out any hold of the simulator
+    wall = [50.0]
+    monkeypatch.setattr(rt.time, "monotonic", lambda: wall[0])
+    clock = rt.VehicleClock()
+    for i in range(5):  # 10x: 0.25 vehicle s every 25 ms
+        clock.sample(1000 + 250 * i)
+        wall[0] += 0.025
+    clock.sample(2250)  # 10 vehicle s per wall second measured from here on
+    wall[0] += 1.0
+    clock.sample(12250)
+    assert clock.rate_known and abs(clock.rate - 10.0) < 1e-6
+    sent = []
+    ls = rt.LockStep(clock, sent.append)
+    ls.sample(12250)
+    ls.tick(timeout=0.0)  # acts on sample 12250 ...
+    ls.tick(timeout=0.0)  # ... and says so
+    assert sent == [-1, 12250] and clock.max_ahead == rt.LOCKSTEP_AHEAD_S
+    wall[0] += rt.LOCKSTEP_HOLD_WALL_S / 2
+    assert clock.now() == 12.25 + rt.LOCKSTEP_AHEAD_S  # the vehicle may be held for another script
+    wall[0] += rt.LOCKSTEP_HOLD_WALL_S
+    assert abs(clock.now() - (12.25 + 1.5 * rt.LOCKSTEP_HOLD_WALL_S * 10.0)) < 1e-6  # no hold lasts this long
+    ls.release()
+    assert sent[-1] == -1 and clock.max_ahead is None
