@@ -98,6 +98,7 @@ def _mission():
     m = rt.Mission.__new__(rt.Mission)
     m.t = dict(rt.DEFAULT_TIMEOUTS)
     m.clock, m.mailbox, m.lost, m.event_log, m.vehicle = _Clock(), _Box(), {}, None, None
+    m.lockstep = None  # no simulator to keep in lock step in this bare rig
     m.check = lambda: None  # the heartbeat and failsafe checks have their own tests; no vehicle here
     return m
 

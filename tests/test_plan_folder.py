@@ -14,6 +14,7 @@ import pytest
 
 from helpers import EXAMPLES
 from helpers.missions import Builder
+from helpers.trees import tree_digests
 
 import flyaq.transform as T
 from flyaq import folderswap, planfolder
@@ -39,15 +40,8 @@ def flyaq(capsys, *args):
 
 
 def tree(folder):
-    """relative path -> SHA-256 of every file under ``folder`` (folders as '/')."""
-    out = {}
-    for dirpath, dirnames, filenames in os.walk(folder):
-        for d in dirnames:
-            out[os.path.relpath(os.path.join(dirpath, d), folder) + "/"] = "/"
-        for f in filenames:
-            p = os.path.join(dirpath, f)
-            out[os.path.relpath(p, folder)] = hashlib.sha256(Path(p).read_bytes()).hexdigest()
-    return out
+    """relative path -> SHA-256 of every file under ``folder`` (folders as '/'); {} for no folder."""
+    return tree_digests(folder) or {}
 
 
 def one_error_line(err, *words):

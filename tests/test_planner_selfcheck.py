@@ -7,10 +7,10 @@ import pytest
 from shapely.geometry import LineString
 
 from helpers import EXAMPLES
+from helpers.missions import nofly_centre_local
 from helpers.cli import run_cli
 from flyaq.errors import FlyaqError
 from flyaq.geometry import registry
-from flyaq.geometry.frames import LocalFrame
 from flyaq.transform import transform
 
 PUBLIC_EVENT = EXAMPLES / "public_event" / "mission.xmi"
@@ -53,12 +53,7 @@ def test_the_bundled_grid_passes_the_self_check_and_flyaq_check(tmp_path):
 def test_a_cover_point_in_a_no_fly_zone_is_refused_before_writing(ws, tmp_path):
     # a registered Cover that also visits the centre of NF1 (between the first two points of the road task): the checker's zone criterion refuses the plan
     mission = ws.load_mission(PUBLIC_EVENT)
-    pts = [(d.home.longitude, d.home.latitude) for d in mission.swarm.drones]
-    pts += [(o.longitude, o.latitude) for o in mission.eAllContents() if o.eClass.name == "Coordinate"]
-    frame = LocalFrame.around(pts)
-    nf1 = next(z for z in mission.context.noFlyZones if z.name == "NF1")
-    x, y = frame.to_local(np.mean([v.longitude for v in nf1.base.vertices]),
-                          np.mean([v.latitude for v in nf1.base.vertices]))
+    x, y = nofly_centre_local(mission, "NF1")
     default = registry.get("cover")
 
     @registry.register("cover", "test-into-nf1")

@@ -12,10 +12,10 @@ import pytest
 from shapely.geometry import LineString
 
 from helpers import EXAMPLES
+from helpers.missions import nofly_centre_local
 from flyaq import background, selfcheck
 from flyaq.errors import FlyaqError
 from flyaq.geometry import registry
-from flyaq.geometry.frames import LocalFrame
 from flyaq.transform import transform
 from flyaq.workspace import Workspace
 
@@ -48,12 +48,7 @@ def into_nf1():
     """A registered Cover that also visits the centre of NF1 on the road task: a plan the checker refuses."""
     ws = Workspace()
     mission = ws.load_mission(PUBLIC_EVENT)
-    pts = [(d.home.longitude, d.home.latitude) for d in mission.swarm.drones]
-    pts += [(o.longitude, o.latitude) for o in mission.eAllContents() if o.eClass.name == "Coordinate"]
-    frame = LocalFrame.around(pts)
-    nf1 = next(z for z in mission.context.noFlyZones if z.name == "NF1")
-    x, y = frame.to_local(np.mean([v.longitude for v in nf1.base.vertices]),
-                          np.mean([v.latitude for v in nf1.base.vertices]))
+    x, y = nofly_centre_local(mission, "NF1")
     default = registry.get("cover")
 
     @registry.register("cover", "test-background-into-nf1")

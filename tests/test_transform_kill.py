@@ -6,7 +6,6 @@ driver kills it after a delay (12 delays spread over the run's measured duration
 exact point (monkeypatched in the child only: once the scripts are written, at the manifest, before and after the
 exchange, in the middle of removing the old plan, before and after the rename into a new folder)."""
 
-import hashlib
 import json
 import os
 import shutil
@@ -18,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from helpers import REPO
+from helpers.trees import tree_digests
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")]
 
@@ -114,17 +114,7 @@ for line in sys.stdin:
 
 
 def tree(folder):
-    """relative path -> SHA-256 of every file under ``folder`` (folders as '/'), None when there is no folder."""
-    if not os.path.lexists(folder):
-        return None
-    out = {}
-    for dirpath, dirnames, filenames in os.walk(folder):
-        for d in dirnames:
-            out[os.path.relpath(os.path.join(dirpath, d), folder) + "/"] = "/"
-        for f in filenames:
-            p = os.path.join(dirpath, f)
-            out[os.path.relpath(p, folder)] = hashlib.sha256(Path(p).read_bytes()).hexdigest()
-    return out
+    return tree_digests(folder)
 
 
 def temporaries(work):

@@ -85,3 +85,18 @@ def sequenced_mission(ws):
     b.seq(first, second)
     b.seq(second, end)
     return b
+
+
+def nofly_centre_local(mission, name):
+    """The centre of no-fly zone ``name`` of ``mission`` in the local frame the planner uses for that mission (the
+    frame around its homes and coordinates): where a test plants a waypoint the checker must refuse."""
+    import numpy as np
+
+    from flyaq.geometry.frames import LocalFrame
+
+    pts = [(d.home.longitude, d.home.latitude) for d in mission.swarm.drones]
+    pts += [(o.longitude, o.latitude) for o in mission.eAllContents() if o.eClass.name == "Coordinate"]
+    frame = LocalFrame.around(pts)
+    zone = next(z for z in mission.context.noFlyZones if z.name == name)
+    return frame.to_local(np.mean([v.longitude for v in zone.base.vertices]),
+                          np.mean([v.latitude for v in zone.base.vertices]))
