@@ -171,6 +171,9 @@ def _fmt(x, nd):
 
 
 MIN_WALL_SILENCE_S = 0.5  # the shortest wall-clock silence of a simulated vehicle a script takes as a link loss
+# DroneKit parses every message in Python on its own thread: at 40x its listeners were seen 0.6 s of wall time late
+# on a quiet machine (a heartbeat loss of 24 s of vehicle time before take-off), so its scripts get a longer floor
+MIN_WALL_SILENCE_BY_FLAVOR = {"dronekit": 1.5}
 
 
 class _Run:
@@ -281,11 +284,12 @@ class _Run:
             # have. Their timeout covers at least MIN_WALL_SILENCE_S of wall time (unchanged up to 10x; a scenario
             # that sets heartbeat_loss_s is obeyed as given).
             configured = float(timeouts.get("heartbeat_loss_s", 5.0))
-            floor = MIN_WALL_SILENCE_S * self.speedup
+            wall = MIN_WALL_SILENCE_BY_FLAVOR.get(data.get("flavor"), MIN_WALL_SILENCE_S)
+            floor = wall * self.speedup
             if floor > configured:
                 timeouts["heartbeat_loss_s"] = floor
                 self.say(f"heartbeat-loss timeout {floor:g} s of vehicle time (configured {configured:g} s): "
-                         f"{MIN_WALL_SILENCE_S:g} s of wall time at {self.speedup:g}x")
+                         f"{wall:g} s of wall time at {self.speedup:g}x")
         data["timeouts"] = timeouts
         data["on_drone_lost"] = self.policy
         add_vehicle_data(data, self.dir)  # a swarm.json generated before the scripts set up their vehicles
