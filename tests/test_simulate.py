@@ -66,12 +66,13 @@ def test_register_adds_simulate_and_demo():
 
 # ------------------------------------------------------------------------------------------------ flights
 def _transform(mission, out, extension=None, flavor=None):
-    # in process: what `flyaq transform` writes (the command itself is tested by test_examples.py), without a
-    # second interpreter importing flyaq for each flight
-    from flyaq.transform import transform
-    from flyaq.workspace import Workspace
+    # in a process of its own, as a user runs it: in the suite's process, state other tests leave behind changed
+    # the public event's plan once (134 photo points instead of 135)
+    from helpers.cli import run_cli
 
-    transform(Workspace(extension_dirs=[extension] if extension else ()), mission, out, flavor=flavor or "pymavlink")
+    args = ["transform", mission, "-o", out, "--flavor", flavor or "pymavlink"]
+    r = run_cli(*args, *(["--extension", extension] if extension else []))
+    assert r.returncode == 0, r.stderr[-2000:]
 
 
 @pytest.mark.slow
