@@ -11,27 +11,17 @@ from pathlib import Path
 
 from .ecoreutil import class_lineage, lineage_names
 from .errors import FlyaqError, ModelError
-from .extensions import (Extension, MavCommand, Report, Search, Sweep, TaskSpec, Track, discover,
-                         load_extension_dir)
+from .extensions import Extension, MavCommand, Report, TaskSpec, discover, load_extension_dir
+from .extensions.strategies import require_honoured, strategy_of
 from .models.registry import ModelSet
 
 __all__ = ["Workspace", "class_lineage", "lineage_names"]
 
 
 def _basic_task(task) -> TaskSpec:
-    strategy = task.strategy
-    if strategy is None:
+    spec = strategy_of(task)
+    if spec is None:
         raise FlyaqError(f"task '{task.name}' has no strategy")
-    kind = strategy.eClass.name
-    names = [c.name for c in class_lineage(strategy.eClass)]
-    if "Track" in names:
-        spec = Track(strategy.gridSize, strategy.restartMessage.name, strategy.endMessage.name)
-    elif "Search" in names:
-        spec = Search(strategy.gridSize, strategy.target)
-    elif "Sweep" in names:
-        spec = Sweep(strategy.gridSize)
-    else:
-        raise FlyaqError(f"task '{task.name}': unknown strategy {kind}")
     heading = task.heading if task.eIsSet("heading") else None
     return TaskSpec(zone=task.zone, strategy=spec, action=task.action, heading=heading)
 
@@ -86,6 +76,8 @@ class Workspace:
         if fn is None:
             raise FlyaqError(f"task '{task.name}': no extension maps {task.eClass.name} to zone, strategy and action")
         spec = fn(task)
+        # a strategy the task states is planned as stated or refused, never silently replaced
+        require_honoured(task, spec.strategy, self._owner(fn))
         if isinstance(spec.action, str):
             spec.action = self.new_action(spec.action)
         return spec
@@ -109,6 +101,10 @@ class Workspace:
             if not isinstance(c, (MavCommand, Report)):
                 raise FlyaqError(f"translation of {action.eClass.name} returned {c!r}, not a MavCommand or Report")
         return commands
+
+    def _owner(self, fn) -> str:
+        """The name of the extension that registered the mapping ``fn`` (for error lines)."""
+        return next((f"'{e.name}'" for e in reversed(self.extensions) if fn in e.task_mappings.values()), "its")
 
     def has_task_mapping(self, eclass) -> bool:
         return self._lookup("task_mappings", eclass) is not None

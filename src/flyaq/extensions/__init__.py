@@ -44,6 +44,7 @@ __all__ = [
     "ENTRY_POINT_GROUP",
     "discover",
     "load_extension_dir",
+    "stated_strategy",
 ]
 
 ENTRY_POINT_GROUP = "flyaq.extensions"
@@ -184,3 +185,7 @@ def load_extension_dir(directory) -> Extension:
     if ext.root is None:
         ext.root = directory
     return ext
+
+
+# a mapping plans the strategy a task states (flyaq.extensions.strategies); imported last: it uses the classes above
+from .strategies import stated_strategy  # noqa: E402

@@ -1,7 +1,7 @@
 """The paper's monitoring extension (section 2): PhotoGridTask, RoadTask, TakePhoto, RecordVideo, VisualTarget."""
 
 from ..models.registry import metamodel_path
-from . import Extension, MavCommand, Sweep, TaskSpec
+from . import Extension, MavCommand, TaskSpec, stated_strategy
 
 __all__ = ["extension"]
 
@@ -17,16 +17,17 @@ MAV_CMD_VIDEO_STOP_CAPTURE = 2501
 @extension.maps_task("PhotoGridTask")
 def photo_grid(task):
     # PGT: sweep(gridSize) over its polygon at its altitude, a photo at every waypoint (the user may still give
-    # an explicit strategy or action, which wins).
-    return TaskSpec(zone=task.zone, strategy=Sweep(task.gridSize), action=task.action or "TakePhoto",
+    # an explicit strategy or action, which wins: a stated Search is planned as a search).
+    return TaskSpec(zone=task.zone, strategy=stated_strategy(task, "gridSize"), action=task.action or "TakePhoto",
                     altitude=task.altitude, heading=task.heading if task.eIsSet("heading") else None)
 
 
 @extension.maps_task("RoadTask")
 def road(task):
-    # RT: along the polyline, a photo every photoDistance metres.
-    return TaskSpec(zone=task.zone, strategy=Sweep(task.photoDistance), action=task.action or "TakePhoto",
-                    altitude=task.altitude, heading=task.heading if task.eIsSet("heading") else None)
+    # RT: along the polyline, a photo every photoDistance metres (or the strategy the task states).
+    return TaskSpec(zone=task.zone, strategy=stated_strategy(task, "photoDistance"),
+                    action=task.action or "TakePhoto", altitude=task.altitude,
+                    heading=task.heading if task.eIsSet("heading") else None)
 
 
 @extension.translates_action("TakePhoto")
