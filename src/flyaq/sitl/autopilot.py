@@ -1,5 +1,7 @@
-"""Flight logic of a simulated ArduCopter: flight modes, guided targets, mission execution, RTL, landing, arming
-rules, auto-disarm, fence and battery failsafes, camera.
+"""Flight logic of a simulated ArduCopter: flight modes, guided targets, RTL, SmartRTL, landing, arming rules,
+auto-disarm and the physics step; AUTO missions (:mod:`flyaq.sitl.automission`), failsafes
+(:mod:`flyaq.sitl.failsafe`) and the camera (:mod:`flyaq.sitl.camera`) are the mixins it is made of, and the mode
+and command numbers are in :mod:`flyaq.sitl.modes` (re-exported here, where they were first defined).
 
 This is a mixin of :class:`flyaq.sitl.vehicle.Vehicle` (which adds the MAVLink side); it only touches plain state
 and calls ``self.text(...)``, ``self.emit(...)`` and ``self.send_*`` hooks. Behaviour follows ArduCopter 4.x where a
@@ -8,48 +10,40 @@ client can observe it:
 - arming is refused until the EKF has settled and the GPS has a 3D fix, and in modes that cannot arm (AUTO, RTL,
   LAND); a vehicle armed on the ground disarms itself after ``DISARM_DELAY`` s if it does not take off;
 - GUIDED accepts take-off (only when armed), position and velocity targets (velocity targets time out after 3 s);
-- AUTO flies the uploaded mission from the current item: NAV_WAYPOINT (hold time p1, reached within
-  ``WPNAV_RADIUS``), NAV_TAKEOFF, NAV_LAND, NAV_RETURN_TO_LAUNCH, NAV_LOITER_TIME/UNLIM, CONDITION_YAW (waits until
-  the heading is reached), DO_CHANGE_SPEED, DO_JUMP, DO_DIGICAM_CONTROL, IMAGE_START/STOP_CAPTURE,
-  VIDEO_START/STOP_CAPTURE, DO_SET_CAM_TRIGG_DIST; other DO commands are skipped; at the end it holds position;
+- AUTO flies the uploaded mission (:mod:`flyaq.sitl.automission`);
 - RTL climbs to ``RTL_ALT`` if lower, flies to the nearest of home and the rally points, loiters
   ``RTL_LOIT_TIME`` and lands (or holds at ``RTL_ALT_FINAL``); LAND descends at ``LAND_SPEED`` below
   ``LAND_ALT_LOW`` (faster above it) and disarms on touchdown;
 - SMART_RTL (21) retraces the breadcrumbs of the flown path (:mod:`flyaq.sitl.smartrtl`) to home and lands; it is
   refused when no path was kept (not armed, or the buffer overflowed);
-- with ``FS_GCS_ENABLE`` set, ``FS_GCS_TIMEOUT`` s without a heartbeat of system ``SYSID_MYGCS`` (after one was
-  seen) trigger the GCS failsafe while flying: RTL (1), SmartRTL or RTL (3), SmartRTL or LAND (4), LAND (5);
-- with ``FENCE_ENABLE`` = 1 a breach triggers ``FENCE_ACTION`` (RTL or LAND) once per breach, with a STATUSTEXT;
-- search targets: when a photo is taken (or, while recording video, twice a second) every target within the
-  camera footprint (radius ``alt * tan(CAM1_HFOV / 2)``) is reported once per vehicle with STATUSTEXT
-  ``FOUND <name>`` and a ``found`` event.
+- GCS, fence and battery failsafes: :mod:`flyaq.sitl.failsafe`; photos, video and search targets:
+  :mod:`flyaq.sitl.camera`.
+
+Example::
+
+    v.set_mode(GUIDED); v.arm(); v.takeoff(10.0)
+    v.step_flight(0.05)     # targets for this step, then the physics
 """
 
 import math
 
-from .fence import Fence
+from .automission import AutoMission
+from .camera import Camera
+from .failsafe import Failsafes
+from .mission import GLOBAL_FRAMES, MISSION, RALLY, RELATIVE_FRAMES
+# Every mode and command number stays importable from here, where they were defined before modes.py.
+from .modes import (  # noqa: F401 - re-exported
+    ALT_HOLD, ARMABLE_MODES, AUTO, BRAKE, CONDITION_YAW, DO_CHANGE_SPEED, DO_DIGICAM_CONTROL, DO_JUMP,
+    DO_SET_CAM_TRIGG_DIST, FORCE_MAGIC, GUIDED, GUIDED_VELOCITY_TIMEOUT, IMAGE_START, IMAGE_STOP, LAND, LOITER,
+    MODE_NUMBERS, MODES, NAV_COMMANDS, NAV_LAND, NAV_LOITER_TIME, NAV_LOITER_UNLIM, NAV_RTL, NAV_TAKEOFF,
+    NAV_WAYPOINT, POSHOLD, RTL, SMART_RTL, STABILIZE, VIDEO_START, VIDEO_STOP)
+from .physics import Limits, latlon_to_offset, step
 from .smartrtl import Breadcrumbs
-from .mission import FENCE, GLOBAL_FRAMES, MISSION, RALLY, RELATIVE_FRAMES
-from .physics import Limits, latlon_to_offset, offset_to_latlon, step, wrap_180
 
 __all__ = ["Autopilot", "MODES", "MODE_NUMBERS", "ARMABLE_MODES", "SMART_RTL"]
 
-STABILIZE, ALT_HOLD, AUTO, GUIDED, LOITER, RTL, LAND, POSHOLD, BRAKE, SMART_RTL = 0, 2, 3, 4, 5, 6, 9, 16, 17, 21
-MODES = {STABILIZE: "STABILIZE", ALT_HOLD: "ALT_HOLD", AUTO: "AUTO", GUIDED: "GUIDED", LOITER: "LOITER",
-         RTL: "RTL", LAND: "LAND", POSHOLD: "POSHOLD", BRAKE: "BRAKE", SMART_RTL: "SMART_RTL"}
-MODE_NUMBERS = {v: k for k, v in MODES.items()}
-ARMABLE_MODES = frozenset((STABILIZE, ALT_HOLD, GUIDED, LOITER, POSHOLD))
-FORCE_MAGIC = 21196
-GUIDED_VELOCITY_TIMEOUT = 3.0
 
-# MAV_CMD numbers used in missions
-NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TIME, NAV_RTL, NAV_LAND, NAV_TAKEOFF = 16, 17, 19, 20, 21, 22
-CONDITION_YAW, DO_JUMP, DO_CHANGE_SPEED, DO_DIGICAM_CONTROL, DO_SET_CAM_TRIGG_DIST = 115, 177, 178, 203, 206
-IMAGE_START, IMAGE_STOP, VIDEO_START, VIDEO_STOP = 2000, 2001, 2500, 2501
-NAV_COMMANDS = frozenset((NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TIME, NAV_RTL, NAV_LAND, NAV_TAKEOFF))
-
-
-class Autopilot:
+class Autopilot(AutoMission, Failsafes, Camera):
     """Mode logic over ``self.body`` (physics), ``self.params``, ``self.store`` (missions) and ``self.clock``."""
 
     # ------------------------------------------------------------------ state
@@ -71,29 +65,13 @@ class Autopilot:
         self.speed_override = {}  # 'h', 'up', 'dn' in m/s from DO_CHANGE_SPEED
         self.rtl = None  # dict(phase, alt, dest, t) while returning
         self.landing = None  # (n, e) while descending to land
-        self.mission_seq = 1
-        self.item_state = None  # dict for the mission item being executed, with its 'seq'
-        self.jumps = {}
-        self.mission_done = False
-        self.fence = Fence()
-        self.fence_breached = []
-        self.fence_breach_count = 0
-        self.fence_breach_time = 0
-        self.battery_failsafe = None  # None, 'low' or 'critical': the stage reached (never goes back)
-        self.capture = None  # dict(interval, remaining, next)
-        self.trigg_dist = 0.0
-        self.trigg_from = None
-        self.video = False
-        self.next_video_check = 0.0
-        self.img_idx = 0
-        self.found = set()
         self._limits_key = self._limits = None
         self._wind_version, self._wind = -1, (0.0, 0.0)
-        self.next_battery_check = 0.0
         self.breadcrumbs = None  # the SmartRTL path while armed
         self.srtl = None  # the breadcrumbs left to fly back through while in SMART_RTL
-        self.last_gcs_heartbeat = None  # vehicle time of the last heartbeat of SYSID_MYGCS
-        self.gcs_failsafe = False
+        self._init_mission()
+        self._init_failsafes()
+        self._init_camera()
 
     # ------------------------------------------------------------------ helpers
     def limits(self, descent=None):
@@ -173,6 +151,11 @@ class Autopilot:
         self.velocity = None
         self.climb = None
         self.landing = None
+
+    def position_fields(self):
+        """Where the vehicle truly is, as the fields of an event (photos, failsafes, landings)."""
+        lat, lon = self.true_latlon()
+        return {"lat": lat, "lon": lon, "alt": self.body.alt, "yaw": self.body.yaw}
 
     # ------------------------------------------------------------------ modes
     def set_mode(self, mode, reason="GCS"):
@@ -397,211 +380,6 @@ class Autopilot:
         else:
             self.landing = (self.home_n, self.home_e)
 
-    def check_gcs_failsafe(self):
-        """ArduCopter's GCS failsafe (FS_GCS_ENABLE, FS_GCS_TIMEOUT): only once a GCS was heard, only in flight."""
-        p = self.params
-        action = int(p["FS_GCS_ENABLE"])
-        last = self.last_gcs_heartbeat
-        if action == 0 or last is None or not self.is_flying():
-            self.gcs_failsafe = False
-            return
-        if self.clock.now - last <= max(p["FS_GCS_TIMEOUT"], 0.1):
-            self.gcs_failsafe = False
-            return
-        if self.gcs_failsafe:
-            return  # once per loss, as ArduPilot
-        self.gcs_failsafe = True
-        self.text(2, "GCS Failsafe")
-        self.emit("gcs_failsafe", action=action, **self.position_fields())
-        if self.mode in (LAND, SMART_RTL if action in (3, 4) else RTL):
-            return
-        ok = False
-        if action in (3, 4):
-            ok, _ = self.set_mode(SMART_RTL, reason="gcs failsafe")
-        if not ok and action in (1, 3):
-            ok, _ = self.set_mode(RTL, reason="gcs failsafe")
-        if not ok:
-            self.set_mode(LAND, reason="gcs failsafe")
-
-    def _run_mission(self, dt):
-        items = self.store.items[MISSION]
-        for _ in range(len(items) + 1):  # bounded: DO commands chain within one step, DO_JUMP cannot spin
-            if self.mission_seq >= len(items):
-                if not self.mission_done:
-                    self.mission_done = True
-                    self.text(6, "Mission complete")
-                    self.emit("mission_complete")
-                    if self.is_flying():
-                        self.hold_here()
-                return
-            it = items[self.mission_seq]
-            st = self.item_state
-            if st is None or st["seq"] != self.mission_seq:
-                st = self.item_state = {"seq": self.mission_seq}
-                self._start_item(it, st)
-            if not self._item_done(it, st):
-                return
-            if it.command in NAV_COMMANDS:
-                self.send_item_reached(self.mission_seq)
-            if it.command == DO_JUMP and st.get("jump") is not None:
-                self.mission_seq = st["jump"]
-            else:
-                self.mission_seq += 1
-            self.item_state = None
-            self.on_mission_current()
-
-    def _start_item(self, it, st):
-        c = it.command
-        b = self.body
-        if c in (NAV_WAYPOINT, NAV_LOITER_TIME, NAV_LOITER_UNLIM):
-            n, e, a = self.item_position(it.frame, it.x, it.y, it.z)
-            if it.z == 0 and it.frame in RELATIVE_FRAMES and c != NAV_WAYPOINT:
-                a = b.alt
-            self.target = (n, e, a)
-            self.velocity = self.climb = self.landing = None
-            self.yaw_fixed = False
-            self.face(n, e)
-            st["arrived"] = None
-        elif c == NAV_TAKEOFF:
-            alt = self.item_position(it.frame, 0, 0, it.z)[2]
-            if self.armed:
-                b.on_ground = False
-            self.target = (b.n, b.e, max(alt, 1.0))
-            self.velocity = self.climb = self.landing = None
-        elif c == NAV_LAND:
-            if it.x != 0 or it.y != 0:
-                n, e, _ = self.item_position(it.frame, it.x, it.y, 0)
-                st["approach"] = (n, e)
-                self.target = (n, e, b.alt)
-                self.face(n, e)
-            else:
-                self.landing = (b.n, b.e)
-        elif c == NAV_RTL:
-            self.start_rtl()
-        elif c == CONDITION_YAW:
-            self.condition_yaw(it.param1, it.param2, it.param3, it.param4)
-        elif c == DO_CHANGE_SPEED:
-            self.change_speed(it.param1, it.param2)
-        elif c == DO_JUMP:
-            target, repeat = int(it.param1), int(it.param2)
-            left = self.jumps.get(it.seq, repeat)
-            if repeat < 0 or left > 0:
-                st["jump"] = target
-                self.jumps[it.seq] = left - 1
-            else:
-                st["jump"] = None
-        else:
-            self.camera_command(c, it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z)
-
-    def _item_done(self, it, st):
-        c = it.command
-        b = self.body
-        now = self.clock.now
-        if c in (NAV_WAYPOINT, NAV_LOITER_TIME, NAV_LOITER_UNLIM):
-            if st["arrived"] is None:
-                t = self.target
-                radius = max(self.params["WPNAV_RADIUS"] / 100.0, 0.05) if c == NAV_WAYPOINT else 0.5
-                if math.dist((b.n, b.e, b.alt), t) <= radius:
-                    st["arrived"] = now
-                else:
-                    return False
-            if c == NAV_LOITER_UNLIM:
-                return False
-            return now - st["arrived"] >= it.param1
-        if c == NAV_TAKEOFF:
-            return self.target is not None and b.alt >= self.target[2] - 0.3
-        if c == NAV_LAND:
-            if "approach" in st:
-                n, e = st["approach"]
-                if math.hypot(n - b.n, e - b.e) < 0.5:
-                    del st["approach"]
-                    self.landing = (n, e)
-                return False
-            return not self.armed or b.on_ground
-        if c == NAV_RTL:
-            return self.rtl is None or not self.armed or b.on_ground
-        if c == CONDITION_YAW:
-            return self.yaw_target is None or abs(wrap_180(self.yaw_target - b.yaw)) < 2.0
-        return True
-
-    # ------------------------------------------------------------------ camera and targets
-    def camera_command(self, c, p1, p2, p3, p4, p5, p6, p7):
-        """Camera commands shared by COMMAND_LONG and mission items; returns True if handled."""
-        if c == DO_DIGICAM_CONTROL:
-            if p5 == 1:
-                self.take_photo()
-        elif c == IMAGE_START:
-            interval, count = max(float(p2), 0.0), int(p3)
-            self.take_photo()
-            if count != 1:
-                self.capture = {"interval": max(interval, 0.1), "remaining": count - 1 if count > 1 else -1,
-                                "next": self.clock.now + max(interval, 0.1)}
-        elif c == IMAGE_STOP:
-            self.capture = None
-        elif c == VIDEO_START:
-            if not self.video:
-                self.video = True
-                self.emit("video", recording=True, **self.position_fields())
-        elif c == VIDEO_STOP:
-            if self.video:
-                self.video = False
-                self.emit("video", recording=False, **self.position_fields())
-        elif c == DO_SET_CAM_TRIGG_DIST:
-            self.trigg_dist = max(float(p1), 0.0)
-            self.trigg_from = (self.body.n, self.body.e)
-            if self.trigg_dist > 0 and p3 == 1:
-                self.take_photo()
-        else:
-            return False
-        return True
-
-    def position_fields(self):
-        lat, lon = self.true_latlon()
-        return {"lat": lat, "lon": lon, "alt": self.body.alt, "yaw": self.body.yaw}
-
-    def take_photo(self):
-        self.img_idx += 1
-        f = self.position_fields()
-        self.emit("photo", img_idx=self.img_idx, **f)
-        self.send_camera_feedback(self.img_idx)
-        self.check_targets()
-
-    def footprint_radius(self):
-        if self.body.alt < 0.5:
-            return 0.0
-        return self.body.alt * math.tan(math.radians(max(min(self.params["CAM1_HFOV"], 170.0), 1.0)) / 2.0)
-
-    def check_targets(self):
-        r = self.footprint_radius()
-        if r <= 0:
-            return
-        for name, lat, lon in self.targets():
-            if name in self.found:
-                continue
-            n, e = latlon_to_offset(self.origin[0], self.origin[1], lat, lon)
-            if math.hypot(n - self.body.n, e - self.body.e) <= r:
-                self.found.add(name)
-                self.text(6, f"FOUND {name}")
-                self.emit("found", target=name, target_lat=lat, target_lon=lon, **self.position_fields())
-
-    def _camera_step(self):
-        now = self.clock.now
-        cap = self.capture
-        if cap is not None and now >= cap["next"]:
-            self.take_photo()
-            cap["next"] += cap["interval"]
-            if cap["remaining"] > 0:
-                cap["remaining"] -= 1
-                if cap["remaining"] == 0:
-                    self.capture = None
-        if self.trigg_dist > 0 and self.is_flying():
-            if math.hypot(self.body.n - self.trigg_from[0], self.body.e - self.trigg_from[1]) >= self.trigg_dist:
-                self.trigg_from = (self.body.n, self.body.e)
-                self.take_photo()
-        if self.video and now >= self.next_video_check:
-            self.next_video_check = now + 0.5
-            self.check_targets()
-
     # ------------------------------------------------------------------ the step
     def step_flight(self, dt):
         b = self.body
@@ -660,80 +438,3 @@ class Autopilot:
                     self.emit("mission_complete")
         if self.mode in (LAND, RTL, AUTO, SMART_RTL):
             self.disarm(reason="landed")
-
-    def check_fence(self):
-        p = self.params
-        if not p["FENCE_ENABLE"] or not self.is_flying():
-            self.fence_breached = []
-            return
-        br = self.fence.breaches(self.body.n - self.home_n, self.body.e - self.home_e, self.body.alt, p)
-        new = [x for x in br if x not in self.fence_breached]
-        self.fence_breached = br
-        if not new:
-            return
-        self.fence_breach_count += 1
-        self.fence_breach_time = self.clock.boot_ms()
-        self.text(2, "Fence Breached: " + ", ".join(new))
-        action = int(p["FENCE_ACTION"])
-        self.emit("fence", breach=new, action=action, **self.position_fields())
-        if action in (1, 3) and self.mode not in (RTL, LAND):
-            ok, _ = self.set_mode(RTL, reason="fence")
-            if not ok:
-                self.set_mode(LAND, reason="fence")
-        elif action in (2, 5) and self.mode != LAND:
-            self.set_mode(LAND, reason="fence")
-        elif action == 4 and self.mode not in (RTL, LAND, BRAKE):
-            self.set_mode(BRAKE, reason="fence")
-
-    def check_battery(self):
-        """ArduCopter's battery failsafe: two stages, low (BATT_LOW_VOLT / BATT_LOW_MAH, action BATT_FS_LOW_ACT)
-        and critical (BATT_CRT_VOLT / BATT_CRT_MAH, action BATT_FS_CRT_ACT), each fired once, critical after low;
-        a threshold of 0 is not used; voltages are compared resting (sag removed, as ArduPilot estimates them).
-        An empty pack lands whatever the setting."""
-        # Twice a vehicle second is plenty: ArduPilot itself waits seconds before declaring a low battery.
-        if self.battery_failsafe == "critical" or not self.is_flying() or self.clock.now < self.next_battery_check:
-            return
-        self.next_battery_check = self.clock.now + 0.5
-        p = self.params
-        volt, left = self.resting_voltage(), self.capacity() - self.consumed_mah
-
-        def below(v_param, mah_param):
-            return (0 < p[v_param] and volt < p[v_param]) or (0 < p[mah_param] and left < p[mah_param])
-
-        empty = self.battery_remaining_pct() <= 0
-        if below("BATT_CRT_VOLT", "BATT_CRT_MAH") or empty:
-            stage, act = "critical", int(p["BATT_FS_CRT_ACT"])
-        elif self.battery_failsafe is None and below("BATT_LOW_VOLT", "BATT_LOW_MAH"):
-            stage, act = "low", int(p["BATT_FS_LOW_ACT"])
-        else:
-            return
-        self.battery_failsafe = stage
-        self.text(2, f"Battery 1 is {stage} {volt:.2f}V used {self.consumed_mah:.0f} mAh")
-        self.emit("battery_failsafe", stage=stage, action=act, remaining=round(self.remaining_fraction(), 4),
-                  **self.position_fields())
-        if empty and act == 0:
-            act = 1
-        self.failsafe_action(act, "battery")
-
-    def failsafe_action(self, act, reason):
-        """ArduCopter's FS action numbers: 1 LAND, 2 RTL, 3 SmartRTL or RTL, 4 SmartRTL or LAND, 5 terminate
-        (here: LAND, a simulator does not drop vehicles); a mode already bringing the vehicle down is kept."""
-        if act <= 0 or self.mode == LAND:
-            return
-        if act in (3, 4):
-            if self.mode == SMART_RTL:
-                return
-            ok, _ = self.set_mode(SMART_RTL, reason=reason)
-            if ok:
-                return
-        if act in (2, 3) and self.mode != RTL:
-            ok, _ = self.set_mode(RTL, reason=reason)
-            if ok:
-                return
-        if act in (2, 3) and self.mode == RTL:
-            return
-        self.set_mode(LAND, reason=reason)
-
-    def rebuild_fence(self):
-        self.fence = Fence.from_items(self.store.items[FENCE], *offset_to_latlon(
-            self.origin[0], self.origin[1], self.home_n, self.home_e))
