@@ -36,8 +36,8 @@ from .syntax import FRAGMENT_LINE, PLACEHOLDER, verify
 from .syntax import locals_of as _locals
 from .viewmodel import build
 
-__all__ = ["FLAVORS", "Code", "py_literal", "make_environment", "render_script", "generate", "generate_dir",
-           "runtime_source"]
+__all__ = ["FLAVORS", "SHARED_TEMPLATES", "Code", "py_literal", "template_folders", "make_environment", "render_script",
+           "generate", "generate_dir", "runtime_source"]
 
 FLAVORS = ("pymavlink", "dronekit")
 
@@ -134,13 +134,27 @@ def _bytecode_cache():
     return cache
 
 
-def make_environment(flavor: str) -> jinja2.Environment:
+# the templates both flavours print alike; a flavour's own folder is searched first, so a flavour overrides one of
+# them only by holding a file of the same name
+SHARED_TEMPLATES = "common"
+
+
+def template_folders(flavor: str, root=None) -> list[Path]:
+    """The folders ``flavor``'s templates are looked up in, in order: its own, then the shared one. ``root``: the
+    folder holding them (default: the installed ``flyaq.generators``; another one to try a changed template)."""
     if flavor not in FLAVORS:
         raise FlyaqError(f"unknown flavour {flavor!r} (one of {', '.join(FLAVORS)})")
-    folder = Path(str(importlib_resources.files("flyaq.generators").joinpath(flavor)))
+    base = importlib_resources.files("flyaq.generators") if root is None else Path(root)
+    return [Path(str(base.joinpath(name))) for name in (flavor, SHARED_TEMPLATES)]
+
+
+def make_environment(flavor: str, root=None) -> jinja2.Environment:
+    """The jinja2 environment of one flavour: its templates over the shared ones, printing only :class:`Code`.
+    ``root``: as for :func:`template_folders`."""
+    folders = template_folders(flavor, root)
     env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(folder)), undefined=jinja2.StrictUndefined, autoescape=False,
-        keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, finalize=_finalize,
+        loader=jinja2.FileSystemLoader([str(f) for f in folders]), undefined=jinja2.StrictUndefined,
+        autoescape=False, keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, finalize=_finalize,
         bytecode_cache=_bytecode_cache())
     env.filters["py"] = py_literal
     env.filters["ident"] = _ident
