@@ -6,7 +6,8 @@ IN_COVER : COVER, IN_DIVIDE : DIVIDE``: the mission, and the Divide, Appr and Co
 
 * ``Mission2BehaviourModel`` and ``DroneTasks`` (matched rules);
 * ``MissionEntering`` / ``MissionEntering_WAIT`` / ``MissionEntering_TAKEOFF`` (ME rule; the wait on the ground
-  is flyaq's addition: a drone whose first task waits for messages waits for them before it takes off),
+  is flyaq's addition: a drone whose first task waits for messages waits for them before it takes off, and
+  ``GroundWait`` does the same, landed at home, before a later task),
   ``MissionTasks`` / ``MissionTask`` (MTE rule),
   ``MissionLeaving`` / ``MissionLeaving_LAND`` (ML rule) (called rules);
 * ``Approach`` (the notation s -p-> v: fluid GoTos, the last one non-fluid), ``CoverPoint`` (s -p,a,tg-> s'),
@@ -273,11 +274,27 @@ def MissionEntering_WAIT(ctx, b, s0, task):
     messages = ctx.enabler(task)
     if not messages:
         return s0
+    return _ground_wait(ctx, b, s0, messages, b.state(phase="entering", name="s0w"))
+
+
+@mml2qbl.called_rule()
+def GroundWait(ctx, drone, b, task, s, following):
+    """Landed at home after ``task`` (a sortie break the planner chose because the next task's wait is long,
+    :mod:`flyaq.planning.groundwaits`, or one for the battery): when the next task ``following`` waits for
+    another drone's message, (s, Hover(enabler(following)), s', ⊥, f, t, t) after the battery swap, on the ground,
+    disarmed; the schedule sets its take-off time as for the first task's wait. Returns the state the TakeOff
+    starts from."""
+    messages = ctx.enabler(following)
+    if all(m.drone is not None and m.drone.name == drone.name for m in messages):
+        return s  # nothing another drone sends: the next take-off follows the swap
+    return _ground_wait(ctx, b, s, messages, b.state(task))
+
+
+def _ground_wait(ctx, b, s, messages, waited):
     wait = ctx.create("Hover")
     wait.messages.extend(messages)
-    s0w = b.state(phase="entering", name="s0w")
-    b.transition(s0, wait, s0w, fluid=False)
-    return s0w
+    b.transition(s, wait, waited, fluid=False)
+    return waited
 
 
 @mml2qbl.called_rule(to={"op": "TakeOff"})
@@ -385,7 +402,9 @@ def SortieBreak(ctx, drone, b, task, s, resume):
     swapped = b.state(task)
     b.transition(landed, swap, swapped, fluid=False)
     if resume is None:
-        q = ctx.appr(drone, ctx.S(drone)[ctx.S(drone).index(task) + 1].name, b.home)
+        following = ctx.S(drone)[ctx.S(drone).index(task) + 1]
+        swapped = ctx.call("GroundWait", drone, b, task, swapped, following)
+        q = ctx.appr(drone, following.name, b.home)
     else:
         start = resume.input.start
         q = _resume_path(ctx, drone, task, (start.longitude, start.latitude, start.altitude or 0.0))

@@ -17,8 +17,12 @@ Times come from the plan's estimate (:func:`flyaq.summary.summarize_qbl`); relea
 depend on the other drones' take-off times, so the schedule is repeated until no take-off time moves (the task
 graph is acyclic: at most one round per drone).
 
+A drone landed between two tasks to wait for the next one's messages (:mod:`flyaq.planning.groundwaits` chose it,
+mml2qbl's ``GroundWait`` wrote it after the battery swap) gets its take-off time the same way, in seconds from
+the drone's start (the script counts from its first operation); the TakeOff still waits for the whole swap.
+
 >>> schedule_waits(qbl, mission)          # doctest: +SKIP
-{'d2': 183.4}
+{'d2': (183.4,)}
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ import math
 
 from flyaq.summary import PlanTimes, plan_times, summarize_qbl
 
-__all__ = ["schedule_waits", "ground_waits", "MIN_MARGIN_S"]
+__all__ = ["schedule_waits", "ground_waits", "landed_waits", "MIN_MARGIN_S"]
 
 MIN_MARGIN_S = 10.0  # the least a Hover in the air may wait beyond its planned wait
 _EPS_S = 1e-6
@@ -45,12 +49,29 @@ def ground_waits(dbs) -> tuple:
     return first[0].operation
 
 
-def _entry_flight(walk, line) -> float | None:
-    """Seconds from the end of the ground wait (step 0) to the first Hover on messages after the TakeOff."""
-    later = [i for i in walk.flight.waits if i > 0]
+def landed_waits(walk) -> list[int]:
+    """The steps of a drone's walk (:class:`flyaq.summary.PlanTimes` walks) that are Hovers on messages on the
+    ground (before the first TakeOff, or after a Land: mml2qbl's ``GroundWait``) and are followed by a TakeOff."""
+    out, airborne, pending = [], False, None
+    for i, st in enumerate(walk.steps):
+        op = st[1]
+        if op == "TakeOff":
+            if pending is not None:
+                out.append(pending)
+            airborne, pending = True, None
+        elif op == "Land":
+            airborne = False
+        elif op == "Hover" and not airborne and i in walk.flight.waits:
+            pending = i
+    return out
+
+
+def _entry_flight(walk, line, i) -> float | None:
+    """Seconds from the end of the ground wait (step ``i``) to the first Hover on messages after its TakeOff."""
+    later = [k for k in walk.flight.waits if k > i]
     if not later:
         return None
-    return line.spans[min(later)].start - line.spans[0].end
+    return line.spans[min(later)].start - line.spans[i].end
 
 
 def schedule_waits(qbl, mission, times: PlanTimes | None = None) -> dict:
@@ -60,29 +81,37 @@ def schedule_waits(qbl, mission, times: PlanTimes | None = None) -> dict:
     timelines are then the final plan's, for the plan table)."""
     if times is None:
         times = plan_times(qbl, mission=mission)
-    # the ground wait is the walk's first step (its DBS's only transition from the initial state)
-    waits = {id(dbs): (dbs.drone.name, ground_waits(dbs)) for dbs in qbl.behaviours}
-    waits = {key: got for key, got in waits.items() if got[1] is not None}
+    # every wait on the ground: the walk's first step (its DBS's only transition from the initial state), and the
+    # Hovers landed between two flights (mml2qbl's GroundWait after a battery swap)
+    waits = {}
+    for dbs in qbl.behaviours:
+        walk = times.walks[id(dbs)]
+        for i in landed_waits(walk):
+            waits[(id(dbs), i)] = (dbs.drone.name, walk.steps[i][0].operation)
     scheduled = {}
     for _ in range(len(waits) + 1):
         release = times.release
         moved = False
-        for key, (name, hover) in waits.items():
+        for (key, i), (name, hover) in waits.items():
             when = max((release.get(m.name, math.inf) for m in hover.messages), default=math.inf)
-            flight = _entry_flight(times.walks[key], times.lines[key])
+            flight = _entry_flight(times.walks[key], times.lines[key], i)
             if math.isinf(when) or flight is None:
                 continue  # nobody sends them: the drone waits for the messages (the checker reports it)
             t = max(0.0, when - flight)
-            if abs(t - scheduled.get(name, -1.0)) > _EPS_S:
+            if abs(t - scheduled.get((key, i), -1.0)) > _EPS_S:
                 hover.takeOffAt = t = round(t, 1)
-                times.walks[key].flight.until[0] = float(hover.takeOffAt)
-                scheduled[name] = t
+                times.walks[key].flight.until[i] = float(hover.takeOffAt)
+                scheduled[(key, i)] = t
                 moved = True
         if not moved:
             break
         times.settle()
     _set_timeouts(qbl, mission, times)
-    return scheduled
+    out = {}
+    for (key, i), (name, _) in sorted(waits.items(), key=lambda kv: kv[0][1]):
+        if (key, i) in scheduled:
+            out.setdefault(name, []).append(scheduled[(key, i)])
+    return {name: tuple(ts) for name, ts in out.items()}
 
 
 def _model_numbers(drone) -> tuple:

@@ -1134,6 +1134,7 @@ class Mission:
             return
         v = self.vehicle
         mav = v.mavlink
+        self.mark_start()
         self._wait(v.armable, self.t["armable_timeout_s"], "armable (EKF and GPS fix)", "vehicle")
         self._set_mode("GUIDED")
         end = self.now() + 30.0
@@ -1203,14 +1204,26 @@ class Mission:
             return 0
         return self.hover_any([names], timeout)
 
+    #: vehicle-clock time of the drone's first operation: the plan's times (QBL Hover.takeOffAt) count from it
+    t_start = None
+
+    def mark_start(self):
+        """Note the vehicle time of the drone's first operation (a wait on the ground or the first TakeOff), once:
+        the origin of the plan's take-off times, so a later ground wait ends when the schedule says."""
+        if self.t_start is None:
+            # measured on the vehicle's clock: wait for its first report of its time
+            self._wait(lambda: self.clock.t_vehicle is not None, self.t["heartbeat_loss_s"], "vehicle time",
+                       "heartbeat")
+            self.t_start = self.now()
+        return self.t_start
+
     def ground_wait(self, names, take_off_at):
-        """Wait on the ground, disarmed, until every message in ``names`` has arrived or ``take_off_at`` seconds
-        of vehicle time have passed, whichever comes first (QBL Hover.takeOffAt: the drone's first operation, so
-        its start is the mission's). No timeout: a drone on the ground spends no energy; a lost sender is handled
-        as in the air. Consumes nothing: the Hover at the task's entry takes the messages."""
-        # the wait is measured on the vehicle's clock: wait for its first report of its time
-        self._wait(lambda: self.clock.t_vehicle is not None, self.t["heartbeat_loss_s"], "vehicle time", "heartbeat")
-        end = self.now() + float(take_off_at)
+        """Wait on the ground, disarmed, until every message in ``names`` has arrived or the plan's time
+        ``take_off_at`` (seconds from the drone's first operation, QBL Hover.takeOffAt) has come, whichever comes
+        first: before the first take-off, or landed between two tasks after the battery swap. No timeout: a drone
+        on the ground spends no energy; a lost sender is handled as in the air. Consumes nothing: the Hover at
+        the task's entry takes the messages."""
+        end = self.mark_start() + float(take_off_at)
         names = list(names)
         self.event("state", "waiting on the ground until %.1f s or %s" % (float(take_off_at), ",".join(names)))
         mb = self.mailbox

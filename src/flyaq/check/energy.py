@@ -68,7 +68,7 @@ def _walk(plan, name, g, params, speeds, feats):
     local = plan.frame.xyz([[d.home[0], d.home[1], 0.0]] + [list(g.arg[tr]) for tr in gotos])
     at = dict(zip(gotos, (tuple(p) for p in local[1:])))
     pos = tuple(local[0])
-    steps, states, waits, sends = [], [], {}, {}
+    steps, states, waits, sends, until = [], [], {}, {}, {}
     for tr in path:
         s, op, arg = g.src[tr], g.op[tr], g.arg[tr]
         fluid, heading = feats[tr]
@@ -81,6 +81,10 @@ def _walk(plan, name, g, params, speeds, feats):
             new = (pos[0], pos[1], 0.0)
         elif op == "Hover" and arg:
             waits[len(steps)] = tuple((key, key[0] == "done") for key in arg)
+        elif op == "Hover" and tr in g.ground:
+            # a wait on the ground ends at its take-off time or with its messages, the first of the two
+            until[len(steps)], keys = g.ground[tr]
+            waits[len(steps)] = tuple((key, key[0] == "done") for key in keys)
         elif op == "Notify" and arg[0] is not None:
             sends[len(steps)] = arg[0]
         dx, dy = new[0] - pos[0], new[1] - pos[1]
@@ -92,7 +96,7 @@ def _walk(plan, name, g, params, speeds, feats):
                           dwell=ACTION_DWELL if g.action[tr] is not None else 0.0))
         states.append(g.names[s])
         pos = new
-    return Route(params, steps, waits, sends), states
+    return Route(params, steps, waits, sends, until), states
 
 
 def check_energy(plan):

@@ -72,6 +72,9 @@ class DbsGraph:
     op: list = field(default_factory=list)  # transition -> operation class name
     arg: list = field(default_factory=list)
     action: list = field(default_factory=list)  # transition -> action name or None
+    #: transition -> (take-off time, its messages' keys) of a wait on the ground with a take-off time: it ends at
+    #: the first of the two (the energy rule's timeline; the message rules take it as guaranteeing nothing)
+    ground: dict = field(default_factory=dict)
 
     def __len__(self):
         return len(self.op)
@@ -136,7 +139,10 @@ def read_dbs(dbs, drone_name, keys=None) -> DbsGraph:
             arg = value_of(op, "altitude")
         elif kind == "Hover":
             # a wait on the ground with a take-off time (takeOffAt) may end before its messages: it guarantees none
-            arg = () if op.eIsSet("takeOffAt") else tuple(key(m) for m in op.messages)
+            arg = tuple(key(m) for m in op.messages)
+            if op.eIsSet("takeOffAt"):
+                g.ground[len(g.op)] = (float(op.takeOffAt), arg)
+                arg = ()
         elif kind == "Notify":
             m = value_of(op, "message")
             arg = (key(m) if m is not None else None, tuple(value_of(r, "name") for r in op.drones))

@@ -34,6 +34,7 @@ from .graph import mission_graph
 from .local import cover_estimate, in_wgs84, local_obstacles, local_zone, lonlat_all, zone_altitude
 from .model import DronePlan, Plan, TaskLeg
 from .separation import check_cover_separation
+from .groundwaits import plan_ground_waits
 from .sorties import plan_sorties
 
 __all__ = ["Planner", "plan_mission"]
@@ -102,10 +103,13 @@ class Planner:
                     self.drones[d.name].legs.append(leg)
                     cp[d.name] = np.asarray(leg.cover[-1, :3], float)
         speeds = task_speeds(self.mission)
+        approaches = {name: [leg.approach for leg in dp.legs] for name, dp in self.drones.items()}
         for name, dp in self.drones.items():
             plan_sorties(self, name, speeds)
             dp.leave = self.return_home(name, cp[name])
-        self.separate_transits()
+        # the transits separated; a drone that would hover long at a later task's entry waits for its messages
+        # landed at home instead (its sorties planned again, the transits separated again where that changed)
+        plan_ground_waits(self, speeds, approaches)
         check_cover_separation(self.drones, self.graph, self.separation)
         s = self.safety
         cdigest = digest(sorted((o.name, o.footprint.wkt, o.bottom, o.top) for o in self.obstacles), s.margin,

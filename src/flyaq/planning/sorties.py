@@ -9,6 +9,9 @@ boundary: home along an Appr path, land, the battery swapped on the ground, take
 to the first waypoint not yet flown. Every waypoint stays in the one cover path it was planned in, so the zone is
 still covered once.
 
+A drone that waits landed at home for a later task's messages (:mod:`flyaq.planning.groundwaits` chose it) ends
+a sortie after the task before it, whatever its battery: ``plan_sorties``' ``waits``.
+
 A break is recorded on the leg (:attr:`~flyaq.planning.model.TaskLeg.breaks`) as ``(k, home, back)``: after the
 leg's first ``k`` cover points, the path ``home`` (from the last point flown to the ground at home) and ``back``
 (from the ground at home to cover point ``k``; None when ``k`` is the whole cover path: the next leg's approach
@@ -26,7 +29,7 @@ from shapely.geometry import LineString
 from ..errors import FlyaqError
 from ..flight import Step, params_of, speed_in_force, step_costs
 
-__all__ = ["plan_sorties", "path_energy", "lane_ends"]
+__all__ = ["plan_sorties", "path_energy", "path_cost", "lane_ends"]
 
 #: battery fraction kept on top of the reserve: the estimate's margin against the flown consumption
 MARGIN = 0.02
@@ -41,6 +44,12 @@ def path_energy(params, points, *, airborne=True, land=False, speed=0.0, fluid=F
     """Battery fraction used to fly through ``points`` ((n, >=3) local metres, from the first), each a stop
     (``fluid``: passed at speed but the last, as an Appr path is flown), taking off first when the first point is
     on the ground (or ``airborne`` is False) and landing at the end when ``land``."""
+    return path_cost(params, points, airborne=airborne, land=land, speed=speed, fluid=fluid)[1]
+
+
+def path_cost(params, points, *, airborne=True, land=False, speed=0.0, fluid=False, stops=None) -> tuple:
+    """(seconds, battery fraction) of the flight of :func:`path_energy`; ``stops`` (one bool per point, with
+    ``fluid``): the points the drone stops at besides the last (a cover point with an action)."""
     pts = np.asarray(points, float)[:, :3]
     steps, pos = [], pts[0]
     for i, p in enumerate(pts[1:], start=2):
@@ -57,13 +66,15 @@ def path_energy(params, points, *, airborne=True, land=False, speed=0.0, fluid=F
             continue
         if land and p[2] <= 0.0 and h < 1e-6:
             break  # the final column down is the landing
+        passed = fluid and i < len(pts) and (stops is None or not stops[i - 1])
         steps.append(Step("GoTo", horizontal=h, bearing=math.degrees(math.atan2(dx, dy)) % 360.0 if h > 1e-3
                           else None, climb=float(p[2] - pos[2]), altitude=float(pos[2]), speed=speed,
-                          fluid=fluid and i < len(pts)))
+                          fluid=passed))
         pos = p
     if land:
         steps.append(Step("Land", altitude=float(pos[2])))
-    return float(sum(c.energy for c in step_costs(params, steps)))
+    costs = step_costs(params, steps)
+    return float(sum(c.seconds for c in costs)), float(sum(c.energy for c in costs))
 
 
 def lane_ends(cover, every=False) -> list[int]:
@@ -87,21 +98,40 @@ def lane_ends(cover, every=False) -> list[int]:
     return sorted(set(out))
 
 
-def plan_sorties(planner, name, speeds):
+def plan_sorties(planner, name, speeds, waits=None, approaches=None):
     """Cut drone ``name``'s legs into sorties that each fit its battery (see the module docstring); changes the
     legs of ``planner.drones[name]`` in place. ``speeds``: the mission's :func:`~flyaq.flight.task_speeds` (read
     once per mission). ``planner`` gives ``return_home(name, position)`` and
-    ``approach_from_home(name, leg, k)``."""
+    ``approach_from_home(name, leg, k)``. ``waits``: leg index j -> (the path home after leg j - 1, the approach
+    from home to leg j) where the drone waits landed at home for leg j's messages
+    (:mod:`flyaq.planning.groundwaits`): a sortie ends there and the next starts on a fresh battery;
+    ``approaches``: the legs' approaches as planned, restored first (planning the sorties again)."""
     dp = planner.drones[name]
     params = params_of(dp.drone)
     budget = 1.0 - params.reserve - MARGIN
     home = dp.home
-    if not dp.legs or _whole(planner, params, name, speeds) <= budget:
+    waits = waits or {}
+    for j, leg in enumerate(dp.legs):
+        leg.breaks = []
+        if approaches is not None:
+            leg.approach = approaches[j]
+
+    def wait_at(j):
+        ret, out = waits[j]
+        prev = dp.legs[j - 1]
+        prev.breaks.append((len(prev.cover), ret, None))
+        dp.legs[j].approach = out
+
+    if not dp.legs or _whole(planner, params, name, speeds, waits) <= budget:
+        for j in sorted(waits):
+            wait_at(j)
         return  # one flight does it all (the bundled examples): no lane is walked
     used = 0.0  # battery used in the current sortie so far
     pos = home
     for j, leg in enumerate(dp.legs):
-        leg.breaks = []
+        if j in waits:
+            wait_at(j)
+            used, pos = 0.0, home
         v = speed_in_force(params, speeds.get(leg.task.name))  # a slow task costs more per metre
         cover = leg.cover[:, :3]
         ends = lane_ends(cover, every=isinstance(leg.part, LineString))
@@ -138,11 +168,13 @@ def plan_sorties(planner, name, speeds):
         pos = cover[-1]
 
 
-def _whole(planner, params, name, speeds) -> float:
-    """Battery used by the drone's whole mission in one flight (the estimate the cuts use, summed)."""
+def _whole(planner, params, name, speeds, waits) -> float:
+    """Battery used by the drone's whole mission in one flight (the estimate the cuts use, summed; a wait's ways
+    home and back counted in it too: more than any one of its flights uses)."""
     legs = planner.drones[name].legs
-    total = sum(_there(params, np.asarray(leg.approach, float), leg.cover[:, :3],
-                       speed_in_force(params, speeds.get(leg.task.name))) for leg in legs)
+    total = sum(_there(params, np.asarray(waits[j][1] if j in waits else leg.approach, float), leg.cover[:, :3],
+                       speed_in_force(params, speeds.get(leg.task.name))) for j, leg in enumerate(legs))
+    total += sum(path_energy(params, ret, land=True, fluid=True) for ret, _ in waits.values())
     return total + _home_energy(planner, params, name, legs[-1].cover[-1, :3])
 
 
