@@ -14,7 +14,7 @@ TESTS = str(Path(__file__).resolve().parent)
 if TESTS not in sys.path:
     sys.path.insert(0, TESTS)
 
-from helpers import FUZZ_TABLES, REPO  # noqa: E402
+from helpers import REPO  # noqa: E402
 from helpers.flights import make_plan  # noqa: E402
 # still importable from here for test modules written before tests/helpers/ (test_code_shape flags such imports)
 from helpers import EXAMPLES  # noqa: E402,F401
@@ -107,7 +107,41 @@ def rig_factory(tmp_path):
         r.close()
 
 
-# the fuzzer's table of outcomes (helpers.FUZZ_TABLES): printed at the end of the test log, passing or not
+# -- running the suite on several cores (pytest-xdist, `-n auto` in pyproject's addopts) ---------------------------
+
+_SHARED_SCOPES = ("module", "class", "package")
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """Order and group the tests for pytest-xdist's loadgroup scheduler (and keep a one-process run the same).
+
+    The modules that fly simulations or run external clients (a test marked slow) come first, each module's tests
+    in their own order: the scheduler hands out tests in this order to whichever worker is free, so the longest
+    start early and short ones fill the end instead of one flight running alone at the end of the run. A test
+    using a module- or class-scoped fixture joins its module's xdist_group, so that fixture is made once in one
+    worker instead of once per worker (and again each time a worker came back to the module)."""
+    slow_modules = {item.module.__name__ for item in items if item.get_closest_marker("slow") is not None
+                    and getattr(item, "module", None) is not None}
+    items.sort(key=lambda item: getattr(getattr(item, "module", None), "__name__", None) not in slow_modules)
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        defs = info.name2fixturedefs.values() if info is not None else ()
+        if any(d and d[-1].scope in _SHARED_SCOPES for d in defs):
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
+
+
+# The fuzzer's table of outcomes, printed at the end of the test log, passing or not. The test records it as a
+# property of its report (record_property("fuzz_table", ...)): under xdist the test runs in a worker, and only
+# the reports reach this process.
+FUZZ_TABLES = []
+
+
+def pytest_runtest_logreport(report):
+    if report.when == "call":
+        FUZZ_TABLES.extend(value for key, value in report.user_properties if key == "fuzz_table")
+
+
 def pytest_terminal_summary(terminalreporter):
     for table in FUZZ_TABLES:
         terminalreporter.write_sep("=", "mutation fuzzer (tests/test_fuzz.py)")

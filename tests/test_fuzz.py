@@ -15,7 +15,7 @@ from flyaq.fuzz.inert import (CHROMIUM, browser_findings, listing, output_findin
 from flyaq.fuzz.mutate import CLASSES, mutate
 from flyaq.fuzz.run import Variant, run_variants
 
-from helpers import EXAMPLES, FUZZ_TABLES
+from helpers import EXAMPLES
 
 PE = (EXAMPLES / "public_event" / "mission.xmi").read_bytes()
 LEAFLET = EXAMPLES.parent / "src" / "flyaq" / "export" / "vendor" / "leaflet-1.9.4" / "leaflet.js"
@@ -30,11 +30,11 @@ LEAFLET = EXAMPLES.parent / "src" / "flyaq" / "export" / "vendor" / "leaflet-1.9
 CI_SEED, CI_VARIANTS, CI_TIME_LIMIT, CI_VARIANT_TIMEOUT = 1, 20, 900.0, 120.0
 
 
-def test_ci_run_on_a_fixed_seed_finds_no_bug():
+def test_ci_run_on_a_fixed_seed_finds_no_bug(record_property):
     report = run_fuzz(seed=CI_SEED, variants=CI_VARIANTS, time_limit=CI_TIME_LIMIT,
                       variant_timeout=CI_VARIANT_TIMEOUT)
     text = report_text(report)
-    FUZZ_TABLES.append(text)
+    record_property("fuzz_table", text)  # tests/conftest.py prints it at the end of the test log
     # the run exercised every mutation class and got exit-0 plans through check, map and exports
     assert {r.variant.kind for r in report.results} == set(CLASSES), text
     assert len(report.results) == CI_VARIANTS, text

@@ -65,7 +65,9 @@ def test_what_the_fast_writer_does_not_cover_is_left_to_pyecore(tmp_path, monkey
     assert b'href="mission.xmi#//@swarm/@models.0"' in fast
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+# as many examples as the profile in force (tests/conftest.py: 100 in "ci", 500 in "deep"); each builds its own
+# ModelSet (0.2 s of metamodel loading), so that no example sees another's resources
+@settings(suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(name=st.text(max_size=12), capability=st.text(max_size=12))
 def test_any_string_is_written_as_pyecore_writes_it_or_refused_by_both(name, capability, tmp_path, monkeypatch):
     ws = Workspace()

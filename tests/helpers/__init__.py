@@ -4,11 +4,8 @@ run's files. Test modules import from here (``from helpers.missions import Build
 
 from pathlib import Path
 
-__all__ = ["REPO", "EXAMPLES", "SOLAR", "FUZZ_TABLES"]
+__all__ = ["REPO", "EXAMPLES", "SOLAR"]
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLES = REPO / "examples"
 SOLAR = EXAMPLES / "extensions" / "solar"
-
-# the fuzzer's CI run stores its table of outcomes here; tests/conftest.py prints it at the end of the test log
-FUZZ_TABLES = []
