@@ -7,8 +7,10 @@ Per drone: estimated = its timeline from the start of its first TakeOff to the e
 ``vehicle armed`` to the last ``vehicle landed`` in events.csv (vehicle time). Targets: median |flown/estimated - 1|
 <= 3 %, worst flight at most 5 % longer than estimated.
 
-Run: ``python benchmarks/flight.py [--speedups 4,10,40] [--generated 10] [--no-examples]`` (prints the table;
-``main()`` returns the rows).
+Run: ``python benchmarks/flight.py [--speedups 4,10,40] [--generated 10] [--no-examples]`` (prints the flights'
+table, the per-mission table of median |flown/estimated - 1| and worst at each speed-up, and the totals per
+speed-up; ``main()`` returns the rows). The 4x run is slow in wall time (a few seconds of vehicle time per wall
+second): about 20 minutes for the whole set.
 """
 
 from __future__ import annotations
@@ -120,17 +122,53 @@ def main(argv=None):
         table.add_row(m, d, f"{est:.1f}",
                       *[f"{by[k]['flown']:.1f}" if k in by and by[k]["flown"] else "-" for k in speedups],
                       *[f"{by[k]['ratio']:.3f}" if k in by and by[k]["ratio"] else "-" for k in speedups])
-    console = Console()
+    console = Console(width=140)
     console.print(table)
+    console.print(mission_table(rows, speedups))
+    for k in speedups:
+        console.print(f"{k:g}x: " + _summary([r for r in rows if r["speedup"] == k]))
+    console.print("all: " + _summary(rows))
+    return rows
+
+
+def accuracy(ratios) -> tuple:
+    """(median |flown/estimated - 1|, worst flown/estimated - 1) of some flights' ratios (None without any): the
+    issue's two targets (median <= 3 %, worst at most 5 % longer than estimated)."""
+    if not ratios:
+        return None
+    return statistics.median(abs(x - 1.0) for x in ratios), max(ratios) - 1.0
+
+
+def mission_table(rows, speedups):
+    """Per mission and speed-up: its flights' median |flown/estimated - 1| and worst flown/estimated - 1."""
+    from rich.table import Table
+
+    table = Table(title="Estimate accuracy per mission: median |flown/estimated - 1| / worst (flown - estimated)")
+    table.add_column("mission")
+    table.add_column("flights", justify="right")
+    for k in speedups:
+        table.add_column(f"{k:g}x", justify="right")
+    by_mission = {}
+    for r in rows:
+        by_mission.setdefault(r["mission"], []).append(r)
+    for mission, mine in by_mission.items():
+        cells = []
+        for k in speedups:
+            got = accuracy([r["ratio"] for r in mine if r["speedup"] == k and r["ratio"] is not None])
+            cells.append("-" if got is None else f"{100 * got[0]:.2f} % / {100 * got[1]:+.2f} %")
+        table.add_row(mission, str(len({r["drone"] for r in mine})), *cells)
+    return table
+
+
+def _summary(rows) -> str:
     ratios = [r["ratio"] for r in rows if r["ratio"] is not None]
     missing = sum(1 for r in rows if r["ratio"] is None or not r["ok"])
-    if ratios:
-        med = statistics.median(abs(x - 1.0) for x in ratios)
-        worst = max(ratios) - 1.0
-        console.print(f"{len(ratios)} flights: median |flown/estimated - 1| {100 * med:.2f} % (target <= 3 %), "
-                      f"worst {100 * worst:+.2f} % (target <= +5 %), shortest {100 * (min(ratios) - 1):+.2f} %; "
-                      f"{missing} flight(s) not flown or not clean")
-    return rows
+    got = accuracy(ratios)
+    if got is None:
+        return f"no flight ({missing} not flown or not clean)"
+    return (f"{len(ratios)} flights: median |flown/estimated - 1| {100 * got[0]:.2f} % (target <= 3 %), worst "
+            f"{100 * got[1]:+.2f} % (target <= +5 %), shortest {100 * (min(ratios) - 1):+.2f} %; {missing} "
+            f"flight(s) not flown or not clean")
 
 
 if __name__ == "__main__":
