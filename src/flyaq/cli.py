@@ -223,11 +223,13 @@ def sitl(ctx):
 def _register_plugins():
     # sub-commands that live beside their implementation
     from .export.cli import register as register_export
+    from .importing.cli import register as register_import
 
     from .simulate.cli import register as register_simulate
     from .studio.cli import register as register_studio
 
     register_export(cli)
+    register_import(cli)
     register_simulate(cli)
     register_studio(cli)
 

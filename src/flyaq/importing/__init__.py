@@ -1,0 +1,107 @@
+"""``flyaq import``: task areas, no-fly zones and obstacles from GeoJSON or KML files into a mission (issue 16, 7).
+
+Files are untrusted input: the readers (:mod:`.geojson`, :mod:`.kml`, the latter over the hardened XML parser) turn
+them into raw features, :mod:`.areas` checks each (role, name within the studio's limits, simple geometry, WGS84
+positions), :mod:`.mission` makes the MML elements, into a new mission (drones at a home) or an existing one. The
+result is validated with ``flyaq validate``'s rules and written atomically; any problem is one line naming the file
+and the feature (1-based index and name), and nothing is written.
+
+>>> import_areas(Workspace(), ["areas.geojson"], "mission.xmi", drones=2, home=(42.35, 13.40))  # doctest: +SKIP
+ImportResult(path=PosixPath('mission.xmi'), counts={'task': 1, 'nofly': 2, 'obstacle': 1}, skipped=0)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from ..errors import FlyaqError, ValidationFailed
+from ..models.xmlsafe import MAX_CONTEXT_ZONES, MAX_MODEL_BYTES
+from .areas import RawFeature, areas_of, checked_name
+from .geojson import read_geojson
+from .kml import read_kml
+from .mission import ImportOptions, add_areas, new_mission
+
+__all__ = ["ImportOptions", "ImportResult", "read_areas", "import_areas", "MAX_IMPORT_BYTES", "MAX_IMPORTED"]
+
+MAX_IMPORT_BYTES = MAX_MODEL_BYTES  # an area file is read whole, as a model file is
+MAX_IMPORTED = MAX_CONTEXT_ZONES  # areas in one import: no more than a mission's context may hold
+
+
+@dataclass(frozen=True)
+class ImportResult:
+    """Where the mission was written, how many areas of each role were added, how many features were skipped
+    (homes, paths and photo points of a flyaq export)."""
+
+    path: Path
+    counts: dict
+    skipped: int
+
+
+def _reader(path: Path, data: bytes):
+    suffix = path.suffix.lower()
+    if suffix in (".geojson", ".json"):
+        return read_geojson
+    if suffix == ".kml":
+        return read_kml
+    head = data.lstrip()[:1]
+    if head in (b"{", b"["):
+        return read_geojson
+    if head == b"<":
+        return read_kml
+    raise FlyaqError(f"{path}: neither GeoJSON nor KML (name it .geojson or .kml)")
+
+
+def read_areas(path, default_role: str = "task") -> tuple:
+    """(the file's collection or document name, its areas, the count of features skipped) of one file."""
+    path = Path(path)
+    try:
+        if path.stat().st_size > MAX_IMPORT_BYTES:
+            raise FlyaqError(f"{path}: larger than {MAX_IMPORT_BYTES // 2 ** 20} MiB")
+        data = path.read_bytes()
+    except OSError as exc:
+        raise FlyaqError(f"{path}: cannot be read: {exc.strerror or exc}") from None
+    try:
+        name, features = _reader(path, data)(data)
+        areas, skipped = [], 0
+        for raw in features:
+            found = [replace(a, source=str(path)) for a in areas_of(raw, default_role)]
+            skipped += not found
+            areas.extend(found)
+            if len(areas) > MAX_IMPORTED:
+                raise FlyaqError(f"more than {MAX_IMPORTED:,} areas in one import")
+    except FlyaqError as exc:
+        raise FlyaqError(f"{path}: {exc}") from None
+    return name, areas, skipped
+
+
+def _mission_name(given, file_name, first: Path) -> str:
+    return checked_name(RawFeature(0, given or file_name or first.stem, {}, None, "mission name"))
+
+
+def import_areas(ws, paths, out, *, into=None, drones: int | None = None, home=None, name=None,
+                 options: ImportOptions = ImportOptions()) -> ImportResult:
+    """Import the areas of ``paths`` into the mission ``into`` (or a new one of ``drones`` drones at ``home``,
+    (latitude, longitude)), validate it and write it atomically to ``out``."""
+    paths = [Path(p) for p in paths]
+    if not paths:
+        raise FlyaqError("no file to import")
+    read = [read_areas(p, options.role) for p in paths]
+    areas = [a for _, found, _ in read for a in found]
+    if not areas:
+        raise FlyaqError(f"{paths[0]}: no area to import (no Point, LineString or Polygon feature)")
+    if into is not None:
+        mission = ws.load_mission(into)
+    else:
+        if not drones or home is None:
+            raise FlyaqError("a new mission needs --drones N and --home LAT,LON (or add to one with --into)")
+        actions = {str(a.props.get("action") or options.action) for a in areas if a.role == "task"}
+        mission = new_mission(ws, _mission_name(name, read[0][0], paths[0]), drones, home, actions or ["TakePhoto"])
+    counts = add_areas(ws, mission, areas, options)
+    from ..validate import validate_mission
+
+    problems = validate_mission(ws, mission)
+    if problems:
+        raise ValidationFailed(problems)
+    ws.models.save(mission, out)
+    return ImportResult(Path(out), counts, sum(s for _, _, s in read))
