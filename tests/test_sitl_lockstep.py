@@ -1,4 +1,4 @@
-"""The simulator's lock step with its scripts (flyaq.sitl.vehicle LOCKSTEP): a vehicle holds the clock while its
+"""The simulator's lock step with its scripts (flyaq.sitl.lockstep): a vehicle holds the clock while its
 client has not acted on the last position sample, but never for a cut link and never sample after sample for a
 client that has stopped answering (the failsafes count vehicle time, which must run on)."""
 
@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from flyaq.sitl import vehicle as vmod
+from flyaq.sitl import lockstep as vmod
 from flyaq.sitl.clock import SimClock
 from flyaq.sitl.vehicle import Vehicle
 
