@@ -2,15 +2,79 @@
 
 It lives apart from the command line so that the commands that print it (the CLI, the demo) need not import each
 other: ``flyaq.cli`` registers ``flyaq.simulate.cli``, whose demo prints this table.
+
+Besides each drone's figures the table shows its **busy time** (its estimated time without the waits for other
+drones' messages; the mission's makespan is the largest estimated time) and, in its caption, for every task shared
+by several drones, the task's **makespan** against its **lower bound** (:func:`task_makespans`):
+
+* the task's makespan is when its last drone ends sweeping its part (the end of its last task-phase step, from the
+  mission's start);
+* the lower bound is the earliest time the drones could have done the task's whole work together: the ``T`` with
+  ``sum_i r_i * max(0, T - a_i) = W``, where ``W`` is the task's work (its free area in m²; base area times layers
+  for a volume, length for a line), ``r_i`` drone ``i``'s work rate as the planner measured it on its part (the
+  flight model through its Cover points: speed in force, the stops for photos, the turns, the sorties' overhead;
+  :mod:`flyaq.planning.rates`) and ``a_i`` the time it starts sweeping as planned (its approach). With one
+  approach time ``a`` for all it is ``W / sum_i r_i + a``: total work over total rate, plus the approach.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from rich.console import Console
 
-__all__ = ["plan_table", "print_plan_table"]
+__all__ = ["plan_table", "print_plan_table", "TaskMakespan", "task_makespans"]
 
 console = Console(highlight=False)
+
+
+@dataclass(frozen=True)
+class TaskMakespan:
+    """A shared task's makespan (s) and its lower bound (s), the work (m², or m of a line) and each drone's work
+    rate and start of sweeping (``rates``, ``starts``: drone name -> value); see the module docstring."""
+
+    task: str
+    makespan: float
+    bound: float
+    work: float
+    rates: dict
+    starts: dict
+
+
+def task_makespans(plan, rows) -> list[TaskMakespan]:
+    """The :class:`TaskMakespan` of every task of ``plan`` (a :class:`flyaq.planning.model.Plan`) whose division
+    recorded the drones' work rates (tasks shared by several drones), from the plan table's ``rows``
+    (:class:`flyaq.summary.DroneSummary`)."""
+    from .planning.rates import finish_bound, zone_work
+
+    by_drone = {r.drone: r for r in rows}
+    out = []
+    for task, names, _, result in plan.divisions:
+        rates = getattr(result, "rates", None)
+        if rates is None:
+            continue
+        grids = {leg.task.name: leg.grid for n in names for leg in plan.drones[n].legs}
+        work = sum(zone_work(part, grids.get(task.name, 1.0)) or 0.0 for part in result.parts)
+        begin, end = {}, {}
+        for name in names:
+            sweep = [s for s in by_drone[name].segments if s.task == task.name and s.phase == "task"]
+            if sweep:
+                begin[name], end[name] = sweep[0].start, sweep[-1].end
+        if len(begin) != len(names) or work <= 0.0:
+            continue  # a drone with nothing to sweep (no part): no bound to compare with
+        bound = finish_bound(rates, [begin[n] for n in names], work)
+        out.append(TaskMakespan(task.name, max(end.values()), bound, work, dict(zip(names, rates)), begin))
+    return out
+
+
+def _caption(makespans, shown) -> str | None:
+    # the mission's makespan is the largest est. time (and the statistics' first line): the shared tasks' here
+    lines = []
+    for m in makespans:
+        over = 100.0 * (m.makespan / m.bound - 1.0) if m.bound > 0 else 0.0
+        lines.append(f"task {shown(m.task)}: makespan {m.makespan:,.0f} s, lower bound {m.bound:,.0f} s "
+                     f"({over:+.1f} %)")
+    return "\n".join(lines) or None
 
 
 def plan_table(result):
@@ -22,14 +86,16 @@ def plan_table(result):
 
     # the schedule stage's estimate when the transform kept it (each DBS is then not walked again)
     rows = summarize_qbl(result.qbl, mission=result.mission, times=getattr(result, "times", None))
+    plan = getattr(result, "plan", None)
+    makespans = task_makespans(plan, rows) if plan is not None else []
     # model names are data: rich must not read '[...]' in them as markup, nor the terminal their control codes
-    table = Table(title=f"Plan of mission '{shown(result.mission.name)}'")
+    table = Table(title=f"Plan of mission '{shown(result.mission.name)}'", caption=_caption(makespans, shown))
     for col in ("drone", "states", "transitions", "movements", "actions", "distance (m)", "est. time (s)",
-                "tasks"):
+                "busy (s)", "tasks"):
         table.add_column(col, justify="right" if col not in ("drone", "tasks") else "left")
     for r in rows:
         table.add_row(shown(r.drone), str(r.states), str(r.transitions), str(r.movements), str(r.actions),
-                      f"{r.distance:,.0f}", f"{r.time:,.0f}", shown(", ".join(r.tasks)))
+                      f"{r.distance:,.0f}", f"{r.time:,.0f}", f"{r.busy:,.0f}", shown(", ".join(r.tasks)))
     return table, rows
 
 

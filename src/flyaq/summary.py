@@ -90,6 +90,12 @@ class DroneSummary:
         """The least battery fraction left at the end of a sortie (1.0 without any)."""
         return min((s.battery for s in self.sorties), default=1.0)
 
+    @property
+    def busy(self) -> float:
+        """Seconds the drone works its plan: its estimated time without the waits for other drones' messages
+        (flying, landing and battery swaps included)."""
+        return self.time - self.waiting
+
 
 def _commands(action):
     out = []

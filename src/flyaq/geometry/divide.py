@@ -20,6 +20,12 @@ Open edges of a part (boundary edges not shared with another part) are Appr's en
 optimal *bottleneck* assignment (minimise the longest start-to-part distance, then the total; the Hungarian
 method, :mod:`flyaq.geometry.assignment`), better than the paper's nearest-centroid rule.
 
+Divide by capability (optional keyword ``weights``, one per drone: its work rate): drone ``i``'s part is
+``weights[i] / sum(weights)`` of the free area (of the line's length), so that a mixed fleet finishes together.
+The drones are split with the area (:func:`weighted_partition`: at each cut the drones on one side of it along
+the cut's normal take that side), a line's pieces follow the drones' order along it. Equal weights are the equal
+division above, computed by the same code.
+
 Example::
 
     >>> import numpy as np
@@ -46,7 +52,8 @@ from .minwidth import min_width
 from .registry import register
 from .types import PolygonZone, VolumeZone, enlarge
 
-__all__ = ["DivideResult", "divide", "partition", "free_area", "bottleneck_assignment", "open_edges"]
+__all__ = ["DivideResult", "divide", "partition", "weighted_partition", "free_area", "bottleneck_assignment",
+           "open_edges", "shares"]
 
 
 @dataclass(frozen=True)
@@ -54,13 +61,16 @@ class DivideResult:
     """``parts[i]`` (a zone of the input's kind) is assigned to drone ``i``; ``open_edges[i]`` are its entry edges.
 
     ``assignment[k]`` is the drone given the k-th piece of the partition in its natural (spatial) order.
-    ``free_area`` is the partitioned 2D free area (None for points and lines).
+    ``free_area`` is the partitioned 2D free area (None for points and lines). ``rates``: each drone's work rate
+    on the task (m²/s, m/s on a line; :mod:`flyaq.planning.rates`), as the planner recorded it for a shared
+    task (None otherwise); the plan table's makespan lower bound reads it.
     """
 
     parts: list
     open_edges: list
     free_area: Polygon | None
     assignment: list
+    rates: tuple | None = None
 
 
 # -- free area ------------------------------------------------------------------------------------------------------
@@ -176,6 +186,50 @@ def _one(g, total):
     return orient(ps[0], 1.0) if len(ps) == 1 else None
 
 
+def _directions(poly):
+    """The candidate cut directions (radians): the minimum-width direction, its normal, and every 15 degrees."""
+    _, lane = min_width(poly)
+    base = math.radians(lane)
+    return [base, base + math.pi / 2] + [base + k * math.pi / 12 for k in range(1, 12) if k != 6]
+
+
+def _candidates(poly, sides):
+    """Every candidate straight cut of ``poly``, best first: for each direction's sweep ``sw``, ``sides(sw)``
+    gives ``(fraction of the area left of the cut, tag)`` pairs; a candidate is ``(.., sw, t, tag)``, ranked by
+    (the cut line leaves the polygon and re-enters, cut length, order made)."""
+    area = poly.area
+    edges = _edges(poly)
+    cands = []
+    for th in _directions(poly):
+        sw = _Sweep(edges, th)  # one per direction: every area fraction is a root of the same sweep
+        for f, tag in sides(sw):
+            target = f * area
+            span = sw.xmax - sw.xmin
+            t = _root(lambda s: sw.area_left(s) - target, sw.xmin, sw.xmax, xtol=1e-13 * span + 1e-12,
+                      ftol=1e-13 * area)
+            nint, length = sw.section(t)
+            cands.append((nint > 1, length, len(cands), sw, t, tag))
+    cands.sort(key=lambda c: (c[0], c[1], c[2]))
+    return cands
+
+
+def _first_connected(poly, cands, blocked, min_gap):
+    """``(left, right, cut segment, tag)`` of the first candidate whose two sides are each one connected polygon
+    and that does not graze a blocked polygon (else the first connected one; None when there is none)."""
+    area = poly.area
+    fallback = None
+    for _, _, _, sw, t, tag in cands:
+        a = _one(shapely.intersection(poly, sw.half_plane(t, True)), area)
+        b = _one(shapely.intersection(poly, sw.half_plane(t, False)), area) if a is not None else None
+        if a is not None and b is not None:
+            got = (a, b, shapely.intersection(sw.line(t), poly), tag)
+            if not _grazes(got[2], blocked, min_gap):
+                return got
+            if fallback is None:
+                fallback = got
+    return fallback
+
+
 def _cut(poly, frac, blocked=None, min_gap=0.0):
     """Best straight cut of ``poly`` into (left with ``frac`` of the area, right), both connected, + cut segment.
 
@@ -183,36 +237,13 @@ def _cut(poly, frac, blocked=None, min_gap=0.0):
     closer than ``min_gap`` to one of them without touching it leaves a strip narrower than ``min_gap`` between
     them, which no drone can sweep while keeping its separation from the neighbouring part; such a cut is taken
     only when every connected cut does so."""
-    area = poly.area
-    edges = _edges(poly)
-    _, lane = min_width(poly)
-    base = math.radians(lane)
-    thetas = [base, base + math.pi / 2] + [base + k * math.pi / 12 for k in range(1, 12) if k != 6]
-    cands = []
-    for th in thetas:
-        sw = _Sweep(edges, th)  # one per direction: both area fractions are roots of the same sweep
-        for f in {frac, 1.0 - frac}:
-            target = f * area
-            span = sw.xmax - sw.xmin
-            t = _root(lambda s: sw.area_left(s) - target, sw.xmin, sw.xmax, xtol=1e-13 * span + 1e-12,
-                      ftol=1e-13 * area)
-            nint, length = sw.section(t)
-            cands.append((nint > 1, length, len(cands), sw, t, f))
-    cands.sort(key=lambda c: (c[0], c[1], c[2]))
-    fallback = None
-    for _, _, _, sw, t, f in cands:
-        a = _one(shapely.intersection(poly, sw.half_plane(t, True)), area)
-        b = _one(shapely.intersection(poly, sw.half_plane(t, False)), area) if a is not None else None
-        if a is not None and b is not None:
-            seg = shapely.intersection(sw.line(t), poly)
-            cut = (a, b, seg) if f == frac else (b, a, seg)
-            if not _grazes(seg, blocked, min_gap):
-                return cut
-            if fallback is None:
-                fallback = cut
-    if fallback is not None:
-        return fallback
-    raise FlyaqError(f"zone: no straight cut splits the free area {frac:.3f} : {1 - frac:.3f} into connected parts")
+    cands = _candidates(poly, lambda sw: [(f, f == frac) for f in {frac, 1.0 - frac}])
+    got = _first_connected(poly, cands, blocked, min_gap)
+    if got is None:
+        raise FlyaqError(f"zone: no straight cut splits the free area {frac:.3f} : {1 - frac:.3f} into connected "
+                         f"parts")
+    a, b, seg, first = got
+    return (a, b, seg) if first else (b, a, seg)
 
 
 def _grazes(seg, blocked, min_gap) -> bool:
@@ -241,6 +272,48 @@ def partition(poly: Polygon, n: int, blocked=None, min_gap: float = 0.0):
         return rec(a, k1) + rec(b, k - k1)
 
     return rec(orient(poly, 1.0), n), cuts
+
+
+def weighted_partition(poly: Polygon, weights, starts, blocked=None, min_gap: float = 0.0):
+    """Partition ``poly`` into connected polygons, ``parts[i]`` of area ``weights[i] / sum(weights)`` of the whole,
+    for the drone starting at ``starts[i]``; returns ``(parts, cut_segments)``.
+
+    The drones and the area are split together, recursively: a set of k drones is cut ``k1 = k // 2 : k - k1``
+    as in :func:`partition`. For each candidate direction ``u`` the drones are ordered by the projection of their
+    start on ``u`` (ties by index) and the first ``k1`` (or the first ``k - k1``) of them take the side
+    ``p . u <= t``, whose area fraction is their weights' share; the cuts are ranked as equal-area cuts are. So
+    every part is connected, the parts tile ``poly``, and each side of a cut goes to the drones on that side of
+    it along ``u`` (near it, as far as a straight cut can say)."""
+    w = np.asarray(weights, dtype=float)
+    xy = np.asarray(starts, dtype=float).reshape(len(w), -1)[:, :2]
+    out, cuts = [None] * len(w), []
+
+    def sides(group):
+        k = len(group)
+        total = float(np.sum(w[group]))
+
+        def of(sw):
+            proj = xy[group] @ sw.u
+            order = [group[j] for j in sorted(range(k), key=lambda j: (proj[j], group[j]))]
+            return [(float(np.sum(w[order[:m]])) / total, (order[:m], order[m:]))
+                    for m in dict.fromkeys((k // 2, k - k // 2))]
+        return of
+
+    def rec(p, group):
+        if len(group) == 1:
+            out[group[0]] = p
+            return
+        got = _first_connected(p, _candidates(p, sides(group)), blocked, min_gap)
+        if got is None:
+            raise FlyaqError(f"zone: no straight cut splits the free area among {len(group)} drones by their work "
+                             f"rates into connected parts")
+        a, b, seg, (left, right) = got
+        cuts.append(seg)
+        rec(a, left)
+        rec(b, right)
+
+    rec(orient(poly, 1.0), list(range(len(w))))
+    return out, cuts
 
 
 def open_edges(part: Polygon, cuts, tol: float) -> list[LineString]:
@@ -334,21 +407,48 @@ def _poly_dist(starts, polys, z):
 
 # -- the Divide function --------------------------------------------------------------------------------------------
 
-@register("divide", "default", accepts={"min_gap"})
+def shares(weights, n: int):
+    """``weights`` (one positive, finite number per drone) as fractions summing to 1; None when there are none or
+    all are equal (the equal division, computed exactly as without weights). ValueError for bad weights."""
+    if weights is None:
+        return None
+    w = np.asarray(weights, dtype=float).reshape(-1)
+    if len(w) != n:
+        raise ValueError(f"{len(w)} weights for {n} drones")
+    if not np.all(np.isfinite(w)) or np.any(w <= 0.0):
+        raise ValueError(f"weights must be finite and positive, not {w.tolist()}")
+    if np.all(w == w[0]):
+        return None
+    return w / w.sum()
+
+
+@register("divide", "default", accepts={"min_gap", "weights"})
 @register("divide", "bottleneck-equal-area-cuts", accepts={"min_gap"})
-def divide(zone, starts, obstacles, *, clearance: float, min_gap: float = 0.0) -> DivideResult:
+def divide(zone, starts, obstacles, *, clearance: float, min_gap: float = 0.0, weights=None) -> DivideResult:
     """Divide ``zone`` among the drones at ``starts`` ((n, 3) array); see the module docstring.
 
     ``min_gap`` (the mission's minimum separation): a cut keeps at least that far from the enlarged obstacles it
-    does not touch, wherever a connected cut can."""
+    does not touch, wherever a connected cut can. ``weights`` (one per drone, e.g. its work rate): drone ``i``'s
+    part is ``weights[i] / sum(weights)`` of the area (of the length of a line); the parts then follow the
+    drones' order along each cut (:func:`weighted_partition`) or along the line, not the bottleneck assignment.
+    Equal weights give exactly the equal division."""
     starts = np.asarray(starts, dtype=float).reshape(-1, 3)
     n = len(starts)
     if n < 1:
         raise ValueError("divide needs at least one drone")
+    frac = shares(weights, n)
     if isinstance(zone, Point):
         if n != 1:
             raise ValueError(f"a point zone is flown by exactly one drone, not {n}")
         return DivideResult([zone], [[]], None, [0])
+    if isinstance(zone, LineString) and frac is not None:
+        # the drones in their order along the line (where each is nearest it), each taking its share in turn
+        order = np.argsort([zone.project(Point(s[0], s[1])) for s in starts], kind="stable")
+        pieces = _split_line(zone, n, frac[order])
+        parts = [None] * n
+        for j, i in enumerate(order):
+            parts[i] = pieces[j]
+        return DivideResult(parts, [[] for _ in range(n)], None, order.tolist())
     if isinstance(zone, LineString):
         pieces = _split_line(zone, n)
         ends = [np.asarray(p.coords)[[0, -1]] for p in pieces]
@@ -369,8 +469,12 @@ def divide(zone, starts, obstacles, *, clearance: float, min_gap: float = 0.0) -
         # what the enlarged obstacles take out of the zone: holes of the free area, or notches in its boundary
         outline = zone.area if isinstance(zone, PolygonZone) else zone.base
         blocked = np.array(_polys(shapely.difference(Polygon(outline.exterior), free)), dtype=object)
-    polys, cuts = partition(free, n, blocked, min_gap)
     tol = 1e-7 * max(1.0, math.sqrt(free.area))
+    if frac is not None:
+        parts, cuts = weighted_partition(free, frac, starts, blocked, min_gap)
+        return DivideResult([make(p) for p in parts], [open_edges(p, cuts, tol) for p in parts], free,
+                            list(range(n)))
+    polys, cuts = partition(free, n, blocked, min_gap)
     perm = bottleneck_assignment(_poly_dist(starts, polys, z))
     parts = [polys[perm[i]] for i in range(n)]
     return DivideResult([make(p) for p in parts], [open_edges(p, cuts, tol) for p in parts], free,
@@ -383,7 +487,8 @@ def _inverse(perm):
     return inv
 
 
-def _split_line(line: LineString, n: int) -> list[LineString]:
+def _split_line(line: LineString, n: int, fractions=None) -> list[LineString]:
+    # n consecutive pieces of equal 3D length, or of the given fractions of it (in order along the line)
     c = np.asarray(line.coords, dtype=float)
     if c.shape[1] < 3:
         c = np.column_stack([c, np.zeros(len(c))])
@@ -392,7 +497,8 @@ def _split_line(line: LineString, n: int) -> list[LineString]:
     total = cum[-1]
     if total <= 0:
         raise ValueError("cannot divide a line of zero length")
-    marks = total * np.arange(n + 1) / n
+    marks = total * np.arange(n + 1) / n if fractions is None else \
+        total * np.concatenate([[0.0], np.cumsum(fractions)[:-1], [1.0]])
 
     def at(s):
         k = min(int(np.searchsorted(cum, s, side="right")) - 1, len(seg) - 1)

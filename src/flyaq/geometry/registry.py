@@ -35,8 +35,10 @@ __all__ = ["STAGES", "OPTIONS", "Registration", "register", "get", "registration
 STAGES = ("divide", "appr", "cover")
 #: the optional keywords a stage's callable may declare (``register(..., accepts=...)``), and what they mean:
 #: Divide's ``min_gap`` (the mission's minimum separation: cuts keep that far from the obstacles they do not
-#: touch) and Cover's ``lane_angle`` (one lane direction, degrees, for all the parts of a divided task)
-OPTIONS = {"divide": frozenset({"min_gap"}), "appr": frozenset(), "cover": frozenset({"lane_angle"})}
+#: touch), Divide's ``weights`` (one per drone, in the task's drone order: the parts' sizes are proportional to
+#: them; the planner gives each drone's share by its work rate) and Cover's ``lane_angle`` (one lane direction,
+#: degrees, for all the parts of a divided task)
+OPTIONS = {"divide": frozenset({"min_gap", "weights"}), "appr": frozenset(), "cover": frozenset({"lane_angle"})}
 
 
 @dataclass(frozen=True)

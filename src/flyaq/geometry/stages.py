@@ -51,8 +51,10 @@ __all__ = ["DivideStage", "ApprStage", "CoverStage", "DivideWork", "CoverWork", 
 
 class DivideStage(Protocol):
     """Divide: the task's zone split among the drones at ``starts`` ((n, 3), in the task's drone order), one part
-    per drone, keeping ``clearance`` from the ``obstacles``. Optional keyword (declare it with
-    ``accepts={"min_gap"}``): ``min_gap``, the distance cuts keep from the obstacles they do not touch."""
+    per drone, keeping ``clearance`` from the ``obstacles``. Optional keywords (declare them with
+    ``accepts={"min_gap", "weights"}``): ``min_gap``, the distance cuts keep from the obstacles they do not touch;
+    ``weights``, one per drone, to which its part's size is proportional (the planner gives each drone's share of
+    the work by its work rate and approach, :mod:`flyaq.planning.rates`; equal weights: the equal division)."""
 
     def __call__(self, zone: Zone, starts: np.ndarray, obstacles: list, *, clearance: float) -> DivideResult: ...
 

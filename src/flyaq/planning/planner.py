@@ -25,14 +25,16 @@ from ..geometry.deconflict import deconflict
 from ..geometry.frames import LocalFrame
 from ..geometry.minwidth import min_width
 from ..geometry.stages import CoverWork, DivideWork, pipeline
-from ..flight import task_speeds
+from ..flight import params_of, speed_in_force, task_speeds
 from ..geometry.types import PolygonZone, VolumeZone, footprint
 from ..limits import check_limits
 from ..resources import digest
 from . import waves
 from .graph import mission_graph
 from .local import cover_estimate, in_wgs84, local_obstacles, local_zone, lonlat_all, zone_altitude
+from ..workspace import is_null_action
 from .model import DronePlan, Plan, TaskLeg
+from .rates import balanced_weights, sortie_factor, sweep_seconds, task_rates, zone_work
 from .separation import check_cover_separation
 from .groundwaits import plan_ground_waits
 from .sorties import plan_sorties
@@ -40,6 +42,8 @@ from .sorties import plan_sorties
 __all__ = ["Planner", "plan_mission"]
 
 _AREAS = (PolygonZone, VolumeZone)
+#: rounds of Divide by capability: the parts sized by the approach to the previous round's parts
+BALANCE_ROUNDS = 3
 
 
 def plan_mission(ws, mission, *, algorithms=None) -> Plan:
@@ -60,6 +64,7 @@ class Planner:
         self.appr = pipeline("appr", self.algorithms["appr"])
         self.frame = LocalFrame.around(lonlat_all(mission))
         self.graph = mission_graph(mission)
+        self.task_speeds = task_speeds(mission)
         # a plan too big for the machine is refused now, not after minutes of growing into the allocator
         self.estimated = {id(t): cover_estimate(ws, self.frame, t) for t in self.graph.order if is_a(t, "Task")}
         check_limits({t.name: self.estimated[id(t)] for t in self.graph.order if id(t) in self.estimated})
@@ -132,21 +137,95 @@ class Planner:
         spec = self.ws.task_spec(task)
         zone = local_zone(self.frame, spec.zone, spec.altitude)
         clearance = max(self.drones[d.name].clearance for d in task.drones)
-        gap = {"min_gap": self.separation} if "min_gap" in self.divide.accepts else {}
-        try:
-            result = self.divide.fn(zone, starts, self.obstacles, clearance=clearance, **gap)
-        except FlyaqError:
-            raise
-        except Exception as exc:
-            raise FlyaqError(f"task '{task.name}': Divide failed: {in_wgs84(self.frame, exc)}") from None
+        options = {"min_gap": self.separation} if "min_gap" in self.divide.accepts else {}
+        rates = self.work_rates(task, spec, zone, starts)
+        weigh = rates is not None and "weights" in self.divide.accepts and len(set(rates)) > 1
+        if weigh:  # divide by capability: the first parts sized by the drones' model rates
+            options["weights"] = rates
+        work, legs = self.divide_and_cover(task, spec, zone, starts, clearance, options)
+        if rates is not None:
+            work, legs = self.by_capability(task, spec, zone, starts, clearance, options, (work, legs), weigh)
+        return work.result, legs
+
+    def divide_and_cover(self, task, spec, zone, starts, clearance, options):
+        """Divide (with the optional keywords ``options``) and its post steps, then Appr and Cover every part:
+        ``(DivideWork, [TaskLeg per drone])``."""
+        result = self.divided(task, zone, starts, clearance, options)
         work = self.divide.run(self.divide.post, DivideWork(result, result.open_edges, self.separation))
         # a divided polygon / volume: every part swept in the lane direction of the whole free area (aligned
         # grids; see cover_polygon), when the Cover algorithm takes one
         lanes = None
         if len(work.result.parts) > 1 and work.result.free_area is not None and "lane_angle" in self.cover.accepts:
             lanes = float(min_width(work.result.free_area)[1])
-        legs = [self.plan_leg(task, spec, work, i, d.name, starts[i], lanes) for i, d in enumerate(task.drones)]
-        return work.result, legs
+        return work, [self.plan_leg(task, spec, work, i, d.name, starts[i], lanes) for i, d in enumerate(task.drones)]
+
+    def divided(self, task, zone, starts, clearance, options):
+        """The Divide stage's result for ``task`` with its optional keywords ``options``; FlyaqError naming the
+        task for any other failure."""
+        try:
+            return self.divide.fn(zone, starts, self.obstacles, clearance=clearance, **options)
+        except FlyaqError:
+            raise
+        except Exception as exc:
+            raise FlyaqError(f"task '{task.name}': Divide failed: {in_wgs84(self.frame, exc)}") from None
+
+    def by_capability(self, task, spec, zone, starts, clearance, options, planned, weigh):
+        """Divide by capability for a task shared by several drones; ``planned`` is ``(DivideWork, legs)`` of the
+        first division. With ``weigh`` (the drones' rates differ and the stage takes ``weights``) each round sizes
+        every part by what its drone sweeps by the time all can be done (:func:`~flyaq.planning.rates.
+        balanced_weights`), from the approach and the sweep rate measured on the planned legs of the round before
+        (the flight model through the real Appr path and Cover points: the points a part's shape needs, its stops,
+        the sorties' overhead); the round whose last drone is estimated to finish first is kept. Without, the
+        division stays (equal rates: exactly the equal division). The result records the measured rates (what
+        the plan table's lower bound reads)."""
+        grid = spec.strategy.grid_size
+        work_total = sum(zone_work(part, grid) or 0.0 for part in planned[0].result.parts)  # the free area's
+        best = best_end = measured = approach = None
+        for k in range(BALANCE_ROUNDS + 1 if weigh else 1):
+            if k:
+                options = {**options, "weights": balanced_weights(measured, approach, work_total)}
+                planned = self.divide_and_cover(task, spec, zone, starts, clearance, options)
+            measured, approach, end = self.sweep_rates(task, spec, *planned)
+            if best is None or end < best_end:
+                best, best_end, rates = planned, end, measured
+        work, legs = best
+        return dataclasses.replace(work, result=dataclasses.replace(work.result, rates=tuple(rates))), legs
+
+    def sweep_rates(self, task, spec, work: DivideWork, legs):
+        """Each drone's sweep rate on its planned leg (its part's work per flight-model second of its cover
+        points, slowed by the sorties its share needs), its approach seconds (the Appr path, take-off included)
+        and the latest estimated end of the sweep: ``(rates, approaches, end)``."""
+        stops = self._stops(spec)
+        rates, approach = [], []
+        for d, leg in zip(task.drones, legs):
+            params = params_of(d)
+            there, _ = sweep_seconds(params, leg.approach, params.cruiseSpeed, stops=False)
+            seconds, energy = sweep_seconds(params, leg.cover, speed_in_force(params, self.task_speeds.get(task.name)),
+                                            stops=stops)
+            part_work = zone_work(leg.part, spec.strategy.grid_size) or 0.0
+            factor = sortie_factor(params, seconds, energy, float(leg.cover[0, 2]),
+                                   float(np.linalg.norm(leg.cover[0, :2] - self.drones[d.name].home[:2])))
+            rates.append(part_work / seconds * factor if seconds > 0.0 and part_work > 0.0 else 1e-9)
+            approach.append(there)
+        end = max(a + (zone_work(leg.part, spec.strategy.grid_size) or 0.0) / r
+                  for a, r, leg in zip(approach, rates, legs))
+        return rates, approach, end
+
+    @staticmethod
+    def _stops(spec) -> bool:
+        # an instantaneous action stops the drone at every point (mml2qbl's CoverPoints); none or a continuous
+        # one passes them
+        action = None if is_null_action(spec.action) else spec.action
+        return action is not None and getattr(action.kind, "name", str(action.kind)) != "continuous"
+
+    def work_rates(self, task, spec, zone, starts):
+        """Each drone's model work rate on a task shared by several (:func:`flyaq.planning.rates.task_rates`:
+        its speed in force, a stop at every point when the action is instantaneous), None for a task of one
+        drone or a point."""
+        if len(task.drones) < 2 or isinstance(zone, Point):
+            return None
+        return task_rates([params_of(d) for d in task.drones], zone, spec.strategy.grid_size,
+                          self.task_speeds.get(task.name), stops=self._stops(spec), starts=starts)
 
     def plan_leg(self, task, spec, work: DivideWork, i: int, name: str, start, lanes) -> TaskLeg:
         """Drone ``name`` (the ``i``-th of ``task``) from ``start``: Appr to its part, then Cover with the

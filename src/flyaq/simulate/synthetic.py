@@ -3,7 +3,9 @@
 * :func:`spread_mission`: ``n`` drones in a row of homes, each with its own short line task (a few photos) flown
   in parallel, far enough apart that no two drones meet;
 * :func:`join_mission`: two drones each photograph their own line (a fork), then both sweep a shared line after a
-  join: each waits for the other's done message (a Hover), which is what a crashed script leaves unanswered.
+  join: each waits for the other's done message (a Hover), which is what a crashed script leaves unanswered;
+* :func:`mixed_fleet_mission`: drones of different cruise speeds share one photo grid over a field (divide by
+  capability, ``benchmarks/makespan.py``).
 
 Example::
 
@@ -16,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["spread_mission", "join_mission", "LAT0", "LON0"]
+__all__ = ["spread_mission", "join_mission", "mixed_fleet_mission", "LAT0", "LON0"]
 
 LAT0, LON0 = 44.0, 11.0
 _M_PER_DEG = 111_320.0
@@ -88,4 +90,30 @@ def join_mission(ws, *, name="join"):
     graph.dependencies.append(mk("mml", "Join", sources=[a, b], target=shared))
     graph.dependencies.append(mk("mml", "Sequencing", source=shared, target=end))
     mission.graph = graph
+    return mission
+
+
+def mixed_fleet_mission(ws, speeds=(5.0, 5.0, 10.0, 10.0), *, width=360.0, depth=240.0, grid=30.0, alt=20.0,
+                        acceleration=5.0, name="mixed_fleet"):
+    """One drone per entry of ``speeds`` (its model's cruise speed, m/s; one drone model per speed), homes 10 m
+    apart in a row 30 m south of a ``width`` x ``depth`` m field that they all photograph every ``grid`` m."""
+    mk = ws.models.create
+    mission = mk("mml", "Mission", name=name)
+    mission.safety = mk("mml", "SafetyParameters", safetyMargin=2.0, minSeparation=5.0, ceiling=120.0)
+    models = {v: mk("mml", "DroneModel", name=f"quad-{v:g}", maxSideLength=0.5, cruiseSpeed=float(v),
+                    acceleration=acceleration, climbRate=3.0, endurance=1500.0, capabilities=["TakePhoto"])
+              for v in dict.fromkeys(float(v) for v in speeds)}
+    mission.swarm = mk("mml", "Swarm", models=list(models.values()))
+    x0 = width / 2.0 - 5.0 * (len(speeds) - 1)
+    drones = [mk("mml", "Drone", name=f"d{i + 1}", home=_coord(mk, x0 + 10.0 * i, -30.0), model=models[float(v)])
+              for i, v in enumerate(speeds)]
+    mission.swarm.drones.extend(drones)
+    mission.context = mk("mml", "Context")
+    field = mk("mml", "Polygon", vertices=[_coord(mk, x, y, alt) for x, y in
+                                           [(0.0, 0.0), (width, 0.0), (width, depth), (0.0, depth)]])
+    task = mk("mml", "BasicTask", name="field", zone=field, strategy=mk("mml", "Sweep", gridSize=grid),
+              action=_photo(ws), drones=drones)
+    start, end = mk("mml", "InitialTask", name="start"), mk("mml", "FinalTask", name="end")
+    mission.graph = mk("mml", "TaskDependencyGraph", tasks=[start, task, end], dependencies=[
+        mk("mml", "Sequencing", source=start, target=task), mk("mml", "Sequencing", source=task, target=end)])
     return mission
