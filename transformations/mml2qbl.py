@@ -387,7 +387,8 @@ def CoverPoints(ctx, b, task, cur, points, action, spec):
 @mml2qbl.called_rule()
 def SortieBreak(ctx, drone, b, task, s, resume):
     """The end of a sortie at ``s``: GoTo along the Appr path home, Land, Hover(duration = batterySwapTime) on the
-    ground while the battery is swapped, TakeOff, then (``resume``: the task's next Cover record) Appr from home to
+    ground while the battery is swapped, between two tasks the wait for the next one's messages (``GroundWait``),
+    TakeOff, then (``resume``: the task's next Cover record) Appr from home to
     where the task resumes; without ``resume`` the next task's approach starts at home. Returns the last state."""
     p = ctx.appr(drone, "", b.cp)
     points = [pt for pt in p if pt[2] > 0.0 and not _near(pt, b.cp)]

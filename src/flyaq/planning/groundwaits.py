@@ -34,6 +34,7 @@ import math
 import numpy as np
 
 from ..ecoreutil import is_a
+from ..errors import FlyaqError
 from ..flight import hover_energy, params_of, speed_in_force
 from ..workspace import is_null_action
 from .sorties import path_cost, plan_sorties
@@ -100,8 +101,11 @@ def _choose(planner, speeds) -> dict:
         if wait <= params.batterySwapTime:
             continue  # not even the swap fits: stay in the air
         stay = path_cost(params, leg.approach, fluid=True)
-        ret = planner.return_home(name, prev.cover[-1, :3])
-        back = planner.approach_from_home(name, leg, 0)
+        try:
+            ret = planner.return_home(name, prev.cover[-1, :3])
+            back = planner.approach_from_home(name, leg, 0)
+        except FlyaqError:
+            continue  # no way home and back from there: the drone waits in the air, as planned
         if worth_landing(params, wait, stay, _home_cost(params, ret), path_cost(params, back, fluid=True)):
             out.setdefault(name, {})[j] = (ret, back, wait, stay)
     return out
