@@ -47,6 +47,10 @@ class _Reader:
         self.packages = packages
         self.by_fragment = {}
         self.later = []  # (element, plan, text): references, resolved after the whole document as pyecore does
+        # per document: the EClass of each (nsURI, name) and the converter of each attribute's feature, looked up
+        # once (a getEClassifier is a scan of the package, an eType may be a proxy resolved on every access)
+        self.eclasses = {}
+        self.converters = {}
 
     def root(self, node):
         tag = node.tag
@@ -67,11 +71,35 @@ class _Reader:
         return root
 
     def _eclass(self, uri, name):
+        eclass = self.eclasses.get((uri, name))
+        if eclass is not None:
+            return eclass
         pkg = self.packages.get(uri)
         eclass = pkg.getEClassifier(name) if pkg is not None else None
         if eclass is None or not hasattr(eclass, "eAllStructuralFeatures") or eclass.abstract:
             raise _OutOfScope
+        self.eclasses[(uri, name)] = eclass
         return eclass
+
+    def _converter(self, plan):
+        """``plan.etype.from_string``, resolved once per feature; an enumeration's literals memoised by their text
+        (``from_string`` scans the literals: the same literal object for the same text, None for an unknown one)."""
+        conv = self.converters.get(plan)
+        if conv is None:
+            from_string = plan.etype.from_string
+            if plan.kind == "enum":
+                memo = {}
+
+                def conv(text, from_string=from_string, memo=memo):
+                    try:
+                        return memo[text]
+                    except KeyError:
+                        value = memo[text] = from_string(text)
+                        return value
+            else:
+                conv = from_string
+            self.converters[plan] = conv
+        return conv
 
     def _xsi_type(self, node, value):
         prefix, _, name = value.rpartition(":")
@@ -103,12 +131,12 @@ class _Reader:
                     raise _OutOfScope
                 self.later.append((obj, plan, text))
             elif plan.kind in ("attribute", "enum"):
-                etype = plan.etype
+                conv = self._converter(plan)
                 try:
                     if plan.many:
-                        ok = extend_fresh(obj, plan, [etype.from_string(t) for t in text.split()])
+                        ok = extend_fresh(obj, plan, [conv(t) for t in text.split()])
                     else:
-                        value = etype.from_string(text)
+                        value = conv(text)
                         ok = value is not None and set_fresh(obj, plan, value)
                 except (ValueError, TypeError, AttributeError):
                     ok = False
@@ -132,7 +160,7 @@ class _Reader:
                 if len(child) or child.attrib:
                     raise _OutOfScope
                 try:
-                    value = plan.etype.from_string(child.text or "")
+                    value = self._converter(plan)(child.text or "")
                 except (ValueError, TypeError, AttributeError):
                     raise _OutOfScope from None
                 groups.setdefault(tag, (plan, []))[1].append(value)

@@ -120,7 +120,8 @@ class ModelSet:
         uri = URI(str(path.resolve()))
         try:
             with paused_gc():
-                res = self._read_fast(path, uri) or self.rset.get_resource(uri)
+                fast = self._read_fast(path, uri)
+                res = fast or self.rset.get_resource(uri)
         except ModelError as exc:
             raise ModelError(f"{path}: {exc}") from None
         except etree.XMLSyntaxError as exc:
@@ -135,8 +136,9 @@ class ModelSet:
             raise ModelError(f"{path}: {explain_load_error(path, exc)}") from None
         if not res.contents:
             raise ModelError(f"{path}: the model is empty")
-        with paused_gc():
-            self._check_references(path, res)
+        if res is not fast:  # the fast reader resolved every reference to an element of the file (or declined)
+            with paused_gc():
+                self._check_references(path, res)
         return res.contents[0]
 
     def _read_fast(self, path, uri):
