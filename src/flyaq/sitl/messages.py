@@ -24,6 +24,7 @@ from .modes import AUTO, GUIDED, LAND, RTL
 __all__ = ["Messages", "wrap_pi_deg", "EKF_SETTLED", "EKF_BOOTING", "SENSORS", "CAPABILITIES", "FLIGHT_SW_VERSION"]
 
 M = mavlink
+
 EKF_SETTLED = (M.EKF_ATTITUDE | M.EKF_VELOCITY_HORIZ | M.EKF_VELOCITY_VERT | M.EKF_POS_HORIZ_REL |
                M.EKF_POS_HORIZ_ABS | M.EKF_POS_VERT_ABS | M.EKF_PRED_POS_HORIZ_REL | M.EKF_PRED_POS_HORIZ_ABS)
 EKF_BOOTING = M.EKF_ATTITUDE | M.EKF_VELOCITY_VERT | M.EKF_POS_VERT_ABS | M.EKF_CONST_POS_MODE
@@ -173,6 +174,6 @@ class Messages:
 
 
 def wrap_pi_deg(deg):
-    """Degrees into (-180, 180]."""
+    """Degrees into [-180, 180)."""
     d = (deg + 180.0) % 360.0 - 180.0
     return d

@@ -25,6 +25,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 __all__ = ["Telemetry", "STREAM_GROUPS", "FIXED_STREAMS", "MSG_IDS", "MSG_NAMES", "LOCKSTEP_STREAMS"]
 
 M = mavlink
+
 # ArduPilot's stream groups (SRn_* parameters) and the messages in them.
 STREAM_GROUPS = {
     M.MAV_DATA_STREAM_EXTENDED_STATUS: ("SR0_EXT_STAT", ("SYS_STATUS", "GPS_RAW_INT", "MISSION_CURRENT",
