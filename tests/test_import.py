@@ -17,7 +17,6 @@ from flyaq.errors import FlyaqError, ModelError
 from flyaq.importing import ImportOptions, import_areas, read_areas
 from flyaq.workspace import Workspace
 
-HOME = (42.35154022, 13.39612892)  # the public event's car park (latitude, longitude)
 LON, LAT = 13.3975, 42.3515
 
 
@@ -135,9 +134,9 @@ GOOGLE_EARTH_KML = b"""<?xml version="1.0" encoding="UTF-8"?>
 def test_kml_from_google_earth_and_qgis_imports_with_names_roles_and_heights(tmp_path):
     path = tmp_path / "areas.kml"
     path.write_bytes(GOOGLE_EARTH_KML)
-    name, areas, skipped = read_areas(path)
-    assert name == "survey & co" and skipped == 0
-    assert [(a.index, a.name, a.role, a.kind) for a in areas] == [
+    read = read_areas(path)
+    assert read.name == "survey & co" and read.skipped == 0 and read.homes == []
+    assert [(a.index, a.name, a.role, a.kind) for a in read.areas] == [
         (1, "field", "task", "Polygon"), (2, "crane", "obstacle", "Polygon"),
         (3, "schools 1", "nofly", "Polygon"), (3, "schools 2", "nofly", "Polygon")]
     ws = Workspace()
@@ -169,19 +168,23 @@ def public_event_exports(tmp_path_factory):
 def test_transform_export_import_round_trip_keeps_areas_and_names(public_event_exports, fmt, tmp_path):
     ws = Workspace()
     want = _elements(ws.load_mission(EXAMPLES / "public_event" / "mission.xmi"))
+    original = ws.load_mission(EXAMPLES / "public_event" / "mission.xmi")
     out = tmp_path / "mission.xmi"
-    result = import_areas(Workspace(), [public_event_exports[fmt]], out, drones=3, home=HOME)
+    result = import_areas(Workspace(), [public_event_exports[fmt]], out)  # the drones: from the export's homes
     assert result.counts == {"task": 2, "nofly": 2, "obstacle": 1}
     assert result.skipped > 0  # homes, paths and photo points are no areas
     imported = Workspace().load_mission(out)
     assert imported.name == "public_event"
     _assert_same_areas(_elements(imported), want)
+    homes = {d.name: (d.home.longitude, d.home.latitude) for d in imported.swarm.drones}
+    assert sorted(homes) == sorted(d.name for d in original.swarm.drones)
+    for d in original.swarm.drones:
+        assert homes[d.name] == pytest.approx((d.home.longitude, d.home.latitude), abs=1e-7)
 
 
 def test_the_round_trip_mission_transforms_and_checks_clean(public_event_exports, tmp_path):
     mission = tmp_path / "mission.xmi"
-    done = run_cli("import", public_event_exports["geojson"], "-o", mission, "--drones", "3", "--home",
-                   f"{HOME[0]},{HOME[1]}")
+    done = run_cli("import", public_event_exports["geojson"], "-o", mission)
     assert done.returncode == 0, done.stderr
     plan = tmp_path / "plan"
     assert run_cli("transform", mission, "-o", plan, "--no-scripts").returncode == 0
@@ -312,8 +315,9 @@ def test_an_existing_output_is_kept_without_force_and_options_are_checked(tmp_pa
     code, _, err = _cli(capsys, "import", path, "-o", out, "--drones", "1", "--home", f"{LAT - 0.0006},{LON}")
     assert code == 2 and "exists already (--force replaces it)" in err
     assert out.read_text() == "mine"
-    code, _, err = _cli(capsys, "import", path, "-o", tmp_path / "n.xmi")
-    assert code == 2 and "a new mission needs --drones N and --home LAT,LON" in err
+    for drones in ([], ["--drones", "2"]):  # no homes in the file: a new mission needs --home
+        code, _, err = _cli(capsys, "import", path, "-o", tmp_path / "n.xmi", *drones)
+        assert code == 2 and "a new mission needs --drones N and --home LAT,LON" in err
     assert _cli(capsys, "import", path, "-o", tmp_path / "n.xmi", "--drones", "1", "--home", "north")[0] == 2
     with pytest.raises(ModelError):
         import_areas(Workspace(), [path], tmp_path / "n.xmi", into=out, options=ImportOptions())

@@ -2,9 +2,10 @@
 
 Files are untrusted input: the readers (:mod:`.geojson`, :mod:`.kml`, the latter over the hardened XML parser) turn
 them into raw features, :mod:`.areas` checks each (role, name within the studio's limits, simple geometry, WGS84
-positions), :mod:`.mission` makes the MML elements, into a new mission (drones at a home) or an existing one. The
-result is validated with ``flyaq validate``'s rules and written atomically; any problem is one line naming the file
-and the feature (1-based index and name), and nothing is written.
+positions), :mod:`.mission` makes the MML elements, into a new mission (N drones in a row from one home, or the
+drones at the homes a flyaq export holds) or an existing one. The result is validated with ``flyaq validate``'s
+rules and written atomically; any problem is one line naming the file and the feature (1-based index and name),
+and nothing is written.
 
 >>> import_areas(Workspace(), ["areas.geojson"], "mission.xmi", drones=2, home=(42.35, 13.40))  # doctest: +SKIP
 ImportResult(path=PosixPath('mission.xmi'), counts={'task': 1, 'nofly': 2, 'obstacle': 1}, skipped=0)
@@ -17,12 +18,13 @@ from pathlib import Path
 
 from ..errors import FlyaqError, ValidationFailed
 from ..models.xmlsafe import MAX_CONTEXT_ZONES, MAX_MODEL_BYTES
-from .areas import RawFeature, areas_of, checked_name
+from .areas import RawFeature, areas_of, checked_name, home_of
 from .geojson import read_geojson
 from .kml import read_kml
-from .mission import ImportOptions, add_areas, new_mission
+from .mission import ImportOptions, add_areas, homes_in_a_row, new_mission
 
-__all__ = ["ImportOptions", "ImportResult", "read_areas", "import_areas", "MAX_IMPORT_BYTES", "MAX_IMPORTED"]
+__all__ = ["ImportOptions", "ImportResult", "AreaFile", "read_areas", "import_areas", "MAX_IMPORT_BYTES",
+           "MAX_IMPORTED"]
 
 MAX_IMPORT_BYTES = MAX_MODEL_BYTES  # an area file is read whole, as a model file is
 MAX_IMPORTED = MAX_CONTEXT_ZONES  # areas in one import: no more than a mission's context may hold
@@ -31,10 +33,21 @@ MAX_IMPORTED = MAX_CONTEXT_ZONES  # areas in one import: no more than a mission'
 @dataclass(frozen=True)
 class ImportResult:
     """Where the mission was written, how many areas of each role were added, how many features were skipped
-    (homes, paths and photo points of a flyaq export)."""
+    (paths and photo points of a flyaq export, homes when the mission's drones do not come from them)."""
 
     path: Path
     counts: dict
+    skipped: int
+
+
+@dataclass(frozen=True)
+class AreaFile:
+    """What one file holds: its collection or document name, its areas, the drones' homes of a flyaq export
+    ((drone, latitude, longitude)), and the count of features that are no area (homes, paths, photo points)."""
+
+    name: str | None
+    areas: list
+    homes: list
     skipped: int
 
 
@@ -52,8 +65,8 @@ def _reader(path: Path, data: bytes):
     raise FlyaqError(f"{path}: neither GeoJSON nor KML (name it .geojson or .kml)")
 
 
-def read_areas(path, default_role: str = "task") -> tuple:
-    """(the file's collection or document name, its areas, the count of features skipped) of one file."""
+def read_areas(path, default_role: str = "task") -> AreaFile:
+    """The areas (and the homes of a flyaq export) of one file; ``default_role`` for features that name none."""
     path = Path(path)
     try:
         if path.stat().st_size > MAX_IMPORT_BYTES:
@@ -63,16 +76,18 @@ def read_areas(path, default_role: str = "task") -> tuple:
         raise FlyaqError(f"{path}: cannot be read: {exc.strerror or exc}") from None
     try:
         name, features = _reader(path, data)(data)
-        areas, skipped = [], 0
+        areas, homes, skipped = [], [], 0
         for raw in features:
             found = [replace(a, source=str(path)) for a in areas_of(raw, default_role)]
+            home = None if found else home_of(raw)
             skipped += not found
             areas.extend(found)
+            homes.extend([home] if home is not None else [])
             if len(areas) > MAX_IMPORTED:
                 raise FlyaqError(f"more than {MAX_IMPORTED:,} areas in one import")
     except FlyaqError as exc:
         raise FlyaqError(f"{path}: {exc}") from None
-    return name, areas, skipped
+    return AreaFile(name, areas, homes, skipped)
 
 
 def _mission_name(given, file_name, first: Path) -> str:
@@ -86,17 +101,20 @@ def import_areas(ws, paths, out, *, into=None, drones: int | None = None, home=N
     paths = [Path(p) for p in paths]
     if not paths:
         raise FlyaqError("no file to import")
-    read = [read_areas(p, options.role) for p in paths]
-    areas = [a for _, found, _ in read for a in found]
+    files = [read_areas(p, options.role) for p in paths]
+    areas = [a for f in files for a in f.areas]
     if not areas:
         raise FlyaqError(f"{paths[0]}: no area to import (no Point, LineString or Polygon feature)")
     if into is not None:
         mission = ws.load_mission(into)
     else:
-        if not drones or home is None:
-            raise FlyaqError("a new mission needs --drones N and --home LAT,LON (or add to one with --into)")
+        homes = homes_in_a_row(drones or 1, home) if home is not None else \
+            list(dict.fromkeys(h for f in files for h in f.homes))
+        if not homes or (drones is not None and home is None):
+            raise FlyaqError("a new mission needs --drones N and --home LAT,LON (or the drones' homes of a flyaq "
+                             "export; or add to a mission with --into)")
         actions = {str(a.props.get("action") or options.action) for a in areas if a.role == "task"}
-        mission = new_mission(ws, _mission_name(name, read[0][0], paths[0]), drones, home, actions or ["TakePhoto"])
+        mission = new_mission(ws, _mission_name(name, files[0].name, paths[0]), homes, actions or ["TakePhoto"])
     counts = add_areas(ws, mission, areas, options)
     from ..validate import validate_mission
 
@@ -104,4 +122,4 @@ def import_areas(ws, paths, out, *, into=None, drones: int | None = None, home=N
     if problems:
         raise ValidationFailed(problems)
     ws.models.save(mission, out)
-    return ImportResult(Path(out), counts, sum(s for _, _, s in read))
+    return ImportResult(Path(out), counts, sum(f.skipped for f in files))

@@ -16,13 +16,13 @@ from __future__ import annotations
 
 import math
 import unicodedata
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from ..errors import FlyaqError
 from ..escaping import MAX_NAME_LENGTH, name_prefix
 from ..limits import MAX_LINE_VERTICES, MAX_ZONE_VERTICES
 
-__all__ = ["RawFeature", "Area", "ROLES", "SKIPPED_LAYERS", "role_of", "areas_of", "checked_name",
+__all__ = ["RawFeature", "Area", "ROLES", "SKIPPED_LAYERS", "role_of", "areas_of", "home_of", "checked_name",
            "feature_error", "number"]
 
 # what an area becomes in the mission; the spellings people use for each
@@ -192,3 +192,16 @@ def areas_of(raw: RawFeature, default_role: str = "task") -> list:
             raise feature_error(raw, f"{what} must be a polygon, not a {bad.lower()}")
     return [Area(raw.index, n, role, kind, coords, dict(raw.props), raw.label)
             for n, (kind, coords) in zip(names, parts)]
+
+
+def home_of(raw: RawFeature):
+    """(drone name, latitude, longitude) of a drone's home in flyaq's exports (``layer`` home, a Point, the drone
+    named by the ``drone`` property), or None for any other feature."""
+    given = raw.props.get("role", raw.props.get("layer"))
+    if str(given).strip().lower() != "home" or not isinstance(raw.geometry, dict) \
+            or raw.geometry.get("type") != "Point":
+        return None
+    named = raw.props.get("drone")
+    drone = checked_name(replace(raw, name=named if named not in (None, "") else raw.name))
+    lon, lat, _ = _position(raw, raw.geometry.get("coordinates"))
+    return drone, lat, lon

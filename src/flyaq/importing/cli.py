@@ -45,8 +45,9 @@ def _output(out, into, force) -> Path:
 @click.option("--into", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Add the areas to this existing mission instead of making a new one.")
 @click.option("--drones", type=click.IntRange(min=1, max=1000), default=None,
-              help="A new mission's drones d1..dN (one model, homes 10 m apart eastwards).")
-@click.option("--home", callback=_home, default=None, metavar="LAT,LON", help="A new mission's first home.")
+              help="A new mission's drones d1..dN (one model, homes 10 m apart eastwards from --home; default 1).")
+@click.option("--home", callback=_home, default=None, metavar="LAT,LON",
+              help="A new mission's first home (default: the drones' homes in a flyaq export, with their names).")
 @click.option("--name", default=None, help="A new mission's name (default: the file's collection or document "
                                            "name, else its stem).")
 @click.option("--role", type=click.Choice(["task", "nofly", "obstacle"]), default="task", show_default=True,
@@ -66,8 +67,9 @@ def import_command(files, out, into, drones, home, name, role, altitude, grid, h
     """Import task areas, no-fly zones and obstacles from GeoJSON or KML FILES into a mission.
 
     A feature's role is its 'role' (or 'layer') property: task, nofly or obstacle (default --role); its name is
-    carried over. Either makes a new mission (-o MISSION.xmi --drones N --home LAT,LON) or adds to one (--into
-    MISSION.xmi). The mission is validated and written atomically; a bad feature is one line, nothing written.
+    carried over. Either makes a new mission (-o MISSION.xmi --drones N --home LAT,LON, or the homes of a flyaq
+    export) or adds to one (--into MISSION.xmi). The mission is validated and written atomically; a bad feature
+    is one line, nothing written.
     """
     from ..escaping import terminal_text
     from ..workspace import Workspace

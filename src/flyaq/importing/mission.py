@@ -15,8 +15,8 @@ of the centre of the mission's coordinates with the imported ones. Then
   mission (a point task: the first). New tasks run one after another after the mission's own tasks, so every
   drone's tasks stay totally ordered.
 
->>> new_mission(Workspace(), "m", 2, (42.35, 13.4)).swarm.drones[1].name      # doctest: +SKIP
-'d2'
+>>> [name for name, lat, lon in homes_in_a_row(3, (42.35, 13.4))]
+['d1', 'd2', 'd3']
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from ..errors import FlyaqError
 from ..limits import MAX_MISSION_RADIUS_M, distances_from_centre
 from .areas import Area, number
 
-__all__ = ["ImportOptions", "new_mission", "add_areas", "HOME_SPACING_M"]
+__all__ = ["ImportOptions", "homes_in_a_row", "new_mission", "add_areas", "HOME_SPACING_M"]
 
 HOME_SPACING_M = 10.0  # between the homes of a new mission's drones: twice the default minimum separation
 _KIND_OF_ROLE = {"task": "task", "nofly": "no-fly zone", "obstacle": "obstacle"}
@@ -47,16 +47,21 @@ class ImportOptions:
     action: str = "TakePhoto"
 
 
-def new_mission(ws, name: str, drones: int, home: tuple, capabilities=("TakePhoto",)):
-    """An empty mission: ``drones`` drones d1..dN of one model (default features, the given ``capabilities``),
-    homes ``HOME_SPACING_M`` apart eastwards from ``home`` (latitude, longitude), a task graph start -> end."""
-    mk = ws.models.create
+def homes_in_a_row(drones: int, home: tuple) -> list:
+    """(name, latitude, longitude) of drones d1..dN, ``HOME_SPACING_M`` apart eastwards from ``home`` (lat, lon)."""
     lat, lon = home
-    model = mk("mml", "DroneModel", name="quad", capabilities=sorted(set(capabilities)))
     step = HOME_SPACING_M / (111_320.0 * max(math.cos(math.radians(lat)), 1e-6))
-    fleet = [mk("mml", "Drone", name=f"d{i + 1}", model=model,
-                home=mk("mml", "Coordinate", longitude=lon + i * step, latitude=lat, altitude=0.0))
-             for i in range(drones)]
+    return [(f"d{i + 1}", lat, lon + i * step) for i in range(drones)]
+
+
+def new_mission(ws, name: str, homes, capabilities=("TakePhoto",)):
+    """An empty mission: a drone at each of ``homes`` ((name, latitude, longitude)), all of one model (default
+    features, the given ``capabilities``), a task graph start -> end."""
+    mk = ws.models.create
+    model = mk("mml", "DroneModel", name="quad", capabilities=sorted(set(capabilities)))
+    fleet = [mk("mml", "Drone", name=drone, model=model,
+                home=mk("mml", "Coordinate", longitude=lon, latitude=lat, altitude=0.0))
+             for drone, lat, lon in homes]
     start, end = mk("mml", "InitialTask", name="start"), mk("mml", "FinalTask", name="end")
     graph = mk("mml", "TaskDependencyGraph", tasks=[start, end],
                dependencies=[mk("mml", "Sequencing", source=start, target=end)])
