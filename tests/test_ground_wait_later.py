@@ -94,6 +94,31 @@ def test_a_short_wait_is_spent_in_the_air(ws):
     assert 30.0 < entry.wait < 60.0
 
 
+def test_a_wait_the_battery_cannot_hover_through_is_spent_landed(ws, tmp_path):
+    """d2 on a 100 s battery: hovering the wait at the entry (about 50 s) would land it below its reserve. The
+    sorties count the wait: the flight ends before the task, d2 lands, swaps (60 s: too long to be worth landing
+    by time alone) and stays landed until its message, and both flights land above the reserve (flyaq check)."""
+    b = later_mission(ws, swap=60.0)
+    small = b.mk("mml", "DroneModel", name="small", maxSideLength=0.5, cruiseSpeed=8.0, climbRate=2.5,
+                 landingSpeed=1.5, endurance=100.0, batterySwapTime=60.0, capabilities=["TakePhoto"])
+    b.mission.swarm.models.append(small)
+    next(d for d in b.mission.swarm.drones if d.name == "d2").model = small
+    models = build_models(ws, b.mission)
+    ops = _ops({d.drone.name: d for d in models.qbl.behaviours}["d2"])
+    names = [op.eClass.name for op in ops]
+    land = names.index("Land")
+    assert names[land + 1:land + 4] == ["Hover", "Hover", "TakeOff"]
+    assert [m.name for m in ops[land + 2].messages] == ["done(first,d1)"]
+    row = {r.drone: r for r in summarize_qbl(models.qbl, mission=b.mission)}["d2"]
+    assert len(row.sorties) == 2 and all(s.battery > 0.2 for s in row.sorties)
+    src = b.save(tmp_path / "mission.xmi")
+    r = run_cli("transform", src, "-o", tmp_path / "plan")
+    assert r.returncode == 0, r.stderr
+    r = run_cli("check", tmp_path / "plan")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert len(_timeline_batteries(r.stdout, "d2")) == 2
+
+
 def test_landing_is_worth_it_by_energy_and_by_time():
     p = DroneParams(endurance=1000.0, batterySwapTime=10.0)
     stay, home, back = (10.0, 0.010), (15.0, 0.016), (15.0, 0.016)

@@ -18,7 +18,9 @@ The choice is made on the paths as planned, then confirmed on the paths as separ
 the separation planned again without it.
 
 The result feeds :func:`flyaq.planning.sorties.plan_sorties` (``waits``): the drone's flight ends after leg j - 1
-with the path home, and leg j is approached from home. In the QBL the landing, the swap and a Hover on leg j's
+with the path home, and leg j is approached from home. The waits left in the air are its ``hovers``: the sortie
+pays for them at hover power, and one it cannot afford ends the sortie before the leg, so the drone waits landed
+for that one too (after its battery swap). In the QBL the landing, the swap and a Hover on leg j's
 enablers on the ground follow (mml2qbl's ``SortieBreak``); :mod:`flyaq.transformations.schedule` then sets that
 Hover's take-off time from the written plan's exact estimate, so this module's estimate decides only whether
 to land, never when to take off.
@@ -48,56 +50,73 @@ TRIP_MARGIN = 1.05
 
 def plan_ground_waits(planner, speeds, approaches) -> dict:
     """Choose the later tasks whose wait is spent landed (module docstring), plan those drones' sorties again
-    with them (:func:`~flyaq.planning.sorties.plan_sorties`' ``waits``), separate the transits (the planner's
-    ``separate_transits``, which this replaces in the walk), and keep only the choices still worth it with the
-    separated paths (a separated way may climb over another drone's path); where one is dropped, the sorties and
-    the separation are planned again without it. ``approaches``: drone name -> its legs' approaches as planned
-    (before any sortie replaced one). Returns drone name -> {leg index j: (path home, path back)} as flown."""
-    chosen = _choose(planner, speeds)
-    for name, at in chosen.items():
-        plan_sorties(planner, name, speeds, {j: got[:2] for j, got in at.items()}, approaches[name])
+    with them (:func:`~flyaq.planning.sorties.plan_sorties`' ``waits``; the waits left in the air as its
+    ``hovers``: a sortie that cannot afford one ends before it, and the drone waits landed too), separate the
+    transits (the planner's ``separate_transits``, which this replaces in the walk), and keep only the choices
+    still worth it with the separated paths (a separated way may climb over another drone's path); where one is
+    dropped, the sorties and the separation are planned again without it. ``approaches``: drone name -> its
+    legs' approaches as planned (before any sortie replaced one). Returns drone name -> {leg index j: (path
+    home, path back)} of the waits chosen."""
+    candidates = _candidates(planner)
+    if not candidates:
+        planner.separate_transits()
+        return {}  # nothing waits for another drone after its first task (most missions): no timeline needed
+    timeline = leg_timeline(planner, speeds)
+    waits = {key: timeline[key][1] - timeline[key][0] for key in candidates}
+    chosen = _choose(planner, waits)
+    _replan(planner, speeds, approaches, chosen, waits)
     planner.separate_transits()
     kept, dropped = {}, False
     for name, at in chosen.items():
         dp = planner.drones[name]
         params = params_of(dp.drone)
-        for j, (_, _, wait, stay) in at.items():
+        for j, (_, _, stay) in at.items():
             ret, back = dp.legs[j - 1].breaks[-1][1], dp.legs[j].approach
-            if worth_landing(params, wait, stay, _home_cost(params, ret), path_cost(params, back, fluid=True)):
-                kept.setdefault(name, {})[j] = (ret, back)
+            if worth_landing(params, waits[(name, j)], stay, _home_cost(params, ret),
+                             path_cost(params, back, fluid=True)):
+                kept.setdefault(name, {})[j] = (ret, back, stay)
             else:
                 dropped = True
     if dropped:
-        for name in chosen:
-            plan_sorties(planner, name, speeds, kept.get(name), approaches[name])
+        _replan(planner, speeds, approaches, kept, waits)
         planner.separate_transits()
-    return kept
+    return {name: {j: got[:2] for j, got in at.items()} for name, at in kept.items()}
 
 
-def _choose(planner, speeds) -> dict:
-    """drone name -> {j: (path home, path back, estimated wait, (seconds, energy) of the approach it replaces)}
-    for the later tasks worth waiting for landed, by the paths as planned before their separation."""
+def _replan(planner, speeds, approaches, chosen, waits):
+    """The sorties of every drone with a later wait, with the ``chosen`` waits landed and the others hovered."""
+    for name in dict.fromkeys(name for name, _ in waits):
+        at = chosen.get(name, {})
+        hovers = {j: w for (n, j), w in waits.items() if n == name and j not in at}
+        plan_sorties(planner, name, speeds, {j: got[:2] for j, got in at.items()}, approaches[name], hovers)
+
+
+def _candidates(planner) -> list:
+    """(drone, leg index j >= 1) of the later legs whose task waits for another drone's done message (and whose
+    drone is not already landed before it, at the end of a sortie)."""
     graph = planner.graph
     owners = {}  # id(task) -> its drones
     for task in graph.order:
         if is_a(task, "Task"):
             owners[id(task)] = [d.name for d in task.drones]
-    candidates = []
+    out = []
     for name, dp in planner.drones.items():
         for j, leg in enumerate(dp.legs[1:], start=1):
             senders = {d for t in graph.prec[id(leg.task)] for d in owners.get(id(t), ())}
             if senders - {name} and not _ends_at_home(dp.legs[j - 1]):
-                candidates.append((name, j))
-    if not candidates:
-        return {}  # nothing waits for another drone after its first task (most missions): no timeline needed
-    timeline = leg_timeline(planner, speeds)
+                out.append((name, j))
+    return out
+
+
+def _choose(planner, waits) -> dict:
+    """drone name -> {j: (path home, path back, (seconds, energy) of the approach it replaces)} for the later
+    tasks worth waiting for landed (``waits``: (drone, j) -> the estimated wait, s), by the paths as planned
+    before their separation."""
     out = {}
-    for name, j in candidates:
+    for (name, j), wait in waits.items():
         dp = planner.drones[name]
         params = params_of(dp.drone)
         leg, prev = dp.legs[j], dp.legs[j - 1]
-        arrival, ready = timeline[(name, j)]
-        wait = ready - arrival
         if wait <= params.batterySwapTime:
             continue  # not even the swap fits: stay in the air
         stay = path_cost(params, leg.approach, fluid=True)
@@ -107,7 +126,7 @@ def _choose(planner, speeds) -> dict:
         except FlyaqError:
             continue  # no way home and back from there: the drone waits in the air, as planned
         if worth_landing(params, wait, stay, _home_cost(params, ret), path_cost(params, back, fluid=True)):
-            out.setdefault(name, {})[j] = (ret, back, wait, stay)
+            out.setdefault(name, {})[j] = (ret, back, stay)
     return out
 
 

@@ -10,7 +10,8 @@ to the first waypoint not yet flown. Every waypoint stays in the one cover path 
 still covered once.
 
 A drone that waits landed at home for a later task's messages (:mod:`flyaq.planning.groundwaits` chose it) ends
-a sortie after the task before it, whatever its battery: ``plan_sorties``' ``waits``.
+a sortie after the task before it, whatever its battery: ``plan_sorties``' ``waits``. A wait for messages spent
+hovering at a task's entry (``hovers``, estimated there too) is paid from the sortie's battery at hover power.
 
 A break is recorded on the leg (:attr:`~flyaq.planning.model.TaskLeg.breaks`) as ``(k, home, back)``: after the
 leg's first ``k`` cover points, the path ``home`` (from the last point flown to the ground at home) and ``back``
@@ -27,7 +28,7 @@ import numpy as np
 from shapely.geometry import LineString
 
 from ..errors import FlyaqError
-from ..flight import Step, params_of, speed_in_force, step_costs
+from ..flight import Step, hover_energy, params_of, speed_in_force, step_costs
 
 __all__ = ["plan_sorties", "path_energy", "path_cost", "lane_ends"]
 
@@ -98,19 +99,22 @@ def lane_ends(cover, every=False) -> list[int]:
     return sorted(set(out))
 
 
-def plan_sorties(planner, name, speeds, waits=None, approaches=None):
+def plan_sorties(planner, name, speeds, waits=None, approaches=None, hovers=None):
     """Cut drone ``name``'s legs into sorties that each fit its battery (see the module docstring); changes the
     legs of ``planner.drones[name]`` in place. ``speeds``: the mission's :func:`~flyaq.flight.task_speeds` (read
     once per mission). ``planner`` gives ``return_home(name, position)`` and
     ``approach_from_home(name, leg, k)``. ``waits``: leg index j -> (the path home after leg j - 1, the approach
     from home to leg j) where the drone waits landed at home for leg j's messages
     (:mod:`flyaq.planning.groundwaits`): a sortie ends there and the next starts on a fresh battery;
-    ``approaches``: the legs' approaches as planned, restored first (planning the sorties again)."""
+    ``approaches``: the legs' approaches as planned, restored first (planning the sorties again); ``hovers``: leg
+    index j -> the estimated seconds the drone hovers at leg j's entry for its messages (spent in the air, at
+    hover power, when the sortie reaches it in flight; a sortie that cannot afford it ends before the leg, and the
+    drone waits landed)."""
     dp = planner.drones[name]
     params = params_of(dp.drone)
     budget = 1.0 - params.reserve - MARGIN
     home = dp.home
-    waits = waits or {}
+    waits, hovers = waits or {}, hovers or {}
     for j, leg in enumerate(dp.legs):
         leg.breaks = []
         if approaches is not None:
@@ -122,7 +126,8 @@ def plan_sorties(planner, name, speeds, waits=None, approaches=None):
         prev.breaks.append((len(prev.cover), ret, None))
         dp.legs[j].approach = out
 
-    if not dp.legs or _whole(planner, params, name, speeds, waits) <= budget:
+    hovered = sum(hover_energy(params, w) for j, w in hovers.items() if j > 0 and j not in waits)
+    if not dp.legs or _whole(planner, params, name, speeds, waits) + hovered <= budget:
         for j in sorted(waits):
             wait_at(j)
         return  # one flight does it all (the bundled examples): no lane is walked
@@ -138,16 +143,18 @@ def plan_sorties(planner, name, speeds, waits=None, approaches=None):
         approach = np.asarray(leg.approach, float)
         # the approach and the first lane, then home: does it fit what is left, else a full battery?
         first = cover[:ends[0]]
-        need = _there(params, approach, first, v) + _home_energy(planner, params, name, first[-1])
+        # a wait for messages at the entry, hovering (none after a landing: the drone then waits on the ground)
+        hover = 0.0 if pos is home else hover_energy(params, hovers.get(j, 0.0))
+        need = _there(params, approach, first, v) + hover + _home_energy(planner, params, name, first[-1])
         if used + need > budget and pos is not home:
             prev = dp.legs[j - 1]
             prev.breaks.append((len(prev.cover), planner.return_home(name, prev.cover[-1, :3]), None))
             leg.approach = approach = planner.approach_from_home(name, leg, 0)
-            used = 0.0
+            used, hover = 0.0, 0.0
             need = _there(params, approach, first, v) + _home_energy(planner, params, name, first[-1])
         if need > budget:
             _refuse(name, leg.task, need, budget, params)
-        used += _there(params, approach, first, v)
+        used += _there(params, approach, first, v) + hover
         last = ends[0]
         for end in ends[1:]:
             lane = cover[last - 1:end]
