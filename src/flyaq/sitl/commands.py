@@ -4,7 +4,7 @@ COMMAND_ACK, then the messages the command asked for (as ArduPilot queues them a
 Commands: DO_SET_MODE, COMPONENT_ARM_DISARM (param2 21196 forces), NAV_TAKEOFF, CONDITION_YAW, BATTERY_RESET,
 DO_CHANGE_SPEED, the camera commands, NAV_LAND, NAV_RETURN_TO_LAUNCH, DO_REPOSITION; REQUEST_AUTOPILOT_CAPABILITIES,
 REQUEST_MESSAGE, GET_HOME_POSITION, SET_MESSAGE_INTERVAL; DO_SET_HOME, MISSION_START, DO_SET_MISSION_CURRENT. Any
-other is UNSUPPORTED; a parameter that cannot be converted (an infinite altitude) is DENIED.
+other is UNSUPPORTED; a parameter that must be a whole number and is infinite or NaN is DENIED.
 
 A mixin of :class:`flyaq.sitl.vehicle.Vehicle`, kept apart because it only translates the command's parameters
 into calls of the autopilot, the telemetry encoders and the mission link; the three groups below are separate

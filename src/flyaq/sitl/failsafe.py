@@ -6,7 +6,8 @@ can observe it:
 
 - with ``FS_GCS_ENABLE`` set, ``FS_GCS_TIMEOUT`` s without a heartbeat of system ``SYSID_MYGCS`` (after one was
   seen) trigger the GCS failsafe while flying: RTL (1), SmartRTL or RTL (3), SmartRTL or LAND (4), LAND (5);
-- with ``FENCE_ENABLE`` = 1 a breach triggers ``FENCE_ACTION`` (RTL or LAND) once per breach, with a STATUSTEXT;
+- with ``FENCE_ENABLE`` = 1 a breach triggers ``FENCE_ACTION`` once per breach, with a STATUSTEXT: RTL (1, 3;
+  LAND if RTL is refused), LAND (2, 5) or BRAKE (4); 0 only reports;
 - the battery failsafe has two stages, low and critical, each fired once (see :meth:`Failsafes.check_battery`).
 
 Example::
