@@ -11,6 +11,7 @@ import pytest
 
 from helpers import EXAMPLES
 from helpers.cli import run_cli
+from helpers.missions import Builder
 
 from flyaq.cli import main as flyaq_main
 from flyaq.errors import FlyaqError, ModelError
@@ -212,6 +213,28 @@ def test_into_adds_the_areas_after_the_missions_own_tasks(tmp_path, capsys):
     into_final = [d for d in after.graph.dependencies if getattr(d, "target", None) is after.graph.tasks[-1]]
     assert [d.source.name for d in into_final] == ["pylon"]
     assert _cli(capsys, "validate", mission)[0] == 0
+
+
+def test_into_a_mission_without_final_task_joins_its_last_tasks_into_the_first_new_one(ws, tmp_path):
+    import doctest
+
+    from flyaq.importing import areas, geojson, kml, mission as importing_mission
+    from flyaq.importing.mission import add_areas
+
+    b = Builder(ws)
+    d1, d2 = b.drone("d1", 0, 0), b.drone("d2", 20, 0)
+    a = b.task("A", b.rect(40, -20, 80, 20, 20), b.sweep(10), [d1], b.photo())
+    c = b.task("C", b.rect(-80, -20, -40, 20, 20), b.sweep(10), [d2], b.photo())
+    lon, lat = d1.home.longitude, d1.home.latitude
+    read = read_areas(_geojson(tmp_path, _feature("N", {"type": "Polygon", "coordinates": _square(lon, lat + 0.001)},
+                                                  drones=["d2"])))
+    assert add_areas(ws, b.mission, read.areas) == {"task": 1, "nofly": 0, "obstacle": 0}
+    new = b.mission.graph.tasks[-1]
+    assert new.name == "N" and [d.name for d in new.drones] == ["d2"]  # the drones the feature names
+    (join,) = b.mission.graph.dependencies
+    assert join.eClass.name == "Join" and set(join.sources) == {a, c} and join.target is new
+    for module in (areas, geojson, kml, importing_mission):
+        assert doctest.testmod(module).failed == 0, module.__name__
 
 
 HOSTILE = ["</name><script>alert(1)</script>", "{{ 7 * 7 }} {% raw %}", "'; rm -rf / #\"", "${HOME} $(id)",

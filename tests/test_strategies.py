@@ -130,3 +130,11 @@ def test_a_strategy_the_extension_mapping_would_replace_is_refused(tmp_path):
         assert "task 'block A': states a Sweep (gridSize 6 m)" in errors[0]
         assert "'solar' mapping of PanelInspectionTask plans a Search" in errors[0]
     assert not (tmp_path / "plan").exists()
+
+
+def test_the_strategies_modules_doctest_holds():
+    import doctest
+
+    from flyaq.extensions import strategies
+
+    assert doctest.testmod(strategies).failed == 0
