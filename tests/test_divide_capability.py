@@ -146,3 +146,21 @@ def test_the_plan_table_shows_busy_time_makespan_and_lower_bound(mixed):
     assert f"task field: makespan {m.makespan:,.0f} s, lower bound {m.bound:,.0f} s" in table.caption
     (p,) = task_makespans(plain.plan, plan_table(plain)[1])
     assert p.makespan > 1.10 * p.bound  # equal areas: far from what the fleet could do
+
+
+def test_shares_the_stages_cannot_plan_fall_back_to_the_equal_division():
+    from flyaq.errors import FlyaqError
+    from flyaq.planning import plan_mission
+
+    @registry.register("divide", "test-weights-refused", accepts={"min_gap", "weights"})
+    def refuses_weights(zone, starts, obstacles, *, clearance, weights=None, **options):
+        if weights is not None:
+            raise FlyaqError("zone: no straight cut splits the free area among 4 drones by their work rates")
+        return divide(zone, starts, obstacles, clearance=clearance, **options)
+
+    ws = Workspace()
+    plan = plan_mission(ws, mixed_fleet_mission(ws), algorithms={"divide": "test-weights-refused"})
+    (_, names, _, result), = plan.divisions
+    areas = [p.area.area for p in result.parts]
+    assert names == ["d1", "d2", "d3", "d4"] and max(areas) - min(areas) <= 1e-6 * max(areas)
+    assert result.rates is not None and len(result.rates) == 4  # measured on the equal parts, for the bound

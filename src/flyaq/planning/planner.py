@@ -42,7 +42,8 @@ from .sorties import plan_sorties
 __all__ = ["Planner", "plan_mission"]
 
 _AREAS = (PolygonZone, VolumeZone)
-#: rounds of Divide by capability: the parts sized by the approach to the previous round's parts
+#: rounds of Divide by capability after the equal division, each sized by the rates and approaches measured on
+#: the legs of the round before (see Planner.by_capability)
 BALANCE_ROUNDS = 3
 
 
@@ -138,12 +139,10 @@ class Planner:
         zone = local_zone(self.frame, spec.zone, spec.altitude)
         clearance = max(self.drones[d.name].clearance for d in task.drones)
         options = {"min_gap": self.separation} if "min_gap" in self.divide.accepts else {}
-        rates = self.work_rates(task, spec, zone, starts)
-        weigh = rates is not None and "weights" in self.divide.accepts and len(set(rates)) > 1
-        if weigh:  # divide by capability: the first parts sized by the drones' model rates
-            options["weights"] = rates
         work, legs = self.divide_and_cover(task, spec, zone, starts, clearance, options)
+        rates = self.work_rates(task, spec, zone, starts)
         if rates is not None:
+            weigh = "weights" in self.divide.accepts and len(set(rates)) > 1
             work, legs = self.by_capability(task, spec, zone, starts, clearance, options, (work, legs), weigh)
         return work.result, legs
 
@@ -171,22 +170,25 @@ class Planner:
 
     def by_capability(self, task, spec, zone, starts, clearance, options, planned, weigh):
         """Divide by capability for a task shared by several drones; ``planned`` is ``(DivideWork, legs)`` of the
-        first division. With ``weigh`` (the drones' rates differ and the stage takes ``weights``) each round sizes
-        every part by what its drone sweeps by the time all can be done (:func:`~flyaq.planning.rates.
-        balanced_weights`), from the approach and the sweep rate measured on the planned legs of the round before
+        equal division. With ``weigh`` (the drones' model rates differ and the stage takes ``weights``) each round
+        sizes every part by what its drone sweeps by the time all can be done (:func:`~flyaq.planning.rates.
+        balanced_weights`), from the approach and the sweep rate measured on the legs planned in the round before
         (the flight model through the real Appr path and Cover points: the points a part's shape needs, its stops,
-        the sorties' overhead); the round whose last drone is estimated to finish first is kept. Without, the
-        division stays (equal rates: exactly the equal division). The result records the measured rates (what
-        the plan table's lower bound reads)."""
+        the sorties' overhead); the round whose last drone is estimated to finish first is kept, and a round the
+        stages cannot plan ends the rounds (the equal division is always a fallback). Without ``weigh`` the equal
+        division stays. The result records the measured rates (what the plan table's lower bound reads)."""
         grid = spec.strategy.grid_size
         work_total = sum(zone_work(part, grid) or 0.0 for part in planned[0].result.parts)  # the free area's
-        best = best_end = measured = approach = None
-        for k in range(BALANCE_ROUNDS + 1 if weigh else 1):
-            if k:
-                options = {**options, "weights": balanced_weights(measured, approach, work_total)}
-                planned = self.divide_and_cover(task, spec, zone, starts, clearance, options)
+        measured, approach, best_end = self.sweep_rates(task, spec, *planned)
+        best, rates = planned, measured
+        for _ in range(BALANCE_ROUNDS if weigh else 0):
+            weighted = {**options, "weights": balanced_weights(measured, approach, work_total)}
+            try:
+                planned = self.divide_and_cover(task, spec, zone, starts, clearance, weighted)
+            except FlyaqError:
+                break  # no connected cut for these shares, or no path to a part: keep the best so far
             measured, approach, end = self.sweep_rates(task, spec, *planned)
-            if best is None or end < best_end:
+            if end < best_end:
                 best, best_end, rates = planned, end, measured
         work, legs = best
         return dataclasses.replace(work, result=dataclasses.replace(work.result, rates=tuple(rates))), legs
