@@ -138,3 +138,26 @@ def test_the_strategies_modules_doctest_holds():
     from flyaq.extensions import strategies
 
     assert doctest.testmod(strategies).failed == 0
+
+
+@pytest.mark.slow
+def test_a_photo_grid_task_with_search_flies_and_its_flight_checks_clean(ws, tmp_path):
+    """The search's scripts fly: no target is recognised in simulation, so the drone searches the whole grid (every
+    ¬found guard holds), takes every photo, lands, and the flown telemetry checks clean."""
+    from helpers.flights import check_flight
+
+    from flyaq.simulate import simulate
+
+    b = Builder(ws)
+    _photo_grid(b, "grid", b.rect(30, -15, 60, 15, 20), [b.drone("d1", 0, 0)], strategy=_search(b))
+    mission = b.save(tmp_path / "mission.xmi")
+    out = tmp_path / "plan"
+    done = run_cli("transform", mission, "-o", out)
+    assert done.returncode == 0, done.stderr
+    res = simulate(out, speedup=40.0, timeout=600.0)
+    assert res.code == 0, res.problems
+    assert all(d.code == 0 and d.landed for d in res.drones)
+    code, text = check_flight(out)
+    assert code == 0 and "flight is safe" in text, text[-2000:]
+    photos = text.split("photos ")[1].split()[0]
+    assert photos.split("/")[0] == photos.split("/")[1] and int(photos.split("/")[1]) > 0, photos
