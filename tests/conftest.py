@@ -126,9 +126,14 @@ def pytest_collection_modifyitems(config, items):
     items.sort(key=lambda item: getattr(getattr(item, "module", None), "__name__", None) not in slow_modules)
     for item in items:
         info = getattr(item, "_fixtureinfo", None)
-        defs = info.name2fixturedefs.values() if info is not None else ()
-        if any(d and d[-1].scope in _SHARED_SCOPES for d in defs):
-            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
+        defs = info.name2fixturedefs.items() if info is not None else ()
+        shared = sorted(name for name, d in defs if d and d[-1].scope in _SHARED_SCOPES)
+        if shared:
+            # one group per instance of a parametrized module fixture (each instance is made apart anyway); no
+            # brackets in the name: xdist reads a group name ending in "]" as part of a parametrized test's id
+            indices = getattr(getattr(item, "callspec", None), "indices", {})
+            which = ",".join(f"{name}{indices[name]}" for name in shared if name in indices)
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0] + (f":{which}" if which else "")))
 
 
 # The fuzzer's table of outcomes, printed at the end of the test log, passing or not. The test records it as a

@@ -12,7 +12,7 @@ sitl = pytest.importorskip("flyaq.sitl")
 
 @pytest.mark.slow
 def test_generated_script_flies_the_simulator(rig_factory):  # noqa: F811
-    sim = sitl.Simulator([(44.0, 11.0, 0.0)], speedup=10.0, port_base=0).start()
+    sim = sitl.Simulator([(44.0, 11.0, 0.0)], speedup=20.0, port_base=0).start()
     try:
         rig = rig_factory(connect=sim.endpoints[0], timeouts={"acceptance_radius_m": 2.0})
         rig.wait_log("state 4 ", timeout=120)
