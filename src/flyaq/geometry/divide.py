@@ -20,7 +20,8 @@ Open edges of a part (boundary edges not shared with another part) are Appr's en
 optimal *bottleneck* assignment (minimise the longest start-to-part distance, then the total; the Hungarian
 method, :mod:`flyaq.geometry.assignment`), better than the paper's nearest-centroid rule.
 
-Divide by capability (optional keyword ``weights``, one per drone: its work rate): drone ``i``'s part is
+Divide by capability (optional keyword ``weights``, one per drone: its share of the work, which the planner
+derives from its work rate and approach, :mod:`flyaq.planning.rates`): drone ``i``'s part is
 ``weights[i] / sum(weights)`` of the free area (of the line's length), so that a mixed fleet finishes together.
 The drones are split with the area (:func:`weighted_partition`: at each cut the drones on one side of it along
 the cut's normal take that side), a line's pieces follow the drones' order along it. Equal weights are the equal
@@ -62,8 +63,8 @@ class DivideResult:
 
     ``assignment[k]`` is the drone given the k-th piece of the partition in its natural (spatial) order.
     ``free_area`` is the partitioned 2D free area (None for points and lines). ``rates``: each drone's work rate
-    on the task (m²/s, m/s on a line; :mod:`flyaq.planning.rates`), as the planner recorded it for a shared
-    task (None otherwise); the plan table's makespan lower bound reads it.
+    on its part (m²/s, m/s on a line), as the planner measured it for a shared task (None otherwise,
+    :meth:`flyaq.planning.planner.Planner.by_capability`); the plan table's makespan lower bound reads it.
     """
 
     parts: list
@@ -428,7 +429,7 @@ def divide(zone, starts, obstacles, *, clearance: float, min_gap: float = 0.0, w
     """Divide ``zone`` among the drones at ``starts`` ((n, 3) array); see the module docstring.
 
     ``min_gap`` (the mission's minimum separation): a cut keeps at least that far from the enlarged obstacles it
-    does not touch, wherever a connected cut can. ``weights`` (one per drone, e.g. its work rate): drone ``i``'s
+    does not touch, wherever a connected cut can. ``weights`` (one per drone, its share of the work): drone ``i``'s
     part is ``weights[i] / sum(weights)`` of the area (of the length of a line); the parts then follow the
     drones' order along each cut (:func:`weighted_partition`) or along the line, not the bottleneck assignment.
     Equal weights give exactly the equal division."""
