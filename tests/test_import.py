@@ -342,6 +342,8 @@ def test_an_existing_output_is_kept_without_force_and_options_are_checked(tmp_pa
         code, _, err = _cli(capsys, "import", path, "-o", tmp_path / "n.xmi", *drones)
         assert code == 2 and "a new mission needs --drones N and --home LAT,LON" in err
     assert _cli(capsys, "import", path, "-o", tmp_path / "n.xmi", "--drones", "1", "--home", "north")[0] == 2
+    code, _, err = _cli(capsys, "import", path, "-o", out / "n.xmi", "--drones", "1", "--home", f"{LAT - 0.0006},{LON}")
+    assert code == 2 and err.startswith(f"error: {out / 'n.xmi'}: cannot be written: ")  # its folder is a file
     with pytest.raises(ModelError):
         import_areas(Workspace(), [path], tmp_path / "n.xmi", into=out, options=ImportOptions())
     assert not (tmp_path / "n.xmi").exists()

@@ -121,5 +121,8 @@ def import_areas(ws, paths, out, *, into=None, drones: int | None = None, home=N
     problems = validate_mission(ws, mission)
     if problems:
         raise ValidationFailed(problems)
-    ws.models.save(mission, out)
+    try:
+        ws.models.save(mission, out)
+    except OSError as exc:
+        raise FlyaqError(f"{out}: cannot be written: {exc.strerror or exc}; nothing written") from None
     return ImportResult(Path(out), counts, sum(f.skipped for f in files))
