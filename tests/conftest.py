@@ -16,6 +16,7 @@ if TESTS not in sys.path:
 
 from helpers import REPO  # noqa: E402
 from helpers.flights import make_plan  # noqa: E402
+from helpers.shared import made_once, shared_root  # noqa: E402
 # still importable from here for test modules written before tests/helpers/ (test_code_shape flags such imports)
 from helpers import EXAMPLES  # noqa: E402,F401
 from helpers.cli import run_cli  # noqa: E402,F401
@@ -41,40 +42,32 @@ def ws():
 
 @pytest.fixture(scope="session")
 def plan_templates(tmp_path_factory):
-    """Synthetic plans transformed once per session: (kind, n, options) -> plan folder. Never flown or changed
-    (plan_factory hands out copies), so a test cannot see another's run."""
-    root = tmp_path_factory.mktemp("plan-templates")
-    made = {}
+    """Synthetic plans transformed once per run (by one xdist worker, helpers.shared): (kind, n, options) -> plan
+    folder. Never flown or changed (plan_factory hands out copies), so a test cannot see another's run."""
+    root = shared_root(tmp_path_factory, "plan-templates")
 
     def template(kind, n, **kw):
-        key = (kind, n, tuple(sorted(kw.items())))
-        if key not in made:
-            folder = root / str(len(made))
-            shutil.rmtree(folder, ignore_errors=True)  # left by a transform that failed: each test sees the error
-            folder.mkdir()
-            made[key] = make_plan(folder, kind, n, **kw)
-        return made[key]
+        key = "-".join([kind, str(n), *(f"{k}={v}" for k, v in sorted(kw.items()))])
+        return made_once(root, key, lambda folder: make_plan(folder, kind, n, **kw))
 
     return template
 
 
 @pytest.fixture(scope="session")
 def example_plans(tmp_path_factory):
-    """example_plans(name) -> the plan folder of examples/NAME/mission.xmi, transformed once per session without
-    scripts. Shared by every test that asks: read it only; a test that writes into a plan copies it first."""
+    """example_plans(name) -> the plan folder of examples/NAME/mission.xmi, transformed once per run (by one xdist
+    worker) without scripts. Shared by every test that asks: read it only; a test that writes into a plan copies
+    it first."""
     from flyaq.transform import transform
     from flyaq.workspace import Workspace
 
-    root = tmp_path_factory.mktemp("example-plans")
-    made = {}
+    root = shared_root(tmp_path_factory, "example-plans")
 
-    def plan(name):
-        if name not in made:
-            transform(Workspace(), EXAMPLES / name / "mission.xmi", root / name, scripts=False)
-            made[name] = root / name
-        return made[name]
+    def make(folder, name):
+        transform(Workspace(), EXAMPLES / name / "mission.xmi", folder / "plan", scripts=False)
+        return folder / "plan"
 
-    return plan
+    return lambda name: made_once(root, name.replace("/", "+"), lambda folder: make(folder, name))
 
 
 @pytest.fixture()
