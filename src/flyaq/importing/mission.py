@@ -1,8 +1,9 @@
 """Imported areas as MML elements: task zones, no-fly zones and obstacles added to a new or an existing mission.
 
-Each area is checked as a whole before any element is made: its name is not taken by another element of its kind
-(in the mission or earlier in the import), and every position lies within :data:`flyaq.limits.MAX_MISSION_RADIUS_M`
-of the centre of the mission's coordinates with the imported ones. Then
+Names and distances are checked before any element is made: a name is not taken by another element of its kind (in
+the mission or earlier in the import), and every position lies within :data:`flyaq.limits.MAX_MISSION_RADIUS_M` of
+the centre of the mission's coordinates with the imported ones. Every element is made before any is added, so a
+refused area leaves the mission as it was. Then
 
 - a no-fly zone is its polygon at altitude 0 (MML's no-fly zones have no height);
 - an obstacle is a Volume: its ``base`` (metres, default 0) and ``height`` properties, or the top of an extruded
@@ -234,8 +235,6 @@ def add_areas(ws, mission, areas, options: ImportOptions = ImportOptions()) -> d
     _check_names(mission, areas)
     _check_distances(mission, areas)
     mk = ws.models.create
-    if mission.context is None:
-        mission.context = mk("mml", "Context")
     made = {"task": [], "nofly": [], "obstacle": []}
     for a in areas:
         if a.role == "nofly":
@@ -244,6 +243,8 @@ def add_areas(ws, mission, areas, options: ImportOptions = ImportOptions()) -> d
             made["obstacle"].append(_obstacle(mk, a, options))
         else:
             made["task"].append(_task(ws, mission, a, options))
+    if mission.context is None:
+        mission.context = mk("mml", "Context")
     mission.context.noFlyZones.extend(made["nofly"])
     mission.context.obstacles.extend(made["obstacle"])
     _append_tasks(ws, mission, made["task"])
