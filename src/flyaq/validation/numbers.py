@@ -1,0 +1,40 @@
+"""The mission's numbers: safety parameters and drone-model figures positive, capabilities naming a known Action
+class, every drone's model one of the swarm's.
+"""
+
+from __future__ import annotations
+
+from ..safety import DEFAULTS as SAFETY_DEFAULTS
+from ..workspace import lineage_names
+from .common import finite, fmt
+
+__all__ = ["MODEL_NUMBERS", "check_numbers"]
+
+MODEL_NUMBERS = ("maxSideLength", "cruiseSpeed", "climbRate", "endurance")
+
+
+def check_numbers(v):
+    """Positive safety parameters and drone-model numbers, capabilities naming Action classes, drones' models
+    belonging to the swarm."""
+    safety = v.mission.safety
+    if safety is not None:
+        for key in SAFETY_DEFAULTS:
+            value = finite(getattr(safety, key))
+            if value is not None and value <= 0:
+                v.report(safety, f"'{key}' must be positive, is {fmt(value)}")
+    swarm = v.mission.swarm
+    if swarm is None:
+        return
+    action_classes = {cls.name for pkg in v.ws.models.packages.values() for cls in pkg.eClassifiers
+                      if hasattr(cls, "eAllSuperTypes") and "Action" in lineage_names(cls)}
+    for model in swarm.models:
+        for key in MODEL_NUMBERS:
+            value = finite(getattr(model, key))
+            if value is not None and value <= 0:
+                v.report(model, f"'{key}' must be positive, is {fmt(value)}")
+        for cap in model.capabilities:
+            if cap not in action_classes:
+                v.report(model, f"capability '{cap}' names no known Action class")
+    for drone in swarm.drones:
+        if drone.model is not None and drone.model not in swarm.models:
+            v.report(drone, f"model '{drone.model.name}' is not one of the swarm's drone models")

@@ -1,0 +1,141 @@
+"""Tasks (FLYAQ paper, section 3.1; section 3.4): drones of the swarm, an extension mapping the task to a zone,
+strategy and action, a strategy that can handle the zone, a positive grid, one drone for a point, drones able to
+perform the action, altitudes above take-off and below the ceiling, and no no-fly zone or obstacle covering the
+zone or cutting it into separate parts (Divide's assumption).
+"""
+
+from __future__ import annotations
+
+from shapely.ops import unary_union
+
+from ..ecoreutil import is_a
+from ..workspace import is_null_action, lineage_names
+from .blockers import blockers
+from .common import finite, fmt, quoted
+from .geometry import footprint
+
+__all__ = ["ZONE_KINDS", "STRATEGY_ZONES", "check_tasks"]
+
+ZONE_KINDS = ("Point", "Line", "Polygon", "Volume")
+# sweep covers any zone; search and track visit a grid, so they need a zone with extent
+STRATEGY_ZONES = {
+    "Sweep": {"Point", "Line", "Polygon", "Volume"},
+    "Search": {"Line", "Polygon", "Volume"},
+    "Track": {"Line", "Polygon", "Volume"},
+}
+SLIVER_M2 = 0.5  # free parts smaller than this (m²) after removing no-fly zones are not separate parts
+
+
+def check_tasks(v):
+    """Every task: its drones in the swarm, a mapping by an extension, then its zone, strategy and action."""
+    graph = v.mission.graph
+    if graph is None:
+        return
+    swarm_drones = list(v.mission.swarm.drones) if v.mission.swarm else []
+    for task in (t for t in graph.tasks if is_a(t, "Task")):
+        drones = list(task.drones)
+        if not drones:
+            v.report(task, "has no drone; every task needs at least one")
+        for d in drones:
+            if d not in swarm_drones:
+                v.report(task, f"drone '{d.name}' is not in the mission's swarm")
+        if not v.ws.has_task_mapping(task.eClass):
+            v.report(task, f"no extension maps {task.eClass.name} to a zone, strategy and action "
+                           f"(load its extension with --extension DIR)")
+            continue
+        try:
+            spec = v.ws.task_spec(task)
+        except Exception as exc:
+            v.report(task, f"its {task.eClass.name} mapping failed: {exc}")
+            continue
+        _check_spec(v, task, spec, drones)
+
+
+def _check_spec(v, task, spec, drones):
+    """The mapped zone, strategy and action of ``task``: kinds that fit, a positive grid, capable drones,
+    altitudes between take-off level and ceiling, no blocker covering or cutting the zone."""
+    zone = spec.zone
+    zone_kind = next((k for k in ZONE_KINDS if is_a(zone, k)), None)
+    strategy = type(spec.strategy).__name__
+    if zone is None:
+        v.report(task, "has no zone")
+    elif zone_kind is None:
+        label = zone.eClass.name if hasattr(zone, "eClass") else type(zone).__name__
+        v.report(task, f"its zone is a {label}; zones are points, lines, polygons or volumes")
+    elif strategy in STRATEGY_ZONES and zone_kind not in STRATEGY_ZONES[strategy]:
+        v.report(task, f"a {strategy.lower()} strategy cannot handle a {zone_kind} zone (it needs a line, "
+                       f"polygon or volume)")
+    elif strategy not in STRATEGY_ZONES:
+        v.report(task, f"unknown strategy {strategy}")
+    grid = finite(getattr(spec.strategy, "grid_size", None))
+    if grid is None or grid <= 0:
+        v.report(task, f"grid size must be a positive number of metres, is {getattr(spec.strategy, 'grid_size', None)}")
+    if zone_kind == "Point" and len(drones) > 1:
+        v.report(task, f"a point task needs exactly one drone, has {len(drones)} ({quoted(drones)})")
+    # capabilities: the action class or one of its superclasses is listed by the drone's model
+    action = spec.action
+    if action is not None and not is_null_action(action):
+        needed = lineage_names(action.eClass)
+        for d in drones:
+            model = d.model
+            if model is not None and not needed & set(model.capabilities):
+                caps = ", ".join(model.capabilities) or "none"
+                v.report(task, f"drone '{d.name}' (model '{model.name}') cannot perform "
+                               f"{action.eClass.name}; its capabilities: {caps}")
+    if zone_kind is None or v.frame() is None:
+        return
+    low, high = _altitudes(v, zone, zone_kind, spec.altitude)
+    if low is None:
+        return
+    ceiling = v.safety["ceiling"]
+    if zone_kind != "Volume" and low <= 0:
+        v.report(task, f"flies at {fmt(low)} m, not above the take-off level")
+    if zone_kind == "Volume" and high <= 0:
+        v.report(task, f"its volume tops out at {fmt(high)} m, not above the take-off level")
+    if high > ceiling:
+        what = "its volume reaches" if zone_kind == "Volume" else "flies at"
+        v.report(task, f"{what} {fmt(high)} m, above the ceiling of {fmt(ceiling)} m")
+    shape = footprint(v, zone)
+    if shape is not None:
+        _check_blockers(v, task, shape, zone_kind, low, high)
+
+
+def _altitudes(v, zone, kind, override):
+    """The lowest and highest altitude the task flies at in ``zone`` (a task's altitude overrides the
+    zone's), or (None, None) when they cannot be read."""
+    override = finite(override)
+    if kind == "Volume":
+        base = zone.base
+        h = finite(zone.height)
+        if base is None or h is None or not base.vertices:
+            return None, None
+        alt = override if override is not None else finite(base.vertices[0].altitude)
+        return (alt, alt + h) if alt is not None else (None, None)
+    if override is not None:
+        return override, override
+    coords = {"Point": lambda z: [z.coordinate] if z.coordinate is not None else [],
+              "Line": lambda z: list(z.coordinates), "Polygon": lambda z: list(z.vertices)}[kind](zone)
+    alts = [a for a in (finite(c.altitude) for c in coords) if a is not None]
+    return (min(alts), max(alts)) if alts else (None, None)
+
+
+def _check_blockers(v, task, shape, kind, low, high):
+    """No no-fly zone or obstacle in [low, high] covers the zone or cuts it into separate parts (slivers
+    under SLIVER_M2 and stubs under a centimetre aside)."""
+    hits = blockers(v, low, high, shape)
+    if not hits:
+        return
+    union = unary_union([s for _, s, _ in hits])
+    names = ", ".join(f"{k} '{o.name}'" for o, _, k in hits)
+    if union.covers(shape):
+        v.report(task, f"its zone lies wholly inside {names}")
+        return
+    free = shape.difference(union)
+    parts = [g for g in getattr(free, "geoms", [free]) if not g.is_empty]
+    if kind in ("Polygon", "Volume"):
+        parts = [g for g in parts if g.area >= SLIVER_M2]
+    elif kind == "Line":
+        parts = [g for g in parts if g.length >= 0.01]
+    if len(parts) > 1:
+        v.report(task, f"{names} cut its zone into {len(parts)} separate parts (no no-fly zone or obstacle "
+                       f"may split a task area)")
