@@ -10,7 +10,8 @@ and export are the project's own Python code.
 Modules: :mod:`.modeljson` (models and metamodels as JSON), :mod:`.edits` and :mod:`.graphedit` (edit steps),
 :mod:`.session` (the mission, its file, undo/redo), :mod:`.importzones` (GeoJSON/KML), :mod:`.planview` (plan and
 flight as JSON), :mod:`.live` (server-sent events of a running simulation), :mod:`.guard` (token, Host, origin,
-CSP), :mod:`.app` (routes), :mod:`.cli` (the command).
+CSP), :mod:`.app` (the application: routes from :mod:`.assets`, :mod:`.mission_routes` and :mod:`.plan_routes`,
+failures answered by :mod:`.http`), :mod:`.cli` (the command).
 
 >>> # flyaq studio examples/public_event/mission.xmi --no-browser
 """
