@@ -75,8 +75,8 @@ def import_command(files, out, into, drones, home, name, role, altitude, grid, h
     from ..workspace import Workspace
     from . import ImportOptions, import_areas
 
-    if into is not None and (drones is not None or home is not None):
-        raise FlyaqError("--drones and --home make a new mission; --into adds to an existing one (not both)")
+    if into is not None and (drones is not None or home is not None or name is not None):
+        raise FlyaqError("--drones, --home and --name make a new mission; --into adds to an existing one (not both)")
     target = _output(out, into, force)
     result = import_areas(Workspace(extension_dirs=extensions), files, target, into=into, drones=drones,
                           home=home, name=name, options=ImportOptions(role, altitude, grid, height, action))
