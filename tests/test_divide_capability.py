@@ -164,3 +164,13 @@ def test_shares_the_stages_cannot_plan_fall_back_to_the_equal_division():
     areas = [p.area.area for p in result.parts]
     assert names == ["d1", "d2", "d3", "d4"] and max(areas) - min(areas) <= 1e-6 * max(areas)
     assert result.rates is not None and len(result.rates) == 4  # measured on the equal parts, for the bound
+
+
+def test_the_docstring_examples_hold():
+    import doctest
+
+    import flyaq.geometry.divide
+    import flyaq.planning.rates
+
+    for module in (flyaq.planning.rates, flyaq.geometry.divide):
+        assert doctest.testmod(module).failed == 0
