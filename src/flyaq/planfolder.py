@@ -29,7 +29,7 @@ from .errors import FlyaqError
 
 __all__ = ["MANIFEST", "MODEL_FILES", "FORMAT", "file_sha256", "manifest_for", "read_manifest", "plan_digest",
            "is_plan_folder", "csv_stamp", "read_csv_stamp", "require_same_plan", "require_same_plan_csvs",
-           "CSV_STAMP_PREFIX", "FLIGHT_CSVS"]
+           "CSV_STAMP_PREFIX", "FLIGHT_CSVS", "load_plan_models"]
 
 MANIFEST = "flyaq-plan.json"
 FORMAT = "flyaq-plan/1"
@@ -124,3 +124,20 @@ def require_same_plan_csvs(folder, names=FLIGHT_CSVS):
         path = Path(folder) / name
         if path.is_file():
             require_same_plan(folder, path, read_csv_stamp(path))
+
+
+def load_plan_models(ws, folder) -> tuple[Path, object, object]:
+    """(folder, mission root, QBL root) of a plan folder that ``flyaq transform`` wrote, loaded with the workspace
+    ``ws`` (its extensions): one line naming the folder or file when it is not such a folder. The readers of a plan
+    (the checker, the exports) start here, so a folder is refused by all of them alike."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise FlyaqError(f"{folder}: " + ("not a folder" if folder.exists() else "no such plan folder"))
+    for name in ("mission.xmi", "mission.qbl.xmi"):
+        if not (folder / name).is_file():
+            raise FlyaqError(f"{folder}: no {name} (run flyaq transform first)")
+    mission = ws.load_mission(folder / "mission.xmi")
+    qbl = ws.load(folder / "mission.qbl.xmi")
+    if qbl.eClass.name != "BehaviourModel":
+        raise FlyaqError(f"{folder / 'mission.qbl.xmi'}: the root element is {qbl.eClass.name}, not a BehaviourModel")
+    return folder, mission, qbl

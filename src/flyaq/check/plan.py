@@ -21,6 +21,7 @@ from shapely.geometry import Polygon
 from shapely.validation import make_valid
 
 from ..errors import FlyaqError
+from ..planfolder import load_plan_models
 from .frame import Frame
 from .qblread import DbsGraph, class_names, message_key, read_dbs
 
@@ -178,16 +179,7 @@ def _all_lonlats(mission):
 
 def load_plan(ws, folder) -> Plan:
     """Read ``mission.xmi``, ``mission.qbl.xmi`` and (if present) ``cover.xmi`` from ``folder`` and walk the plan."""
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise FlyaqError(f"{folder}: not a folder")
-    for name in ("mission.xmi", "mission.qbl.xmi"):
-        if not (folder / name).is_file():
-            raise FlyaqError(f"{folder}: no {name} (run flyaq transform first)")
-    mission = ws.load_mission(folder / "mission.xmi")
-    qbl = ws.load(folder / "mission.qbl.xmi")
-    if qbl.eClass.name != "BehaviourModel":
-        raise FlyaqError(f"{folder / 'mission.qbl.xmi'}: the root element is {qbl.eClass.name}, not a BehaviourModel")
+    folder, mission, qbl = load_plan_models(ws, folder)
     cover = ws.load(folder / "cover.xmi") if (folder / "cover.xmi").is_file() else None
     return build_plan(ws, mission, qbl, cover, folder)
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from ..ecoreutil import is_a
 from ..errors import FlyaqError
+from ..planfolder import load_plan_models
 from ..summary import drone_speeds, summarize_qbl
 from ..workspace import is_null_action
 
@@ -115,16 +116,7 @@ def _geometry(geom, altitude=None):
 
 def load_plan_data(ws, folder) -> PlanData:
     """Read a plan folder written by ``flyaq transform``."""
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise FlyaqError(f"{folder}: no such plan folder")
-    for name in ("mission.xmi", "mission.qbl.xmi"):
-        if not (folder / name).is_file():
-            raise FlyaqError(f"{folder}: no {name} (run flyaq transform first)")
-    mission = ws.load_mission(folder / "mission.xmi")
-    qbl = ws.load(folder / "mission.qbl.xmi")
-    if qbl.eClass.name != "BehaviourModel":
-        raise FlyaqError(f"{folder / 'mission.qbl.xmi'}: the root element is {qbl.eClass.name}, not a BehaviourModel")
+    folder, mission, qbl = load_plan_models(ws, folder)
     data = plan_data(ws, mission, qbl)
     data.folder = folder
     return data
