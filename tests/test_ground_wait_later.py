@@ -178,16 +178,21 @@ def test_runtime_ground_wait_counts_from_the_drones_first_operation():
 
 
 def _events(out):
-    """Per drone: the script's events in order (no vehicle reports: their battery figures are rounded samples)
-    and the vehicle times of its arming, landing and disarming."""
-    seq, marks = {}, {}
+    """Per drone: the script's events in order (no vehicle reports: their battery figures are rounded samples;
+    the photos counted: the camera's feedback comes when it comes), the vehicle times of its armings and
+    landings, and when it entered each state."""
+    seq, marks, states = {}, {}, {}
     for r in read_csv(out / "events.csv"):
         d, kind, detail = r["drone"], r["kind"], r["detail"] or ""
-        if kind in ("state", "sent", "photo") and not detail.startswith(("vehicle", "script")):
+        if kind in ("state", "sent") and not detail.startswith(("vehicle", "script")):
             seq.setdefault(d, []).append((kind, detail))
-        if detail == "vehicle armed" or detail.startswith(("vehicle landed", "waiting on the ground")):
+        if kind == "photo":
+            seq.setdefault(f"{d} photos", []).append(detail)
+        if kind == "state":
+            states.setdefault(d, {}).setdefault(detail.split(" (")[0], float(r["time"]))
+        if detail == "vehicle armed" or detail.startswith("vehicle landed"):
             marks.setdefault(d, []).append((detail.split(" with")[0], float(r["time"])))
-    return seq, marks
+    return seq, marks, states
 
 
 @pytest.mark.slow
@@ -198,6 +203,10 @@ def test_flown_the_drone_waits_landed_the_same_at_4x_and_40x(ws, tmp_path):
     src = b.save(tmp_path / "mission.xmi")
     out = tmp_path / "plan"
     assert run_cli("transform", src, "-o", out).returncode == 0
+    # d2's Hover at the entry of "later": it waits for d1's message, sent on d1's clock from d1's start
+    entry = next(t for t in build_models(ws, b.mission).qbl.behaviours[1].transitions
+                 if t.operation.eClass.name == "Hover" and t.operation.eIsSet("timeout"))
+    entry = (entry.source.name, entry.target.name)
     runs = {}
     for speedup in (40.0, 4.0):
         res = simulate(out, speedup=speedup, timeout=600.0)
@@ -206,7 +215,9 @@ def test_flown_the_drone_waits_landed_the_same_at_4x_and_40x(ws, tmp_path):
         rows = read_csv(out / "telemetry.csv")
         d2 = [r for r in rows if r["drone"] == "d2"]
         marks = [t for _, t in runs[speedup][1]["d2"]]
-        first_landing, waiting, second_takeoff = marks[1], marks[2], marks[3]
+        first_landing, second_takeoff = marks[1], marks[2]
+        waiting = next(float(r["time"]) for r in read_csv(out / "events.csv") if r["drone"] == "d2"
+                       and r["detail"].startswith("waiting on the ground"))
         # landed and disarmed from the landing until the second take-off, which comes after the schedule's time
         on_ground = [r for r in d2 if first_landing + 1.0 < float(r["time"]) < second_takeoff - 0.5]
         assert len(on_ground) > 10
@@ -223,11 +234,16 @@ def test_flown_the_drone_waits_landed_the_same_at_4x_and_40x(ws, tmp_path):
             assert float(mine[-1]["battery"]) >= reserve, (name, mine[-1]["battery"])
         r = run_cli("check", out, "--telemetry")
         assert r.returncode == 0, r.stdout + r.stderr
-    (fast_seq, fast_marks), (slow_seq, slow_marks) = runs[40.0], runs[4.0]
-    assert fast_seq == slow_seq
-    for name in fast_marks:
-        assert [w for w, _ in fast_marks[name]] == [w for w, _ in slow_marks[name]]
-        f = [t - fast_marks[name][0][1] for _, t in fast_marks[name]]
-        s = [t - slow_marks[name][0][1] for _, t in slow_marks[name]]
-        for a, c in zip(f[1:], s[1:]):
-            assert abs(a - c) <= 0.02 * c, (name, f, s)
+    assert runs[40.0][0] == runs[4.0][0]  # the same events in the same order, drone by drone
+    durations = {}
+    for speedup, (_, marks, states) in runs.items():
+        assert [w for w, _ in marks["d2"]] == ["vehicle armed", "vehicle landed"] * 2
+        # each flight (armed to landed) and each stay on the ground (landed to armed), on the vehicle's clock;
+        # the second flight without its Hover at the entry: how long d2 waits there for d1's message depends on
+        # when the two scripts started (0.1 s of wall time apart is 4 s of vehicle time at 40x), not on d2
+        got = {name: [b - a for (_, a), (_, b) in zip(m, m[1:])] for name, m in marks.items()}
+        got["d2"][2] -= states["d2"][entry[1]] - states["d2"][entry[0]]
+        durations[speedup] = got
+    for name, fast in durations[40.0].items():
+        slow = durations[4.0][name]
+        assert all(abs(a - c) <= 0.02 * c for a, c in zip(fast, slow)), (name, fast, slow)
