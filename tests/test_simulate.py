@@ -86,7 +86,10 @@ def test_every_example_flies_and_its_flight_checks_clean(tmp_path, example, exte
     ext = EXAMPLES / extension if extension else None
     out = tmp_path / "plan"
     _transform(EXAMPLES / example / "mission.xmi", out, ext)
-    res = simulate(out, speedup=40.0, timeout=3000.0)
+    # 80x: the scripts run in lock step with the vehicle clock, so these flights give the same events and photos
+    # as at 40x (search_then_sweep 132/132, volume_inspection 168/168, checked clean both ways) in about half the
+    # wall time. The DroneKit flight below stays at 40x: DroneKit's listeners are late on wall time.
+    res = simulate(out, speedup=80.0, timeout=3000.0)
     assert res.code == 0, (res.problems, (out / "sim" / "d1.log").read_text()[-2000:])
     assert all(d.code == 0 and d.landed and not d.armed for d in res.drones)
     code, text = check_flight(out, ext)

@@ -99,7 +99,8 @@ def test_endurance_500_is_planned_in_sorties_each_checked(sortie_plan):
 def test_sorties_are_flown_with_every_landing_above_the_reserve(sortie_plan):
     from flyaq.simulate import simulate
 
-    res = simulate(sortie_plan, speedup=40.0, timeout=1200.0)
+    # 80x, in lock step on the vehicle clock: 21 s instead of 52 s at 40x on the same loaded machine
+    res = simulate(sortie_plan, speedup=80.0, timeout=1200.0)
     assert res.code == 0, res.problems
     events = read_csv(sortie_plan / "events.csv")
     landings = [(e["drone"], float(re.search(r"landed with ([\d.]+) %", e["detail"]).group(1)))
