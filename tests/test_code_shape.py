@@ -13,10 +13,6 @@ MAX_MODULE_LINES, MAX_FUNCTION_LINES = 600, 100
 
 KNOWN_EXCEPTIONS = {
     "export/_leaflet.py",  # the map page's HTML and script
-    "simulate/run.py",
-    "validate.py",  # the validator's rules (620 lines at HEAD, more while issue 14 moves its parts)
-    "check/coverage.py::check_coverage",
-    "studio/app.py::create_app",
 }
 
 
