@@ -5,8 +5,8 @@
 shapes), :mod:`.numbers` (safety and drone-model numbers), :mod:`.graph` (the task dependency graph),
 :mod:`.blockers` (the no-fly zones and obstacles near a shape), :mod:`.tasks`, :mod:`.homes`.
 
-A rule is a function of a :class:`.facts.MissionFacts` that appends its problems to ``facts.problems``, one line
-naming the element.
+A rule is a function ``rule(v)`` of a :class:`.facts.MissionFacts` ``v`` that appends its problems to
+``v.problems``, one line naming the element.
 """
 
 __all__ = []
