@@ -28,7 +28,7 @@ def _plan(ws, **algorithms):
 def test_the_defaults_declare_their_options():
     assert registry.registration("divide").accepts == {"min_gap", "weights"}
     assert registry.registration("divide", "bottleneck-equal-area-cuts").accepts == {"min_gap"}
-    assert registry.registration("cover", "boustrophedon").accepts == {"lane_angle"}
+    assert registry.registration("cover", "boustrophedon").accepts == {"lane_angle", "photo_spacing"}
     assert registry.registration("appr").accepts == frozenset()
     assert [s.__name__ for s in pipeline("divide").post] == ["pull_back_line_joints", "private_entries"]
 

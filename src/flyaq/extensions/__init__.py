@@ -80,7 +80,9 @@ class TaskSpec:
     """A task in MML's generic concepts (Definition 2): zone, strategy, action.
 
     ``zone`` is an MML geometry (Point, Line, Polygon or Volume); ``altitude`` overrides the altitude of its
-    coordinates when set; ``heading`` fixes the heading at every waypoint (degrees from North).
+    coordinates when set; ``heading`` fixes the heading at every waypoint (degrees from North). ``photo_spacing``
+    is the spacing of the waypoints along each lane when it differs from the strategy's grid (the lane spacing),
+    and ``survey`` the camera survey it was derived from (a :class:`flyaq.camera.Survey`), both None otherwise.
     """
 
     zone: object
@@ -88,6 +90,8 @@ class TaskSpec:
     action: object = None
     altitude: float | None = None
     heading: float | None = None
+    photo_spacing: float | None = None
+    survey: object = None
 
 
 # -- low-level commands an action translates into (plain data) ---------------------------------------------------

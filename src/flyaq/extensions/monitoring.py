@@ -1,7 +1,8 @@
 """The paper's monitoring extension (section 2): PhotoGridTask, RoadTask, TakePhoto, RecordVideo, VisualTarget."""
 
+from ..camera import survey_of
 from ..models.registry import metamodel_path
-from . import Extension, MavCommand, TaskSpec, stated_strategy
+from . import Extension, MavCommand, Sweep, TaskSpec, stated_strategy
 
 __all__ = ["extension"]
 
@@ -17,17 +18,32 @@ MAV_CMD_VIDEO_STOP_CAPTURE = 2501
 @extension.maps_task("PhotoGridTask")
 def photo_grid(task):
     # PGT: sweep(gridSize) over its polygon at its altitude, a photo at every waypoint (the user may still give
-    # an explicit strategy or action, which wins: a stated Search is planned as a search).
+    # an explicit strategy or action, which wins: a stated Search is planned as a search). In the camera's terms
+    # (a GSD or an overlap) lanes are the side-overlap spacing apart and photos the front-overlap spacing apart
+    # along them, at the altitude the GSD needs.
+    survey = survey_of(task)
+    if survey is not None:
+        return TaskSpec(zone=task.zone, strategy=Sweep(survey.lane_spacing), action=task.action or "TakePhoto",
+                        altitude=survey.altitude, heading=_heading(task), photo_spacing=survey.photo_spacing,
+                        survey=survey)
     return TaskSpec(zone=task.zone, strategy=stated_strategy(task, "gridSize"), action=task.action or "TakePhoto",
-                    altitude=task.altitude, heading=task.heading if task.eIsSet("heading") else None)
+                    altitude=task.altitude, heading=_heading(task))
 
 
 @extension.maps_task("RoadTask")
 def road(task):
-    # RT: along the polyline, a photo every photoDistance metres (or the strategy the task states).
+    # RT: along the polyline, a photo every photoDistance metres (or the strategy the task states); in the
+    # camera's terms at the front-overlap spacing, at the altitude the GSD needs.
+    survey = survey_of(task)
+    if survey is not None:
+        return TaskSpec(zone=task.zone, strategy=Sweep(survey.photo_spacing), action=task.action or "TakePhoto",
+                        altitude=survey.altitude, heading=_heading(task), survey=survey)
     return TaskSpec(zone=task.zone, strategy=stated_strategy(task, "photoDistance"),
-                    action=task.action or "TakePhoto", altitude=task.altitude,
-                    heading=task.heading if task.eIsSet("heading") else None)
+                    action=task.action or "TakePhoto", altitude=task.altitude, heading=_heading(task))
+
+
+def _heading(task):
+    return task.heading if task.eIsSet("heading") else None
 
 
 @extension.translates_action("TakePhoto")

@@ -240,8 +240,10 @@ def merge_cells(cells: list[Polygon], lane_angle_deg: float, d: float) -> list[P
 
 # -- lanes of one cell ----------------------------------------------------------------------------------------------
 
-def _cell_lanes(cell_r: Polygon, d: float):
-    """Waypoints of a cell in its lane frame: list of (n_k, 2) arrays, one per lane, sorted along +x."""
+def _cell_lanes(cell_r: Polygon, d: float, dx: float | None = None):
+    """Waypoints of a cell in its lane frame: list of (n_k, 2) arrays, one per lane, sorted along +x; lanes
+    ``<= d`` apart, waypoints ``<= dx`` apart along them (``d`` when None)."""
+    dx = d if dx is None else dx
     minx, miny, maxx, maxy = cell_r.bounds
     nl = max(1, math.ceil((maxy - miny) / d - 1e-9))
     s = (maxy - miny) / nl
@@ -256,7 +258,7 @@ def _cell_lanes(cell_r: Polygon, d: float):
         return []
     b = shapely.bounds(parts)
     width = b[:, 2] - b[:, 0]
-    nc = np.maximum(1, np.ceil(width / d - 1e-9)).astype(int)
+    nc = np.maximum(1, np.ceil(width / dx - 1e-9)).astype(int)
     w = width / nc
     piece = np.repeat(np.arange(len(parts)), nc)
     j = np.arange(nc.sum()) - np.repeat(np.cumsum(nc) - nc, nc)
@@ -360,13 +362,15 @@ def _fix_transits(zone: Polygon, xy: np.ndarray, head: np.ndarray):
 
 # -- polygon cover --------------------------------------------------------------------------------------------------
 
-def cover_polygon(start, poly: Polygon, d: float, lane_angle: float | None = None):
+def cover_polygon(start, poly: Polygon, d: float, lane_angle: float | None = None,
+                  photo_spacing: float | None = None):
     """2D coverage of ``poly``: ``(xy (m,2), heading (m,))`` with NaN headings on inserted transit points.
 
     ``lane_angle`` (degrees): every cell is swept in that one direction instead of its own minimum-width one. The
     planner passes the direction of the whole task area for each part of a divided task, so the parts' grids are
     aligned: photo squares of grids turned against one another (parts cut obliquely swept along their cut, at
-    +-14 deg from the others, on m100) leave slivers between them uncovered."""
+    +-14 deg from the others, on m100) leave slivers between them uncovered. ``photo_spacing`` (metres): the
+    waypoints' spacing along the lanes when it differs from ``d`` (their ``dx x d`` boxes cover the zone)."""
     poly = orient(shapely.make_valid(poly) if not poly.is_valid else poly, 1.0)
     if poly.geom_type != "Polygon":
         poly = max(_polys(poly), key=lambda p: p.area)
@@ -378,7 +382,7 @@ def cover_polygon(start, poly: Polygon, d: float, lane_angle: float | None = Non
         ang = math.radians(a)
         if not _monotone(cell, ang):
             ang = math.radians(base)
-        lanes = _cell_lanes(_rot(cell, ang), d)
+        lanes = _cell_lanes(_rot(cell, ang), d, photo_spacing)
         if lanes:
             plans.append((ang, lanes))
     out_xy, out_h = [], []
@@ -500,13 +504,15 @@ def _fill_heading(xyz, head, fixed):
     return h
 
 
-@register("cover", "default", accepts={"lane_angle"})
-@register("cover", "boustrophedon", accepts={"lane_angle"})
-def cover(start, zone, d: float, *, heading: float | None = None, lane_angle: float | None = None) -> np.ndarray:
+@register("cover", "default", accepts={"lane_angle", "photo_spacing"})
+@register("cover", "boustrophedon", accepts={"lane_angle", "photo_spacing"})
+def cover(start, zone, d: float, *, heading: float | None = None, lane_angle: float | None = None,
+          photo_spacing: float | None = None) -> np.ndarray:
     """Coverage waypoints ``(m, 4)``: x, y, z, heading_deg (see module docstring); ``lane_angle`` (degrees) fixes
-    the lane direction of a polygon or volume (see :func:`cover_polygon`)."""
-    if not d > 0:
-        raise ValueError(f"grid size d must be positive, not {d}")
+    the lane direction of a polygon or volume, ``photo_spacing`` (metres) the waypoints' spacing along its lanes
+    (``d`` when None; see :func:`cover_polygon`)."""
+    if not d > 0 or (photo_spacing is not None and not photo_spacing > 0):
+        raise ValueError(f"grid size d and photo spacing must be positive, not {d} and {photo_spacing}")
     start = np.asarray(start, dtype=float).reshape(3)
     if isinstance(zone, Point):
         c = np.asarray(zone.coords)[0]
@@ -514,14 +520,14 @@ def cover(start, zone, d: float, *, heading: float | None = None, lane_angle: fl
     if isinstance(zone, LineString):
         return _cover_line(start, zone, d, heading)
     if isinstance(zone, PolygonZone):
-        xy, h = cover_polygon(start, zone.area, d, lane_angle)
+        xy, h = cover_polygon(start, zone.area, d, lane_angle, photo_spacing)
         xyz = np.column_stack([xy, np.full(len(xy), float(zone.altitude))])
         return np.column_stack([xyz, _fill_heading(xyz, h, heading)])
     if isinstance(zone, VolumeZone):
         hgt = zone.top - zone.bottom
         n = max(1, math.ceil(hgt / d - 1e-9))
         zs = zone.bottom + (np.arange(n) + 0.5) * hgt / n
-        xy, h = cover_polygon(start, zone.base, d, lane_angle)
+        xy, h = cover_polygon(start, zone.base, d, lane_angle, photo_spacing)
         rows = []
         for i, z in enumerate(zs):
             # odd layers fly the same path backwards: each layer starts where the previous one ended

@@ -36,9 +36,11 @@ STAGES = ("divide", "appr", "cover")
 #: the optional keywords a stage's callable may declare (``register(..., accepts=...)``), and what they mean:
 #: Divide's ``min_gap`` (the mission's minimum separation: cuts keep that far from the obstacles they do not
 #: touch), Divide's ``weights`` (one per drone, in the task's drone order: the parts' sizes are proportional to
-#: them; the planner gives each drone's share by its work rate) and Cover's ``lane_angle`` (one lane direction,
-#: degrees, for all the parts of a divided task)
-OPTIONS = {"divide": frozenset({"min_gap", "weights"}), "appr": frozenset(), "cover": frozenset({"lane_angle"})}
+#: them; the planner gives each drone's share by its work rate), Cover's ``lane_angle`` (one lane direction,
+#: degrees, for all the parts of a divided task) and Cover's ``photo_spacing`` (metres between waypoints along a
+#: lane when it differs from the lane spacing ``d``: a camera survey's front-overlap spacing)
+OPTIONS = {"divide": frozenset({"min_gap", "weights"}), "appr": frozenset(),
+           "cover": frozenset({"lane_angle", "photo_spacing"})}
 
 
 @dataclass(frozen=True)

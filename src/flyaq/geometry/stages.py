@@ -25,7 +25,7 @@ Example (a Cover that wants no fix-ups at all, and what the planner then runs)::
     ... def as_is(start, zone, d, *, heading=None): ...
     >>> p = pipeline("cover", "as-is")
     >>> [s.__name__ for s in p.pre], p.post, sorted(pipeline("cover").accepts)
-    (['trim_sliver_strips'], (), ['lane_angle'])
+    (['trim_sliver_strips'], (), ['lane_angle', 'photo_spacing'])
 """
 
 from __future__ import annotations
@@ -70,8 +70,10 @@ class ApprStage(Protocol):
 
 class CoverStage(Protocol):
     """Cover: the waypoints ``(m, 4)`` (x, y, z, heading) sweeping ``zone`` at grid ``d`` from ``start``,
-    headings fixed to ``heading`` when given. Optional keyword (``accepts={"lane_angle"}``): ``lane_angle``, one
-    lane direction in degrees for all the parts of a divided polygon or volume."""
+    headings fixed to ``heading`` when given. Optional keywords (``accepts={"lane_angle", "photo_spacing"}``):
+    ``lane_angle``, one lane direction in degrees for all the parts of a divided polygon or volume;
+    ``photo_spacing``, the waypoints' spacing along the lanes of a polygon or volume when it differs from the lane
+    spacing ``d`` (a camera survey; a stage without it is given ``d = min(lane, photo spacing)`` instead)."""
 
     def __call__(self, start, zone: Zone, d: float, *, heading: float | None) -> np.ndarray: ...
 

@@ -36,7 +36,9 @@ from ..workspace import is_null_action
 from .model import DronePlan, Plan, TaskLeg
 from .rates import balanced_weights, sortie_factor, sweep_seconds, task_rates, zone_work
 from .separation import check_cover_separation
+from ..geometry.pieces import zone_pieces
 from .groundwaits import plan_ground_waits
+from .pieces import PiecesPlanned, plan_pieces
 from .sorties import plan_sorties
 
 __all__ = ["Planner", "plan_mission"]
@@ -79,8 +81,9 @@ class Planner:
         self.drones = {}
         for d in mission.swarm.drones:
             hx, hy = self.frame.to_local(d.home.longitude, d.home.latitude)
-            clearance = (d.model.maxSideLength if d.model is not None else 0.5) + self.safety.margin
-            self.drones[d.name] = DronePlan(d, np.array([float(hx), float(hy), 0.0]), clearance)
+            side = float(d.model.maxSideLength) if d.model is not None else 0.5
+            self.drones[d.name] = DronePlan(d, np.array([float(hx), float(hy), 0.0]), side + self.safety.margin,
+                                            side=side)
 
     # -- shared by the steps -----------------------------------------------------------------------------------
     def planner_for(self, clearance) -> ApproachPlanner:
@@ -98,13 +101,17 @@ class Planner:
     def run(self) -> Plan:
         """Every task in waves, every drone back home, the transits separated: the :class:`Plan`."""
         cp = {name: dp.home.copy() for name, dp in self.drones.items()}
-        divisions = []
+        divisions, pieces = [], {}
         tasks = [t for t in self.graph.order if is_a(t, "Task")]
         for wave in waves.task_waves(tasks):
             starts = [np.array([cp[d.name] for d in task.drones]) for task in wave]
             planned = waves.plan_wave(self.plan_task, wave, starts, lambda task: self.estimated[id(task)])
             for task, task_starts, (result, legs) in zip(wave, starts, planned):
-                divisions.append((task, [d.name for d in task.drones], task_starts.copy(), result))
+                if isinstance(result, PiecesPlanned):  # one Divide call per piece, each recorded
+                    divisions.extend((task, names, at, r) for names, at, r in result.divisions)
+                    pieces[task.name] = result
+                else:
+                    divisions.append((task, [d.name for d in task.drones], task_starts.copy(), result))
                 for d, leg in zip(task.drones, legs):
                     self.drones[d.name].legs.append(leg)
                     cp[d.name] = np.asarray(leg.cover[-1, :3], float)
@@ -122,7 +129,8 @@ class Planner:
                          s.ceiling)
         fixups = {p.stage: {"pre": tuple(f.__name__ for f in p.pre), "post": tuple(f.__name__ for f in p.post)}
                   for p in (self.divide, self.appr, self.cover)}
-        return Plan(self.frame, self.obstacles, self.graph, self.drones, divisions, cdigest, self.algorithms, fixups)
+        return Plan(self.frame, self.obstacles, self.graph, self.drones, divisions, cdigest, self.algorithms, fixups,
+                    pieces)
 
     def leave_home(self, start, part):
         """Mission entering: a drone still on the ground takes off vertically to the part's altitude before it
@@ -133,12 +141,17 @@ class Planner:
 
     def plan_task(self, task, starts):
         """Divide the task among its drones from ``starts`` (their positions, in the order of ``task.drones``), then
-        Appr and Cover each part: ``(DivideResult, [TaskLeg per drone])``. Reads only its arguments and what is
+        Appr and Cover each part: ``(DivideResult, [TaskLeg per drone])``. A zone that obstacles or no-fly zones
+        cut into pieces, or of which a piece no drone can fly is dropped, is planned piece by piece
+        (:func:`flyaq.planning.pieces.plan_pieces`: ``(PiecesPlanned, legs)``). Reads only its arguments and what is
         shared and never changed (the frame, obstacles, planners), so tasks of disjoint drones run in any order."""
         spec = self.ws.task_spec(task)
         zone = local_zone(self.frame, spec.zone, spec.altitude)
         clearance = max(self.drones[d.name].clearance for d in task.drones)
         options = {"min_gap": self.separation} if "min_gap" in self.divide.accepts else {}
+        pieces = zone_pieces(zone, self.obstacles, clearance, max(self.drones[d.name].side for d in task.drones))
+        if not pieces.whole:
+            return plan_pieces(self, task, spec, pieces, starts, clearance, options)
         work, legs = self.divide_and_cover(task, spec, zone, starts, clearance, options)
         rates = self.work_rates(task, spec, zone, starts)
         if rates is not None:
@@ -149,14 +162,19 @@ class Planner:
     def divide_and_cover(self, task, spec, zone, starts, clearance, options):
         """Divide (with the optional keywords ``options``) and its post steps, then Appr and Cover every part:
         ``(DivideWork, [TaskLeg per drone])``."""
+        work, lanes = self.divided_work(task, zone, starts, clearance, options)
+        return work, [self.plan_leg(task, spec, work, i, d.name, starts[i], lanes) for i, d in enumerate(task.drones)]
+
+    def divided_work(self, task, zone, starts, clearance, options):
+        """Divide (with ``options``) and its post steps: ``(DivideWork, lanes)``, ``lanes`` the lane angle of a
+        divided polygon / volume (every part swept in the lane direction of the whole free area: aligned grids,
+        see cover_polygon) when the Cover algorithm takes one, else None."""
         result = self.divided(task, zone, starts, clearance, options)
         work = self.divide.run(self.divide.post, DivideWork(result, result.open_edges, self.separation))
-        # a divided polygon / volume: every part swept in the lane direction of the whole free area (aligned
-        # grids; see cover_polygon), when the Cover algorithm takes one
         lanes = None
         if len(work.result.parts) > 1 and work.result.free_area is not None and "lane_angle" in self.cover.accepts:
             lanes = float(min_width(work.result.free_area)[1])
-        return work, [self.plan_leg(task, spec, work, i, d.name, starts[i], lanes) for i, d in enumerate(task.drones)]
+        return work, lanes
 
     def divided(self, task, zone, starts, clearance, options):
         """The Divide stage's result for ``task`` with its optional keywords ``options``; FlyaqError naming the
@@ -232,7 +250,23 @@ class Planner:
     def plan_leg(self, task, spec, work: DivideWork, i: int, name: str, start, lanes) -> TaskLeg:
         """Drone ``name`` (the ``i``-th of ``task``) from ``start``: Appr to its part, then Cover with the
         pipeline's steps; ``lanes`` is the lane angle for the parts of a divided area (None: Cover's choice)."""
-        dp, part, edges = self.drones[name], work.result.parts[i], work.entries[i]
+        part, edges = work.result.parts[i], work.entries[i]
+        path, points, poi = self.fly_part(task, spec, name, start, part, edges, self.others(work, i), lanes)
+        return TaskLeg(task, path, points, part, edges, spec.strategy.grid_size, poi)
+
+    @staticmethod
+    def others(work: DivideWork, i: int):
+        """The footprints of the parts of ``work`` other than the ``i``-th, when they are areas of a divided task
+        (Cover's waypoints must keep min_sep / 2 from them), else None."""
+        parts = work.result.parts
+        if not isinstance(parts[i], _AREAS) or len(parts) < 2:
+            return None
+        return shapely.union_all([footprint(p) for j, p in enumerate(parts) if j != i and isinstance(p, _AREAS)])
+
+    def fly_part(self, task, spec, name, start, part, edges, others, lanes):
+        """Appr from ``start`` to ``part`` (entering by ``edges``), then Cover it with the pipeline's steps
+        (``others``: the footprints Cover keeps off, see :meth:`others`): ``(path, points, poi)``."""
+        dp = self.drones[name]
         try:
             path = self.approach(self.leave_home(start, part), part, edges, dp.clearance)
             if start[2] <= 0.0:
@@ -240,11 +274,6 @@ class Planner:
         except Exception as exc:
             raise FlyaqError(f"drone '{name}', task '{task.name}': no approach path: {in_wgs84(self.frame, exc)}") \
                 from None
-        others = None
-        if isinstance(part, _AREAS) and len(work.result.parts) > 1:
-            # the footprints of the task's other parts (Cover's waypoints must keep min_sep / 2 from them)
-            others = shapely.union_all([footprint(p) for j, p in enumerate(work.result.parts)
-                                        if j != i and isinstance(p, _AREAS)])
         cw = self.cover.run(self.cover.pre, CoverWork(path[-1], part, part, others, self.separation,
                                                       spec.heading))
         extra = {"lane_angle": lanes} if lanes is not None and isinstance(part, _AREAS) else {}
@@ -255,7 +284,7 @@ class Planner:
                 from None
         cw = self.cover.run(self.cover.post, dataclasses.replace(cw, points=np.asarray(points, float)))
         poi = cw.poi if cw.poi is not None else np.ones(len(cw.points), dtype=bool)
-        return TaskLeg(task, path, cw.points, part, edges, spec.strategy.grid_size, poi)
+        return path, cw.points, poi
 
     def return_home(self, name, position):
         """Mission leaving: from ``position`` back above home at the current altitude, then straight down (Land)."""
