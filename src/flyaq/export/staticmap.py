@@ -88,6 +88,47 @@ def draw_map(plan, ax, tracks=None):
     ax.grid(alpha=0.2)
 
 
+def _layout_loc(fig, ax, legend) -> None:
+    """For the tight layout, a fixed legend location instead of the search for the best one, when the legend fits
+    inside the axes: then every location matplotlib considers lies inside them and the layout (the axes and what
+    sticks out of them) is the same whichever is chosen. A legend taller or wider than the axes keeps the search."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    if legend is None:
+        return
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    legend.set_loc("upper right")
+    box, axes = legend.get_window_extent(renderer), ax.get_window_extent(renderer)
+    if not (axes.x0 <= box.x0 and box.x1 <= axes.x1 and axes.y0 <= box.y0 and box.y1 <= axes.y1):
+        legend.set_loc("best")
+
+
+def _pin_legend(fig, legend, dpi) -> None:
+    """Replace the legend's ``loc="best"`` (as :func:`draw_map` makes it) by the location matplotlib's search chooses
+    in the final layout at ``dpi``.
+
+    matplotlib searches the best place (every vertex of every path against ten candidate boxes) each time the
+    legend is measured or drawn: five times per PNG, most of the time of a large plan's map. Searched once here,
+    in the layout and at the resolution ``savefig`` draws, the legend lands on the same pixels."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # the canvas savefig draws a PNG with
+
+    if legend is None:
+        return
+    legend.set_loc("best")
+    saved = fig.dpi
+    try:
+        fig.dpi = dpi
+        renderer = FigureCanvasAgg(fig).get_renderer()
+        best = legend.get_window_extent(renderer).bounds[:2]
+        for code in range(1, 11):  # matplotlib's candidates, in the order its search prefers them on a tie
+            legend.set_loc(code)
+            if legend.get_window_extent(renderer).bounds[:2] == best:
+                return
+        legend.set_loc("best")  # no fixed location gives that place (not expected): keep matplotlib's search
+    finally:
+        fig.dpi = saved
+
+
 def write_png(plan, path, tracks=None, *, dpi: int = 110) -> Path:
     import matplotlib
 
@@ -97,7 +138,10 @@ def write_png(plan, path, tracks=None, *, dpi: int = 110) -> Path:
     fig = Figure(figsize=(9, 7))
     ax = fig.add_subplot(1, 1, 1)
     draw_map(plan, ax, tracks)
+    legend = ax.get_legend()
+    _layout_loc(fig, ax, legend)
     fig.tight_layout()
+    _pin_legend(fig, legend, dpi)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata=png_metadata(plan))
     path = Path(path)
