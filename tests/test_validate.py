@@ -89,8 +89,8 @@ def test_no_fly_zone_that_only_notches_an_area_is_allowed():
     # a strip reaching into fieldA from its south edge, stopping 20 m short of the north edge
     m.context.noFlyZones.append(b.mk("mml", "NoFlyZone", name="ditch", base=b.rect(-170, 90, -150, 180)))
     assert validate_mission(b.ws, m) == []
-    m.context.noFlyZones[-1].base = b.rect(-170, 90, -150, 210)  # now it crosses the field
-    assert any("no-fly zone 'ditch' cut its zone into 2 separate parts" in p for p in validate_mission(b.ws, m))
+    m.context.noFlyZones[-1].base = b.rect(-170, 90, -150, 210)  # now it crosses the field: flown in 2 pieces
+    assert validate_mission(b.ws, m) == []
 
 
 def test_obstacle_below_the_task_altitude_does_not_cut():

@@ -65,8 +65,10 @@ EXPECTED = {
     "homes_too_close": "Drone 'd2': home is 3.0 m from the home of drone 'd1', less than minSeparation 5.0 m",
     "zone_inside_no_fly_zone": "BasicTask 'fieldA': its zone lies wholly inside no-fly zone 'reserve'",
     "zone_inside_obstacle": "BasicTask 'mast': its zone lies wholly inside obstacle 'silo'",
-    "no_fly_zone_cuts_area": "no-fly zone 'canal' cut its zone into 2 separate parts",
-    "obstacle_cuts_area": "obstacle 'hedge' cut its zone into 2 separate parts",
+    "no_fly_zone_cuts_area": "BasicTask 'fieldA': no part of its zone can be flown: it lies inside no-fly zone "
+                             "'canal', no-fly zone 'dike' enlarged by 2.5 m",
+    "obstacle_cuts_area": "no part of its zone can be flown: it lies inside obstacle 'hedge' enlarged by 2.5 m; "
+                          "2 piece(s) of 80.0 m2 in all are narrower than the drone (0.5 m)",
     # bad input (item 10)
     "malformed_xml": "not a well-formed model file",
     "empty_file": "not a well-formed model file: Document is empty",

@@ -53,7 +53,7 @@ from .minwidth import min_width
 from .registry import register
 from .types import PolygonZone, VolumeZone, enlarge
 
-__all__ = ["DivideResult", "divide", "partition", "weighted_partition", "free_area", "bottleneck_assignment",
+__all__ = ["DivideResult", "divide", "partition", "weighted_partition", "free_area", "free_region", "bottleneck_assignment",
            "open_edges", "shares"]
 
 
@@ -84,24 +84,31 @@ def _polys(g):
     return [p for p in getattr(g, "geoms", []) if p.geom_type == "Polygon" and not p.is_empty]
 
 
-def free_area(area: Polygon, obstacles, clearance: float, zlo: float, zhi: float | None = None) -> Polygon:
-    """``area`` minus the enlarged footprints of obstacles whose enlarged extent reaches ``[zlo, zhi]``.
-
-    Raises FlyaqError when nothing is left or when obstacles cut the area into several pieces (the paper assumes
-    they do not).
-    """
+def free_region(area: Polygon, obstacles, clearance: float, zlo: float, zhi: float | None = None):
+    """``(free, pieces)``: ``area`` minus the enlarged footprints of obstacles whose enlarged extent reaches
+    ``[zlo, zhi]`` (no-fly zones always), and its connected polygons, oriented (crumbs under 1e-9 of the area
+    left out). What :func:`free_area` and the zone pieces (:mod:`flyaq.geometry.pieces`) start from."""
     zhi = zlo if zhi is None else zhi
     area = shapely.make_valid(area)
     big = enlarge(obstacles, clearance)  # cached: the same obstacle objects for every zone of a mission
     cut = [o.footprint for o in big if o.kind == "nofly" or (o.bottom <= zhi and o.top >= zlo)]
     free = shapely.difference(area, _union(cut)) if cut else area
     total = max(area.area, 1e-300)
-    pieces = [p for p in _polys(free) if p.area > 1e-9 * total]
+    return free, [orient(p, 1.0) for p in _polys(free) if p.area > 1e-9 * total]
+
+
+def free_area(area: Polygon, obstacles, clearance: float, zlo: float, zhi: float | None = None) -> Polygon:
+    """``area`` minus the enlarged footprints of obstacles whose enlarged extent reaches ``[zlo, zhi]``.
+
+    Raises FlyaqError when nothing is left or when obstacles cut the area into several pieces (Divide splits one
+    connected piece; the planner hands it a zone in pieces one piece at a time, :mod:`flyaq.geometry.pieces`).
+    """
+    _, pieces = free_region(area, obstacles, clearance, zlo, zhi)
     if not pieces:
         raise FlyaqError("zone: nothing is left once obstacles and no-fly zones (enlarged by the clearance) are removed")
     if len(pieces) > 1:
         raise FlyaqError(f"zone: obstacles or no-fly zones cut the free area into {len(pieces)} disconnected pieces")
-    return orient(pieces[0], 1.0)
+    return pieces[0]
 
 
 #: The last few unions of :func:`free_area`: the zones of a mission at one altitude (and clearance) remove the same

@@ -9,7 +9,7 @@ import numpy as np
 from ..geometry.frames import LocalFrame
 from .graph import MissionGraph
 
-__all__ = ["TaskLeg", "DronePlan", "Plan"]
+__all__ = ["TaskLeg", "DronePlan", "Plan", "PiecesPlanned"]
 
 
 @dataclass
@@ -36,6 +36,7 @@ class DronePlan:
     clearance: float
     legs: list = field(default_factory=list)
     leave: np.ndarray | None = None
+    side: float = 0.5  # the drone's maximum side length (m): what a piece of a zone must be wide enough for
 
 
 @dataclass
@@ -51,3 +52,18 @@ class Plan:
     context_digest: str
     algorithms: dict
     fixups: dict = field(default_factory=dict)
+    #: task name -> :class:`PiecesPlanned`, for every task whose zone was planned in pieces
+    pieces: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class PiecesPlanned:
+    """A task whose zone obstacles or no-fly zones cut into pieces (or of which a piece was dropped): the Divide
+    call of every flyable piece as ``(drone names, their start positions, DivideResult)``, how many pieces were
+    flown and dropped, and the area dropped (m²; m of a line: ``kind`` is ``"area"`` or ``"line"``)."""
+
+    divisions: list
+    flown: int
+    dropped: int
+    dropped_area: float
+    kind: str

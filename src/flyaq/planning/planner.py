@@ -277,8 +277,15 @@ class Planner:
         cw = self.cover.run(self.cover.pre, CoverWork(path[-1], part, part, others, self.separation,
                                                       spec.heading))
         extra = {"lane_angle": lanes} if lanes is not None and isinstance(part, _AREAS) else {}
+        grid = spec.strategy.grid_size
+        if getattr(spec, "photo_spacing", None) is not None and isinstance(part, _AREAS):
+            # a camera survey's photos along the lanes; a Cover without the option gets the finer of the two
+            if "photo_spacing" in self.cover.accepts:
+                extra["photo_spacing"] = spec.photo_spacing
+            else:
+                grid = min(grid, spec.photo_spacing)
         try:
-            points = self.cover.fn(path[-1], cw.flown, spec.strategy.grid_size, heading=spec.heading, **extra)
+            points = self.cover.fn(path[-1], cw.flown, grid, heading=spec.heading, **extra)
         except Exception as exc:
             raise FlyaqError(f"drone '{name}', task '{task.name}': Cover failed: {in_wgs84(self.frame, exc)}") \
                 from None

@@ -1,14 +1,18 @@
 """Tasks (FLYAQ paper, section 3.1; section 3.4): drones of the swarm, an extension mapping the task to a zone,
 strategy and action, a strategy that can handle the zone, a positive grid, one drone for a point, drones able to
-perform the action, altitudes above take-off and below the ceiling, and no no-fly zone or obstacle covering the
-zone or cutting it into separate parts (Divide's assumption).
+perform the action, altitudes above take-off and below the ceiling, no no-fly zone or obstacle covering the zone,
+and some piece of the zone a drone can fly (a zone cut into several flyable pieces is planned piece by piece).
 """
 
 from __future__ import annotations
 
 from shapely.ops import unary_union
 
+from ..camera import survey_of
 from ..ecoreutil import is_a
+from ..errors import FlyaqError
+from ..geometry.pieces import zone_pieces
+from ..geometry.types import Obstacle, PolygonZone, VolumeZone
 from ..workspace import is_null_action, lineage_names
 from .blockers import blockers
 from .common import finite, fmt, quoted
@@ -23,7 +27,6 @@ STRATEGY_ZONES = {
     "Search": {"Line", "Polygon", "Volume"},
     "Track": {"Line", "Polygon", "Volume"},
 }
-SLIVER_M2 = 0.5  # free parts smaller than this (m²) after removing no-fly zones are not separate parts
 
 
 def check_tasks(v):
@@ -44,11 +47,35 @@ def check_tasks(v):
                            f"(load its extension with --extension DIR)")
             continue
         try:
+            survey_of(task)  # a camera survey the task cannot have: its own line, not a mapping failure
+        except FlyaqError as exc:
+            v.report(task, str(exc).removeprefix(f"task '{task.name}': "))
+            continue
+        try:
             spec = v.ws.task_spec(task)
         except Exception as exc:
             v.report(task, f"its {task.eClass.name} mapping failed: {exc}")
             continue
         _check_spec(v, task, spec, drones)
+
+
+def _survey_fits(v, task, survey, drones) -> bool:
+    """A camera survey's altitude between the minimum safe altitude (the largest clearance of the task's drones,
+    maxSideLength + safetyMargin: the planner keeps it from every obstacle, here from the ground) and the
+    ceiling; one line with the GSD and the numbers otherwise."""
+    ceiling = v.safety["ceiling"]
+    sides = [finite(d.model.maxSideLength) for d in drones if d.model is not None]
+    floor = max((s for s in sides if s is not None), default=0.0) + v.safety["safetyMargin"]
+    asked = f"its GSD of {survey.gsd_cm:.2f} cm/px needs {survey.altitude:.1f} m"
+    if survey.altitude > ceiling:
+        v.report(task, f"{asked}, above the ceiling of {fmt(ceiling)} m (the finest GSD under it: "
+                       f"{survey.gsd_cm * ceiling / survey.altitude:.2f} cm/px)")
+        return False
+    if survey.altitude < floor:
+        v.report(task, f"{asked}, below the minimum safe altitude of {fmt(floor)} m (the coarsest GSD above "
+                       f"it: {survey.gsd_cm * floor / survey.altitude:.2f} cm/px)")
+        return False
+    return True
 
 
 def _check_spec(v, task, spec, drones):
@@ -84,6 +111,9 @@ def _check_spec(v, task, spec, drones):
                                f"{action.eClass.name}; its capabilities: {caps}")
     if zone_kind is None or v.frame() is None:
         return
+    survey = getattr(spec, "survey", None)
+    if survey is not None and not _survey_fits(v, task, survey, drones):
+        return
     low, high = _altitudes(v, zone, zone_kind, spec.altitude)
     if low is None:
         return
@@ -97,7 +127,7 @@ def _check_spec(v, task, spec, drones):
         v.report(task, f"{what} {fmt(high)} m, above the ceiling of {fmt(ceiling)} m")
     shape = footprint(v, zone)
     if shape is not None:
-        _check_blockers(v, task, shape, zone_kind, low, high)
+        _check_blockers(v, task, shape, zone_kind, low, high, drones)
 
 
 def _altitudes(v, zone, kind, override):
@@ -119,23 +149,37 @@ def _altitudes(v, zone, kind, override):
     return (min(alts), max(alts)) if alts else (None, None)
 
 
-def _check_blockers(v, task, shape, kind, low, high):
-    """No no-fly zone or obstacle in [low, high] covers the zone or cuts it into separate parts (slivers
-    under SLIVER_M2 and stubs under a centimetre aside)."""
+def _check_blockers(v, task, shape, kind, low, high, drones):
+    """No no-fly zone or obstacle in [low, high] covers the zone, and some piece of it is flyable: what is left
+    once the zones reaching it, enlarged by the clearance (the drone's side plus the safety margin), are out,
+    without the pieces inside the enlarged zones or narrower than the drone (the planner's rule,
+    :func:`flyaq.geometry.pieces.zone_pieces`; a zone in several flyable pieces is planned piece by piece)."""
     hits = blockers(v, low, high, shape)
-    if not hits:
+    if hits:
+        union = unary_union([s for _, s, _ in hits])
+        if union.covers(shape):
+            names = ", ".join(f"{k} '{o.name}'" for o, _, k in hits)
+            v.report(task, f"its zone lies wholly inside {names}")
+            return
+    sides = [finite(d.model.maxSideLength) for d in drones if d.model is not None]
+    side = max([s for s in sides if s is not None and s > 0] or [0.5])
+    r = side + v.safety["safetyMargin"]
+    near = blockers(v, low - r, high + r, shape, distance=r)  # the enlarged zones that can reach it
+    if not near or kind == "Point":
         return
-    union = unary_union([s for _, s, _ in hits])
-    names = ", ".join(f"{k} '{o.name}'" for o, _, k in hits)
-    if union.covers(shape):
-        v.report(task, f"its zone lies wholly inside {names}")
-        return
-    free = shape.difference(union)
-    parts = [g for g in getattr(free, "geoms", [free]) if not g.is_empty]
-    if kind in ("Polygon", "Volume"):
-        parts = [g for g in parts if g.area >= SLIVER_M2]
-    elif kind == "Line":
-        parts = [g for g in parts if g.length >= 0.01]
-    if len(parts) > 1:
-        v.report(task, f"{names} cut its zone into {len(parts)} separate parts (no no-fly zone or obstacle "
-                       f"may split a task area)")
+    # every zone found already reaches [low, high] once enlarged: a prism of any height says the same
+    prisms = [Obstacle(str(o.name), s, kind="nofly") for o, s, _ in near if s.geom_type == "Polygon"]
+    if kind == "Line":
+        zone = shape
+    elif kind == "Volume":
+        zone = VolumeZone(shape, low, high)
+    else:
+        zone = PolygonZone(shape, low)
+    pieces = zone_pieces(zone, prisms, r, side)
+    if not pieces.flyable:
+        names = ", ".join(f"{k} '{o.name}'" for o, _, k in near)
+        unit = "m" if kind == "Line" else "m2"
+        scraps = f"; {pieces.dropped} piece(s) of {pieces.dropped_area:.1f} {unit} in all are narrower than the " \
+                 f"drone ({side:g} m)" if pieces.dropped else ""
+        v.report(task, f"no part of its zone can be flown: it lies inside {names} enlarged by "
+                       f"{r:g} m{scraps}")

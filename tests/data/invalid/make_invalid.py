@@ -135,10 +135,12 @@ MODEL_CASES = {
     "zone_inside_no_fly_zone": lambda b, m, o: m.context.noFlyZones.append(
         b.mk("mml", "NoFlyZone", name="reserve", base=b.rect(-210, 90, -110, 210))),
     "zone_inside_obstacle": lambda b, m, o: setattr(o["C"], "zone", b.point(-50, 160, 20.0)),
-    "no_fly_zone_cuts_area": lambda b, m, o: m.context.noFlyZones.append(
-        b.mk("mml", "NoFlyZone", name="canal", base=b.rect(-170, 90, -150, 210))),
+    # zones in pieces are flown piece by piece; these leave no piece a drone fits in (a 2 m gap; strips 0.4 m wide)
+    "no_fly_zone_cuts_area": lambda b, m, o: m.context.noFlyZones.extend([
+        b.mk("mml", "NoFlyZone", name="canal", base=b.rect(-210, 90, -161, 210)),
+        b.mk("mml", "NoFlyZone", name="dike", base=b.rect(-159, 90, -110, 210))]),
     "obstacle_cuts_area": lambda b, m, o: m.context.obstacles.append(b.mk(
-        "mml", "Obstacle", name="hedge", volume=b.mk("mml", "Volume", base=b.rect(250, 90, 255, 210), height=40.0))),
+        "mml", "Obstacle", name="hedge", volume=b.mk("mml", "Volume", base=b.rect(202.9, 90, 297.1, 210), height=40.0))),
     "task_above_ceiling": lambda b, m, o: setattr(o["B"], "altitude", 150.0),
     "volume_above_ceiling": lambda b, m, o: setattr(o["A"], "zone", b.mk(
         "mml", "Volume", base=b.rect(-200, 100, -120, 200, 20.0), height=110.0)),
