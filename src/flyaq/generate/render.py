@@ -29,6 +29,7 @@ from pathlib import Path
 import jinja2
 
 from ..errors import FlyaqError
+from ..models.gcpause import paused_gc
 from ..resources import ModelSet, atomic_write_text
 from .naming import comment_label
 from .skeleton import Skeletons, Unprobeable
@@ -78,32 +79,57 @@ def _check_literal(value, depth=0):
     raise FlyaqError(f"{type(value).__name__} cannot be generated as a literal")
 
 
+_CONSTANTS = {None: Code("None"), True: Code("True"), False: Code("False")}
+_isfinite = math.isfinite
+
+
 def py_literal(value) -> Code:
     """An ASCII-only Python literal for plain data (``ast.literal_eval`` gives ``value`` back)."""
     tp = type(value)
     if tp is float:
-        if not math.isfinite(value):
+        if not _isfinite(value):
             _check_literal(value)  # raises
         return Code(ascii(value))
     if tp is str or tp is int:
         return Code(ascii(value))
+    if tp is bool or value is None:  # the most common leaves of a script after numbers: fluid=, heading=
+        return _CONSTANTS[value]
     _check_literal(value)
-    if isinstance(value, bool) or value is None:
+    if isinstance(value, bool):
         return Code(repr(value))
     return Code(ascii(value))
 
 
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+# identifiers and labels already made, by their text: a script names the same states and labels many times, and
+# every script of a plan the same state functions (bounded: a plan's names, not the model's size, fill them)
+_IDENTS: dict = {}
+_LABELS: dict = {}
+_MEMO_MAX = 1 << 16
 
 
 def _ident(value) -> Code:
+    if type(value) is str:
+        code = _IDENTS.get(value)
+        if code is not None:
+            return code
     text = str(value)
     if not _IDENT.match(text) or keyword.iskeyword(text) or not text.isascii():
         raise FlyaqError(f"not a generator-made identifier: {ascii(text)[:80]}")
-    return Code(text)
+    code = Code(text)
+    if type(value) is str and len(_IDENTS) < _MEMO_MAX:
+        _IDENTS[value] = code
+    return code
 
 
 def _label(value) -> Code:
+    if type(value) is str:
+        code = _LABELS.get(value)
+        if code is None:
+            code = Code(comment_label(value))
+            if len(_LABELS) < _MEMO_MAX:
+                _LABELS[value] = code
+        return code
     return Code(comment_label(value))
 
 
@@ -170,9 +196,24 @@ _MARK = PLACEHOLDER
 _DECLARATION = re.compile(r"\b(?:global|nonlocal)\b")
 
 
+# fragments' patterns by their text, kept between generate calls: a fragment's pattern depends on its text alone,
+# and each new one costs a compile and a regex (bounded: a plan's few hundred distinct actions and operations)
+_PATTERNS: dict = {}
+
+
 def _fragment_pattern(code):
     """For a fragment that compiles on its own as a function body: the regex of its lines as ``block`` indents them
     (whole lines, any one indent); None when the fragment cannot be checked apart."""
+    text = str(code)
+    if text in _PATTERNS:
+        return _PATTERNS[text]
+    pattern = _PATTERNS[text] = _make_fragment_pattern(text)
+    if len(_PATTERNS) > _MEMO_MAX:
+        _PATTERNS.clear()
+    return pattern
+
+
+def _make_fragment_pattern(code):
     lines = code.split("\n")
     if not all(_FRAGMENT_LINE.match(line) for line in lines):
         return None
@@ -425,8 +466,16 @@ def runtime_source() -> str:
 def generate(qbl_root, out_dir, *, flavor: str = "pymavlink", swarm: dict | None = None) -> list[Path]:
     """Write ``out_dir/scripts/<drone>.py`` per behaviour, ``out_dir/scripts/flyaq_runtime.py`` and
     ``out_dir/swarm.json``; return the written paths (scripts first)."""
+    # the view model of a large plan is a million small objects, all kept until the files are written: a cyclic
+    # collection could free none of them and would walk them all, each time (two fifths of the CPU of the first
+    # generation of the 100-drone benchmark). The view model holds no reference cycle, so it is freed as _generate
+    # returns, before the collector resumes (which then has none of it to walk; the renderer leaves a few hundred).
+    with paused_gc():
+        return _generate(qbl_root, Path(out_dir), flavor, swarm)
+
+
+def _generate(qbl_root, out, flavor, swarm) -> list[Path]:
     env = make_environment(flavor)
-    out = Path(out_dir)
     scripts_dir = out / "scripts"
     view, texts = _scripts(env, qbl_root, swarm)
     rendered = [(scripts_dir / name, text) for name, text in texts]

@@ -363,11 +363,14 @@ def _probe_filter(name, func):
         return _refuse
 
     def probe_filter(value, *args, **kwargs):
-        if any(_probeable(a) for a in args) or any(_probeable(v) for v in kwargs.values()):
+        if (args or kwargs) and (any(_probeable(a) for a in args) or any(_probeable(v) for v in kwargs.values())):
             raise Unprobeable(f"filter {name} with a probe as argument")
-        if _probeable(value):
-            return Hole(name, func, value._flyaq_path if type(value) is _Probe else value, args, kwargs)
-        return func(value, *args, **kwargs)
+        tp = type(value)
+        if tp is _Probe:
+            return Hole(name, func, value._flyaq_path, args, kwargs)
+        if tp is Hole:
+            return Hole(name, func, value, args, kwargs)
+        return func(value, *args, **kwargs)  # a real value (a frame's own loop): the filter itself
 
     return probe_filter
 

@@ -239,6 +239,10 @@ def _op(t, drone_ids, fluid=None, features=None) -> OpView:
         fluid = bool(t.fluid)
     if features is None:
         features = _Features()
+    if cls == "GoTo":  # nine operations in ten
+        lat, lon, alt = _coord(op, value_of(op, "position"), "GoTo", features)
+        heading = _float(op, value_of(op, "heading"), "heading") % 360.0 if features.is_set(op, "heading") else None
+        return OpView("goto.j2", "goto", latitude=lat, longitude=lon, altitude=alt, heading=heading, fluid=fluid)
     if cls == "NoOp":
         return OpView("noop.j2", "noop")
     if cls == "TakeOff":
@@ -262,10 +266,6 @@ def _op(t, drone_ids, fluid=None, features=None) -> OpView:
     if cls == "HeadTo":
         angle = int(op.angle or 0) % 360
         return OpView("headto.j2", "headto", angle=angle)
-    if cls == "GoTo":
-        lat, lon, alt = _coord(op, value_of(op, "position"), "GoTo", features)
-        heading = _float(op, value_of(op, "heading"), "heading") % 360.0 if features.is_set(op, "heading") else None
-        return OpView("goto.j2", "goto", latitude=lat, longitude=lon, altitude=alt, heading=heading, fluid=fluid)
     if cls == "Notify":
         if op.message is None:
             raise _err(op, "Notify has no message")
@@ -344,6 +344,9 @@ def _script(dbs, drone: DroneView, mission: str, drone_ids) -> ScriptView:
         if source is None or target is None or id(source) not in index or id(target) not in index:
             raise _err(t, "transition source or target is not a state of this behaviour")
         outgoing[index[id(source)]].append((t, target))
+    # each state's name and label once: a state is the target of a transition as often as the source of one
+    names = [value_of(s, "name") for s in states]
+    labels = [comment_label(name) for name in names]
     features = _Features()
     final_state = dbs.finalState
     views = []
@@ -377,8 +380,9 @@ def _script(dbs, drone: DroneView, mission: str, drone_ids) -> ScriptView:
             if act is not None:
                 counts["action"] += 1
                 counts["photo"] += int(act.photo and act.phase == "instant")
+            ti = index[id(target)]
             tviews.append(TransitionView(
-                target=index[id(target)], target_label=comment_label(value_of(target, "name")), op=op, action=act,
+                target=ti, target_label=labels[ti], op=op, action=act,
                 fluid=fluid, op_guard=guard(value_of(t, "operationGuard")),
                 act_guard=guard(value_of(t, "actionGuard"))))
         alternatives = []
@@ -387,10 +391,10 @@ def _script(dbs, drone: DroneView, mission: str, drone_ids) -> ScriptView:
             counts["choice"] += 1
             alternatives = [list(tv.op.messages) for tv in tviews]
         phase = _enum(value_of(s, "phase"), "task")
-        name, task = value_of(s, "name"), value_of(s, "task")
+        name, task = names[i], value_of(s, "task")
         views.append(StateView(
             index=i, func=f"state_{i}", name=_str(name), task=_str(task), phase=phase,
-            label=comment_label(name), task_label=comment_label(task), template=template,
+            label=labels[i], task_label=comment_label(task), template=template,
             transitions=tviews, alternatives=alternatives))
     return ScriptView(drone=drone, mission=mission, states=views, initial=index[id(dbs.initialState)],
                       final=index[id(dbs.finalState)], file_name=f"{drone.id}.py", counts=counts)
