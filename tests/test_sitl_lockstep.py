@@ -103,11 +103,13 @@ def test_the_simulator_passes_a_link_fault_to_its_vehicle():
 
 def test_a_script_clock_stops_at_its_last_sample_only_while_a_hold_can_last(monkeypatch):
     """The script's side: in lock step its estimate of the vehicle clock goes at most LOCKSTEP_AHEAD_S past the
-    last sample (the vehicle is waiting for it), but silence longer than the simulator's hold is a vehicle running
-    on unheard (a cut link), extrapolated in full so that the heartbeat loss is seen on time."""
+    last sample (the vehicle is waiting for it), but silence longer than LOCKSTEP_HOLD_WALL_S (a held swarm sends
+    its time more often) is a vehicle running on unheard (a cut link), extrapolated in full so that the heartbeat
+    loss is seen on time."""
     from flyaq.generators.runtime import flyaq_runtime as rt
 
-    assert rt.LOCKSTEP_HOLD_WALL_S > vmod.LOCKSTEP_WALL_S  # the script waits out any hold of the simulator
+    # a held swarm tells its scripts so more often than they take silence for a cut link, one notice lost or late
+    assert rt.LOCKSTEP_HOLD_WALL_S >= 2.5 * vmod.LOCKSTEP_NOTICE_WALL_S
     wall = [50.0]
     monkeypatch.setattr(rt.time, "monotonic", lambda: wall[0])
     clock = rt.VehicleClock()
@@ -130,3 +132,102 @@ def test_a_script_clock_stops_at_its_last_sample_only_while_a_hold_can_last(monk
     assert abs(clock.now() - (12.25 + 1.5 * rt.LOCKSTEP_HOLD_WALL_S * 10.0)) < 1e-6  # no hold lasts this long
     ls.release()
     assert sent[-1] == -1 and clock.max_ahead is None
+
+
+def test_the_hold_rule_waits_for_a_running_client_however_slow_within_bounds():
+    """hold_allowed, every wall-time rule of the lock step: a sample sent at 0 s is waited for while its client is
+    heard (any message) within LOCKSTEP_WALL_S, never beyond LOCKSTEP_MAX_WALL_S; a slow client (0.3-1 s late, as
+    on a loaded host) is waited for, where a fixed 0.25 s once let the clock run on and its decisions land later."""
+    quiet, most = vmod.LOCKSTEP_WALL_S, vmod.LOCKSTEP_MAX_WALL_S
+    assert 1.0 < quiet < most  # above a script's heartbeat period (at most 1 wall s) and its pauses under load
+    assert vmod.hold_allowed(0.3, sent=0.0, heard=None)  # a slow answer: waited for
+    assert vmod.hold_allowed(quiet - 0.01, sent=0.0, heard=None)
+    assert not vmod.hold_allowed(quiet + 0.01, sent=0.0, heard=None)  # silent: not running (stopped, hung)
+    assert not vmod.hold_allowed(quiet + 0.01, sent=0.0, heard=-5.0)  # heard before the sample only
+    assert vmod.hold_allowed(quiet + 0.5, sent=0.0, heard=1.0)  # still heard (its heartbeats): running
+    assert vmod.hold_allowed(most - 0.01, sent=0.0, heard=most - 0.02)
+    assert not vmod.hold_allowed(most + 0.01, sent=0.0, heard=most)  # heard but never answering: bounded
+
+
+def _hear(v, peer=None):
+    """A ground-station HEARTBEAT from the client's reader thread, as flyaq_runtime sends it."""
+    v.handle(peer, mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3))
+
+
+def test_a_vehicle_waits_for_a_slow_client_it_still_hears_and_not_for_one_whose_link_closed(monkeypatch):
+    wall = [100.0]
+    v = _vehicle(monkeypatch, wall)
+    client = _Peer()
+    v.peers = [client]
+    v.handle(client, mavlink.MAVLink_named_value_int_message(0, b"LOCKSTEP", 0))
+    _send_position(v, wall)
+    for _ in range(10):  # 2 wall s late, heard every 0.2 s: held throughout (was let go after 0.25 s)
+        wall[0] += 0.2
+        _hear(v, client)
+        assert v.lockstep_holds()
+    wall[0] = v.pos_sent_wall + vmod.LOCKSTEP_MAX_WALL_S + 0.01
+    _hear(v, client)
+    assert not v.lockstep_holds() and v.lockstep_drops == 1  # a hung main thread: let go once
+    _send_position(v, wall)
+    assert not v.lockstep_holds()  # out of lock step until it answers
+    v.handle(client, mavlink.MAVLink_named_value_int_message(0, b"LOCKSTEP", v.pos_sent_ms - 250))
+    assert v.lockstep_holds()
+    _hear(v, _Peer())  # another link's traffic does not keep this client's hold alive
+    wall[0] += vmod.LOCKSTEP_WALL_S + 0.01
+    assert not v.lockstep_holds() and v.lockstep_drops == 2
+    v.handle(client, mavlink.MAVLink_named_value_int_message(0, b"LOCKSTEP", v.pos_sent_ms - 250))
+    assert v.lockstep_holds()
+    client.closed = True  # the script exited or was killed: its link closes, the clock goes on at once
+    assert not v.lockstep_holds() and v.lockstep_drops == 2
+
+
+def test_a_held_swarm_tells_every_script_its_time_after_a_notice_period(monkeypatch):
+    """While one script is slow the whole swarm waits; the other scripts are sent SYSTEM_TIME (the vehicle's time,
+    unchanged) every LOCKSTEP_NOTICE_WALL_S, so their clocks do not take the silence for a cut link."""
+    from flyaq.sitl import Simulator
+    from flyaq.sitl import simulator as smod
+
+    wall = [10.0]
+    monkeypatch.setattr(smod.time, "monotonic", lambda: wall[0])
+    sim = Simulator(2, speedup=40.0, port_base=0)
+    peers = [_Peer(), _Peer()]
+    for v, p in zip(sim.vehicles, peers):
+        v.peers = [p]
+    period = vmod.LOCKSTEP_NOTICE_WALL_S
+    assert sim._hold_notices(False, None) is None
+    at = sim._hold_notices(True, None)  # a hold begins: most last milliseconds, no notice yet
+    assert at == wall[0] + period and [p.sent for p in peers] == [0, 0]
+    wall[0] += period / 2
+    assert sim._hold_notices(True, at) == at and [p.sent for p in peers] == [0, 0]
+    wall[0] += period
+    at = sim._hold_notices(True, at)
+    assert [p.sent for p in peers] == [1, 1] and at == wall[0] + period
+    assert sim._hold_notices(False, at) is None  # the hold is over
+
+
+def test_a_script_that_owes_its_acknowledgement_keeps_its_clock_at_the_sample(monkeypatch):
+    """While a script has not acknowledged its latest sample the vehicle waits for it: however long the script
+    was descheduled, its clock stays at that sample (+ LOCKSTEP_AHEAD_S), not extrapolated past a held vehicle."""
+    from flyaq.generators.runtime import flyaq_runtime as rt
+
+    wall = [50.0]
+    monkeypatch.setattr(rt.time, "monotonic", lambda: wall[0])
+    clock = rt.VehicleClock()
+    clock.sample(1000)
+    wall[0] += 1.0
+    clock.sample(11000)  # 10x
+    sent = []
+    ls = rt.LockStep(clock, sent.append)
+    ls.sample(11000)
+    ls.tick(timeout=0.0)
+    ls.tick(timeout=0.0)  # acknowledged 11000: in lock step
+    clock.sample(11250)
+    ls.sample(11250)  # a new sample, not yet acted on
+    wall[0] += 5 * rt.LOCKSTEP_HOLD_WALL_S  # the script was not scheduled for 1.5 wall s
+    assert clock.now() == 11.25 + rt.LOCKSTEP_AHEAD_S
+    ls.tick(timeout=0.0)  # says it acted on 11000 (11250 came meanwhile: still owed) and takes 11250 ...
+    assert sent[-1] == 11000 and clock.now() == 11.25 + rt.LOCKSTEP_AHEAD_S
+    ls.tick(timeout=0.0)  # ... acts on it and says so: nothing owed
+    assert sent[-1] == 11250
+    wall[0] += 2 * rt.LOCKSTEP_HOLD_WALL_S  # silence, nothing owed: a vehicle running on unheard
+    assert clock.now() > 11.25 + 5.0

@@ -655,6 +655,7 @@ class VehicleClock:
         self.rate_known = False  # True once ``rate`` is measured (samples over half a wall second)
         self._first = None
         self.max_ahead = None  # vehicle seconds the extrapolation may run past the last sample (None: no limit)
+        self.owed = False  # in lock step, a sample not yet acknowledged: the vehicle waits for us (LockStep)
 
     def sample(self, time_boot_ms):
         now = time.monotonic()
@@ -679,10 +680,12 @@ class VehicleClock:
                 return time.monotonic()
             gap = time.monotonic() - self.t_wall
             ahead = gap * self.rate
-            # in lock step the vehicle waits: it is never far past its last sample, but a vehicle waits only
-            # LOCKSTEP_HOLD_WALL_S for anyone; silence beyond that (and beyond two samples) is a vehicle running
-            # on unheard (a cut link): its clock is extrapolated in full so that the heartbeat loss is seen
-            if self.max_ahead is not None and gap < max(LOCKSTEP_HOLD_WALL_S, 2.0 * LOCKSTEP_SAMPLE_S / self.rate):
+            # in lock step the vehicle waits: it is never far past its last sample, surely not while it waits
+            # for our acknowledgement, and a held swarm says so (SYSTEM_TIME every 0.1 wall s); silence beyond
+            # LOCKSTEP_HOLD_WALL_S (and beyond two samples) is a vehicle running on unheard (a cut link): its
+            # clock is extrapolated in full so that the heartbeat loss is seen
+            if self.max_ahead is not None and \
+                    (self.owed or gap < max(LOCKSTEP_HOLD_WALL_S, 2.0 * LOCKSTEP_SAMPLE_S / self.rate)):
                 ahead = min(ahead, self.max_ahead)
             return self.t_vehicle + ahead
 
@@ -708,6 +711,7 @@ class LockStep:
     def sample(self, time_boot_ms):
         with self.cond:
             self.pos_ms = time_boot_ms
+            self.clock.owed = self.clock.max_ahead is not None  # in lock step the vehicle now waits for us
             self.cond.notify_all()
 
     def tick(self, timeout=0.05):
@@ -716,6 +720,7 @@ class LockStep:
             seen = self.seen_ms
             self.send(seen if seen is not None else -1)
             self.clock.max_ahead = LOCKSTEP_AHEAD_S if seen is not None else None
+            self.clock.owed = seen is not None and self.pos_ms != seen  # a newer sample came meanwhile
             end = time.monotonic() + timeout
             while self.pos_ms == seen:
                 left = end - time.monotonic()
@@ -729,6 +734,7 @@ class LockStep:
         with self.cond:
             self.send(-1)
             self.clock.max_ahead = None
+            self.clock.owed = False
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -744,7 +750,9 @@ EKF_POS_HORIZ_ABS = 16
 LOCKSTEP_AHEAD_S = 0.3  # a sample period (4 Hz streams) and a step: how far a vehicle in lock step can be ahead
 RATE_WAIT_WALL_S = 10.0  # wall seconds a script waits for the vehicle's clock rate before its GCS failsafe is set
 LOCKSTEP_SAMPLE_S = 0.25  # vehicle seconds between the position samples of a vehicle in lock step (4 Hz)
-LOCKSTEP_HOLD_WALL_S = 0.3  # wall seconds past the simulator's hold on a silent client (flyaq.sitl: 0.25 s)
+# wall seconds of silence (no sample, no SYSTEM_TIME) after which a vehicle in lock step is taken as running on
+# unheard (a cut link): flyaq.sitl sends SYSTEM_TIME every 0.1 wall s while it holds the swarm for a slow script
+LOCKSTEP_HOLD_WALL_S = 0.3
 EKF_PRED_POS_HORIZ_ABS = 512
 
 

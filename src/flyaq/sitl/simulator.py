@@ -21,6 +21,7 @@ import time
 
 from .clock import SimClock
 from .link import TcpEndpoint, UdpGcs, parse_endpoint
+from .lockstep import LOCKSTEP_NOTICE_WALL_S
 from .physics import offset_to_latlon
 from .vehicle import Vehicle
 
@@ -182,6 +183,7 @@ class Simulator:
         max_steps = max(1, int(math.ceil(0.5 * clock.speedup / dt)))
         prune_at = 0
         held = False
+        notice_at = None  # wall time of the next SYSTEM_TIME notice while the swarm is held (lockstep module)
         while not self._stop.is_set():
             # held: a client in lock step has not acted on its last position sample; its answer wakes the select
             timeout = 0.05 if held else min(max(clock.wall_of_next_step() - time.monotonic(), 0.0), 0.05)
@@ -205,6 +207,7 @@ class Simulator:
                 for v in self.vehicles:
                     v.telemetry()
                     v.missions.poll()
+                notice_at = self._hold_notices(held, notice_at)
             for ep in self.tcp:
                 for p in ep.peers:
                     p.flush()
@@ -217,6 +220,26 @@ class Simulator:
                     for ep, v in zip(self.tcp, self.vehicles):
                         ep.prune()
                         v.peers = [p for p in v.peers if not p.closed]
+
+    def _hold_notices(self, held, notice_at):
+        """While the swarm is held longer than LOCKSTEP_NOTICE_WALL_S, every vehicle tells its clients its time,
+        which stands still (the scripts' clocks then do not take the silence for a cut link); returns the wall
+        time of the next notice, None when not held."""
+        if not held:
+            return None
+        now = time.monotonic()
+        if notice_at is None:
+            return now + LOCKSTEP_NOTICE_WALL_S
+        if now >= notice_at:
+            for v in self.vehicles:
+                v.send_hold_notice()
+            return now + LOCKSTEP_NOTICE_WALL_S
+        return notice_at
+
+    @property
+    def lockstep_drops(self):
+        """Holds that ended without the client's acknowledgement, over every vehicle (see flyaq.sitl.lockstep)."""
+        return sum(v.lockstep_drops for v in self.vehicles)
 
     def _close_sockets(self):
         for ep in self.tcp:

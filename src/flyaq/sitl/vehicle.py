@@ -239,6 +239,7 @@ class Vehicle(Battery, Telemetry, Messages, Commands, ParamProtocol, MissionLink
     # ------------------------------------------------------------------ incoming
     def handle(self, peer, m):
         """Dispatch one message from ``peer`` (messages for another system are ignored)."""
+        self.lockstep_heard_from(peer)  # any message shows a client in lock step is running
         ts = getattr(m, "target_system", None)
         if ts is not None and ts not in (0, self.sysid):
             return
