@@ -18,7 +18,9 @@ def test_demo_runs_from_any_folder(tmp_path):
     for f in ("mission.qbl.xmi", "swarm.json", "telemetry.csv", "events.csv", "scripts/d1.py"):
         assert (out / f).is_file(), f
     assert "flight is safe" in r.stdout and "plan check: ok  flight: ok  flight check: ok" in r.stdout
-    assert str((out / "telemetry.csv").resolve()) in r.stdout
+    # the console wraps a long path at its width (80 columns without a terminal): a deeper temporary folder, as
+    # under pytest-xdist (popen-gwN), put "out/map\n.html" and the telemetry path across two lines
+    assert str((out / "telemetry.csv").resolve()) in r.stdout.replace("\n", "")
     photos = [line for line in (out / "events.csv").read_text().splitlines() if ",d1,photo," in line]
     # one image per planned photo point (the camera command of the drone model only), every point taken
     planned = int(re.search(r"d1 +\u2502 +\d+ \u2502 +\d+ \u2502 +\d+ \u2502 +(\d+) \u2502", r.stdout).group(1))
