@@ -129,14 +129,14 @@ def test_the_centre_is_the_median_and_crosses_the_antimeridian():
 
 
 def test_vertex_limits_of_one_polygon_one_line_and_the_context(ws, monkeypatch):
-    from flyaq import validate
     from flyaq.validate import validate_mission
+    from flyaq.validation import geometry  # the module of the size rules
 
     # the rule at a tenth of the limits (the same code; 100,000 coordinates would take seconds to build)
     MAX_ZONE_VERTICES, MAX_LINE_VERTICES, MAX_CONTEXT_VERTICES = 5_000, 2_000, 2_000
-    monkeypatch.setattr(validate, "MAX_ZONE_VERTICES", MAX_ZONE_VERTICES)
-    monkeypatch.setattr(validate, "MAX_LINE_VERTICES", MAX_LINE_VERTICES)
-    monkeypatch.setattr(validate, "MAX_CONTEXT_VERTICES", MAX_CONTEXT_VERTICES)
+    monkeypatch.setattr(geometry, "MAX_ZONE_VERTICES", MAX_ZONE_VERTICES)
+    monkeypatch.setattr(geometry, "MAX_LINE_VERTICES", MAX_LINE_VERTICES)
+    monkeypatch.setattr(geometry, "MAX_CONTEXT_VERTICES", MAX_CONTEXT_VERTICES)
 
     b = Builder(ws, "sizes")
     d1, d2 = b.drone("d1", -400, 0), b.drone("d2", -400, 20)
