@@ -182,12 +182,12 @@ def survey_of(task) -> Survey | None:
         raise FlyaqError(f"{name}: {exc}") from None
 
 
-def describe(s: Survey) -> str:
-    """The survey in one line for the plan table.
+def describe(s: Survey, lanes: bool = True) -> str:
+    """The survey in one line for the plan table (``lanes``: an area's, with its lane spacing; a road has none).
 
     >>> describe(derive(Camera(13.2, 8.8, 8.8, 5472, 3648), gsd_cm=2.0, front=75.0, side=65.0))
     'GSD 2.00 cm/px at 73.0 m, footprint 109.4 x 73.0 m, lane spacing 38.3 m (side 65 %), photo spacing 18.2 m (front 75 %)'
     """
+    lane = f"lane spacing {s.lane_spacing:.1f} m (side {s.side:g} %), " if lanes else ""
     return (f"GSD {s.gsd_cm:.2f} cm/px at {s.altitude:.1f} m, footprint {s.across:.1f} x {s.along:.1f} m, "
-            f"lane spacing {s.lane_spacing:.1f} m (side {s.side:g} %), photo spacing {s.photo_spacing:.1f} m "
-            f"(front {s.front:g} %)")
+            f"{lane}photo spacing {s.photo_spacing:.1f} m (front {s.front:g} %)")

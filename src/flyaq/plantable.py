@@ -15,6 +15,9 @@ by several drones, the task's **makespan** against its **lower bound** (:func:`t
   flight model through its Cover points: speed in force, the stops for photos, the turns, the sorties' overhead;
   :mod:`flyaq.planning.rates`) and ``a_i`` the time it starts sweeping as planned (its approach). With one
   approach time ``a`` for all it is ``W / sum_i r_i + a``: total work over total rate, plus the approach.
+
+A task given in a camera's terms (:mod:`flyaq.camera`) adds a caption line with what flyaq derived for it: the
+GSD and its altitude, the image footprint, the lane spacing (side overlap) and the photo spacing (front overlap).
 """
 
 from __future__ import annotations
@@ -77,6 +80,25 @@ def _caption(makespans, shown) -> str | None:
     return "\n".join(lines) or None
 
 
+def _surveys(mission, shown) -> str | None:
+    # the numbers flyaq derived for every task given in a camera's terms (GSD, overlaps): what the operator
+    # asked for and what the plan flies
+    from .camera import describe, survey_of
+
+    graph = getattr(mission, "graph", None)
+    lines = []
+    for task in (graph.tasks if graph is not None else []):
+        survey = survey_of(task) if task.eClass.findEStructuralFeature("frontOverlap") is not None else None
+        if survey is not None:
+            lines.append(f"task {shown(task.name)}: {describe(survey, lanes=_is_area(task))}")
+    return "\n".join(lines) or None
+
+
+def _is_area(task) -> bool:
+    zone = getattr(task, "zone", None)
+    return zone is not None and zone.eClass.name in ("Polygon", "Volume")
+
+
 def plan_table(result):
     """The per-drone table of a transform result (a rich Table) and its summary rows."""
     from rich.table import Table
@@ -89,7 +111,8 @@ def plan_table(result):
     plan = getattr(result, "plan", None)
     makespans = task_makespans(plan, rows) if plan is not None else []
     # model names are data: rich must not read '[...]' in them as markup, nor the terminal their control codes
-    table = Table(title=f"Plan of mission '{shown(result.mission.name)}'", caption=_caption(makespans, shown))
+    caption = "\n".join(filter(None, [_caption(makespans, shown), _surveys(result.mission, shown)])) or None
+    table = Table(title=f"Plan of mission '{shown(result.mission.name)}'", caption=caption)
     for col in ("drone", "states", "transitions", "movements", "actions", "distance (m)", "est. time (s)",
                 "busy (s)", "tasks"):
         table.add_column(col, justify="right" if col not in ("drone", "tasks") else "left")

@@ -6,7 +6,8 @@ holes for obstacles and no-fly zones, which are enlarged by r). For a polygon or
 zone minus every no-fly footprint and every obstacle footprint enlarged by r whose enlarged altitude range reaches
 the task's altitude; the d x d cells centred on the task's GoTo targets (oriented along the plan's own lanes) must
 cover at least 99.5 % of it. A line task needs consecutive targets along the line at most d (+1 %) apart and both
-ends visited; a point task its point.
+ends visited; a point task its point. A task in a camera's terms is judged by its image footprint instead
+(:mod:`flyaq.check.footprint`: the cells its photos tile, less the overlaps, at the altitude of its GSD).
 
 >>> # violations, stats = check_coverage(plan)   # doctest: +SKIP
 """
@@ -23,6 +24,7 @@ from shapely.geometry import LineString
 from shapely.ops import unary_union
 
 from ..models.elements import value_of
+from .footprint import altitude_faults, covered, task_cells
 from .qblread import class_names as _names
 from .violations import Violation
 
@@ -115,15 +117,19 @@ def read_inputs(plan) -> dict:
         if zone is None or spec.strategy is None:
             continue
         d = float(spec.strategy.grid_size)
+        cells = task_cells(info.task)  # a camera survey: its own footprint, read from the mission copy
         kinds = _names(zone)
         if "Polygon" in kinds or "Volume" in kinds:
             poly, alt, height = _zone_polygon(plan, zone, f"task '{name}' zone")
-            if spec.altitude is not None:
+            if cells is not None:
+                d, alt = cells, cells.altitude
+            elif spec.altitude is not None:
                 alt = float(spec.altitude)
             kind, data = "area", (poly, alt, height)
         elif "Line" in kinds:
+            d = d if cells is None else float(cells)  # a road survey: photos its front-overlap spacing apart
             kind, data = "line", ([(c.longitude, c.latitude, c.altitude or 0.0) for c in zone.coordinates],
-                                  spec.altitude)
+                                  spec.altitude if cells is None else cells.altitude)
         elif "Point" in kinds:
             c = zone.coordinate
             kind, data = "point", (c.longitude, c.latitude, c.altitude or 0.0)
@@ -192,6 +198,12 @@ def check_coverage(plan):
                 continue
             if len(targets) == 0:
                 frac = 0.0
+            elif not isinstance(d, float):  # a camera survey's cells (flyaq.check.footprint), at their altitude
+                cells, frac = covered(targets[:, :2], _order_by_drone(seg, sel), d, free, lane_angle)
+                # where it works: both ends of the GoTos of its task phase (entering and leaving climb to transits)
+                work = goto & (np.asarray(seg.exec_task, dtype=object) == name)
+                shots = np.vstack([seg.p0[work], seg.p1[work]])
+                out.extend(altitude_faults(plan, name, drones, d, shots, poly) if height == 0.0 else [])
             else:
                 ang = lane_angle(_order_by_drone(seg, sel), d)
                 cells = _cells(targets[:, :2], d, ang)

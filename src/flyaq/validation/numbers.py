@@ -1,5 +1,5 @@
-"""The mission's numbers: safety parameters and drone-model figures positive, capabilities naming a known Action
-class, every drone's model one of the swarm's.
+"""The mission's numbers: safety parameters, drone-model and camera figures positive, capabilities naming a known
+Action class, every drone's model one of the swarm's.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from .common import finite, fmt
 __all__ = ["MODEL_NUMBERS", "check_numbers"]
 
 MODEL_NUMBERS = ("maxSideLength", "cruiseSpeed", "climbRate", "endurance")
+CAMERA_NUMBERS = ("sensorWidth", "sensorHeight", "focalLength", "imageWidth", "imageHeight")
 
 
 def check_numbers(v):
@@ -32,9 +33,23 @@ def check_numbers(v):
             value = finite(getattr(model, key))
             if value is not None and value <= 0:
                 v.report(model, f"'{key}' must be positive, is {fmt(value)}")
+        _check_camera(v, getattr(model, "camera", None))
         for cap in model.capabilities:
             if cap not in action_classes:
                 v.report(model, f"capability '{cap}' names no known Action class")
     for drone in swarm.drones:
         if drone.model is not None and drone.model not in swarm.models:
             v.report(drone, f"model '{drone.model.name}' is not one of the swarm's drone models")
+
+
+def _check_camera(v, camera):
+    """A drone model's camera: positive sensor, lens and image sizes, a gimbal pitch in [-90, 0] degrees."""
+    if camera is None:
+        return
+    for key in CAMERA_NUMBERS:
+        value = finite(getattr(camera, key))
+        if value is not None and value <= 0:
+            v.report(camera, f"'{key}' must be positive, is {fmt(value)}")
+    pitch = finite(camera.gimbalPitch)
+    if getattr(camera.mounting, "name", None) == "gimbal" and pitch is not None and not -90.0 <= pitch <= 0.0:
+        v.report(camera, f"'gimbalPitch' must lie in [-90, 0] degrees (-90: straight down), is {fmt(pitch)}")
