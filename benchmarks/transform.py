@@ -1,6 +1,6 @@
 """Benchmark of ``flyaq transform``: the public-event example (wall, start-up included) and large synthetic
-missions (the command's wall time as a user sees it, its stages, the planner's self-check among them, peak memory,
-growth with drones, tasks and waypoints, and the time of ``flyaq check`` on the plan made).
+missions (the command's wall and CPU time as a user sees it, its stages, the planner's self-check among them, peak
+memory, growth with drones, tasks and waypoints, and the time of ``flyaq check`` on the plan made).
 
 Run: ``python benchmarks/transform.py`` (or ``python benchmarks/run.py transform``). Prints a table; medians.
 ``--quick``: the public event and the 25-drone mission only; ``--repeats N``: runs per size (default 3);
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -77,7 +78,9 @@ def _pss_mib(pid):
 
 def _run_measured(cmd, env=None):
     """Wall seconds, peak memory (MiB: the largest sum of the command's processes' PSS, sampled every 100 ms, or
-    the kernel's max RSS of one of them where that is larger) and stdout of one command."""
+    the kernel's max RSS of one of them where that is larger), stdout and CPU seconds (user + system of the command
+    and of the children it waited for: on a machine shared with other work, the figure that load does not inflate)
+    of one command."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     peak = [0.0]
@@ -109,7 +112,7 @@ def _run_measured(cmd, env=None):
     proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(map(str, cmd))}: exit {proc.returncode}: {err.strip()[-300:]}")
-    return wall, max(peak[0], usage.ru_maxrss / 1024), out
+    return wall, max(peak[0], usage.ru_maxrss / 1024), out, usage.ru_utime + usage.ru_stime
 
 
 def large(drones, tasks, obstacles, waypoints, repeats=3, scripts=False):
@@ -129,22 +132,27 @@ def large(drones, tasks, obstacles, waypoints, repeats=3, scripts=False):
             cmd.append("--no-scripts")
         runs = []
         for _ in range(repeats):
-            wall, peak, out = _run_measured(cmd, env)
-            runs.append((wall, peak, _stages(out)))
+            wall, peak, out, cpu = _run_measured(cmd, env)
+            runs.append((wall, peak, _stages(out), cpu))
         qbl = Workspace().models.load(Path(tmp) / "out" / "mission.qbl.xmi")
         n_goto = sum(1 for b in qbl.behaviours for t in b.transitions if t.operation.eClass.name == "GoTo")
         # the independent checker's verdict on the plan just made (a fast plan must also be a safe one)
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        children_cpu = before.ru_utime + before.ru_stime
         t0 = time.perf_counter()
         chk = subprocess.run([sys.executable, "-m", "flyaq", "check", str(Path(tmp) / "out")], capture_output=True,
                              text=True, env=env)
         check_s = time.perf_counter() - t0
+        check_cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
+        check_cpu = check_cpu.ru_utime + check_cpu.ru_stime - children_cpu
         verdict = next((x for x in reversed(chk.stdout.splitlines()) if x.startswith("plan is")), chk.stdout[-200:])
         verdict = "safe" if chk.returncode == 0 else verdict.split(";")[0].replace("plan is NOT safe: ", "UNSAFE: ")
     runs.sort(key=lambda r: r[0])
-    wall, peak, stages = runs[len(runs) // 2]
+    wall, peak, stages, cpu = runs[len(runs) // 2]
     return {"drones": drones, "tasks": tasks, "obstacles": obstacles, "gotos": n_goto, "scripts": scripts,
-            "check": verdict, "check_s": check_s,
-            "wall_s": wall, "walls": [r[0] for r in runs], "peak_MiB": max(r[1] for r in runs), "stages": stages}
+            "check": verdict, "check_s": check_s, "check_cpu_s": check_cpu,
+            "wall_s": wall, "walls": [r[0] for r in runs], "cpu_s": statistics.median(r[3] for r in runs),
+            "peak_MiB": max(r[1] for r in runs), "stages": stages}
 
 
 _REFERENCE = """
@@ -212,15 +220,19 @@ def table(quick=False, repeats=3):
     print("selfchk: the self-check's time in the command (reading the plan; the rules too when they run in place); "
           "chkchild: the rules' time in the self-check's worker process (the command waits for it in 'wait'); check: the wall "
           "time of `flyaq check OUT` (a new process: start-up, loading the three models, the rules)")
+    print("CPU, chk CPU: user + system seconds of the command and its children (the self-check's worker included), "
+          "which load on a shared machine does not inflate as it does wall time")
     columns = STAGES + ("selfcheck-child",)
     hdr = f"{'drones':>6} {'tasks':>5} {'obst':>5} {'GoTos':>7} {'scripts':>7} " + \
-        " ".join(f"{LABELS.get(s, s):>8}" for s in columns) + f" {'wall':>7} {'peak MiB':>9} {'check':>7}  flyaq check"
+        " ".join(f"{LABELS.get(s, s):>8}" for s in columns) + \
+        f" {'wall':>7} {'CPU':>7} {'peak MiB':>9} {'check':>7} {'chk CPU':>7}  flyaq check"
     print(hdr)
     for r in rows:
         st = r["stages"]
         print(f"{r['drones']:>6} {r['tasks']:>5} {r['obstacles']:>5} {r['gotos']:>7} {'yes' if r['scripts'] else 'no':>7} "
               + " ".join(f"{st.get(s, 0.0):>7.2f}s" for s in columns)
-              + f" {r['wall_s']:>6.2f}s {r['peak_MiB']:>9.0f} {r['check_s']:>6.2f}s  {r['check']}")
+              + f" {r['wall_s']:>6.2f}s {r['cpu_s']:>6.2f}s {r['peak_MiB']:>9.0f} {r['check_s']:>6.2f}s "
+              f"{r['check_cpu_s']:>6.2f}s  {r['check']}")
     models_only = [r for r in rows if not r["scripts"]]
     for a, b in zip(models_only, models_only[1:]):
         print(f"x{b['gotos'] / a['gotos']:.1f} waypoints, x{b['drones'] / a['drones']:.1f} drones, "
