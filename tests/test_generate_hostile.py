@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from flyaq.generate import generate
+from flyaq.models import ModelSet
 from helpers.qbl import build_mission, flakes
 
 CORPUS = json.loads((Path(__file__).parent / "data" / "hostile" / "names.json").read_text())["strings"]
@@ -53,13 +54,16 @@ def constants(tree):
 @pytest.fixture(scope="module", params=["pymavlink", "dronekit"])
 def flavor_runs(request, tmp_path_factory):
     flavor = request.param
+    # one ModelSet for the 57 missions (each a root of its own): a new one per mission was 0.25 s of metamodel
+    # loading of the 0.3 s each mission cost, and the scripts are byte for byte the same either way
+    ms = ModelSet()
     base = tmp_path_factory.mktemp(f"base-{flavor}")
-    generate(build_mission(), base, flavor=flavor)
+    generate(build_mission(ms=ms), base, flavor=flavor)
     baseline = {p.name: (base / "scripts" / p.name).read_text() for p in (base / "scripts").glob("d*.py")}
     runs = []
     for i, h in enumerate(CORPUS):
         out = tmp_path_factory.mktemp(f"h{i}-{flavor}")
-        paths = generate(build_mission(hostile_names(h)), out, flavor=flavor)
+        paths = generate(build_mission(hostile_names(h), ms=ms), out, flavor=flavor)
         runs.append((h, out, [p for p in paths if p.suffix == ".py" and p.name != "flyaq_runtime.py"]))
     return flavor, baseline, runs
 

@@ -13,10 +13,10 @@ __all__ = ["Q", "build_mission", "flakes", "calls"]
 
 
 class Q:
-    """Small builder of QBL elements."""
+    """Small builder of QBL elements, in ``ms`` (a new ModelSet: 0.25 s of metamodel loading) or a given one."""
 
-    def __init__(self):
-        self.ms = ModelSet()
+    def __init__(self, ms=None):
+        self.ms = ms if ms is not None else ModelSet()
         self.kept = {}
 
     def __call__(self, cls, **kw):
@@ -47,14 +47,15 @@ class Q:
         return self.keep("guards", self("Not", operand=self("Found", target=target)))
 
 
-def build_mission(names=None):
+def build_mission(names=None, ms=None):
     """Two drones; d1 flies take-off, approach (fluid, fluid, non-fluid), Hover(done of d2), two photo GoTos and a
     HeadTo under Not(Found(tg)), the NotifyTrack pair, Notify(d2 + ground), the way home (fluid, non-fluid), Land.
-    ``names`` overrides the model strings (drone, task, state, target, message, action names)."""
+    ``names`` overrides the model strings (drone, task, state, target, message, action names); ``ms``: the
+    ModelSet to build in (many missions built in one share its metamodels; each is a root of its own)."""
     n = {"d1": "d1", "d2": "d2", "task": "PGT", "target": "tg", "m": "m", "m2": "m_prime", "done1": "done_PGT_d1",
          "done2": "done_T0_d2", "action": "photo", "state": "v", "mission": "parking", "report": "hotspot"}
     n.update(names or {})
-    q = Q()
+    q = Q(ms)
     d1 = q("Drone", name=n["d1"], home=q.coord(44.0, 11.0))
     d2 = q("Drone", name=n["d2"], home=q.coord(44.0001, 11.0))
     done1 = q("Done", name=n["done1"], task=n["task"], drone=d1)
