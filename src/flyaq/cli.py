@@ -125,6 +125,7 @@ def transform(mission, out_dir, flavor, no_scripts, timings, force, max_waypoint
     """
     from .export.stats import plan_statistics, statistics_lines
     from .models.gcpause import paused_gc
+    from .planning.pieces import dropped_lines
     from .transform import transform as run_transform
 
     ws = _workspace(extensions)
@@ -145,6 +146,8 @@ def transform(mission, out_dir, flavor, no_scripts, timings, force, max_waypoint
         console.print(table)
         for line in lines:
             console.print(line, markup=False)
+        for line in dropped_lines(result.plan):  # pieces of a zone no drone can fly
+            err_console.print(f"warning: {visible_controls(line)}", markup=False, soft_wrap=True)
         shown = time.perf_counter() - t0
     console.print(f"wrote {len(result.files)} files into {result.out_dir}")
     if stages is not None:

@@ -16,6 +16,9 @@ by several drones, the task's **makespan** against its **lower bound** (:func:`t
   :mod:`flyaq.planning.rates`) and ``a_i`` the time it starts sweeping as planned (its approach). With one
   approach time ``a`` for all it is ``W / sum_i r_i + a``: total work over total rate, plus the approach.
 
+A task whose zone is in pieces (:mod:`flyaq.planning.pieces`) adds a caption line with the pieces flown and
+those dropped, with their area: the plan table counts only what can be flown.
+
 A task given in a camera's terms (:mod:`flyaq.camera`) adds a caption line with what flyaq derived for it: the
 GSD and its altitude, the image footprint, the lane spacing (side overlap) and the photo spacing (front overlap).
 """
@@ -99,6 +102,16 @@ def _is_area(task) -> bool:
     return zone is not None and zone.eClass.name in ("Polygon", "Volume")
 
 
+def _pieces(plan, shown) -> str | None:
+    # a zone in pieces: how many were flown and what no drone can fly (the warning transform prints)
+    lines = []
+    for name, p in sorted(getattr(plan, "pieces", {}).items()):
+        unit, what = ("m", "stretches") if p.kind == "line" else ("m2", "pieces")
+        lost = f", {p.dropped} dropped ({p.dropped_area:,.1f} {unit} no drone can fly)" if p.dropped else ""
+        lines.append(f"task {shown(name)}: flown in {p.flown} {what}{lost}")
+    return "\n".join(lines) or None
+
+
 def plan_table(result):
     """The per-drone table of a transform result (a rich Table) and its summary rows."""
     from rich.table import Table
@@ -116,6 +129,7 @@ def plan_table(result):
     for col in ("drone", "states", "transitions", "movements", "actions", "distance (m)", "est. time (s)",
                 "busy (s)", "tasks"):
         table.add_column(col, justify="right" if col not in ("drone", "tasks") else "left")
+    table.caption = "\n".join(filter(None, [table.caption, _pieces(plan, shown)])) or None
     for r in rows:
         table.add_row(shown(r.drone), str(r.states), str(r.transitions), str(r.movements), str(r.actions),
                       f"{r.distance:,.0f}", f"{r.time:,.0f}", f"{r.busy:,.0f}", shown(", ".join(r.tasks)))

@@ -17,6 +17,7 @@ from .folderswap import StagedFolder, os_error_line, remove_stale
 from .models.gcpause import paused_gc
 from .planfolder import MANIFEST, is_plan_folder, manifest_for
 from .planning import plan_mission, record_plan
+from .planning.pieces import dropped_record
 from .models.atomic import atomic_write_text
 from .simulate.procs import LOCK_NAME as SIMULATE_LOCK  # a plan being flown is not replaced
 
@@ -259,7 +260,8 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
             if timings is not None and check.seconds is not None:
                 timings["selfcheck-child"] = check.seconds  # the rules' time on the other core
             # last: a folder with a manifest is a complete plan
-            atomic_write_text(tmp / MANIFEST, json.dumps(manifest_for(tmp), indent=2, sort_keys=True) + "\n")
+            record = {**manifest_for(tmp), **dropped_record(models.plan)}  # the pieces no drone can fly
+            atomic_write_text(tmp / MANIFEST, json.dumps(record, indent=2, sort_keys=True) + "\n")
             written.append(MANIFEST)
             staged.commit()
     finally:

@@ -13,7 +13,7 @@ How the drones share the pieces (:func:`share_pieces`), by work (area; length of
 made and the one whose busiest drone has the least work is kept (the second on a tie: fewer cuts).
 
 * *divided*: the ``n`` drones go to the pieces one by one, each to the piece with the most work per drone so far
-  (highest averages), placed by the bottleneck assignment of their distances to the pieces; a piece with several
+  (highest averages; with no more pieces than drones every piece has one drone first), placed by the bottleneck assignment of their distances to the pieces; a piece with several
   drones is divided among them by the Divide stage (which sees one connected piece at a time); the pieces left
   without a drone go whole, largest first, to the drone with the least work so far (ties: the nearest);
 * *whole*: every piece whole, largest first, to the drone with the least work so far (ties: the nearest).
@@ -153,11 +153,13 @@ def share_pieces(works, starts, anchors) -> list[list[int]]:
 
 
 def _divided(w, near):
-    """Drones to pieces by highest averages (each next drone to the piece of the most work per drone), placed by
+    """Drones to pieces by highest averages (each next drone to the piece of the most work per drone; every piece
+    one first when there are no more pieces than drones), placed by
     the bottleneck assignment of their distances; the pieces left without one given whole (:func:`_whole`)."""
     n, m = near.shape
-    counts = np.zeros(m, dtype=int)
-    for _ in range(n):
+    # with no more pieces than drones every piece has one from the start (none is left to be added on top)
+    counts = np.ones(m, dtype=int) if m <= n else np.zeros(m, dtype=int)
+    for _ in range(n - int(counts.sum())):
         counts[int(np.argmax(w / (counts + 1)))] += 1  # argmax: the first of equals, a fixed order
     slots = [k for k in range(m) for _ in range(counts[k])]
     perm = bottleneck_assignment(near[:, slots])

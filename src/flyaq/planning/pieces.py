@@ -22,7 +22,7 @@ from ..geometry.pieces import share_pieces, zone_work
 from ..geometry.types import footprint
 from .model import PiecesPlanned, TaskLeg
 
-__all__ = ["plan_pieces", "piece_anchor"]
+__all__ = ["plan_pieces", "piece_anchor", "dropped_record", "dropped_lines"]
 
 
 def piece_anchor(zone) -> np.ndarray:
@@ -85,3 +85,26 @@ def _fly_in_turn(planner, task, spec, name, start, items) -> TaskLeg:
         at = np.asarray(points[-1, :3], float)
     path, part, edges = first
     return TaskLeg(task, path, np.vstack(rows), part, edges, spec.strategy.grid_size, np.concatenate(poi))
+
+
+def dropped_record(plan) -> dict:
+    """What the plan dropped, for its manifest: ``{"dropped": {task: {"pieces", "flown", "area", "unit"}}}`` for
+    every task of which a piece no drone can fly was dropped, ``{}`` when none was (a plan without pieces keeps
+    the manifest it always had)."""
+    got = {name: {"pieces": p.dropped, "flown": p.flown, "area": round(p.dropped_area, 3),
+                  "unit": "m" if p.kind == "line" else "m2"}
+           for name, p in sorted(getattr(plan, "pieces", {}).items()) if p.dropped}
+    return {"dropped": got} if got else {}
+
+
+def dropped_lines(plan) -> list[str]:
+    """One line per task of ``plan`` with dropped pieces: the warning transform prints (names as given: the
+    caller escapes them for its terminal)."""
+    out = []
+    for name, p in sorted(getattr(plan, "pieces", {}).items()):
+        if p.dropped:
+            what = "stretch(es) shorter" if p.kind == "line" else "piece(s) narrower"
+            unit = "m" if p.kind == "line" else "m2"
+            out.append(f"task '{name}': {p.dropped} {what} than the drone dropped ({p.dropped_area:.1f} {unit} in "
+                       f"all, inside the obstacles' safety buffer); {p.flown} flown")
+    return out
