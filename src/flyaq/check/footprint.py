@@ -130,8 +130,12 @@ def covered(targets_xy, ordered_xy, cells: Cells, free, lane_angle):
     return best
 
 
-def altitude_faults(plan, name, drones, cells: Cells, targets, zone_poly) -> list:
-    """Violations for the task's waypoints over its zone that are not at the altitude its cells hold at."""
+def altitude_faults(plan, name, drones, cells: Cells, zone_poly) -> list:
+    """Violations for the task's waypoints over its zone that are not at the altitude its cells hold at: both
+    ends of the GoTos of its task phase (entering and leaving it, a drone may climb to a transit altitude)."""
+    seg = plan.segments
+    work = np.array([k == "goto" for k in seg.kind], dtype=bool) & (np.asarray(seg.exec_task, dtype=object) == name)
+    targets = np.vstack([seg.p0[work], seg.p1[work]])
     if len(targets) == 0:
         return []
     over = shapely.contains_xy(zone_poly.buffer(ALTITUDE_TOL), targets[:, 0], targets[:, 1])
