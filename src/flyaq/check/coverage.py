@@ -25,6 +25,7 @@ from shapely.ops import unary_union
 
 from ..models.elements import value_of
 from .footprint import altitude_faults, covered, task_cells
+from .flyable import flyable_part, flyable_stretches
 from .qblread import class_names as _names
 from .violations import Violation
 
@@ -141,7 +142,7 @@ def read_inputs(plan) -> dict:
 
 def check_coverage(plan):
     out = []
-    stats = {"tasks": {}, "cover_points": 0}
+    stats = {"tasks": {}, "cover_points": 0, "dropped": {}}
     seg = plan.segments
     goto = np.array([k == "goto" for k in seg.kind], dtype=bool)
     src_task = np.array(seg.src_task, dtype=object)
@@ -192,6 +193,10 @@ def check_coverage(plan):
             rs = [plan.drones[plan.drone_index(n)].r for n in drones if plan.drone_index(n) is not None]
             r = max(rs) if rs else 0.0
             free = free_area(plan, poly, alt, alt + height, r)
+            # only what a drone can fly counts: the pieces it does not fit in are dropped (and reported)
+            free, lost, lost_area = flyable_part(free, _body(plan, drones))
+            if lost:
+                stats["dropped"][name] = (lost, lost_area)
             need = free.area
             if need <= 1e-9:
                 stats["tasks"][name] = 1.0
@@ -218,7 +223,8 @@ def check_coverage(plan):
             coords, altitude = zone
             xyz = plan.frame.xyz(coords)
             line = LineString(xyz[:, :2])
-            frac, faults = _line_faults(line, targets, d)
+            frac, faults = _stretch_faults(plan, name, stats, line, targets, d, drones,
+                                           xyz[:, 2] if altitude is None else [float(altitude)])
             stats["tasks"][name] = frac
             for where, msg in faults:
                 lon, lat = plan.frame.lonlat(*where)
@@ -302,3 +308,27 @@ def _line_faults(line, targets, d):
         faults.append(((p.x, p.y), f"consecutive waypoints {gaps[k]:.1f} m apart along the line (grid {d:g} m)"))
     covered = min(s[-1], L) - max(s[0], 0.0) - float(np.sum(np.maximum(gaps - d * LINE_SLACK, 0.0)))
     return max(0.0, covered) / L if L > 0 else 1.0, faults
+
+
+def _body(plan, drones) -> float:
+    """The largest side of the task's drones (m): what a piece of its zone must be wide enough for."""
+    sides = [plan.drones[plan.drone_index(n)].body for n in drones if plan.drone_index(n) is not None]
+    return max(sides) if sides else 0.0
+
+
+def _stretch_faults(plan, name, stats, line, targets, d, drones, alts):
+    """A line task's covered fraction and faults: the line itself when no enlarged zone reaches it, else each of
+    its stretches outside them that a drone can fly (the fraction by length; the stretches too short are
+    dropped, counted in ``stats['dropped']``)."""
+    rs = [plan.drones[plan.drone_index(n)].r for n in drones if plan.drone_index(n) is not None]
+    free = free_area(plan, line, float(min(alts)), float(max(alts)), max(rs) if rs else 0.0)
+    if free.equals(line):
+        return _line_faults(line, targets, d)
+    stretches, lost, lost_length = flyable_stretches(free, _body(plan, drones))
+    if lost:
+        stats["dropped"][name] = (lost, lost_length)
+    if not stretches:
+        return 1.0, []
+    got = [_line_faults(s, targets, d) for s in stretches]
+    total = sum(s.length for s in stretches)
+    return sum(f * s.length for (f, _), s in zip(got, stretches)) / total, [x for _, fs in got for x in fs]
