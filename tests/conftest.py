@@ -109,14 +109,19 @@ _SHARED_SCOPES = ("module", "class", "package")
 def pytest_collection_modifyitems(config, items):
     """Order and group the tests for pytest-xdist's loadgroup scheduler (and keep a one-process run the same).
 
-    The modules that fly simulations or run external clients (a test marked slow) come first, each module's tests
-    in their own order: the scheduler hands out tests in this order to whichever worker is free, so the longest
-    start early and short ones fill the end instead of one flight running alone at the end of the run. A test
+    The modules that fly simulations or run external clients (a test marked slow) come first, then those with a
+    property test (hypothesis: 100 examples), each module's tests in their own order: the scheduler hands out
+    tests in this order to whichever worker is free, so the longest start early and short ones fill the end
+    instead of one flight or property running alone at the end of the run. A test
     using a module- or class-scoped fixture joins its module's xdist_group, so that fixture is made once in one
     worker instead of once per worker (and again each time a worker came back to the module)."""
-    slow_modules = {item.module.__name__ for item in items if item.get_closest_marker("slow") is not None
-                    and getattr(item, "module", None) is not None}
-    items.sort(key=lambda item: getattr(getattr(item, "module", None), "__name__", None) not in slow_modules)
+    rank = {}  # module name -> 0 (a slow test), 1 (a property test), 2
+    for item in items:
+        module = getattr(getattr(item, "module", None), "__name__", None)
+        kind = 0 if item.get_closest_marker("slow") is not None else \
+            1 if getattr(getattr(item, "obj", None), "is_hypothesis_test", False) else 2
+        rank[module] = min(rank.get(module, 2), kind)
+    items.sort(key=lambda item: rank[getattr(getattr(item, "module", None), "__name__", None)])
     for item in items:
         info = getattr(item, "_fixtureinfo", None)
         defs = info.name2fixturedefs.items() if info is not None else ()

@@ -30,6 +30,9 @@ LEAFLET = EXAMPLES.parent / "src" / "flyaq" / "export" / "vendor" / "leaflet-1.9
 CI_SEED, CI_VARIANTS, CI_TIME_LIMIT, CI_VARIANT_TIMEOUT = 1, 20, 900.0, 120.0
 
 
+# slow: it runs Chromium on the variants' maps and keeps both cores busy for 25-60 s; a suite on several cores
+# starts it among the first (tests/conftest.py) instead of leaving it to run alone at the end
+@pytest.mark.slow
 def test_ci_run_on_a_fixed_seed_finds_no_bug(record_property):
     report = run_fuzz(seed=CI_SEED, variants=CI_VARIANTS, time_limit=CI_TIME_LIMIT,
                       variant_timeout=CI_VARIANT_TIMEOUT)
