@@ -194,3 +194,35 @@ def test_pieces_and_their_sharing():
     assert share_pieces([2.0, 1.0, 1.0], [[0, 0], [40, 0]], [[0, 0], [20, 0], [30, 0]]) == [[0], [1], [1]]
     assert share_pieces([3.0, 1.0, 1.0], [[0, 0], [40, 0]], [[0, 0], [20, 0], [30, 0]]) == [[0, 1], [0], [1]]
     assert share_pieces([5.0, 1.0], [[0, 0], [40, 0], [80, 0]], [[0, 0], [80, 0]]) == [[0, 1], [2]]
+
+
+def test_stages_that_know_nothing_of_pieces_get_one_connected_part_at_a_time(tmp_path):
+    from flyaq.geometry import registry
+    from flyaq.geometry.types import footprint
+    from flyaq.planning import plan_mission
+    from flyaq.transform import complete_graph
+
+    seen = {"divide": [], "cover": []}
+    default_divide, default_cover = registry.registration("divide", "default").fn, \
+        registry.registration("cover", "default").fn
+
+    @registry.register("divide", "test-pieces-plain")
+    def plain_divide(zone, starts, obstacles, *, clearance):
+        seen["divide"].append(footprint(zone).geom_type)
+        return default_divide(zone, starts, obstacles, clearance=clearance)
+
+    @registry.register("cover", "test-pieces-plain")
+    def plain_cover(start, zone, d, *, heading=None):
+        seen["cover"].append(footprint(zone).geom_type)
+        return default_cover(start, zone, d, heading=heading)
+
+    ws = Workspace()
+    b = _mission(ws, "three", lambda b: b.rect(0.0, 0.0, 200.0, 100.0, 20.0), [(0.0, -20.0), (30.0, -20.0)],
+                 grid=10.0)
+    b.nofly("canal", 60.0, -10.0, 70.0, 110.0)
+    b.nofly("rail", 130.0, -10.0, 140.0, 110.0)
+    complete_graph(ws, b.mission)
+    plan = plan_mission(ws, b.mission, algorithms={"divide": "test-pieces-plain", "cover": "test-pieces-plain"})
+    assert len(seen["divide"]) == 3 and set(seen["divide"]) == {"Polygon"}  # one call per piece
+    assert len(seen["cover"]) >= 3 and set(seen["cover"]) == {"Polygon"}  # connected parts only
+    assert plan.pieces["survey"].flown == 3
