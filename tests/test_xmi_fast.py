@@ -65,22 +65,29 @@ def test_what_the_fast_writer_does_not_cover_is_left_to_pyecore(tmp_path, monkey
     assert b'href="mission.xmi#//@swarm/@models.0"' in fast
 
 
-# as many examples as the profile in force (tests/conftest.py: 100 in "ci", 500 in "deep"); each builds its own
-# ModelSet (0.2 s of metamodel loading), so that no example sees another's resources
+@pytest.fixture(scope="module")
+def shared_models():
+    """One ModelSet for every example of the property below (a new one is 0.25 s of metamodel loading, most of an
+    example's time): each example builds a mission of its own, saved as the one root of its own resource."""
+    return Workspace().models
+
+
+# as many examples as the profile in force (tests/conftest.py: 100 in "ci", 500 in "deep")
 @settings(suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(name=st.text(max_size=12), capability=st.text(max_size=12))
-def test_any_string_is_written_as_pyecore_writes_it_or_refused_by_both(name, capability, tmp_path, monkeypatch):
-    ws = Workspace()
-    mk = ws.models.create
+def test_any_string_is_written_as_pyecore_writes_it_or_refused_by_both(name, capability, shared_models, tmp_path,
+                                                                       monkeypatch):
+    models = shared_models
+    mk = models.create
     model = mk("mml", "DroneModel", name=name, maxSideLength=0.5, cruiseSpeed=8, climbRate=3, endurance=600,
                capabilities=[capability, "x"])
     mission = mk("mml", "Mission", name=name, swarm=mk("mml", "Swarm", models=[model]))
     try:
-        slow, fast, taken = save_both(ws.models, mission, tmp_path, "any", monkeypatch)
+        slow, fast, taken = save_both(models, mission, tmp_path, "any", monkeypatch)
     except ValueError:  # a character XML cannot hold: pyecore's lxml refuses it, and so does the fast writer
         monkeypatch.setattr(writer, "FAST_XMI", True)
         with pytest.raises(ValueError):
-            ws.models.save(mission, tmp_path / "any.fast.xmi")
+            models.save(mission, tmp_path / "any.fast.xmi")
         assert not (tmp_path / "any.fast.xmi").exists()
         return
     assert fast == slow
