@@ -137,6 +137,51 @@ def test_a_survey_the_mission_cannot_fly_is_refused_in_one_line(ws, tmp_path, ca
     assert "Traceback" not in err and not (tmp_path / "plan").exists()
 
 
+def test_a_gsd_whose_altitude_lies_inside_an_obstacle_over_the_zone_is_refused_naming_it(ws, tmp_path, capsys):
+    path, task = _survey_mission(ws, tmp_path, gsd=1.0)
+    mission = task.eContainer().eContainer()
+    hall = ws.models.create("mml", "Volume", base=Builder(ws).rect(-10, -50, 130, 50), height=50.0)
+    mission.context.obstacles.append(ws.models.create("mml", "Obstacle", name="hall", volume=hall))
+    ws.models.save(mission, path)
+    assert main(["transform", str(path), "-o", str(tmp_path / "plan")]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert err.count("error: ") == 1 and "obstacle 'hall'" in err
+    assert "(at 36.5 m, the altitude its GSD of 1.00 cm/px needs)" in err
+    # 2 cm/px flies at 73 m, above the hall and its margin: planned
+    task.gsd = 2.0
+    ws.models.save(mission, path)
+    assert main(["transform", str(path), "-o", str(tmp_path / "plan"), "--no-scripts"]) == 0
+
+
+def test_the_public_event_in_the_cameras_terms_is_planned_and_checked_clean(ws, tmp_path, capsys):
+    mission = ws.load_mission(EXAMPLES / "public_event" / "mission.xmi")
+    mission.swarm.models[0].camera = ws.models.create("mml", "Camera", **CAM)
+    tasks = {t.name: t for t in mission.graph.tasks}
+    for name, features in (("PGT", dict(gsd=1.0, frontOverlap=75.0, sideOverlap=70.0)),
+                           ("RT", dict(altitude=25.0, frontOverlap=60.0))):
+        old = tasks[name]  # the same task without its grid attribute (set in the example)
+        new = ws.models.create("monitoring", old.eClass.name, name=name, zone=old.zone, **features)
+        new.drones.extend(list(old.drones))
+        mission.graph.tasks.insert(list(mission.graph.tasks).index(old), new)
+        for dep in mission.graph.dependencies:
+            for ref in ("sources", "targets"):
+                refs = getattr(dep, ref, None) if dep.eClass.findEStructuralFeature(ref) else None
+                if refs is not None and old in refs:
+                    refs.insert(list(refs).index(old), new)
+                    refs.remove(old)
+        mission.graph.tasks.remove(old)
+    path = tmp_path / "mission.xmi"
+    ws.models.save(mission, path)
+    assert main(["transform", str(path), "-o", str(tmp_path / "plan"), "--no-scripts"]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "task PGT: GSD 1.00 cm/px at 36.5 m, footprint 54.7 x 36.5 m, lane spacing 16.4 m (side 70 %), photo " \
+           "spacing 9.1 m (front 75 %)" in out
+    assert "task RT: GSD 0.69 cm/px at 25.0 m, footprint 37.5 x 25.0 m, photo spacing 10.0 m (front 60 %)" in out
+    assert main(["check", str(tmp_path / "plan")]) == 0
+    out = capsys.readouterr().out
+    assert "plan is safe" in out and "coverage PGT 100.0 %, RT 100.0 %" in out
+
+
 def test_the_paper_grid_spacing_is_planned_as_before(ws):
     mission = ws.load_mission(EXAMPLES / "public_event" / "mission.xmi")
     for task in mission.graph.tasks:

@@ -127,7 +127,11 @@ def _check_spec(v, task, spec, drones):
         v.report(task, f"{what} {fmt(high)} m, above the ceiling of {fmt(ceiling)} m")
     shape = footprint(v, zone)
     if shape is not None:
+        before = len(v.problems)
         _check_blockers(v, task, shape, zone_kind, low, high, drones)
+        if survey is not None:  # obstacles at the altitude a GSD needs: say why the task flies there
+            v.problems[before:] = [f"{p} (at {survey.altitude:.1f} m, the altitude its GSD of {survey.gsd_cm:.2f} "
+                                   f"cm/px needs)" for p in v.problems[before:]]
 
 
 def _altitudes(v, zone, kind, override):
