@@ -219,6 +219,16 @@ FRAMES = {
     "after a colon": "if True:\n{% for code in states %}{{ code }}\n{% endfor %}\n" + FRAME_TAIL,
     "in brackets": "X = (\n{% for code in states %}{{ code }}\n{% endfor %})\n" + FRAME_TAIL,
     "continued": "x = 1 + \\\n{% for code in states %}{{ code }}\n{% endfor %}\n" + FRAME_TAIL,
+    # the STATES table is compiled without its items (render._collapse_tables) only where that decides alike
+    "table in an f-string": "{% for code in states %}\n\n{{ code }}\n{% endfor %}\nX = f'''\n" + FRAME_TAIL + "'''\n",
+    "table in a string": "{% for code in states %}\n\n{{ code }}\n{% endfor %}\nX = '''\n" + FRAME_TAIL + "'''\n",
+    "table deleted": "{% for code in states %}\n\n{{ code }}\n{% endfor %}\ndel (\n" + FRAME_TAIL + ")\n",
+    "table as a keyword": "{% for code in states %}\n\n{{ code }}\n{% endfor %}\nf(\n" + FRAME_TAIL + ")\n",
+    "table of keywords": "{% for code in states %}\n\n{{ code }}\n{% endfor %}\n"
+                         + FRAME_TAIL.replace("{% endfor %}}", "{% endfor %}    9999: if,\n}"),
+    "table unclosed": "{% for code in states %}\n\n{{ code }}\n{% endfor %}\n" + FRAME_TAIL[:-2] + "\n",
+    "table in a lambda": "{% for code in states %}\n\n{{ code }}\n{% endfor %}\nX = (lambda\n" + FRAME_TAIL
+                         + ": 0)\n",
 }
 
 

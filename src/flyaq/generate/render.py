@@ -440,14 +440,37 @@ class _Renderer:
         return "".join(out), "".join(check)
 
 
+# a table of numbered functions as a whole line-initial assignment, one ``<int>: <name>,`` line per item (the
+# frame's STATES = {...}: its parse was nine tenths of the check of a 100-drone plan's frames)
+_TABLE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]* = \{\n(?:    (?:0|[1-9][0-9]*): [A-Za-z_][A-Za-z0-9_]*,\n)+\}$", re.M)
+_TABLE_NAME = re.compile(r": ([A-Za-z_][A-Za-z0-9_]*),\n")
+
+
+def _collapse_tables(check):
+    """``check`` with the items of each :data:`_TABLE` dropped (``NAME = {}``), which compiles only if ``check``
+    does (and, outside an f-string, whenever it does): each dropped item is a decimal literal, a colon and a non-keyword name (a load), so the table
+    is a dict display; in code, a dict display may stand wherever ``{}`` may (the grammar does not tell them apart,
+    and a name load is never a compile error without ``global``/``nonlocal``, which the check refuses). The
+    table starts a line and has no quote or backslash: it cannot be inside a comment or a one-line string, and
+    inside a longer string its text is only text (except in an f-string, where ``{}`` does not compile)."""
+    def collapse(match):
+        text = match.group(0)
+        if any(keyword.iskeyword(name) for name in _TABLE_NAME.findall(text)):
+            return text  # left for the compiler to refuse
+        return text[: text.index("{") + 1] + "}"
+
+    return _TABLE.sub(collapse, check)
+
+
 def _check_frame(check, file_name) -> bool:
     """Whether ``check`` (a script with runs of proved states as placeholders) compiles with every placeholder a
     statement of the module (a name it stores at top level); then the script compiles too: a simple statement at
-    the top level can be replaced by complete top-level statements."""
+    the top level can be replaced by complete top-level statements. Tables of numbered functions are compiled
+    without their items (:func:`_collapse_tables`)."""
     if "\\" in check or _MARK in check or _DECLARATION.search(check):
         return False
     try:
-        module = compile(check, file_name, "exec")
+        module = compile(_collapse_tables(check), file_name, "exec")
     except Exception:  # the script itself is compiled, for its exact error
         return False
     wanted = set(re.findall(r"^(_flyaq_states_\d+) = 0$", check, re.M))
