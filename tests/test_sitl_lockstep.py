@@ -231,3 +231,25 @@ def test_a_script_that_owes_its_acknowledgement_keeps_its_clock_at_the_sample(mo
     assert sent[-1] == 11250
     wall[0] += 2 * rt.LOCKSTEP_HOLD_WALL_S  # silence, nothing owed: a vehicle running on unheard
     assert clock.now() > 11.25 + 5.0
+
+
+def test_a_script_that_ended_is_not_waited_for_though_its_relay_keeps_the_link(monkeypatch):
+    """flyaq simulate's relay keeps the vehicle's link open after the script exits (the telemetry goes on): the
+    ground station tells the simulator the script ended, and the clock goes on at once (not after
+    LOCKSTEP_WALL_S, which froze the swarm for as long at every script's end)."""
+    from flyaq.sitl import Simulator
+
+    wall = [100.0]
+    monkeypatch.setattr(vmod.time, "monotonic", lambda: wall[0])
+    sim = Simulator(2, speedup=40.0, port_base=0)
+    v = sim.vehicles[1]
+    v.peers = [_Peer()]
+    _ack(v, 0)
+    _send_position(v, wall)
+    assert v.lockstep_holds()
+    sim.client_ended(1)
+    assert not v.lockstep_holds() and v.lockstep_drops == 0  # ended, not let go
+    _send_position(v, wall)
+    assert not v.lockstep_holds()
+    _ack(v, v.pos_sent_ms - 250)  # a new script on the link: in lock step from its first answer
+    assert v.lockstep_holds()

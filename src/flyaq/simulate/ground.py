@@ -66,6 +66,8 @@ class GroundSide:
             d.code = code
             d.status = f"exit {code}"
             self.event(t, d.name, "state", f"script exited with status {code}")
+            if self.sim is not None:  # its vehicle's clock waits no more for it (its relay keeps the link open)
+                self.sim.client_ended(self.drones.index(d))
             if code != 0:
                 self._lose(d, f"script exited with status {code}")
             if code not in (0, 3):

@@ -11,9 +11,11 @@ wall time. Every wall-time rule of the lock step is here (:func:`hold_allowed` a
   made its decisions land at later vehicle times, more so at a higher speed-up;
 * a client is running while its link is open and it has been heard (any message: its reader thread sends a
   ground-station HEARTBEAT at least every wall second, every 1/speedup s at a speed-up) within
-  ``LOCKSTEP_WALL_S``; a closed link (the script exited or was killed) ends the hold at once;
+  ``LOCKSTEP_WALL_S``; a closed link (a script connected straight to the vehicle exited or was killed) ends
+  the hold at once;
 * a client that is heard but never acknowledges (its main thread hung) is waited for ``LOCKSTEP_MAX_WALL_S`` per
   sample at most;
+* a client whose process ended (the ground station says so: its relay keeps the link open) is not waited for;
 * a client let go is out of lock step until it acknowledges again (a script that stopped answering costs the
   swarm one wait, not one per sample); a cut link (a fault) never holds the clock;
 * while the swarm is held, every vehicle sends SYSTEM_TIME every ``LOCKSTEP_NOTICE_WALL_S``: the scripts' clocks
@@ -85,6 +87,11 @@ class LockStep:
         hears nothing, and the vehicle time its failsafes count must run on. After it the client is out of lock
         step until its next acknowledgement (one in flight from before the cut is stale)."""
         self.link_down = bool(down)
+        self.lockstep_ack = None
+
+    def lockstep_client_ended(self):
+        """The client's process has ended (its link may stay open: the ground station's relay keeps it for the
+        telemetry): the clock waits no more for it, and a new client is in lock step from its first answer."""
         self.lockstep_ack = None
 
     def lockstep_holds(self):

@@ -93,6 +93,12 @@ class Simulator:
         with self.lock:
             self.vehicles[index].set_link_down(down)
 
+    def client_ended(self, index):
+        """The script of vehicle ``index`` (0-based) has ended (its process exited): the lock step no longer
+        waits for it, even while a relay keeps its link open (see Vehicle.lockstep_client_ended)."""
+        with self.lock:
+            self.vehicles[index].lockstep_client_ended()
+
     @property
     def real_time_factor(self):
         """Vehicle seconds per wall second achieved since start (equals ``speedup`` when keeping up)."""
