@@ -157,6 +157,21 @@ def _variant_env(source):
     return env
 
 
+def _agrees_with_compile(env, script, case):
+    """The fast generator writes the plain script when it compiles, and raises SyntaxError when it does not."""
+    plain = plain_script(env, script)
+    try:
+        compile(plain, "x.py", "exec")
+        ok = True
+    except SyntaxError:
+        ok = False
+    if ok:
+        assert R._Renderer(env).script(script) == plain, case
+    else:
+        with pytest.raises(SyntaxError):
+            R._Renderer(env).script(script)
+
+
 @pytest.mark.filterwarnings("ignore::SyntaxWarning")
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 def test_a_broken_template_gives_a_syntax_error_exactly_when_compile_does(qbls, variant):
@@ -167,17 +182,7 @@ def test_a_broken_template_gives_a_syntax_error_exactly_when_compile_does(qbls, 
         for script in view.scripts:
             for s in script.states:  # numbers of every sign and strings of every kind in the holes
                 s.name = rng.choice([*HOSTILE, -1.5, -0.0, [], (), {}, [1, [2, (3,)]], {"a": -1}, True, None, 7])
-            plain = plain_script(env, script)
-            try:
-                compile(plain, "x.py", "exec")
-                ok = True
-            except SyntaxError:
-                ok = False
-            if ok:
-                assert R._Renderer(env).script(script) == plain, variant
-            else:
-                with pytest.raises(SyntaxError):
-                    R._Renderer(env).script(script)
+            _agrees_with_compile(env, script, variant)
 
 
 def _tree(folder):
@@ -237,14 +242,4 @@ def test_a_script_template_gives_a_syntax_error_exactly_when_compile_does(qbls, 
     env = make_environment("pymavlink")
     env.loader = jinja2.ChoiceLoader([jinja2.DictLoader({"script.py.j2": FRAMES[frame]}), env.loader])
     for script in build(qbls["public_event"]).scripts:
-        plain = plain_script(env, script)
-        try:
-            compile(plain, "x.py", "exec")
-            ok = True
-        except SyntaxError:
-            ok = False
-        if ok:
-            assert R._Renderer(env).script(script) == plain, frame
-        else:
-            with pytest.raises(SyntaxError):
-                R._Renderer(env).script(script)
+        _agrees_with_compile(env, script, frame)
