@@ -81,7 +81,8 @@ def test_a_second_run_of_a_folder_is_refused_and_events_are_in_time_order(plan_f
     digest = with_manifest(out)
     first = start_simulate(out, "--speedup", 40)
     try:
-        wait_for(lambda: airborne(out))
+        # both scripts have opened their event files (under load one may start after the other is airborne)
+        wait_for(lambda: airborne(out) and len(list((out / "sim").glob("*.events"))) == 2)
         before = {p.name: p.stat().st_mtime_ns for p in (out / "sim").iterdir()}
         second = subprocess.run([sys.executable, "-m", "flyaq", "simulate", str(out), "--quiet"],
                                 capture_output=True, text=True, timeout=60)
