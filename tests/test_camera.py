@@ -182,6 +182,14 @@ def test_the_public_event_in_the_cameras_terms_is_planned_and_checked_clean(ws, 
     assert "plan is safe" in out and "coverage PGT 100.0 %, RT 100.0 %" in out
 
 
+def test_the_size_estimate_counts_a_surveys_photos_at_their_own_spacing(ws, tmp_path, capsys):
+    # 120 x 80 m at lanes 21.9 m and photos 7.3 m apart: 9,600 / (21.888 * 7.296) = 60 waypoints (the lane
+    # spacing alone would say 20)
+    path, _ = _survey_mission(ws, tmp_path, gsd=1.0, frontOverlap=80.0, sideOverlap=60.0)
+    assert main(["transform", str(path), "-o", str(tmp_path / "plan"), "--max-waypoints", "10"]) == 2
+    assert "about 60 waypoints (task 'survey' 60)" in " ".join(capsys.readouterr().err.split())
+
+
 def test_the_paper_grid_spacing_is_planned_as_before(ws):
     mission = ws.load_mission(EXAMPLES / "public_event" / "mission.xmi")
     for task in mission.graph.tasks:

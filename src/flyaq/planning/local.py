@@ -109,7 +109,8 @@ def in_wgs84(frame, error) -> str:
 
 
 def cover_estimate(ws, frame, task) -> float:
-    """About how many points Cover makes for ``task``: zone area / d² (times the layers height / d of a volume),
+    """About how many points Cover makes for ``task``: zone area / d² (area / (d x photo spacing) for a camera
+    survey; times the layers height / d of a volume),
     length / d for a line, 1 for a point. What its planning costs, and what the plan's size is bounded by
     (:mod:`flyaq.limits`)."""
     spec = ws.task_spec(task)
@@ -117,7 +118,9 @@ def cover_estimate(ws, frame, task) -> float:
     zone = local_zone(frame, spec.zone, spec.altitude)
     if isinstance(zone, (PolygonZone, VolumeZone)):
         layers = 1.0 if isinstance(zone, PolygonZone) else max(1.0, (zone.top - zone.bottom) / grid)
-        return footprint(zone).area / grid ** 2 * layers
+        along = getattr(spec, "photo_spacing", None)  # a camera survey's photos along its lanes
+        cell = grid ** 2 if along is None else grid * max(float(along), 1e-3)
+        return footprint(zone).area / cell * layers
     if isinstance(zone, Point):
         return 1.0
     return zone.length / grid + 1.0
