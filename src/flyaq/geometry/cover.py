@@ -9,7 +9,7 @@
   than its cells' sweeps apart (:func:`merge_cells`: each cell rounds its lane count up, a chain rounds once). Each
   cell is swept in its own minimum-width direction when it is monotone in it (fewest lanes, Huang 2001), else in the
   decomposition direction. Lanes are ``<= d`` apart and ``<= d/2`` from the cell's boundary, waypoints ``<= d``
-  apart along each lane with the lane ends included. A waypoint is the centre of its ``d x d`` column box; where a
+  apart along each lane with the lane ends included (``<= photo_spacing`` when given: a camera survey's photos). A waypoint is the centre of its ``d x d`` column box; where a
   box meets the boundary the waypoint moves to the centre of the part of the box inside the zone (or the nearest
   point of it), so the ``d x d`` squares (aligned with the lane) cover the zone. Cells are visited in an open tour
   from ``start`` (nearest neighbour, then 2-opt moves alternated with an exact dynamic programme over the corner each
