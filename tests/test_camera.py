@@ -212,6 +212,13 @@ def test_the_checker_judges_a_survey_by_the_footprint_of_its_own_mission_copy(ws
     code = main(["check", str(plan)])
     out = " ".join(capsys.readouterr().out.split())
     assert code == 1 and "fly off the 43.8 m its GSD of 1.2 cm/px needs" in out, out
+    # a side overlap of 90 % leaves cells of 5.5 m across the lanes, which the planned 21.9 m lanes do not tile
+    copy.write_text(text.replace('sideOverlap="60.0"', 'sideOverlap="90.0"'))
+    code = main(["check", str(plan)])
+    out = " ".join(capsys.readouterr().out.split())
+    assert code == 1 and "task survey: the 5.5 x 7.3 m cells of its waypoints cover" in out, out
+    copy.write_text(text)
+    assert main(["check", str(plan)]) == 0
 
 
 def test_the_studio_forms_offer_the_camera_and_the_survey_attributes(ws):
