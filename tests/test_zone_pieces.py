@@ -108,8 +108,10 @@ def test_an_obstacle_cutting_a_sliver_drops_it_with_its_area(tmp_path):
     # the checker finds the same scrap on its own and counts only the flyable part
     res = analyse(Workspace(), tmp_path / "plan")
     assert res.violations == []
-    lost, area = res.stats["coverage"]["dropped"]["survey"]
-    assert lost == 1 and area == pytest.approx(40.0, abs=0.05)
+    lost, area, unit = res.stats["coverage"]["dropped"]["survey"]
+    assert (lost, unit) == (1, "m2") and area == pytest.approx(40.0, abs=0.05)
+    line = run_cli("check", tmp_path / "plan", cwd=tmp_path)
+    assert line.returncode == 0 and "dropped survey 1 piece(s) 40.0 m2" in " ".join(line.stdout.split())
     assert res.stats["coverage"]["tasks"]["survey"] >= 0.995
 
 

@@ -78,6 +78,10 @@ def summary_line(res: CheckResult) -> str:
              f"min obstacle clearance beyond r {clr:.2f} m" if clr is not None else "no obstacle nearby"]
     if cov:
         parts.append("coverage " + ", ".join(f"{t} {100 * f:.1f} %" for t, f in sorted(cov.items())))
+    lost = res.stats.get("coverage", {}).get("dropped", {})
+    if lost:  # the pieces of a zone no drone can fly: not counted in its coverage
+        parts.append("dropped " + ", ".join(f"{t} {n} piece(s) {a:.1f} {unit}"
+                                            for t, (n, a, unit) in sorted(lost.items())))
     parts.append(f"{sum(res.seconds.values()):.2f} s")
     return ", ".join(parts)
 

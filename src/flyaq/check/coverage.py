@@ -196,7 +196,7 @@ def check_coverage(plan):
             # only what a drone can fly counts: the pieces it does not fit in are dropped (and reported)
             free, lost, lost_area = flyable_part(free, _body(plan, drones))
             if lost:
-                stats["dropped"][name] = (lost, lost_area)
+                stats["dropped"][name] = (lost, lost_area, "m2")
             need = free.area
             if need <= 1e-9:
                 stats["tasks"][name] = 1.0
@@ -326,7 +326,7 @@ def _stretch_faults(plan, name, stats, line, targets, d, drones, alts):
         return _line_faults(line, targets, d)
     stretches, lost, lost_length = flyable_stretches(free, _body(plan, drones))
     if lost:
-        stats["dropped"][name] = (lost, lost_length)
+        stats["dropped"][name] = (lost, lost_length, "m")
     if not stretches:
         return 1.0, []
     got = [_line_faults(s, targets, d) for s in stretches]
