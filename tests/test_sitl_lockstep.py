@@ -253,3 +253,29 @@ def test_a_script_that_ended_is_not_waited_for_though_its_relay_keeps_the_link(m
     assert not v.lockstep_holds()
     _ack(v, v.pos_sent_ms - 250)  # a new script on the link: in lock step from its first answer
     assert v.lockstep_holds()
+
+
+def test_a_script_clock_takes_silence_for_a_cut_link_only_once_its_reader_found_the_link_empty(monkeypatch):
+    """A whole script paused on a loaded host wakes with the held swarm's SYSTEM_TIME notices still unread: the wall
+    gap alone would look like a cut link and run its clock ahead of a vehicle that stood still (a ground wait then
+    ended early). The pymavlink reader reports its empty polls; only after one is the silence a cut link."""
+    from flyaq.generators.runtime import flyaq_runtime as rt
+
+    wall = [50.0]
+    monkeypatch.setattr(rt.time, "monotonic", lambda: wall[0])
+    clock = rt.VehicleClock()
+    clock.quiet_checked = True
+    clock.sample(1000)
+    wall[0] += 1.0
+    clock.sample(11000)  # 10x
+    sent = []
+    ls = rt.LockStep(clock, sent.append)
+    ls.sample(11000)
+    ls.tick(timeout=0.0)
+    ls.tick(timeout=0.0)  # acknowledged: nothing owed
+    wall[0] += 3 * rt.LOCKSTEP_HOLD_WALL_S
+    assert clock.now() == 11.0 + rt.LOCKSTEP_AHEAD_S  # nothing read since: maybe held, maybe we were not running
+    clock.mark_quiet()  # the reader polled and nothing came: a vehicle running on unheard
+    assert abs(clock.now() - (11.0 + 3 * rt.LOCKSTEP_HOLD_WALL_S * 10.0)) < 1e-6
+    clock.sample(11250)  # heard again
+    assert clock.now() == 11.25

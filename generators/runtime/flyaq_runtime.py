@@ -656,6 +656,10 @@ class VehicleClock:
         self._first = None
         self.max_ahead = None  # vehicle seconds the extrapolation may run past the last sample (None: no limit)
         self.owed = False  # in lock step, a sample not yet acknowledged: the vehicle waits for us (LockStep)
+        # a reader that reports its empty polls (quiet_checked) tells silence from its own process not running:
+        # after a pause of the whole script its queued messages are not read yet, and a held swarm is not silent
+        self.quiet_checked = False
+        self.quiet = False  # the reader found the link empty for a whole poll since the last sample
 
     def sample(self, time_boot_ms):
         now = time.monotonic()
@@ -673,6 +677,11 @@ class VehicleClock:
                 if dw > 10.0:  # follow speed changes
                     self._first = (tv - dv / 2, now - dw / 2)
             self.t_vehicle, self.t_wall = tv, now
+            self.quiet = False
+
+    def mark_quiet(self):
+        """The reader polled the link and nothing came (see ``quiet_checked``)."""
+        self.quiet = True
 
     def now(self):
         with self.lock:
@@ -684,8 +693,8 @@ class VehicleClock:
             # for our acknowledgement, and a held swarm says so (SYSTEM_TIME every 0.1 wall s); silence beyond
             # LOCKSTEP_HOLD_WALL_S (and beyond two samples) is a vehicle running on unheard (a cut link): its
             # clock is extrapolated in full so that the heartbeat loss is seen
-            if self.max_ahead is not None and \
-                    (self.owed or gap < max(LOCKSTEP_HOLD_WALL_S, 2.0 * LOCKSTEP_SAMPLE_S / self.rate)):
+            if self.max_ahead is not None and (self.owed or (self.quiet_checked and not self.quiet) or
+                                               gap < max(LOCKSTEP_HOLD_WALL_S, 2.0 * LOCKSTEP_SAMPLE_S / self.rate)):
                 ahead = min(ahead, self.max_ahead)
             return self.t_vehicle + ahead
 
@@ -774,6 +783,7 @@ class Vehicle:
         self.mavlink = mavutil.mavlink
         self.drone = drone
         self.clock = VehicleClock()
+        self.clock.quiet_checked = True  # _read reports its empty polls
         self.cond = threading.Condition()
         self.state = {}
         self.last_heartbeat = None  # vehicle-clock seconds
@@ -813,6 +823,7 @@ class Vehicle:
                 time.sleep(0.1)
                 continue
             if msg is None:
+                self.clock.mark_quiet()  # a whole poll without a message: the link is silent (VehicleClock)
                 continue
             mtype = msg.get_type()
             if mtype == "BAD_DATA":
