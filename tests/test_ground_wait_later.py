@@ -203,10 +203,6 @@ def test_flown_the_drone_waits_landed_the_same_at_4x_and_40x(ws, tmp_path):
     src = b.save(tmp_path / "mission.xmi")
     out = tmp_path / "plan"
     assert run_cli("transform", src, "-o", out).returncode == 0
-    # d2's Hover at the entry of "later": it waits for d1's message, sent on d1's clock from d1's start
-    entry = next(t for t in build_models(ws, b.mission).qbl.behaviours[1].transitions
-                 if t.operation.eClass.name == "Hover" and t.operation.eIsSet("timeout"))
-    entry = (entry.source.name, entry.target.name)
     runs = {}
     for speedup in (40.0, 4.0):
         res = simulate(out, speedup=speedup, timeout=600.0)
@@ -238,11 +234,14 @@ def test_flown_the_drone_waits_landed_the_same_at_4x_and_40x(ws, tmp_path):
     durations = {}
     for speedup, (_, marks, states) in runs.items():
         assert [w for w, _ in marks["d2"]] == ["vehicle armed", "vehicle landed"] * 2
-        # each flight (armed to landed) and each stay on the ground (landed to armed), on the vehicle's clock;
-        # the second flight without its Hover at the entry: how long d2 waits there for d1's message depends on
-        # when the two scripts started (0.1 s of wall time apart is 4 s of vehicle time at 40x), not on d2
+        # each flight (armed to landed) and each stay on the ground (landed to armed), on the vehicle's clock,
+        # whole: d2's second flight holds its Hover at the entry of "later" until d1's message, which is as long
+        # at both speed-ups only because both scripts begin at the ground station's one mission start
         got = {name: [b - a for (_, a), (_, b) in zip(m, m[1:])] for name, m in marks.items()}
-        got["d2"][2] -= states["d2"][entry[1]] - states["d2"][entry[0]]
+        # the two drones enter their first state at that start, and the mission lasts as long from it
+        start = states["d2"]["s0"]
+        assert abs(states["d1"]["s0"] - start) < 0.5, (speedup, states["d1"]["s0"], start)
+        got.update({f"{name} to its last landing": [m[-1][1] - start] for name, m in marks.items()})
         durations[speedup] = got
     for name, fast in durations[40.0].items():
         slow = durations[4.0][name]

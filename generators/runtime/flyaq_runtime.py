@@ -50,6 +50,9 @@ __all__ = [
     "VehicleClock",
     "Vehicle",
     "Mission",
+    "start_time",
+    "READY_KIND",
+    "START_KIND",
     "parse_args",
     "main",
 ]
@@ -640,6 +643,22 @@ class Guards:
 
 
 # ---------------------------------------------------------------------------------------------------------------
+# the common mission start (flyaq simulate): a script reports READY_KIND to the ground station once set up, and
+# begins at the vehicle time of the START_KIND message the ground station sends every drone (Mission.await_start)
+# ---------------------------------------------------------------------------------------------------------------
+READY_KIND = "ready"
+START_KIND = "start"
+
+
+def start_time(msg):
+    """The vehicle time a START_KIND message names (``data.at``, seconds), or None: begin when it comes."""
+    at = (msg.get("data") or {}).get("at")
+    if isinstance(at, bool) or not isinstance(at, (int, float)) or not math.isfinite(at):
+        return None
+    return float(at)
+
+
+# ---------------------------------------------------------------------------------------------------------------
 # vehicle clock
 # ---------------------------------------------------------------------------------------------------------------
 class VehicleClock:
@@ -994,6 +1013,8 @@ class Mission:
         self.clock = vehicle.clock if vehicle is not None else VehicleClock()
         # the lock step with a simulator (LockStep); a flavour with its own connection sets its own
         self.lockstep = getattr(vehicle, "lockstep", None)
+        self.start_given = threading.Event()  # the ground station's common mission start came (await_start)
+        self.common_start = None  # its vehicle time (None: begin when it comes)
         if start_mailbox:
             host, port = swarm.endpoint(drone_id)
             self.mailbox = Mailbox(drone_id, host, port, swarm.store_path(drone_id), on_message=self._on_message)
@@ -1022,6 +1043,9 @@ class Mission:
         if msg["kind"] == "found":
             data = msg.get("data") or {}
             self.guards.set_found(str(data.get("target", "")))
+        if msg["kind"] == START_KIND and msg["from"] == GROUND:
+            self.common_start = start_time(msg)
+            self.start_given.set()
 
     def _on_statustext(self, text):
         if text.startswith("Battery"):
@@ -1225,6 +1249,32 @@ class Mission:
 
     #: vehicle-clock time of the drone's first operation: the plan's times (QBL Hover.takeOffAt) count from it
     t_start = None
+
+    def await_start(self):
+        """The common mission start, when the swarm file asks for one (``flyaq simulate`` writes
+        ``common_start``): tell the ground station this script is ready, wait on the ground (failsafes checked)
+        for its start message, then until the vehicle time it names; that time is the origin of the plan's times
+        for every drone alike, so a wait for another drone's message lasts as the schedule says at any speed-up.
+        Without ``common_start`` (a script run by hand) the script begins at once, as before. Returns the start."""
+        if not self.swarm.data.get("common_start") or self.mailbox is None:
+            return None
+        self.messenger.send([GROUND], READY_KIND, self.id, {"drone": self.name}, timeout=0)
+        self.log("ready: waiting for the ground station's common mission start")
+        while not self.start_given.is_set():
+            self.check()
+            self._tick()
+        at = self.common_start
+        if at is None:
+            self.t_start = self.now()
+            return self.t_start
+        late = self.now() - at
+        if late > LOCKSTEP_AHEAD_S:  # the ground station could not hold the clock (a real vehicle)
+            self.log("common mission start at %.1f s came %.1f s late: the plan's times count from it" % (at, late))
+        while self.now() < at:
+            self.check()
+            self._tick()
+        self.t_start = at
+        return at
 
     def mark_start(self):
         """Note the vehicle time of the drone's first operation (a wait on the ground or the first TakeOff), once:
@@ -1570,6 +1620,7 @@ class Mission:
         self.configure_vehicle_failsafe()
         try:
             self.setup_vehicle()
+            self.await_start()
             while cur != final:
                 cur = states[cur](self)
             self.log("mission complete")

@@ -53,6 +53,7 @@ from pathlib import Path
 
 from ..errors import FlyaqError
 from ..vehicledata import drone_models
+from .commonstart import CommonStart
 from .ground import GroundSide
 from .lost import drone_lost_policy, messages_by_drone
 from .observe import Observer
@@ -72,7 +73,7 @@ START_WAIT_S = 10.0  # wall seconds a batch of scripts gets to connect before th
 LAND_WAIT_S = 900.0  # vehicle seconds to wait for airborne drones after their scripts ended
 
 
-class _Run(StartUp, Observer, GroundSide):
+class _Run(StartUp, CommonStart, Observer, GroundSide):
     """One run of ``simulate``: its settings and state; start-up, observation and ground-side actions come from
     the parts it is made of."""
 
@@ -197,6 +198,7 @@ class _Run(StartUp, Observer, GroundSide):
                 self._scenario(t)
                 self._start_due_scripts()
                 self._poll_scripts(t)
+                self.hand_out_start()
                 if self.stop_requested and interrupted_at is None:
                     interrupted_at = t
                     self.problems.append(f"interrupted ({signal.Signals(self.signal).name})")

@@ -111,7 +111,8 @@ class StartUp:
 
     def prepare(self):
         """A fresh ``DIR/sim/`` with the event queues and the run's swarm file: fresh loopback ports, the
-        scenario's timeouts, the heartbeat-loss floor, the mission's lost-drone policy, vehicle data."""
+        scenario's timeouts, the heartbeat-loss floor, the mission's lost-drone policy, vehicle data, the
+        common mission start."""
         run = self.dir / "sim"
         if run.exists():
             shutil.rmtree(run)
@@ -136,6 +137,9 @@ class StartUp:
                          f"{wall:g} s of wall time at {self.speedup:g}x")
         data["timeouts"] = timeouts
         data["on_drone_lost"] = self.policy
+        # every script waits for one mission start from the ground station (flyaq.simulate.commonstart)
+        data["common_start"] = True
+        self.start_at, self.started_ids = None, set()
         add_vehicle_data(data, self.dir)  # a swarm.json generated before the scripts set up their vehicles
         for d, entry in zip(self.drones, data["drones"]):
             entry["endpoint"] = f"127.0.0.1:{_free_port()}"

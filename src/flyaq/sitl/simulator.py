@@ -69,6 +69,8 @@ class Simulator:
         self._wake_r = self._wake_w = None
         self.iterations = 0
         self.started_wall = None
+        # the ground station holds the clock while it hands every script the common mission start (hold_clock)
+        self.ground_hold = False
 
     # ------------------------------------------------------------------ public API
     @property
@@ -92,6 +94,13 @@ class Simulator:
         (a relay): a cut link does not hold the lock-step clock (see Vehicle.set_link_down)."""
         with self.lock:
             self.vehicles[index].set_link_down(down)
+
+    def hold_clock(self, on):
+        """Hold the swarm's clock (``on``) or let it run: ``flyaq simulate`` holds it while every script learns the
+        vehicle time of the common mission start, so that none can begin after it (the held swarm sends its
+        SYSTEM_TIME notices, as for a lock-step hold)."""
+        with self.lock:
+            self.ground_hold = bool(on)
 
     def client_ended(self, index):
         """The script of vehicle ``index`` (0-based) has ended (its process exited): the lock step no longer
@@ -198,7 +207,7 @@ class Simulator:
                 for key, _ in events:
                     key.data()
                 n = clock.steps_due(max_steps=max_steps)
-                held = any(v.lockstep_holds() for v in self.vehicles)
+                held = self.ground_hold or any(v.lockstep_holds() for v in self.vehicles)
                 for i in range(n):
                     if held:
                         clock.hold(n - i)  # the steps not run are not owed later (no burst)
@@ -209,7 +218,7 @@ class Simulator:
                     # telemetry on the step it falls due, so a client in lock step sees every sample's time
                     for v in self.vehicles:
                         v.telemetry()
-                    held = any(v.lockstep_holds() for v in self.vehicles)
+                    held = self.ground_hold or any(v.lockstep_holds() for v in self.vehicles)
                 for v in self.vehicles:
                     v.telemetry()
                     v.missions.poll()
