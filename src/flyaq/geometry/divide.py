@@ -89,12 +89,22 @@ def free_region(area: Polygon, obstacles, clearance: float, zlo: float, zhi: flo
     ``[zlo, zhi]`` (no-fly zones always), and its connected polygons, oriented (crumbs under 1e-9 of the area
     left out). What :func:`free_area` and the zone pieces (:mod:`flyaq.geometry.pieces`) start from."""
     zhi = zlo if zhi is None else zhi
-    area = shapely.make_valid(area)
+    obstacles = tuple(obstacles)
+    # the planner asks for one zone's pieces, then Divide for its free area: the same call, answered once
+    key = (id(area), tuple(map(id, obstacles)), float(clearance).hex(), float(zlo).hex(), float(zhi).hex())
+    hit = _FREE.get(key)
+    if hit is not None:
+        return hit[1]
+    valid = shapely.make_valid(area)
     big = enlarge(obstacles, clearance)  # cached: the same obstacle objects for every zone of a mission
     cut = [o.footprint for o in big if o.kind == "nofly" or (o.bottom <= zhi and o.top >= zlo)]
-    free = shapely.difference(area, _union(cut)) if cut else area
-    total = max(area.area, 1e-300)
-    return free, [orient(p, 1.0) for p in _polys(free) if p.area > 1e-9 * total]
+    free = shapely.difference(valid, _union(cut)) if cut else valid
+    total = max(valid.area, 1e-300)
+    got = (free, [orient(p, 1.0) for p in _polys(free) if p.area > 1e-9 * total])
+    if len(_FREE) >= _UNIONS_SIZE:
+        del _FREE[next(iter(_FREE))]  # the oldest entry
+    _FREE[key] = ((area, obstacles), got)  # the entry holds its keys' objects: their ids are not reused
+    return got
 
 
 def free_area(area: Polygon, obstacles, clearance: float, zlo: float, zhi: float | None = None) -> Polygon:
@@ -116,6 +126,8 @@ def free_area(area: Polygon, obstacles, clearance: float, zlo: float, zhi: float
 #: their ids cannot be reused while it lives; shapely geometries are immutable).
 _UNIONS: dict = {}
 _UNIONS_SIZE = 8
+#: the last few :func:`free_region` answers, keyed like :data:`_UNIONS` on the identity of their arguments
+_FREE: dict = {}
 
 
 def _union(geoms):
