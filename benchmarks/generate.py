@@ -10,6 +10,7 @@ Run: ``python benchmarks/generate.py [--repeats N] [--drones D]`` (or ``python b
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import statistics
 import subprocess
@@ -72,6 +73,7 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=5, help="runs per row (median)")
     parser.add_argument("--drones", type=int, default=100, help="drones of the synthetic mission")
     args = parser.parse_args([] if argv is None else argv)
+    load0 = os.getloadavg()
     ref0 = cpu_reference()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -85,6 +87,7 @@ def main(argv=None):
             for flavor in ("pymavlink", "dronekit"):
                 rows.append((name, measure(plan, flavor, args.repeats)))
     ref1 = cpu_reference()
+    load1 = os.getloadavg()
     print(f"flyaq.generate.generate in process (view model, render, syntax check, write), median of {args.repeats}; "
           "CPU: this process and its forked child together")
     print(f"{'plan':<22} {'flavour':<10} {'scripts':>7} {'wall':>8} {'CPU':>8} {'scripts/s':>10}")
@@ -93,6 +96,9 @@ def main(argv=None):
               f"{r['scripts'] / r['wall_s']:>10.1f}")
     print(f"CPU reference (a fixed pure-Python workload in a new process, median of 5) before / after the runs: "
           f"{ref0:.3f} s / {ref1:.3f} s")
+    # a shared machine's load: with more runnable processes than cores, wall time stretches, CPU time much less
+    print(f"load average (1/5/15 min) before / after: {' '.join(f'{x:.1f}' for x in load0)} / "
+          f"{' '.join(f'{x:.1f}' for x in load1)} on {os.cpu_count()} cores")
     return rows
 
 
