@@ -192,6 +192,13 @@ def test_pieces_and_their_sharing():
     assert zone_pieces(zone, [], 2.5, 0.5).whole
     low = Obstacle("low", shapely.box(49, -10, 51, 60), 0.0, 10.0)  # below the task's altitude, out of reach
     assert zone_pieces(zone, [low], 2.5, 0.5).whole
+    # a road that loops back across itself through a park: its stretches along its own course, z kept
+    road = LineString([(0, 40, 20), (200, 40, 20), (200, 100, 20), (100, 100, 20), (100, 0, 20)])
+    park = Obstacle("park", shapely.box(80, 20, 120, 60), kind="nofly")
+    got = zone_pieces(road, [park], 2.5, 0.5)
+    assert [s.length for s in got.flyable] == pytest.approx([77.5, 275.0, 17.5], abs=1e-3)
+    ends = [s.coords[-1] for s in got.flyable]
+    assert np.allclose(ends, [(77.5, 40.0, 20.0), (100.0, 62.5, 20.0), (100.0, 0.0, 20.0)], atol=1e-3)
     # whole pieces where they balance, a large piece divided where that balances better
     assert share_pieces([2.0, 1.0, 1.0], [[0, 0], [40, 0]], [[0, 0], [20, 0], [30, 0]]) == [[0], [1], [1]]
     assert share_pieces([3.0, 1.0, 1.0], [[0, 0], [40, 0]], [[0, 0], [20, 0], [30, 0]]) == [[0, 1], [0], [1]]

@@ -85,20 +85,25 @@ def _stretches(line: LineString, obstacles, clearance: float):
     if not hit:
         return None
     blocked = shapely.union_all(hit)
-    inside = shapely.intersection(flat, blocked)
-    # the blocked intervals along the line, from the pieces of its intersection with the enlarged zones
+    # the blocked intervals along the line, segment by segment (a road that crosses itself is measured along
+    # its own course, not by projection)
+    c = np.asarray(flat.coords, float)
+    steps = np.linalg.norm(np.diff(c, axis=0), axis=1)
+    along = np.concatenate([[0.0], np.cumsum(steps)])
+    inside = shapely.intersection(shapely.linestrings(np.stack([c[:-1], c[1:]], axis=1)), blocked)
     spans = []
-    for g in getattr(inside, "geoms", [inside]):
-        if g.geom_type == "LineString" and not g.is_empty:
-            c = np.asarray(g.coords)
-            s = [flat.project(Point(q)) for q in c]
-            spans.append((min(s), max(s)))
+    for i in np.nonzero(~shapely.is_empty(inside) & (steps > 0.0))[0]:
+        u = (c[i + 1] - c[i]) / steps[i]
+        for g in getattr(inside[i], "geoms", [inside[i]]):
+            if g.geom_type == "LineString" and not g.is_empty:
+                t = (np.asarray(g.coords, float) - c[i]) @ u
+                spans.append((along[i] + float(t.min()), along[i] + float(t.max())))
     spans.sort()
-    out, at = [], 0.0
+    out, done = [], 0.0
     for a, b in spans + [(flat.length, flat.length)]:
-        if a > at:
-            out.append(substring(line, at, a))
-        at = max(at, b)
+        if a > done:
+            out.append(substring(line, done, a))
+        done = max(done, b)
     return [s for s in out if s.geom_type == "LineString" and s.length > 0.0]
 
 
