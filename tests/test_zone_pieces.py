@@ -91,6 +91,18 @@ def test_road_across_a_no_fly_zone_is_flown_in_two_stretches(tmp_path):
     assert "dropped" not in json.loads((out / "flyaq-plan.json").read_text())
 
 
+def test_a_road_that_crosses_itself_is_flown_and_checked_along_its_course(tmp_path):
+    # the road loops back across its own first stretch, beyond a park it crosses: one stretch runs through the
+    # crossing, and the checker follows the road's course there (not a break at the crossing)
+    zone = lambda b: line_zone(b, (0.0, 40.0), (200.0, 40.0), (200.0, 100.0), (150.0, 100.0), (150.0, 0.0))  # noqa: E731
+    b = _mission(Workspace(), "loop", zone, [(0.0, 0.0)])
+    b.nofly("park", 80.0, 20.0, 120.0, 60.0)
+    result, out, res = _planned(b, tmp_path)
+    assert res.violations == []
+    assert res.stats["coverage"]["tasks"]["survey"] == pytest.approx(1.0)
+    assert result.plan.pieces["survey"].flown == 2
+
+
 def test_an_obstacle_cutting_a_sliver_drops_it_with_its_area(tmp_path):
     # a 40 m tall wall beside the field's south edge: its buffer (r = 2.5 m) leaves a strip 0.4 m wide, narrower
     # than the drone (0.5 m), of 100 x 0.4 = 40 m2

@@ -318,13 +318,17 @@ def _body(plan, drones) -> float:
 
 def _stretch_faults(plan, name, stats, line, targets, d, drones, alts):
     """A line task's covered fraction and faults: the line itself when no enlarged zone reaches it, else each of
-    its stretches outside them that a drone can fly (the fraction by length; the stretches too short are
-    dropped, counted in ``stats['dropped']``)."""
+    its stretches outside them that a drone can fly, chained segment by segment along the line's course (the
+    fraction by length; the stretches too short are dropped, counted in ``stats['dropped']``)."""
     rs = [plan.drones[plan.drone_index(n)].r for n in drones if plan.drone_index(n) is not None]
-    free = free_area(plan, line, float(min(alts)), float(max(alts)), max(rs) if rs else 0.0)
+    r, lo, hi = (max(rs) if rs else 0.0), float(min(alts)), float(max(alts))
+    free = free_area(plan, line, lo, hi, r)
     if free.equals(line):
         return _line_faults(line, targets, d)
-    stretches, lost, lost_length = flyable_stretches(free, _body(plan, drones))
+    c = np.asarray(line.coords, float)
+    segments = list(zip(c[:-1], c[1:]))
+    rests = [free_area(plan, LineString([a, b]), lo, hi, r) for a, b in segments]  # in the line's own order
+    stretches, lost, lost_length = flyable_stretches(segments, rests, _body(plan, drones))
     if lost:
         stats["dropped"][name] = (lost, lost_length, "m")
     if not stretches:

@@ -14,8 +14,11 @@ half the side is not empty); a stretch of a line when it is at least as long as 
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 import shapely
-from shapely.geometry import LineString, MultiLineString
+from shapely.geometry import LineString
 
 __all__ = ["SCRAP_M2", "flyable_part", "flyable_stretches"]
 
@@ -41,11 +44,33 @@ def flyable_part(free, side: float):
     return shapely.union_all(kept) if kept else shapely.Polygon(), len(gone), float(sum(p.area for p in gone))
 
 
-def flyable_stretches(free, side: float):
-    """``(stretches, dropped, dropped_length)``: the connected stretches of ``free`` (what is left of a line) at
-    least ``side`` long, how many are shorter, and their length."""
-    merged = shapely.line_merge(free) if isinstance(free, MultiLineString) else free
-    pieces = [p for p in _pieces(merged, "LineString") if isinstance(p, LineString)]
-    kept = [p for p in pieces if p.length >= side]
-    gone = [p for p in pieces if p.length < side]
-    return kept, len(gone), float(sum(p.length for p in gone))
+def flyable_stretches(segments, rests, side: float):
+    """``(stretches, dropped, dropped_length)`` of a line: ``segments`` its consecutive segments ((a, b) points),
+    ``rests[i]`` what is left of segment i outside the enlarged zones. The pieces are chained in the line's own
+    order (a road that crosses itself stays one stretch through the crossing); the stretches at least ``side``
+    long are kept, the number and length of the shorter ones reported."""
+    runs, cur = [], []
+    for (a, b), rest in zip(segments, rests):
+        a, b = np.asarray(a, float)[:2], np.asarray(b, float)[:2]
+        u = b - a
+        span = float(u @ u)
+        if span == 0.0:
+            continue
+        # each piece of the segment as its two ends in the segment's direction, in order from a
+        pieces = []
+        for p in _pieces(rest, "LineString"):
+            t = (np.asarray(p.coords, float)[:, :2] - a) @ u / span
+            pieces.append((float(t.min()), float(t.max())))
+        for t0, t1 in sorted(pieces):
+            p0, p1 = a + t0 * u, a + t1 * u
+            if cur and float(np.hypot(*(cur[-1] - p0))) <= 1e-9 * (1.0 + math.sqrt(span)):
+                cur.append(p1)
+            else:
+                if cur:
+                    runs.append(LineString(cur))
+                cur = [p0, p1]
+    if cur:
+        runs.append(LineString(cur))
+    kept = [r for r in runs if r.length >= side]
+    gone = [r for r in runs if r.length < side]
+    return kept, len(gone), float(sum(r.length for r in gone))
