@@ -30,6 +30,7 @@ vehicle commanded to SmartRTL (the path it flew, backwards), and the drones wait
 lost (:mod:`flyaq.simulate.lost`). The result is 0 when every drone landed disarmed and its script exited 0.
 
 The run's parts: :mod:`.startup` (reading the plan, starting vehicles, the run folder, the ground station),
+:mod:`.commonstart` (one mission start on the vehicle clock for every script, once all are ready),
 :mod:`.observe` (samples, events, the console), :mod:`.ground` (scenario, dead scripts, lost drones),
 :mod:`.records` (the CSV columns, the per-drone state, the result); this module starts the scripts, runs the loop
 and ends every child.
