@@ -1,6 +1,7 @@
 """Fixtures and settings of the whole suite; shared helper code lives in tests/helpers/ (imported by the test
 modules, which never import each other)."""
 
+import gc
 import os
 import shutil
 import sys
@@ -26,6 +27,17 @@ from helpers.cli import run_cli  # noqa: E402,F401
 settings.register_profile("ci", max_examples=100, deadline=None)
 settings.register_profile("deep", max_examples=500, deadline=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+
+@pytest.fixture(autouse=True)
+def _nothing_left_frozen():
+    """A command run in process (flyaq.cli) freezes what it made (flyaq.models.gcpause: a command line run ends
+    soon after); each test starts with nothing frozen instead, whatever ran before it in its worker. Under
+    pytest-xdist, 2,357,281 objects left frozen by earlier tests of a worker lost 255 (freed) while test_fresh's
+    paused_gc test counted them, and it failed; a worker also runs execnet's I/O thread beside the tests."""
+    yield
+    if gc.get_freeze_count():
+        gc.unfreeze()
 
 
 @pytest.fixture(scope="session")
