@@ -25,9 +25,10 @@ LEAFLET = EXAMPLES.parent / "src" / "flyaq" / "export" / "vendor" / "leaflet-1.9
 # variant is every command of the pipeline (validate, transform, check, map --png, timeline, 4 exports, generate,
 # Chromium for planted strings); the largest of seed 1, a 20,000-vertex task zone (the README's Divide benchmark
 # size), and #6, 2,000 no-fly zones, took 20-22 s alone on the 2-core machine at load 3.5-6 (15.6 s CPU) and over
-# 60 s beside the other variants on a machine loaded by other jobs: 120 s leaves them a margin of 5. The time
-# limit only guards against a run that never ends.
-CI_SEED, CI_VARIANTS, CI_TIME_LIMIT, CI_VARIANT_TIMEOUT = 1, 20, 900.0, 120.0
+# 60 s beside the other variants on a machine loaded by other jobs. The time limit only guards against a run that
+# never ends: 300 s, as the suite runs on both cores (pytest-xdist) and the other worker's tests share them: both
+# variants overran 120 s there at load 13 (68 and 74 s with nothing else of the suite beside them at load 8).
+CI_SEED, CI_VARIANTS, CI_TIME_LIMIT, CI_VARIANT_TIMEOUT = 1, 20, 900.0, 300.0
 
 
 # slow: it runs Chromium on the variants' maps and keeps both cores busy for 25-60 s; a suite on several cores
