@@ -5,6 +5,7 @@ heights under WGS84 points, untrusted DEM files refused in one line. The DEM is 
 
 from __future__ import annotations
 
+import re
 import sys
 
 import numpy as np
@@ -117,3 +118,148 @@ def test_geotiff_reads_the_same_ground_as_the_tile(tmp_path):
 def test_elevation_model_in_memory_checks_its_grid():
     with pytest.raises(FlyaqError, match="at least 2 x 2"):
         ElevationModel(np.zeros((1, 5)), 13.0, 42.0, 13.1, 42.1)
+
+
+# -- the mission side, the planner and the checker -------------------------------------------------------------
+
+def _reference(ws, name):
+    return ws.models.mml.getEClassifier("AltitudeReference").getEEnumLiteral(name)
+
+
+def hill_mission(ws, folder, reference="ground", altitude=25.0, grid=60.0, dem="N42E013.hgt"):
+    """d1 at the origin surveys 180 x 160 m over the hill's top (BASE + ~20 m above its home's ground)."""
+    from helpers.missions import Builder
+
+    b = Builder(ws, "hill")
+    d1 = b.drone("d1", 0.0, 0.0)
+    start, end = b.mk("mml", "InitialTask", name="start"), b.mk("mml", "FinalTask", name="end")
+    task = b.task("survey", b.rect(60.0, 20.0, 240.0, 180.0, alt=altitude), b.sweep(grid), [d1], b.photo())
+    if reference is not None:
+        task.altitudeReference = _reference(ws, reference)
+    b.mission.graph.tasks.insert(0, start)
+    b.mission.graph.tasks.append(end)
+    b.seq(start, task)
+    b.seq(task, end)
+    if dem is not None:
+        b.mission.elevationModel = dem
+    write_hill(folder)
+    return b.save(folder / "hill.xmi")
+
+
+def _height_above_ground(dem, frame, home, points):
+    lon, lat = frame.to_wgs84(points[:, 0], points[:, 1])
+    return points[:, 2] - (dem.ground(lon, lat) - home)
+
+
+def test_ground_task_follows_the_terrain_within_the_tolerance(tmp_path):
+    from flyaq.planning.terrain import FOLLOW_TOLERANCE
+    from flyaq.transform import transform
+    from flyaq.workspace import Workspace
+
+    ws = Workspace()
+    result = transform(ws, hill_mission(ws, tmp_path), tmp_path / "plan", scripts=False)
+    dem, frame = read_hgt(tmp_path / "N42E013.hgt"), result.plan.frame
+    dp = result.plan.drones["d1"]
+    home = float(dem.ground(*frame.to_wgs84(dp.home[0], dp.home[1])))
+    cover = dp.legs[0].cover
+    # every waypoint 25 m above its ground, which rises and falls under the survey
+    np.testing.assert_allclose(_height_above_ground(dem, frame, home, cover), 25.0, atol=1e-6)
+    assert cover[:, 2].max() - cover[:, 2].min() > 5.0
+    # between waypoints too, within the tolerance: points were inserted where 60 m chords would stray
+    t = np.linspace(0.0, 1.0, 41)[:, None]
+    between = np.vstack([a + t * (b - a) for a, b in zip(cover[:-1, :3], cover[1:, :3])])
+    assert np.abs(_height_above_ground(dem, frame, home, between) - 25.0).max() <= FOLLOW_TOLERANCE + 0.05
+    poi = dp.legs[0].poi
+    assert len(cover) > poi.sum() > 0  # the photos stay at the grid's points; inserted points take none
+    # flyaq check agrees, sampling the terrain on its own; the summary says how high the plan flew
+    from flyaq.check.checker import analyse, summary_line
+
+    res = analyse(ws, tmp_path / "plan")
+    assert res.violations == []
+    assert res.stats["terrain"]["min_height"] >= 2.5 - 0.05
+    assert "min height above the terrain" in summary_line(res)
+
+
+def test_amsl_task_flies_at_its_altitude_above_sea_level(tmp_path):
+    from flyaq.transform import transform
+    from flyaq.workspace import Workspace
+
+    ws = Workspace()
+    result = transform(ws, hill_mission(ws, tmp_path, "amsl", altitude=760.0), tmp_path / "plan", scripts=False)
+    dem, frame = read_hgt(tmp_path / "N42E013.hgt"), result.plan.frame
+    home = float(dem.ground(*frame.to_wgs84(*result.plan.drones["d1"].home[:2])))
+    np.testing.assert_allclose(result.plan.drones["d1"].legs[0].cover[:, 2], 760.0 - home)
+
+
+def test_takeoff_task_too_low_over_the_hill_is_refused_naming_it(tmp_path):
+    from flyaq.transform import transform
+    from flyaq.workspace import Workspace
+
+    ws = Workspace()
+    with pytest.raises(FlyaqError, match=r"task 'survey': the waypoint at \(lon 13\.40.*m above the ground, less "
+                                         r"than the drone's clearance 2\.5 m"):
+        transform(ws, hill_mission(ws, tmp_path, "takeoff", altitude=12.0), tmp_path / "plan", scripts=False)
+    assert not (tmp_path / "plan").exists()
+
+
+def test_hand_lowered_waypoint_over_the_hill_is_refused_by_check(tmp_path):
+    import re
+
+    from helpers.cli import run_cli
+
+    mission = hill_mission(__import__("flyaq.workspace").workspace.Workspace(), tmp_path)
+    r = run_cli("transform", mission, "-o", tmp_path / "plan", "--no-scripts")
+    assert r.returncode == 0, r.stderr
+    assert run_cli("check", tmp_path / "plan").returncode == 0
+    qbl = tmp_path / "plan" / "mission.qbl.xmi"
+    text = qbl.read_text()
+    dem = read_hgt(tmp_path / "N42E013.hgt")
+    spots = [(m, float(dem.ground([float(m.group(1))], [float(m.group(2))])[0])) for m in re.finditer(
+        r'<position longitude="([-0-9.e]+)" latitude="([-0-9.e]+)" altitude="([-0-9.e]+)"/>', text)]
+    top, _ = max(spots, key=lambda s: s[1])  # the waypoint over the highest ground: ~20 m above the take-off level
+    lowered = top.group(0).replace(f'altitude="{top.group(3)}"', 'altitude="15.0"')
+    qbl.write_text(text.replace(top.group(0), lowered, 1))
+    r = run_cli("check", tmp_path / "plan")
+    assert r.returncode == 1, r.stdout + r.stderr
+    line = next(ln for ln in r.stdout.splitlines() if ln.startswith("terrain"))
+    assert "drone d1" in line and f"({float(top.group(1)):.7f}, {float(top.group(2)):.7f}" in r.stdout.replace(
+        "\n", " ") or "less than the clearance" in line
+
+
+@pytest.mark.parametrize("reference, dem, message", [
+    ("ground", None, "survey.*altitudeReference ground needs an elevation model"),
+    ("amsl", None, "altitudeReference amsl needs an elevation model"),
+    ("ground", "missing/N42E013.hgt", "N42E013.hgt': cannot read it"),
+    ("takeoff", "N43E013.hgt", "outside the elevation model 'N43E013.hgt'"),
+])
+def test_validation_refuses_terrain_problems_in_one_line(tmp_path, reference, dem, message):
+    from flyaq.validate import validate_mission
+    from flyaq.workspace import Workspace
+
+    ws = Workspace()
+    path = hill_mission(ws, tmp_path, reference, dem=dem)
+    if dem == "N43E013.hgt":
+        (tmp_path / "N43E013.hgt").write_bytes((tmp_path / "N42E013.hgt").read_bytes())
+    problems = validate_mission(ws, ws.load_mission(path))
+    assert len(problems) == 1 and re.search(message, problems[0]), problems
+
+
+def test_dem_option_gives_the_model_and_the_plan_keeps_its_copy(tmp_path):
+    from helpers.cli import run_cli
+
+    from flyaq.workspace import Workspace
+
+    mission = hill_mission(Workspace(), tmp_path, dem=None)
+    r = run_cli("transform", mission, "-o", tmp_path / "plan", "--no-scripts")
+    assert r.returncode == 2 and r.stderr.startswith("error:") and "Traceback" not in r.stderr
+    assert not (tmp_path / "plan").exists()
+    (tmp_path / "dems").mkdir()
+    (tmp_path / "N42E013.hgt").rename(tmp_path / "dems" / "N42E013.hgt")
+    r = run_cli("transform", mission, "-o", tmp_path / "plan", "--no-scripts", "--dem", tmp_path / "dems" /
+                "N42E013.hgt")
+    assert r.returncode == 0, r.stderr
+    assert 'elevationModel="terrain/N42E013.hgt"' in (tmp_path / "plan" / "mission.xmi").read_text()
+    assert (tmp_path / "plan" / "terrain" / "N42E013.hgt").read_bytes() == (tmp_path / "dems" /
+                                                                            "N42E013.hgt").read_bytes()
+    r = run_cli("check", tmp_path / "plan")
+    assert r.returncode == 0 and "min height above the terrain" in r.stdout, r.stdout

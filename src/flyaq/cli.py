@@ -117,8 +117,11 @@ def _limits(max_waypoints):
 @click.option("--max-waypoints", type=click.IntRange(min=1), default=None,
               help="Refuse a plan of more Cover waypoints than this (estimated before planning; default 2,000,000 "
               "and 16 GiB of estimated memory).")
+@click.option("--dem", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Elevation model (SRTM .hgt tile, or GeoTIFF with flyaq[terrain]) instead of the one the mission "
+              "names.")
 @EXTENSION_OPTION
-def transform(mission, out_dir, flavor, no_scripts, timings, force, max_waypoints, extensions):
+def transform(mission, out_dir, flavor, no_scripts, timings, force, max_waypoints, dem, extensions):
     """Turn MISSION.xmi into one drone behaviour specification per drone (QBL) and per-drone scripts.
 
     Writes mission.qbl.xmi, divide.xmi, appr.xmi, cover.xmi, trace.xmi (and scripts/, swarm.json) atomically.
@@ -140,7 +143,7 @@ def transform(mission, out_dir, flavor, no_scripts, timings, force, max_waypoint
     stages = {} if timings else None
     with paused_gc(keep=True), _limits(max_waypoints):
         result = run_transform(ws, mission, out_dir, flavor=flavor, scripts=not no_scripts, timings=stages,
-                               while_writing=report, force=force)
+                               while_writing=report, force=force, dem=dem)
         t0 = time.perf_counter()
         table, lines = result.report
         console.print(table)

@@ -20,10 +20,10 @@ void (fill the voids with a GIS tool first).
 >>> dem = ElevationModel(np.array([[10.0, 20.0], [0.0, 10.0]]), west=13.0, south=42.0, east=13.001, north=42.001)
 >>> [round(float(h), 6) for h in dem.ground([13.0, 13.0005, 13.001], [42.0, 42.0005, 42.001])]
 [0.0, 10.0, 20.0]
->>> dem.ground([13.002], [42.0])
+>>> dem.ground([13.002], [42.0])  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
-flyaq.errors.FlyaqError: elevation model 'memory': the point (lon 13.002000, lat 42.000000) is outside its extent (lon 13.000000..13.001000, lat 42.000000..42.001000)
+flyaq.errors.FlyaqError: elevation model 'memory': the point (lon 13.002000, lat 42.000000) is outside its extent...
 >>> parse_hgt_name("S01W072.hgt")
 (-72, -1)
 """
@@ -39,7 +39,8 @@ import numpy as np
 from .errors import FlyaqError
 
 __all__ = ["ElevationModel", "HGT_SIZES", "HGT_VOID", "MIN_HEIGHT", "MAX_HEIGHT", "MAX_SAMPLES", "load_dem",
-           "read_hgt", "read_geotiff", "parse_hgt_name", "hgt_bytes"]
+           "read_hgt", "read_geotiff", "parse_hgt_name", "hgt_bytes", "dem_path", "PLAN_TERRAIN_DIR",
+           "mission_terrain", "copy_into_plan", "use_dem"]
 
 #: samples per side an SRTM tile may have (3 and 1 arc-second tiles)
 HGT_SIZES = (1201, 3601)
@@ -49,6 +50,8 @@ HGT_VOID = -32768
 MIN_HEIGHT, MAX_HEIGHT = -500.0, 9000.0
 #: the most samples a GeoTIFF may hold (a 1 arc-second tile's, times four): a bound on what one file may allocate
 MAX_SAMPLES = 4 * 3601 * 3601
+#: the folder of a plan that holds its copy of the mission's elevation model (the plan's mission.xmi names it)
+PLAN_TERRAIN_DIR = "terrain"
 _HGT_NAME = re.compile(r"^([NS])(\d{2})([EW])(\d{3})$", re.IGNORECASE)
 
 
@@ -210,3 +213,44 @@ def hgt_bytes(heights) -> bytes:
     if h.shape not in ((n, n) for n in HGT_SIZES):
         raise ValueError(f"an SRTM tile is {HGT_SIZES[0]} or {HGT_SIZES[1]} samples square, not {h.shape}")
     return np.round(h).astype(">i2").tobytes()
+
+
+def dem_path(mission, base_dir):
+    """The file of the mission's elevation model (``Mission.elevationModel``, relative to ``base_dir``, the mission
+    file's folder), or None when the mission names none: the ground is flat.
+
+    >>> class M: elevationModel = "dem/N42E013.hgt"
+    >>> dem_path(M(), "/missions").as_posix()
+    '/missions/dem/N42E013.hgt'
+    """
+    name = getattr(mission, "elevationModel", None)
+    if name is None or str(name).strip() == "":
+        return None
+    return Path(base_dir) / str(name)
+
+
+def use_dem(mission, override):
+    """The mission, naming the model file ``override`` (``flyaq transform --dem``, made absolute) in place of its
+    own when given: validation and planning then see one model."""
+    if override is not None:
+        mission.elevationModel = str(Path(override).resolve())
+    return mission
+
+
+def mission_terrain(mission, mission_dir):
+    """``(file, ElevationModel)`` of the mission's model, or ``(None, None)`` when it names none."""
+    path = dem_path(mission, mission_dir)
+    return (path, load_dem(path)) if path is not None else (None, None)
+
+
+def copy_into_plan(path, mission, folder) -> None:
+    """The plan's own copy of the model file ``path`` (None: no model, nothing to do) in
+    ``folder``/:data:`PLAN_TERRAIN_DIR`, and the mission (about to be written as the plan's ``mission.xmi``) naming
+    that copy: a plan folder is checked on its own."""
+    import shutil
+
+    if path is None:
+        return
+    (Path(folder) / PLAN_TERRAIN_DIR).mkdir()
+    shutil.copyfile(path, Path(folder) / PLAN_TERRAIN_DIR / Path(path).name)
+    mission.elevationModel = f"{PLAN_TERRAIN_DIR}/{Path(path).name}"

@@ -20,6 +20,7 @@ from .planning import plan_mission, record_plan
 from .planning.pieces import dropped_record
 from .models.atomic import atomic_write_text
 from .simulate.procs import LOCK_NAME as SIMULATE_LOCK  # a plan being flown is not replaced
+from .terrain import copy_into_plan, mission_terrain, use_dem
 
 __all__ = ["TransformResult", "Models", "build_models", "transform", "complete_graph", "default_output_dir", "OUTPUT_FILES"]
 
@@ -124,7 +125,8 @@ def _stage(timings, name):
             timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
 
 
-def build_models(ws, mission, *, algorithms=None, minimised=True, timings=None, recorded=None) -> Models:
+def build_models(ws, mission, *, algorithms=None, minimised=True, timings=None, recorded=None,
+                 terrain=None) -> Models:
     """The in-memory pipeline, without validation or files: complete the graph, run Divide/Appr/Cover and record
     them, run MML2QBL over the mission and those records, minimise each DBS.
 
@@ -133,10 +135,10 @@ def build_models(ws, mission, *, algorithms=None, minimised=True, timings=None, 
     reads them from then on)."""
     with paused_gc():
         return _build_models(ws, mission, algorithms=algorithms, minimised=minimised, timings=timings,
-                             recorded=recorded)
+                             recorded=recorded, terrain=terrain)
 
 
-def _build_models(ws, mission, *, algorithms, minimised, timings, recorded=None) -> Models:
+def _build_models(ws, mission, *, algorithms, minimised, timings, recorded=None, terrain=None) -> Models:
     from flyaq.engine import TransformationError
     from flyaq.transformations.minimise import minimise
     from flyaq.transformations.mml2qbl import mml2qbl
@@ -144,7 +146,7 @@ def _build_models(ws, mission, *, algorithms, minimised, timings, recorded=None)
 
     with _stage(timings, "plan"):
         complete_graph(ws, mission)
-        plan = plan_mission(ws, mission, algorithms=algorithms)
+        plan = plan_mission(ws, mission, algorithms=algorithms, terrain=terrain)
     with _stage(timings, "record"):
         div, appr, cov = record_plan(ws.models, plan)
     if recorded is not None:
@@ -174,7 +176,7 @@ BACKGROUND_SAVE_MIN_ELEMENTS = 20_000  # below this a QBL is saved in a fraction
 
 
 def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavlink", scripts=True,
-              timings=None, while_writing=None, force=False):
+              timings=None, while_writing=None, force=False, dem=None):
     """Validate, plan, transform and write every output model (and the scripts) into ``out_dir``.
 
     The plan folder is one unit: everything (models, scripts, swarm.json, and the manifest ``flyaq-plan.json``
@@ -187,16 +189,17 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
     :func:`build_models`, write, scripts, report, wait). ``while_writing(result)``: called once the models are
     built, while the QBL file is still being written (by a background process for a large plan, see
     :mod:`flyaq.background`); its value is the result's ``report``. The files are in place only when this
-    function returns."""
+    function returns. ``dem``: an elevation model file that replaces the one the mission names."""
     from .validate import validate_mission
 
     mission_path = Path(mission_path)
     with _stage(timings, "load"):
         mission = ws.load_mission(mission_path)
     with _stage(timings, "validate"):
-        problems = validate_mission(ws, mission)
+        problems = validate_mission(ws, use_dem(mission, dem))  # --dem: as if the mission named it
     if problems:
         raise ValidationFailed(problems)
+    dem_file, terrain = mission_terrain(mission, mission_path.parent)
     out_dir = Path(out_dir) if out_dir is not None else default_output_dir(mission_path, mission)
     target = _output_folder(out_dir, mission_path, force)
     remove_stale(target)  # temporary folders of killed runs whose watcher was killed too
@@ -224,7 +227,8 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
             in_background.update(("divide.xmi", "appr.xmi", "cover.xmi"))
 
     try:
-        models = build_models(ws, mission, algorithms=algorithms, timings=timings, recorded=start_writing)
+        models = build_models(ws, mission, algorithms=algorithms, timings=timings, recorded=start_writing,
+                              terrain=terrain)
         with _stage(timings, "selfcheck"):  # flyaq check's criteria on the models; a large plan's rules run in a
             from .selfcheck import start_self_check  # child while the files are written, the verdict taken at "wait"
 
@@ -235,6 +239,7 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
         tmp = stage_folder()
         with _os_errors(out_dir, tmp):
             with _stage(timings, "write"):
+                copy_into_plan(dem_file, mission, tmp)  # the plan's own elevation model, for flyaq check
                 if len(ctx.created) >= BACKGROUND_SAVE_MIN_ELEMENTS and can_fork():
                     jobs.append(save_in_background(ms, [(qbl, tmp / "mission.qbl.xmi")]))
                     in_background.add("mission.qbl.xmi")

@@ -32,6 +32,7 @@ from .validation.names import check_name_lengths, check_names
 from .validation.numbers import MODEL_NUMBERS, check_numbers  # noqa: F401  (MODEL_NUMBERS: as before)
 from .validation.structure import check_structure
 from .validation.tasks import STRATEGY_ZONES, ZONE_KINDS, check_tasks  # noqa: F401  (the tables: as before)
+from .validation.terrain import check_terrain
 
 __all__ = ["validate_mission", "summarize", "RULES"]
 
@@ -46,6 +47,7 @@ RULES = (
     check_parallel_flows,  # section 3.3: a drone's tasks are totally ordered
     check_tasks,  # mapped zone, strategy and action; altitudes; section 3.4: no no-fly zone cuts a task area apart
     check_homes,  # homes clear of zones and obstacles and at least minSeparation apart
+    check_terrain,  # the elevation model readable and covering the mission; ground/amsl altitudes only with one
 )
 
 

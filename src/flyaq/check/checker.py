@@ -22,6 +22,7 @@ from .obstacles import check_obstacles
 from .plan import load_plan
 from .returns import check_returns
 from .separation import check_separation
+from .terrain import check_terrain
 from .violations import Violation, format_violation
 
 __all__ = ["CheckResult", "analyse", "analyse_plan", "check_plan", "run_check", "summary_line"]
@@ -40,7 +41,7 @@ def analyse_plan(plan) -> CheckResult:
     res = CheckResult([], len(plan.drones), len(plan.segments))
     for name, fn in (("obstacles", check_obstacles), ("returns", check_returns), ("coverage", check_coverage),
                      ("separation", check_separation), ("landing", check_landing), ("messages", check_messages),
-                     ("energy", check_energy)):
+                     ("energy", check_energy), ("terrain", check_terrain)):
         t0 = time.perf_counter()
         got = fn(plan)
         if isinstance(got, tuple):
@@ -78,6 +79,9 @@ def summary_line(res: CheckResult) -> str:
              f"min obstacle clearance beyond r {clr:.2f} m" if clr is not None else "no obstacle nearby"]
     if cov:
         parts.append("coverage " + ", ".join(f"{t} {100 * f:.1f} %" for t, f in sorted(cov.items())))
+    ground = res.stats.get("terrain", {}).get("min_height")
+    if ground is not None:  # only with an elevation model: without one the ground is the flat take-off level
+        parts.append(f"min height above the terrain {ground:.1f} m")
     lost = res.stats.get("coverage", {}).get("dropped", {})
     if lost:  # the pieces of a zone no drone can fly: not counted in its coverage
         parts.append("dropped " + ", ".join(f"{t} {n} piece(s) {a:.1f} {unit}"

@@ -40,6 +40,7 @@ from ..geometry.pieces import zone_pieces
 from .groundwaits import plan_ground_waits
 from .pieces import PiecesPlanned, plan_pieces
 from .sorties import plan_sorties
+from .terrain import apply_terrain, task_altitude
 
 __all__ = ["Planner", "plan_mission"]
 
@@ -49,9 +50,10 @@ _AREAS = (PolygonZone, VolumeZone)
 BALANCE_ROUNDS = 3
 
 
-def plan_mission(ws, mission, *, algorithms=None) -> Plan:
-    """Run Divide, Appr and Cover over the mission (breadth-first), then separate transits of different drones."""
-    return Planner(ws, mission, algorithms).run()
+def plan_mission(ws, mission, *, algorithms=None, terrain=None) -> Plan:
+    """Run Divide, Appr and Cover over the mission (breadth-first), then separate transits of different drones;
+    ``terrain``: the mission's elevation model (:class:`flyaq.terrain.ElevationModel`), None for flat ground."""
+    return Planner(ws, mission, algorithms, terrain=terrain).run()
 
 
 class Planner:
@@ -59,8 +61,9 @@ class Planner:
     one approach planner per clearance) and the drones' plans as they grow. ``algorithms`` maps a stage to a
     registered name (default ``"default"``)."""
 
-    def __init__(self, ws, mission, algorithms=None):
+    def __init__(self, ws, mission, algorithms=None, terrain=None):
         self.ws, self.mission = ws, mission
+        self.terrain = terrain  # the elevation model the paths are put over at the end (planning.terrain)
         self.algorithms = {"divide": "default", "appr": "default", "cover": "default", **(algorithms or {})}
         self.divide = pipeline("divide", self.algorithms["divide"])
         self.cover = pipeline("cover", self.algorithms["cover"])
@@ -123,6 +126,8 @@ class Planner:
         # the transits separated; a drone that would hover long at a later task's entry waits for its messages
         # landed at home instead (its sorties planned again, the transits separated again where that changed)
         plan_ground_waits(self, speeds, approaches)
+        if self.terrain is not None:
+            apply_terrain(self, self.terrain)  # terrain following, transits above the ground
         check_cover_separation(self.drones, self.graph, self.separation)
         s = self.safety
         cdigest = digest(sorted((o.name, o.footprint.wkt, o.bottom, o.top) for o in self.obstacles), s.margin,
@@ -146,7 +151,7 @@ class Planner:
         (:func:`flyaq.planning.pieces.plan_pieces`: ``(PiecesPlanned, legs)``). Reads only its arguments and what is
         shared and never changed (the frame, obstacles, planners), so tasks of disjoint drones run in any order."""
         spec = self.ws.task_spec(task)
-        zone = local_zone(self.frame, spec.zone, spec.altitude)
+        zone = local_zone(self.frame, spec.zone, task_altitude(self, task, spec))  # amsl: above take-off
         clearance = max(self.drones[d.name].clearance for d in task.drones)
         options = {"min_gap": self.separation} if "min_gap" in self.divide.accepts else {}
         pieces = zone_pieces(zone, self.obstacles, clearance, max(self.drones[d.name].side for d in task.drones))

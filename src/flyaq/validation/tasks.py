@@ -17,6 +17,7 @@ from ..workspace import is_null_action, lineage_names
 from .blockers import blockers
 from .common import finite, fmt, quoted
 from .geometry import footprint
+from .terrain import relative_altitudes
 
 __all__ = ["ZONE_KINDS", "STRATEGY_ZONES", "check_tasks"]
 
@@ -114,7 +115,7 @@ def _check_spec(v, task, spec, drones):
     survey = getattr(spec, "survey", None)
     if survey is not None and not _survey_fits(v, task, survey, drones):
         return
-    low, high = _altitudes(v, zone, zone_kind, spec.altitude)
+    low, high = relative_altitudes(v, task, *_altitudes(v, zone, zone_kind, spec.altitude))  # amsl: above take-off
     if low is None:
         return
     ceiling = v.safety["ceiling"]

@@ -1,0 +1,213 @@
+"""The plan over real ground: terrain-following tasks, transits kept above the terrain (issue 16, item 3).
+
+The planner plans in one local frame whose z is metres above the take-off level (flat ground). With an elevation
+model (:class:`flyaq.terrain.ElevationModel`) this step, run once the paths are planned, puts them over the ground:
+
+* a task whose ``altitudeReference`` is ``ground`` flies each waypoint at ``ground(x, y) + height - ground(home)``
+  (its zone's altitude is the height above the ground; the plan's z stays relative to the drone's own take-off,
+  the frame of the QBL), and each cover segment is densified where the ground bends so that the height above the
+  ground between two waypoints stays within :data:`FOLLOW_TOLERANCE` of the target;
+* an ``amsl`` task flies at ``altitude - ground(home)`` (planned so from the start: :func:`task_altitude`);
+* a ``takeoff`` task keeps its altitudes (as without a model), but a waypoint closer to the ground than the drone's
+  clearance (its size plus the safety margin) is refused, naming the task and the point;
+* every transit (approach, sortie return and resume, the way home) is sampled at a fraction of the model's spacing
+  and lifted where it would come closer to the ground than that clearance.
+
+Without an elevation model nothing here runs: the plan is the flat-ground plan of today, byte for byte.
+Lifting transits can undo a vertical separation between drones that the deconfliction chose; the plan's own
+separation check and ``flyaq check`` (which samples the terrain on its own, :mod:`flyaq.check.terrain`) judge
+the result.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import FlyaqError
+
+__all__ = ["FOLLOW_TOLERANCE", "reference_of", "apply_terrain", "follow_ground", "lift_above", "task_altitude"]
+
+#: metres: how far the height above the ground of a terrain-following path may stray between its waypoints
+FOLLOW_TOLERANCE = 1.0
+_M_PER_DEG_LAT = 110574.0  # the sample spacing in metres only sizes the sampling step (a bound, not a measure)
+
+
+def reference_of(task) -> str:
+    """The task's altitude reference (``takeoff``, ``ground`` or ``amsl``); ``takeoff`` when unset or absent."""
+    ref = getattr(task, "altitudeReference", None)
+    return "takeoff" if ref is None else getattr(ref, "name", str(ref))
+
+
+def _first_coordinate(geometry):
+    for name in ("coordinate", "coordinates", "vertices", "base"):
+        got = getattr(geometry, name, None)
+        if got is not None:
+            return _first_coordinate(got) if name == "base" else (got if name == "coordinate" else got[0])
+    return None
+
+
+def _home_ground(dem, drone) -> float:
+    return float(np.atleast_1d(dem.ground([drone.home.longitude], [drone.home.latitude]))[0])
+
+
+def task_altitude(planner, task, spec):
+    """The altitude the planner plans ``task`` at: ``spec.altitude`` (None: the zone's own), except for an
+    ``amsl`` task over an elevation model, planned at its altitude above the take-off level of its first drone
+    (:func:`apply_terrain` moves the other drones' paths to their own take-off level)."""
+    dem = getattr(planner, "terrain", None)
+    if dem is None or reference_of(task) != "amsl":
+        return spec.altitude
+    alt = spec.altitude if spec.altitude is not None else float(_first_coordinate(spec.zone).altitude)
+    return alt - _home_ground(dem, task.drones[0])
+
+
+def _step_m(dem, lat0) -> float:
+    """The sampling step (m) along a path: a quarter of the model's finer sample spacing, at most 5 m."""
+    dlon, dlat = dem.spacing_deg()
+    spacing = min(dlat * _M_PER_DEG_LAT, dlon * _M_PER_DEG_LAT * np.cos(np.radians(lat0)))
+    return float(min(spacing / 4.0, 5.0))
+
+
+def _ground_local(dem, frame, xy) -> np.ndarray:
+    """The ground (m AMSL) under local points ``xy`` (k, 2)."""
+    xy = np.asarray(xy, float)
+    if len(xy) == 1:  # pyproj takes a one-point array for a scalar (deprecated in numpy): give it floats
+        lon, lat = frame.to_wgs84(float(xy[0, 0]), float(xy[0, 1]))
+    else:
+        lon, lat = frame.to_wgs84(xy[:, 0], xy[:, 1])
+    return np.atleast_1d(dem.ground(np.atleast_1d(lon), np.atleast_1d(lat)))
+
+
+def _samples(a, b, step):
+    """Parameters in [0, 1] of points along segment a -> b (xy) at most ``step`` apart, both ends included."""
+    n = max(1, int(np.ceil(np.hypot(*(np.asarray(b[:2]) - np.asarray(a[:2]))) / step)))
+    return np.linspace(0.0, 1.0, n + 1)
+
+
+def follow_ground(points, height_of, step, tolerance=FOLLOW_TOLERANCE):
+    """``points`` (m, >= 3 columns: x, y, z, ...) with z = ``height_of(xy)`` at every point and points inserted on
+    every segment where the straight line between two waypoints would stray more than ``tolerance`` from
+    ``height_of`` (the sample of largest error first, again on both halves): ``(new points, inserted mask,
+    index of each old point in the new array)``. Inserted points copy the other columns of the segment's start."""
+    pts = np.asarray(points, float)
+    out, inserted, where = [], [], []
+    for i in range(len(pts)):
+        where.append(len(out))
+        p = pts[i].copy()
+        p[2] = float(height_of(p[None, :2])[0])
+        out.append(p)
+        inserted.append(False)
+        if i + 1 == len(pts):
+            break
+        a, b = pts[i], pts[i + 1]
+        t = _samples(a, b, step)
+        xy = a[None, :2] + t[:, None] * (b[:2] - a[:2])[None, :]
+        want = height_of(xy)
+        keep = _split(t, want, 0, len(t) - 1, tolerance)
+        for k in keep:
+            q = pts[i].copy()
+            q[:2], q[2] = xy[k], want[k]
+            out.append(q)
+            inserted.append(True)
+    return np.array(out), np.array(inserted, bool), np.array(where, int)
+
+
+def _split(t, want, lo, hi, tolerance) -> list:
+    """Indices between ``lo`` and ``hi`` to keep so that the chords through them stay within ``tolerance`` of
+    ``want`` (sorted)."""
+    if hi - lo < 2:
+        return []
+    line = want[lo] + (want[hi] - want[lo]) * (t[lo:hi + 1] - t[lo]) / (t[hi] - t[lo])
+    err = np.abs(want[lo:hi + 1] - line)
+    k = int(np.argmax(err))
+    if err[k] <= tolerance:
+        return []
+    k += lo
+    return _split(t, want, lo, k, tolerance) + [k] + _split(t, want, k, hi, tolerance)
+
+
+def lift_above(path, floor_of, step):
+    """``path`` (k, 3) sampled every ``step`` m where a sample lies below ``floor_of(xy)``, those samples lifted
+    to the floor; its two ends stay (where the drone is: on the ground at home, or at a waypoint), and a transit
+    over flat ground keeps its points."""
+    pts = np.asarray(path, float)
+    if len(pts) < 2:
+        return pts
+    out = [pts[0].copy()]
+    for i in range(len(pts) - 1):
+        a, b = pts[i], pts[i + 1]
+        t = _samples(a, b, step)[1:]
+        seg = a[None, :] + t[:, None] * (b - a)[None, :]
+        floor = floor_of(seg[:, :2])
+        low = seg[:, 2] < floor
+        if i + 2 == len(pts):
+            low = low[:-1]  # the path's last point stays
+        if low.any():
+            seg[:len(low), 2] = np.maximum(seg[:len(low), 2], floor[:len(low)])
+            out.extend(seg)
+        else:
+            out.append(b.copy())
+    return np.array(out)
+
+
+def apply_terrain(planner, dem) -> None:
+    """Put every drone's planned paths of ``planner`` over the ground of ``dem`` (see the module docstring);
+    FlyaqError naming the task and the point for a takeoff task that flies too close to the ground."""
+    frame = planner.frame
+    step = _step_m(dem, frame.lat0)
+    for name, dp in planner.drones.items():
+        home = float(_ground_local(dem, frame, dp.home[None, :2])[0])
+        floor = lambda xy, c=dp.clearance, h=home: _ground_local(dem, frame, xy) - h + c  # noqa: E731
+        before = None  # the cover point the drone left its last task from (None: at home)
+        for leg in dp.legs:
+            _task_over_ground(leg, dem, frame, home, floor, step, dp.clearance)
+            leg.approach = lift_above(_ends(leg.approach, before, leg.cover[0]), floor, step)
+            leg.breaks = [(k, lift_above(_ends(ret, leg.cover[k], None), floor, step),
+                           None if out is None else lift_above(_ends(out, None, leg.cover[k]), floor, step))
+                          for k, ret, out in leg.breaks]
+            before = leg.cover[-1]
+        if dp.leave is not None:
+            dp.leave = lift_above(_ends(dp.leave, before, None), floor, step)
+
+
+def _ends(path, first, last):
+    """``path`` starting at ``first``'s altitude and ending at ``last``'s where its ends lie at their x, y (the
+    waypoints it joins, which may have moved up or down over the ground); None: that end stays."""
+    path = np.array(path, float)
+    for i, p in ((0, first), (-1, last)):
+        if p is not None and len(path) and np.allclose(path[i, :2], p[:2], atol=1e-6):
+            path[i, 2] = p[2]
+    return path
+
+
+def _task_over_ground(leg, dem, frame, home, floor, step, clearance):
+    """The leg's cover points at the task's reference (densified for ``ground``), its breaks' indices following;
+    a takeoff or amsl waypoint below the floor is an error."""
+    ref = reference_of(leg.task)
+    cover = leg.cover
+    if ref == "ground":
+        height = float(cover[0, 2])  # the zone's altitude: the height above the ground
+        if not np.allclose(cover[:, 2], height):
+            raise FlyaqError(f"task '{leg.task.name}': a terrain-following task needs one altitude for its zone")
+
+        def target(xy):
+            return _ground_local(dem, frame, xy) - home + height
+
+        new, inserted, where = follow_ground(cover, target, step)
+        poi = leg.poi if leg.poi is not None else np.ones(len(cover), bool)
+        new_poi = np.zeros(len(new), bool)
+        new_poi[where] = poi
+        leg.cover, leg.poi = new, new_poi
+        leg.breaks = [(int(where[k]), ret, out) for k, ret, out in leg.breaks]
+        return
+    if ref == "amsl":  # planned above its first drone's take-off level: now above this drone's
+        leg.cover = cover.copy()
+        leg.cover[:, 2] = cover[:, 2] + _home_ground(dem, leg.task.drones[0]) - home
+    low = leg.cover[:, 2] < floor(leg.cover[:, :2]) - 1e-9
+    if low.any():
+        k = int(np.flatnonzero(low)[0])
+        lon, lat = frame.to_wgs84(float(leg.cover[k, 0]), float(leg.cover[k, 1]))
+        above = float(leg.cover[k, 2] - floor(leg.cover[k:k + 1, :2])[0] + clearance)
+        raise FlyaqError(f"task '{leg.task.name}': the waypoint at (lon {lon:.6f}, lat {lat:.6f}) is {above:.1f} m "
+                         f"above the ground, less than the drone's clearance {clearance:.1f} m; raise the task or "
+                         f"make it follow the ground (altitudeReference ground)")
