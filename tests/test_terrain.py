@@ -202,12 +202,24 @@ def test_takeoff_task_too_low_over_the_hill_is_refused_naming_it(tmp_path):
     assert not (tmp_path / "plan").exists()
 
 
+def test_ground_task_lower_than_the_clearance_is_refused(tmp_path):
+    from flyaq.transform import transform
+    from flyaq.workspace import Workspace
+
+    ws = Workspace()
+    with pytest.raises(FlyaqError, match=r"task 'survey': 3 m above the ground is less than the drone's clearance "
+                                         r"2\.5 m plus the terrain-following tolerance 1 m"):
+        transform(ws, hill_mission(ws, tmp_path, altitude=3.0), tmp_path / "plan", scripts=False)
+
+
 def test_hand_lowered_waypoint_over_the_hill_is_refused_by_check(tmp_path):
     import re
 
     from helpers.cli import run_cli
 
-    mission = hill_mission(__import__("flyaq.workspace").workspace.Workspace(), tmp_path)
+    from flyaq.workspace import Workspace
+
+    mission = hill_mission(Workspace(), tmp_path)
     r = run_cli("transform", mission, "-o", tmp_path / "plan", "--no-scripts")
     assert r.returncode == 0, r.stderr
     assert run_cli("check", tmp_path / "plan").returncode == 0
@@ -222,8 +234,8 @@ def test_hand_lowered_waypoint_over_the_hill_is_refused_by_check(tmp_path):
     r = run_cli("check", tmp_path / "plan")
     assert r.returncode == 1, r.stdout + r.stderr
     line = next(ln for ln in r.stdout.splitlines() if ln.startswith("terrain"))
-    assert "drone d1" in line and f"({float(top.group(1)):.7f}, {float(top.group(2)):.7f}" in r.stdout.replace(
-        "\n", " ") or "less than the clearance" in line
+    assert "drone d1" in line and "less than the clearance 2.5 m" in line, line
+    assert f"({float(top.group(1)):.7f}, {float(top.group(2)):.7f}, 15.0 m)" in line, line
 
 
 @pytest.mark.parametrize("reference, dem, message", [
@@ -263,3 +275,55 @@ def test_dem_option_gives_the_model_and_the_plan_keeps_its_copy(tmp_path):
                                                                             "N42E013.hgt").read_bytes()
     r = run_cli("check", tmp_path / "plan")
     assert r.returncode == 0 and "min height above the terrain" in r.stdout, r.stdout
+
+
+def test_transit_over_the_hill_is_lifted_to_keep_the_clearance(tmp_path):
+    """Home west of the hill, a takeoff-level task east of it on the plain: the way there and back crosses the
+    top, ~30 m above the take-off level, which a 25 m transit would hit; it climbs over it instead."""
+    from helpers.missions import Builder
+
+    from flyaq.check.checker import analyse
+    from flyaq.transform import transform
+    from flyaq.workspace import Workspace
+
+    ws = Workspace()
+    b = Builder(ws, "over")
+    d1 = b.drone("d1", -450.0, 100.0)
+    start, end = b.mk("mml", "InitialTask", name="start"), b.mk("mml", "FinalTask", name="end")
+    task = b.task("east", b.rect(600.0, 60.0, 700.0, 140.0, alt=25.0), b.sweep(40.0), [d1], b.photo())
+    b.mission.graph.tasks.insert(0, start)
+    b.mission.graph.tasks.append(end)
+    b.seq(start, task)
+    b.seq(task, end)
+    b.mission.elevationModel = "N42E013.hgt"
+    write_hill(tmp_path)
+    result = transform(ws, b.save(tmp_path / "over.xmi"), tmp_path / "plan", scripts=False)
+    dem, frame = read_hgt(tmp_path / "N42E013.hgt"), result.plan.frame
+    dp = result.plan.drones["d1"]
+    home = float(dem.ground(*frame.to_wgs84(dp.home[0], dp.home[1])))
+    for path in (dp.legs[0].approach, dp.leave):
+        inner = path[1:-1]  # the ends are on the ground at home or at a waypoint
+        assert (_height_above_ground(dem, frame, home, inner) >= dp.clearance - 1e-6).all()
+        assert inner[:, 2].max() > 25.0 + 5.0  # it did climb over the hill
+    np.testing.assert_allclose(dp.legs[0].cover[:, 2], 25.0)  # the task keeps its takeoff-level altitude
+    res = analyse(ws, tmp_path / "plan")
+    assert res.violations == [] and res.stats["terrain"]["min_height"] >= 2.5 - 0.05
+
+
+def test_follow_ground_and_lift_above_on_a_ridge():
+    """Pure: a 100 m segment across a 20 m ridge gets the points it needs for 1 m; a transit below it is lifted
+    only where it must be."""
+    from flyaq.planning.terrain import follow_ground, lift_above
+
+    ridge = lambda xy: 20.0 * np.exp(-((xy[:, 0] - 50.0) / 15.0) ** 2)  # noqa: E731
+    pts = np.array([[0.0, 0.0, 0.0, 90.0], [100.0, 0.0, 0.0, 90.0]])
+    new, inserted, where = follow_ground(pts, lambda xy: ridge(xy) + 10.0, 1.0, tolerance=1.0)
+    assert list(where) == [0, len(new) - 1] and inserted.sum() == len(new) - 2 > 2
+    assert (new[:, 3] == 90.0).all()
+    x = np.linspace(0.0, 100.0, 1001)
+    chord = np.interp(x, new[:, 0], new[:, 2])
+    assert np.abs(chord - (ridge(np.c_[x, 0 * x]) + 10.0)).max() <= 1.0 + 1e-9
+    flat = lift_above(np.array([[0.0, 0.0, 5.0], [100.0, 0.0, 5.0]]), lambda xy: 0.0 * xy[:, 0] + 2.0, 1.0)
+    assert len(flat) == 2  # nothing under the floor: the transit keeps its two points
+    lifted = lift_above(np.array([[0.0, 0.0, 5.0], [100.0, 0.0, 5.0]]), lambda xy: ridge(xy) + 2.0, 1.0)
+    assert lifted[:, 2].max() == pytest.approx(22.0, abs=0.1) and lifted[0, 2] == lifted[-1, 2] == 5.0

@@ -25,10 +25,12 @@ import numpy as np
 
 from ..errors import FlyaqError
 
-__all__ = ["FOLLOW_TOLERANCE", "reference_of", "apply_terrain", "follow_ground", "lift_above", "task_altitude"]
+__all__ = ["FOLLOW_TOLERANCE", "LIFT_SPARE", "reference_of", "apply_terrain", "follow_ground", "lift_above", "task_altitude"]
 
 #: metres: how far the height above the ground of a terrain-following path may stray between its waypoints
 FOLLOW_TOLERANCE = 1.0
+#: metres above the clearance a transit is lifted to where it must be lifted
+LIFT_SPARE = 0.5
 _M_PER_DEG_LAT = 110574.0  # the sample spacing in metres only sizes the sampling step (a bound, not a measure)
 
 
@@ -158,16 +160,19 @@ def apply_terrain(planner, dem) -> None:
     for name, dp in planner.drones.items():
         home = float(_ground_local(dem, frame, dp.home[None, :2])[0])
         floor = lambda xy, c=dp.clearance, h=home: _ground_local(dem, frame, xy) - h + c  # noqa: E731
+        # a lifted transit is straight between samples a few metres apart while the ground's bilinear cells bend
+        # under it: a spare above the clearance keeps the chords clear too
+        lift = lambda xy, f=floor: f(xy) + LIFT_SPARE  # noqa: E731
         before = None  # the cover point the drone left its last task from (None: at home)
         for leg in dp.legs:
             _task_over_ground(leg, dem, frame, home, floor, step, dp.clearance)
-            leg.approach = lift_above(_ends(leg.approach, before, leg.cover[0]), floor, step)
-            leg.breaks = [(k, lift_above(_ends(ret, leg.cover[k], None), floor, step),
-                           None if out is None else lift_above(_ends(out, None, leg.cover[k]), floor, step))
+            leg.approach = lift_above(_ends(leg.approach, before, leg.cover[0]), lift, step)
+            leg.breaks = [(k, lift_above(_ends(ret, leg.cover[k], None), lift, step),
+                           None if out is None else lift_above(_ends(out, None, leg.cover[k]), lift, step))
                           for k, ret, out in leg.breaks]
             before = leg.cover[-1]
         if dp.leave is not None:
-            dp.leave = lift_above(_ends(dp.leave, before, None), floor, step)
+            dp.leave = lift_above(_ends(dp.leave, before, None), lift, step)
 
 
 def _ends(path, first, last):
@@ -189,6 +194,9 @@ def _task_over_ground(leg, dem, frame, home, floor, step, clearance):
         height = float(cover[0, 2])  # the zone's altitude: the height above the ground
         if not np.allclose(cover[:, 2], height):
             raise FlyaqError(f"task '{leg.task.name}': a terrain-following task needs one altitude for its zone")
+        if height < clearance + FOLLOW_TOLERANCE:
+            raise FlyaqError(f"task '{leg.task.name}': {height:g} m above the ground is less than the drone's "
+                             f"clearance {clearance:g} m plus the terrain-following tolerance {FOLLOW_TOLERANCE:g} m")
 
         def target(xy):
             return _ground_local(dem, frame, xy) - home + height
