@@ -203,11 +203,14 @@ def test_flown_the_drone_waits_landed_the_same_at_4x_and_40x(ws, tmp_path):
     src = b.save(tmp_path / "mission.xmi")
     out = tmp_path / "plan"
     assert run_cli("transform", src, "-o", out).returncode == 0
-    runs = {}
+    runs, starts = {}, {}
     for speedup in (40.0, 4.0):
         res = simulate(out, speedup=speedup, timeout=600.0)
         assert res.code == 0, res.problems
         runs[speedup] = _events(out)
+        # the ground station's one mission start, at the simulator's held clock
+        starts[speedup] = next(float(r["time"]) for r in read_csv(out / "events.csv") if r["drone"] == "ground"
+                               and r["detail"] == "mission start to d1,d2")
         rows = read_csv(out / "telemetry.csv")
         d2 = [r for r in rows if r["drone"] == "d2"]
         marks = [t for _, t in runs[speedup][1]["d2"]]
@@ -231,18 +234,21 @@ def test_flown_the_drone_waits_landed_the_same_at_4x_and_40x(ws, tmp_path):
         r = run_cli("check", out, "--telemetry")
         assert r.returncode == 0, r.stdout + r.stderr
     assert runs[40.0][0] == runs[4.0][0]  # the same events in the same order, drone by drone
-    durations = {}
+    flights, times = {}, {}
     for speedup, (_, marks, states) in runs.items():
         assert [w for w, _ in marks["d2"]] == ["vehicle armed", "vehicle landed"] * 2
-        # each flight (armed to landed) and each stay on the ground (landed to armed), on the vehicle's clock,
-        # whole: d2's second flight holds its Hover at the entry of "later" until d1's message, which is as long
-        # at both speed-ups only because both scripts begin at the ground station's one mission start
-        got = {name: [b - a for (_, a), (_, b) in zip(m, m[1:])] for name, m in marks.items()}
-        # the two drones enter their first state at that start, and the mission lasts as long from it
-        start = states["d2"]["s0"]
-        assert abs(states["d1"]["s0"] - start) < 0.5, (speedup, states["d1"]["s0"], start)
-        got.update({f"{name} to its last landing": [m[-1][1] - start] for name, m in marks.items()})
-        durations[speedup] = got
-    for name, fast in durations[40.0].items():
-        slow = durations[4.0][name]
+        start = starts[speedup]
+        assert all(0.0 <= states[name]["s0"] - start < 0.5 for name in ("d1", "d2")), (speedup, states, start)
+        # each flight, armed to landed, whole: d2's second one holds its Hover at the entry of "later" until d1's
+        # message, which is as long at both speed-ups only because both scripts begin at the one mission start
+        flights[speedup] = {name: [b - a for (_, a), (_, b) in zip(m[::2], m[1::2])] for name, m in marks.items()}
+        # every take-off and landing from that start, the waits on the ground included (d2's second take-off
+        # is the schedule's time from the start)
+        times[speedup] = {name: [t - start for _, t in m] for name, m in marks.items()}
+    whole = max(t[-1] for t in times[4.0].values())  # the mission: from the start to the last landing
+    for name, slow in flights[4.0].items():
+        fast = flights[40.0][name]
         assert all(abs(a - c) <= 0.02 * c for a, c in zip(fast, slow)), (name, fast, slow)
+        assert all(abs(a - c) <= 0.02 * whole for a, c in zip(times[40.0][name], times[4.0][name])), \
+            (name, times[40.0][name], times[4.0][name])
+    assert abs(max(t[-1] for t in times[40.0].values()) - whole) <= 0.02 * whole
