@@ -80,10 +80,17 @@ def _ground_local(dem, frame, xy) -> np.ndarray:
     return np.atleast_1d(dem.ground(np.atleast_1d(lon), np.atleast_1d(lat)))
 
 
-def _samples(a, b, step):
-    """Parameters in [0, 1] of points along segment a -> b (xy) at most ``step`` apart, both ends included."""
-    n = max(1, int(np.ceil(np.hypot(*(np.asarray(b[:2]) - np.asarray(a[:2]))) / step)))
-    return np.linspace(0.0, 1.0, n + 1)
+def _sampled(pts, step):
+    """Every segment of ``pts`` (k, >= 3) sampled at most ``step`` m apart, both ends included, for one vectorised
+    look-up of the ground: ``(offsets, counts, t, xyz)``, segment i's samples at ``offsets[i]:offsets[i] +
+    counts[i]`` with parameters ``t`` in [0, 1]."""
+    a, b = pts[:-1, :3], pts[1:, :3]
+    n = np.maximum(1, np.ceil(np.hypot(*(b[:, :2] - a[:, :2]).T) / step).astype(int))
+    counts = n + 1
+    offsets = np.cumsum(counts) - counts
+    owner = np.repeat(np.arange(len(a)), counts)
+    t = (np.arange(int(counts.sum())) - offsets[owner]) / n[owner]
+    return offsets, counts, t, a[owner] + t[:, None] * (b - a)[owner]
 
 
 def follow_ground(points, height_of, step, tolerance=FOLLOW_TOLERANCE):
@@ -91,26 +98,30 @@ def follow_ground(points, height_of, step, tolerance=FOLLOW_TOLERANCE):
     every segment where the straight line between two waypoints would stray more than ``tolerance`` from
     ``height_of`` (the sample of largest error first, again on both halves): ``(new points, inserted mask,
     index of each old point in the new array)``. Inserted points copy the other columns of the segment's start."""
-    pts = np.asarray(points, float)
+    pts = np.array(points, float)
+    if len(pts) < 2:
+        pts[:, 2] = height_of(pts[:, :2])
+        return pts, np.zeros(len(pts), bool), np.arange(len(pts))
+    offsets, counts, t, xyz = _sampled(pts, step)
+    want = height_of(xyz[:, :2])  # one look-up for the whole path
     out, inserted, where = [], [], []
-    for i in range(len(pts)):
+    for i in range(len(pts) - 1):
+        lo, m = int(offsets[i]), int(counts[i])
         where.append(len(out))
         p = pts[i].copy()
-        p[2] = float(height_of(p[None, :2])[0])
+        p[2] = want[lo]
         out.append(p)
         inserted.append(False)
-        if i + 1 == len(pts):
-            break
-        a, b = pts[i], pts[i + 1]
-        t = _samples(a, b, step)
-        xy = a[None, :2] + t[:, None] * (b[:2] - a[:2])[None, :]
-        want = height_of(xy)
-        keep = _split(t, want, 0, len(t) - 1, tolerance)
-        for k in keep:
+        for k in _split(t[lo:lo + m], want[lo:lo + m], 0, m - 1, tolerance):
             q = pts[i].copy()
-            q[:2], q[2] = xy[k], want[k]
+            q[:2], q[2] = xyz[lo + k, :2], want[lo + k]
             out.append(q)
             inserted.append(True)
+    last = pts[-1].copy()
+    last[2] = want[-1]
+    where.append(len(out))
+    out.append(last)
+    inserted.append(False)
     return np.array(out), np.array(inserted, bool), np.array(where, int)
 
 
@@ -135,20 +146,19 @@ def lift_above(path, floor_of, step):
     pts = np.asarray(path, float)
     if len(pts) < 2:
         return pts
-    out = [pts[0].copy()]
+    offsets, counts, _, xyz = _sampled(pts, step)
+    floor = floor_of(xyz[:, :2])  # one look-up for the whole path
+    low = xyz[:, 2] < floor
+    low[0] = low[-1] = False  # the path's ends stay
+    out = [pts[0, :3].copy()]
     for i in range(len(pts) - 1):
-        a, b = pts[i], pts[i + 1]
-        t = _samples(a, b, step)[1:]
-        seg = a[None, :] + t[:, None] * (b - a)[None, :]
-        floor = floor_of(seg[:, :2])
-        low = seg[:, 2] < floor
-        if i + 2 == len(pts):
-            low = low[:-1]  # the path's last point stays
-        if low.any():
-            seg[:len(low), 2] = np.maximum(seg[:len(low), 2], floor[:len(low)])
+        lo, m = int(offsets[i]) + 1, int(counts[i]) - 1  # each segment's samples after its start
+        if low[lo:lo + m].any():
+            seg = xyz[lo:lo + m].copy()
+            seg[:, 2] = np.where(low[lo:lo + m], floor[lo:lo + m], seg[:, 2])
             out.extend(seg)
         else:
-            out.append(b.copy())
+            out.append(pts[i + 1, :3].copy())
     return np.array(out)
 
 
