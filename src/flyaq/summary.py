@@ -167,6 +167,7 @@ def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
     final = dbs.finalState
     actions, states, holds = {}, {}, {}
     goto_heading = None  # the GoTo class's heading feature (looked up once: eIsSet by name searches the class)
+    kinds, task_speed = {}, {}  # operation class -> its name; (task, phase) -> the speed in force
     steps, waits, sends, tasks, photos, extra = [], {}, {}, [], [], []
     until = {}
     while s is not None and id(s) not in seen and s is not final:
@@ -180,7 +181,9 @@ def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
         else:
             t = next((o for o in outs if id(value_of(o, "target")) not in seen), outs[0])
         oper = value_of(t, "operation")
-        op = oper.eClass.name
+        op = kinds.get(oper.__class__)
+        if op is None:
+            op = kinds[oper.__class__] = oper.eClass.name
         new, heading, hold = pos, None, 0.0
         if op == "GoTo":
             p = value_of(oper, "position")
@@ -220,7 +223,9 @@ def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
         if task and task not in tasks:
             tasks.append(task)
         target = value_of(t, "target")
-        speed = transition_speed(params, task, phase, speeds)
+        speed = task_speed.get((task, phase))
+        if speed is None:  # the speed in force, a function of the state's task and phase for one drone
+            speed = task_speed[(task, phase)] = transition_speed(params, task, phase, speeds)
         steps.append((t, op, name, _state_info(target, states)[0], task, phase, pos, new, heading, act, act_phase,
                       cmds, fluid, speed))
         extra.append(hold)
