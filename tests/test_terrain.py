@@ -277,16 +277,11 @@ def test_dem_option_gives_the_model_and_the_plan_keeps_its_copy(tmp_path):
     assert r.returncode == 0 and "min height above the terrain" in r.stdout, r.stdout
 
 
-def test_transit_over_the_hill_is_lifted_to_keep_the_clearance(tmp_path):
-    """Home west of the hill, a takeoff-level task east of it on the plain: the way there and back crosses the
-    top, ~30 m above the take-off level, which a 25 m transit would hit; it climbs over it instead."""
+def over_the_hill(ws, folder):
+    """Home west of the hill, a takeoff-level task at 25 m east of it on the plain: the way there and back
+    crosses the top, ~30 m above the take-off level."""
     from helpers.missions import Builder
 
-    from flyaq.check.checker import analyse
-    from flyaq.transform import transform
-    from flyaq.workspace import Workspace
-
-    ws = Workspace()
     b = Builder(ws, "over")
     d1 = b.drone("d1", -450.0, 100.0)
     start, end = b.mk("mml", "InitialTask", name="start"), b.mk("mml", "FinalTask", name="end")
@@ -296,8 +291,18 @@ def test_transit_over_the_hill_is_lifted_to_keep_the_clearance(tmp_path):
     b.seq(start, task)
     b.seq(task, end)
     b.mission.elevationModel = "N42E013.hgt"
-    write_hill(tmp_path)
-    result = transform(ws, b.save(tmp_path / "over.xmi"), tmp_path / "plan", scripts=False)
+    write_hill(folder)
+    return b.save(folder / "over.xmi")
+
+
+def test_transit_over_the_hill_is_lifted_to_keep_the_clearance(tmp_path):
+    """A 25 m transit would hit the hill; it climbs over it instead."""
+    from flyaq.check.checker import analyse
+    from flyaq.transform import transform
+    from flyaq.workspace import Workspace
+
+    ws = Workspace()
+    result = transform(ws, over_the_hill(ws, tmp_path), tmp_path / "plan", scripts=False)
     dem, frame = read_hgt(tmp_path / "N42E013.hgt"), result.plan.frame
     dp = result.plan.drones["d1"]
     home = float(dem.ground(*frame.to_wgs84(dp.home[0], dp.home[1])))
@@ -327,3 +332,17 @@ def test_follow_ground_and_lift_above_on_a_ridge():
     assert len(flat) == 2  # nothing under the floor: the transit keeps its two points
     lifted = lift_above(np.array([[0.0, 0.0, 5.0], [100.0, 0.0, 5.0]]), lambda xy: ridge(xy) + 2.0, 1.0)
     assert lifted[:, 2].max() == pytest.approx(22.0, abs=0.1) and lifted[0, 2] == lifted[-1, 2] == 5.0
+
+
+def test_transform_self_check_refuses_a_plan_into_the_hill(tmp_path, monkeypatch):
+    """The checker's terrain rule does not trust the planner: with the planner's terrain step switched off, the
+    transit into the hill is refused by the self-check of flyaq transform, and nothing is written."""
+    import flyaq.planning.planner as planner
+    from flyaq.transform import transform
+    from flyaq.workspace import Workspace
+
+    monkeypatch.setattr(planner, "apply_terrain", lambda *args: None)
+    ws = Workspace()
+    with pytest.raises(FlyaqError, match="terrain"):
+        transform(ws, over_the_hill(ws, tmp_path), tmp_path / "plan", scripts=False)
+    assert not (tmp_path / "plan").exists()

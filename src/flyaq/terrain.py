@@ -40,7 +40,7 @@ from .errors import FlyaqError
 
 __all__ = ["ElevationModel", "HGT_SIZES", "HGT_VOID", "MIN_HEIGHT", "MAX_HEIGHT", "MAX_SAMPLES", "load_dem",
            "read_hgt", "read_geotiff", "parse_hgt_name", "hgt_bytes", "dem_path", "PLAN_TERRAIN_DIR",
-           "mission_terrain", "copy_into_plan", "use_dem"]
+           "mission_terrain", "copy_into_plan", "use_dem", "mission_folder"]
 
 #: samples per side an SRTM tile may have (3 and 1 arc-second tiles)
 HGT_SIZES = (1201, 3601)
@@ -213,6 +213,14 @@ def hgt_bytes(heights) -> bytes:
     if h.shape not in ((n, n) for n in HGT_SIZES):
         raise ValueError(f"an SRTM tile is {HGT_SIZES[0]} or {HGT_SIZES[1]} samples square, not {h.shape}")
     return np.round(h).astype(">i2").tobytes()
+
+
+def mission_folder(mission) -> Path:
+    """The folder of the file the mission was read from (the current folder for a mission built in memory): what
+    its elevationModel is relative to."""
+    resource = getattr(mission, "eResource", None)
+    uri = getattr(getattr(resource, "uri", None), "plain", None)
+    return Path(uri).parent if uri and "://" not in uri else Path.cwd()
 
 
 def dem_path(mission, base_dir):

@@ -277,10 +277,11 @@ def build_plan(ws, mission, qbl, cover=None, folder=None) -> Plan:
     plan = Plan(Path(folder) if folder else None, mission, qbl, cover, frame, safety["safetyMargin"],
                 safety["minSeparation"], safety["ceiling"], drones, zones, tasks, before, segs, walks, dbs_of,
                 ws.task_spec, graphs)
-    from . import coverage, energy, landing, messages  # they import this module
+    from . import coverage, energy, landing, messages, terrain  # they import this module
 
     plan.inputs = {"coverage": coverage.read_inputs(plan), "messages": messages.read_inputs(plan),
-                   "landing": landing.read_inputs(plan), "energy": energy.read_inputs(plan)}
+                   "landing": landing.read_inputs(plan), "energy": energy.read_inputs(plan),
+                   "terrain": terrain.read_inputs(plan)}
     return plan
 
 

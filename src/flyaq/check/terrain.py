@@ -9,7 +9,9 @@ between the segment's WGS84 ends as the QBL gives them: it shares nothing with t
 segments (the vertical column at home, from and to the ground) are not judged.
 
 A plan whose mission names no elevation model flies over flat ground at the take-off level: nothing to check. A
-plan folder whose mission names one that is not there is refused in one line.
+plan whose mission names one that is not there is refused in one line. The model is found beside the mission file
+read: the plan folder's own copy for ``flyaq check``, the mission's file for the self-check of ``flyaq transform``
+(which runs before the copy is made).
 
 >>> STEP_M  # metres between the samples of a segment
 2.0
@@ -17,13 +19,15 @@ plan folder whose mission names one that is not there is refused in one line.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from ..errors import FlyaqError
-from ..terrain import load_dem
+from ..terrain import dem_path, load_dem, mission_folder
 from .violations import Violation
 
-__all__ = ["check_terrain", "STEP_M"]
+__all__ = ["check_terrain", "read_inputs", "STEP_M"]
 
 STEP_M = 2.0
 #: metres: what the sampled height above the ground may lack of the clearance (rounding of the QBL's degrees)
@@ -31,14 +35,20 @@ TOL = 0.05
 _SKIPPED = ("takeoff", "land")
 
 
+def read_inputs(plan):
+    """The path of the plan's elevation model file (relative to the mission file read), or None: plain data, kept
+    when the plan is pickled to the self-check's worker."""
+    path = dem_path(plan.mission, mission_folder(plan.mission))
+    return None if path is None else str(path)
+
+
 def _plan_dem(plan):
-    """The plan's elevation model, or None (flat ground); one line for a named file that cannot be read."""
-    name = getattr(plan.mission, "elevationModel", None)
-    if name is None or str(name).strip() == "" or plan.folder is None:
+    """The plan's elevation model, or None (flat ground); one line for a named file that is not there."""
+    path = plan.inputs.get("terrain") if "terrain" in plan.inputs else read_inputs(plan)
+    if path is None:
         return None
-    path = plan.folder / str(name)
-    if not path.is_file():
-        raise FlyaqError(f"{plan.folder}: the mission's elevation model {name} is not in the plan folder")
+    if not Path(path).is_file():
+        raise FlyaqError(f"the mission's elevation model {path} is not there")
     return load_dem(path)
 
 

@@ -7,21 +7,12 @@ place before the rules run).
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 from ..errors import FlyaqError
-from ..terrain import dem_path, load_dem
+from ..terrain import dem_path, load_dem, mission_folder
 
-__all__ = ["check_terrain", "mission_folder", "mission_dem", "relative_altitudes"]
-
-
-def mission_folder(mission) -> Path:
-    """The folder of the file the mission was read from (the current folder for a mission built in memory)."""
-    resource = getattr(mission, "eResource", None)
-    uri = getattr(getattr(resource, "uri", None), "plain", None)
-    return Path(uri).parent if uri and "://" not in uri else Path.cwd()
+__all__ = ["check_terrain", "mission_dem", "relative_altitudes"]
 
 
 def mission_dem(v):
