@@ -275,6 +275,13 @@ def test_dem_option_gives_the_model_and_the_plan_keeps_its_copy(tmp_path):
                                                                             "N42E013.hgt").read_bytes()
     r = run_cli("check", tmp_path / "plan")
     assert r.returncode == 0 and "min height above the terrain" in r.stdout, r.stdout
+    # the plan's digest covers its ground: the manifest hashes the copy
+    import json
+
+    from flyaq.planfolder import file_sha256
+
+    files = json.loads((tmp_path / "plan" / "flyaq-plan.json").read_text())["files"]
+    assert files["terrain/N42E013.hgt"] == file_sha256(tmp_path / "dems" / "N42E013.hgt")
 
 
 def over_the_hill(ws, folder):

@@ -40,7 +40,8 @@ from .errors import FlyaqError
 
 __all__ = ["ElevationModel", "HGT_SIZES", "HGT_VOID", "MIN_HEIGHT", "MAX_HEIGHT", "MAX_SAMPLES", "load_dem",
            "read_hgt", "read_geotiff", "parse_hgt_name", "hgt_bytes", "dem_path", "PLAN_TERRAIN_DIR",
-           "mission_terrain", "copy_into_plan", "use_dem", "mission_folder"]
+           "mission_terrain", "copy_into_plan", "use_dem", "mission_folder",
+           "plan_model_files"]
 
 #: samples per side an SRTM tile may have (3 and 1 arc-second tiles)
 HGT_SIZES = (1201, 3601)
@@ -262,3 +263,11 @@ def copy_into_plan(path, mission, folder) -> None:
     (Path(folder) / PLAN_TERRAIN_DIR).mkdir()
     shutil.copyfile(path, Path(folder) / PLAN_TERRAIN_DIR / Path(path).name)
     mission.elevationModel = f"{PLAN_TERRAIN_DIR}/{Path(path).name}"
+
+
+def plan_model_files(path) -> tuple:
+    """The files of a plan the manifest hashes into its digest: the model files, and the plan's copy of the
+    elevation model file ``path`` when there is one (another ground is another plan)."""
+    from .planfolder import MODEL_FILES
+
+    return MODEL_FILES if path is None else (*MODEL_FILES, f"{PLAN_TERRAIN_DIR}/{Path(path).name}")

@@ -20,7 +20,7 @@ from .planning import plan_mission, record_plan
 from .planning.pieces import dropped_record
 from .models.atomic import atomic_write_text
 from .simulate.procs import LOCK_NAME as SIMULATE_LOCK  # a plan being flown is not replaced
-from .terrain import copy_into_plan, mission_terrain, use_dem
+from .terrain import copy_into_plan, mission_terrain, plan_model_files, use_dem
 
 __all__ = ["TransformResult", "Models", "build_models", "transform", "complete_graph", "default_output_dir", "OUTPUT_FILES"]
 
@@ -265,7 +265,7 @@ def transform(ws, mission_path, out_dir=None, *, algorithms=None, flavor="pymavl
             if timings is not None and check.seconds is not None:
                 timings["selfcheck-child"] = check.seconds  # the rules' time on the other core
             # last: a folder with a manifest is a complete plan
-            record = {**manifest_for(tmp), **dropped_record(models.plan)}  # the pieces no drone can fly
+            record = {**manifest_for(tmp, plan_model_files(dem_file)), **dropped_record(models.plan)}
             atomic_write_text(tmp / MANIFEST, json.dumps(record, indent=2, sort_keys=True) + "\n")
             written.append(MANIFEST)
             staged.commit()
