@@ -177,6 +177,9 @@ def test_runtime_ground_wait_counts_from_the_drones_first_operation():
     assert done.wait(2.0)
 
 
+SAMPLE_S = 0.25  # vehicle seconds between the position samples a script in lock step decides on
+
+
 def _events(out):
     """Per drone: the script's events in order (no vehicle reports: their battery figures are rounded samples;
     the photos counted: the camera's feedback comes when it comes), the vehicle times of its armings and
@@ -248,7 +251,9 @@ def test_flown_the_drone_waits_landed_the_same_at_4x_and_40x(ws, tmp_path):
     whole = max(t[-1] for t in times[4.0].values())  # the mission: from the start to the last landing
     for name, slow in flights[4.0].items():
         fast = flights[40.0][name]
-        assert all(abs(a - c) <= 0.02 * c for a, c in zip(fast, slow)), (name, fast, slow)
+        # 2 % and two lock-step samples: a flight's ends are decided on 4 Hz samples, and d2's second one ends
+        # on d1's message, which at 40x came 0.35-0.7 s later from the start than at 4x (d1's climb, measured)
+        assert all(abs(a - c) <= 0.02 * c + 2 * SAMPLE_S for a, c in zip(fast, slow)), (name, fast, slow)
         assert all(abs(a - c) <= 0.02 * whole for a, c in zip(times[40.0][name], times[4.0][name])), \
             (name, times[40.0][name], times[4.0][name])
     assert abs(max(t[-1] for t in times[40.0].values()) - whole) <= 0.02 * whole
