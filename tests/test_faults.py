@@ -29,16 +29,22 @@ def first(evs, drone, pred):
 
 def test_killed_script_is_reported_and_every_drone_lands(plan_factory):  # noqa: F811
     out = plan_factory("join")
-    sc = parse_scenario({"faults": [{"kind": "kill", "drone": "d2", "time": 25}],
+    # a scenario's times count from the simulator's boot, and every script waits on the ground for the common
+    # mission start (flyaq.simulate.commonstart), sent once all are set up: 0.8-1 s of wall time, 19-26 vehicle s
+    # at 25x (d2 was killed on the ground at 25 s and needed no SmartRTL). At 10x the start came at 8.3 s and d2
+    # sent done(east) at 40.8 s: a kill at 28 s finds d2 in the air, before its done message, unless the start is
+    # held up by more than 2 s of wall time.
+    kill_at = 28.0
+    sc = parse_scenario({"faults": [{"kind": "kill", "drone": "d2", "time": kill_at}],
                          "timeouts": {"hover_timeout_s": 40}}, ["d1", "d2"])
-    res = simulate(out, speedup=25.0, scenario=sc, timeout=1500.0)
+    res = simulate(out, speedup=10.0, scenario=sc, timeout=1500.0)
     assert res.code == 1
     codes = {d.name: d.code for d in res.drones}
     assert codes["d2"] < 0 and codes["d1"] == 3  # killed; d1 ended by its hover failsafe
     evs = events(out)
     # the ground station noticed the dead script and brought its vehicle home along the path it flew (SmartRTL)
     dead = first(evs, "d2", lambda e: e["kind"] == "failsafe" and "script died" in e["detail"])
-    assert dead is not None and float(dead["time"]) >= 25.0
+    assert dead is not None and float(dead["time"]) >= kill_at
     assert first(evs, "d2", lambda e: e["detail"].startswith("vehicle mode SMART_RTL")) is not None
     # d1 did not wait for d2's done message until its hover timeout: the ground station declared d2 lost, and d1
     # returned by its route (policy 'return'), reporting it
