@@ -1,4 +1,4 @@
-"""Run the benchmarks and print their tables: ``python benchmarks/run.py [geometry] [transform] [generate] [sitl] [simulate] [properties] [studio] [flight] [makespan] [pieces]``
+"""Run the benchmarks and print their tables: ``python benchmarks/run.py [geometry] [transform] [generate] [sitl] [simulate] [properties] [studio] [flight] [makespan] [pieces] [terrain]``
 (all of them when none is named). Each benchmark also runs on its own: ``python benchmarks/<name>.py``."""
 
 import importlib
@@ -10,7 +10,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-ALL = ["geometry", "transform", "generate", "sitl", "simulate", "properties", "studio", "flight", "makespan", "pieces"]
+ALL = ["geometry", "transform", "generate", "sitl", "simulate", "properties", "studio", "flight", "makespan", "pieces",
+       "terrain"]
 
 
 def main(argv):

@@ -180,6 +180,28 @@ def test_ground_task_follows_the_terrain_within_the_tolerance(tmp_path):
     assert "min height above the terrain" in summary_line(res)
 
 
+def test_sorties_of_a_terrain_following_task_break_and_resume_on_the_ground_path(tmp_path):
+    """A battery too small for the survey: the drone flies home and back between sorties; the breaks follow the
+    densified path (the way home leaves the last point flown, the way back reaches the next) and check clean."""
+    from flyaq.check.checker import analyse
+    from flyaq.transform import transform
+    from flyaq.workspace import Workspace
+
+    ws = Workspace()
+    path = hill_mission(ws, tmp_path, grid=20.0)
+    mission = ws.load_mission(path)
+    mission.swarm.models[0].endurance = 300.0
+    ws.models.save(mission, path)
+    result = transform(Workspace(), path, tmp_path / "plan", scripts=False)
+    leg = result.plan.drones["d1"].legs[0]
+    assert leg.breaks
+    for k, home, back in leg.breaks:
+        np.testing.assert_allclose(home[0], leg.cover[k - 1, :3])
+        if back is not None:
+            np.testing.assert_allclose(back[-1], leg.cover[k, :3])
+    assert analyse(Workspace(), tmp_path / "plan").violations == []
+
+
 def test_amsl_task_flies_at_its_altitude_above_sea_level(tmp_path):
     from flyaq.transform import transform
     from flyaq.workspace import Workspace

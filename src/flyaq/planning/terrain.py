@@ -25,7 +25,8 @@ import numpy as np
 
 from ..errors import FlyaqError
 
-__all__ = ["FOLLOW_TOLERANCE", "LIFT_SPARE", "reference_of", "apply_terrain", "follow_ground", "lift_above", "task_altitude"]
+__all__ = ["FOLLOW_TOLERANCE", "LIFT_SPARE", "reference_of", "apply_terrain", "follow_ground", "lift_above",
+           "task_altitude"]
 
 #: metres: how far the height above the ground of a terrain-following path may stray between its waypoints
 FOLLOW_TOLERANCE = 1.0
@@ -177,7 +178,8 @@ def apply_terrain(planner, dem) -> None:
         for leg in dp.legs:
             _task_over_ground(leg, dem, frame, home, floor, step, dp.clearance)
             leg.approach = lift_above(_ends(leg.approach, before, leg.cover[0]), lift, step)
-            leg.breaks = [(k, lift_above(_ends(ret, leg.cover[k], None), lift, step),
+            # a break after the first k cover points: its way home leaves cover[k - 1], its way back reaches cover[k]
+            leg.breaks = [(k, lift_above(_ends(ret, leg.cover[k - 1], None), lift, step),
                            None if out is None else lift_above(_ends(out, None, leg.cover[k]), lift, step))
                           for k, ret, out in leg.breaks]
             before = leg.cover[-1]
@@ -216,7 +218,10 @@ def _task_over_ground(leg, dem, frame, home, floor, step, clearance):
         new_poi = np.zeros(len(new), bool)
         new_poi[where] = poi
         leg.cover, leg.poi = new, new_poi
-        leg.breaks = [(int(where[k]), ret, out) for k, ret, out in leg.breaks]
+        # after the first k old points: after old point k - 1 in the new path (the points inserted before old
+        # point k are flown once the drone is back)
+        leg.breaks = [(len(new) if k >= len(cover) else int(where[k - 1]) + 1 if k > 0 else 0, ret, out)
+                      for k, ret, out in leg.breaks]
         return
     if ref == "amsl":  # planned above its first drone's take-off level: now above this drone's
         leg.cover = cover.copy()
