@@ -82,6 +82,14 @@ def test_voids_and_implausible_heights_are_refused_naming_their_position(tmp_pat
         read_hgt(write_hill(tmp_path, heights=heights))
 
 
+def test_a_pipe_named_like_a_dem_is_not_read(tmp_path):
+    import os
+
+    os.mkfifo(tmp_path / "N42E013.hgt")  # opening it would wait for a writer for ever
+    with pytest.raises(FlyaqError, match="N42E013.hgt': not a regular file"):
+        load_dem(tmp_path / "N42E013.hgt")
+
+
 def test_missing_file_is_one_line(tmp_path):
     with pytest.raises(FlyaqError, match="N42E013.hgt': cannot read it"):
         read_hgt(tmp_path / "N42E013.hgt")
@@ -304,6 +312,11 @@ def test_dem_option_gives_the_model_and_the_plan_keeps_its_copy(tmp_path):
 
     files = json.loads((tmp_path / "plan" / "flyaq-plan.json").read_text())["files"]
     assert files["terrain/N42E013.hgt"] == file_sha256(tmp_path / "dems" / "N42E013.hgt")
+    # a plan folder without its ground is refused in one line, not checked as if flat
+    (tmp_path / "plan" / "terrain" / "N42E013.hgt").unlink()
+    r = run_cli("check", tmp_path / "plan")
+    assert r.returncode == 2 and r.stderr.startswith("error:") and "elevation model" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
 def over_the_hill(ws, folder):

@@ -196,6 +196,8 @@ def read_geotiff(path) -> ElevationModel:
 def load_dem(path) -> ElevationModel:
     """The elevation model in ``path``, by its suffix: ``.hgt`` (SRTM) or ``.tif``/``.tiff`` (GeoTIFF)."""
     suffix = Path(path).suffix.lower()
+    if Path(path).exists() and not Path(path).is_file():  # a device or a pipe named like a DEM: never read
+        raise FlyaqError(f"elevation model '{Path(path).name}': not a regular file")
     if suffix == ".hgt":
         return read_hgt(path)
     if suffix in (".tif", ".tiff"):
