@@ -11,6 +11,7 @@ import pytest
 from helpers.cli import run_cli
 from helpers.flights import read_csv
 from helpers.missions import sequenced_mission
+from helpers.qbl import chain_ops
 
 from flyaq.models.elements import value_of
 from flyaq.summary import drone_speeds, release_times, summarize_qbl
@@ -19,13 +20,7 @@ from flyaq.transformations.schedule import MIN_MARGIN_S, ground_waits
 
 
 def _first_ops(dbs):
-    out, s = [], dbs.initialState
-    by_source = {id(t.source): t for t in dbs.transitions}
-    while id(s) in by_source and len(out) < 3:
-        t = by_source[id(s)]
-        out.append(t.operation)
-        s = t.target
-    return out
+    return chain_ops(dbs, limit=3)
 
 
 def test_the_waiting_drone_takes_off_one_flight_before_its_messages(ws):

@@ -14,6 +14,7 @@ import pytest
 from helpers.cli import run_cli
 from helpers.flights import read_csv
 from helpers.missions import Builder, line_zone
+from helpers.qbl import chain_ops
 
 from flyaq.flight import DroneParams
 from flyaq.planning.groundwaits import TRIP_MARGIN, worth_landing
@@ -43,13 +44,7 @@ def later_mission(ws, swap=5.0):
 
 def _ops(dbs):
     """d2's operations in flight order (its DBS is a chain)."""
-    out, s = [], dbs.initialState
-    by_source = {id(t.source): t for t in dbs.transitions}
-    while id(s) in by_source:
-        t = by_source[id(s)]
-        out.append(t.operation)
-        s = t.target
-    return out
+    return chain_ops(dbs)
 
 
 def test_the_drone_lands_for_a_long_wait_and_takes_off_on_the_schedule(ws):

@@ -9,7 +9,7 @@ from pyflakes.reporter import Reporter
 
 from flyaq.resources import ModelSet
 
-__all__ = ["Q", "build_mission", "flakes", "calls"]
+__all__ = ["Q", "build_mission", "flakes", "calls", "chain_ops"]
 
 
 class Q:
@@ -115,3 +115,14 @@ def calls(tree, attr):
     found = [c for c in ast.walk(tree) if isinstance(c, ast.Call) and isinstance(c.func, ast.Attribute)
              and c.func.attr == attr]
     return sorted(found, key=lambda c: (c.lineno, c.col_offset))
+
+
+def chain_ops(dbs, limit=None):
+    """The operations of a DBS that is a chain, in flight order from its initial state (at most ``limit``)."""
+    out, s = [], dbs.initialState
+    by_source = {id(t.source): t for t in dbs.transitions}
+    while id(s) in by_source and (limit is None or len(out) < limit):
+        t = by_source[id(s)]
+        out.append(t.operation)
+        s = t.target
+    return out
