@@ -6,7 +6,8 @@ import pytest
 
 from flyaq.flight import Step, step_costs
 from flyaq.flight.params import DroneParams
-from flyaq.planning.sorties import _stop_costs, path_cost
+from flyaq.planning.rates import sweep_seconds
+from flyaq.planning.sorties import path_cost, stop_costs
 
 
 def _lawnmower():
@@ -17,7 +18,7 @@ def _lawnmower():
 
 
 @pytest.mark.parametrize("speed", [0.0, 3.0])
-def test_stop_costs_equal_the_flight_model_walked_in_order(speed):
+def teststop_costs_equal_the_flight_model_walked_in_order(speed):
     params = DroneParams()
     steps = [Step("TakeOff", climb=30.0)]
     steps += [Step("GoTo", horizontal=20.0, bearing=90.0, altitude=30.0, speed=speed)] * 9
@@ -25,7 +26,7 @@ def test_stop_costs_equal_the_flight_model_walked_in_order(speed):
               Step("TakeOff", climb=30.0)]
     steps += [Step("GoTo", horizontal=20.0, bearing=270.0, altitude=30.0, speed=speed)] * 9
     steps += [Step("Land", altitude=30.0)]
-    assert _stop_costs(params, steps) == step_costs(params, steps)
+    assert stop_costs(params, steps) == step_costs(params, steps)
 
 
 def test_path_cost_of_a_cover_path_is_the_sum_of_its_steps_in_order():
@@ -36,3 +37,10 @@ def test_path_cost_of_a_cover_path_is_the_sum_of_its_steps_in_order():
     whole = path_cost(params, pts, land=True, speed=4.0, fluid=True, stops=np.ones(len(pts), bool))
     assert (seconds, energy) == whole
     assert seconds > 0.0 and 0.0 < energy < 1.0
+
+
+def test_sweep_rate_seconds_of_a_stopping_sweep_are_the_flight_model_walked_in_order():
+    params = DroneParams()
+    pts = _lawnmower()[1:21]  # the two lanes, airborne
+    walked = path_cost(params, pts, speed=4.0, fluid=True, stops=np.ones(len(pts), bool))
+    assert sweep_seconds(params, pts, 4.0, stops=True) == walked

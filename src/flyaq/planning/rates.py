@@ -42,6 +42,7 @@ from shapely.geometry import LineString
 from ..flight import Step, speed_in_force, step_costs
 from ..flight.motion import trapezoid
 from ..geometry.types import PolygonZone, VolumeZone, footprint
+from .sorties import stop_costs
 
 __all__ = ["work_rate", "zone_work", "task_rates", "sweep_seconds", "sortie_factor", "finish_bound",
            "balanced_weights", "sweep_steps", "MAX_LANES"]
@@ -156,7 +157,7 @@ def _altitude(zone) -> float:
 def sweep_seconds(params, points, speed: float, *, stops: bool) -> tuple[float, float]:
     """Flight-model ``(seconds, energy)`` through ``points`` ((m, >=3) local metres, from the first) at
     ``speed``, each a stop when ``stops`` (passed fluidly otherwise, the last one a stop)."""
-    pts = np.asarray(points, dtype=float)[:, :3]
+    pts = np.asarray(points, dtype=float)[:, :3].tolist()  # plain floats: the same values, no numpy scalars
     steps = []
     for k, (a, b) in enumerate(zip(pts[:-1], pts[1:])):
         dx, dy = float(b[0] - a[0]), float(b[1] - a[1])
@@ -164,7 +165,7 @@ def sweep_seconds(params, points, speed: float, *, stops: bool) -> tuple[float, 
         bearing = math.degrees(math.atan2(dx, dy)) % 360.0 if h > 1e-3 else None
         steps.append(Step("GoTo", horizontal=h, bearing=bearing, climb=float(b[2] - a[2]), altitude=float(a[2]),
                           speed=float(speed), fluid=not stops and k < len(pts) - 2))
-    costs = step_costs(params, steps)
+    costs = stop_costs(params, steps) if stops else step_costs(params, steps)  # the same floats, sooner
     return float(sum(c.seconds for c in costs)), float(sum(c.energy for c in costs))
 
 

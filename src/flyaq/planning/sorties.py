@@ -30,7 +30,7 @@ from shapely.geometry import LineString
 from ..errors import FlyaqError
 from ..flight import Step, hover_energy, params_of, speed_in_force, step_costs
 
-__all__ = ["plan_sorties", "path_energy", "path_cost", "lane_ends"]
+__all__ = ["plan_sorties", "path_energy", "path_cost", "lane_ends", "stop_costs"]
 
 #: battery fraction kept on top of the reserve: the estimate's margin against the flown consumption
 MARGIN = 0.02
@@ -76,11 +76,11 @@ def path_cost(params, points, *, airborne=True, land=False, speed=0.0, fluid=Fal
         pos = p
     if land:
         steps.append(Step("Land", altitude=float(pos[2])))
-    costs = step_costs(params, steps) if fluid else _stop_costs(params, steps)
+    costs = step_costs(params, steps) if fluid else stop_costs(params, steps)
     return float(sum(c.seconds for c in costs)), float(sum(c.energy for c in costs))
 
 
-def _stop_costs(params, steps) -> list:
+def stop_costs(params, steps) -> list:
     """:func:`~flyaq.flight.step_costs` of steps none of which is passed at speed, each equal step costed once.
 
     Without a fluid waypoint every GoTo starts from a stop (only a fluid one carries speed into the next leg), a
