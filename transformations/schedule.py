@@ -130,6 +130,8 @@ def _set_timeouts(qbl, mission, times):
             op = t.operation
             if op.eClass.name == "Hover" and len(op.messages) and not op.eIsSet("takeOffAt"):
                 hovers[(dbs.drone.name, t.source.name, t.target.name)] = op
+    if not hovers:
+        return  # no Hover waits for messages in the air (most plans): no plan table row is needed
     for row in summarize_qbl(qbl, times=times):
         endurance, reserve, factor = models.get(row.drone, (1200.0, 0.2, 1.0))
         for sortie in _sorties(row.segments):
