@@ -85,9 +85,9 @@ def stop_costs(params, steps) -> list:
 
     Without a fluid waypoint every GoTo starts from a stop (only a fluid one carries speed into the next leg), a
     take-off is airborne and a landing pays hover power in any case: a step's cost does not depend on the steps
-    before it. A cover path repeats its lanes' spacing, so its thousands of steps hold a few hundred distinct
-    ones (the 100-drone benchmark: 52,906 steps, 15,755 distinct); the costs, summed in the path's order, are
-    the same floats."""
+    before it. A cover path repeats its lanes' spacing, so most of its steps are equal (the 100-drone
+    benchmark's cover paths: 52,906 steps, 15,755 distinct within their paths); the costs, summed in the path's
+    order, are the same floats."""
     distinct = list(dict.fromkeys(steps))
     cost = dict(zip(distinct, step_costs(params, distinct)))
     return [cost[st] for st in steps]
