@@ -388,3 +388,24 @@ def test_transform_self_check_refuses_a_plan_into_the_hill(tmp_path, monkeypatch
     with pytest.raises(FlyaqError, match="terrain"):
         transform(ws, over_the_hill(ws, tmp_path), tmp_path / "plan", scripts=False)
     assert not (tmp_path / "plan").exists()
+
+
+def test_the_plans_copy_of_a_model_never_takes_its_name_from_the_mission(tmp_path):
+    # the mission (untrusted) names the GeoTIFF: its copy in the plan folder is terrain/elevation.tif whatever the
+    # name, and a tile keeps only a name of the SRTM pattern
+    from flyaq.terrain import copy_into_plan, plan_model_files
+
+    hostile = tmp_path / "src" / "..\u202e'; import os; <b>\n.tif"
+    hostile.parent.mkdir()
+    hostile.write_bytes(b"GeoTIFF bytes")
+
+    class Mission:
+        elevationModel = str(hostile)
+
+    plan = tmp_path / "plan"
+    plan.mkdir()
+    copy_into_plan(hostile, Mission, plan)
+    assert sorted(p.relative_to(plan).as_posix() for p in plan.rglob("*")) == ["terrain", "terrain/elevation.tif"]
+    assert Mission.elevationModel == "terrain/elevation.tif"
+    assert plan_model_files(hostile)[-1] == "terrain/elevation.tif"
+    assert plan_model_files(tmp_path / "N42E013.hgt")[-1] == "terrain/N42E013.hgt"

@@ -41,7 +41,7 @@ from .errors import FlyaqError
 __all__ = ["ElevationModel", "HGT_SIZES", "HGT_VOID", "MIN_HEIGHT", "MAX_HEIGHT", "MAX_SAMPLES", "load_dem",
            "read_hgt", "read_geotiff", "parse_hgt_name", "hgt_bytes", "dem_path", "PLAN_TERRAIN_DIR",
            "mission_terrain", "copy_into_plan", "use_dem", "mission_folder",
-           "plan_model_files"]
+           "plan_model_files", "plan_copy_name"]
 
 #: samples per side an SRTM tile may have (3 and 1 arc-second tiles)
 HGT_SIZES = (1201, 3601)
@@ -263,8 +263,22 @@ def copy_into_plan(path, mission, folder) -> None:
     if path is None:
         return
     (Path(folder) / PLAN_TERRAIN_DIR).mkdir()
-    shutil.copyfile(path, Path(folder) / PLAN_TERRAIN_DIR / Path(path).name)
-    mission.elevationModel = f"{PLAN_TERRAIN_DIR}/{Path(path).name}"
+    shutil.copyfile(path, Path(folder) / PLAN_TERRAIN_DIR / plan_copy_name(path))
+    mission.elevationModel = f"{PLAN_TERRAIN_DIR}/{plan_copy_name(path)}"
+
+
+def plan_copy_name(path) -> str:
+    """The name of the plan's copy of the model file ``path``: a tile keeps its SRTM name (it tells where the tile
+    lies, and :func:`read_hgt` accepts only names of that pattern: letters N, S, E, W and digits); a GeoTIFF, whose
+    name comes from the mission (untrusted) and says nothing, is ``elevation.tif``.
+
+    >>> plan_copy_name("/dems/N42E013.hgt"), plan_copy_name("/dems/<b>'; x.tiff")
+    ('N42E013.hgt', 'elevation.tif')
+    """
+    name = Path(path).name
+    if Path(name).suffix.lower() == ".hgt" and _HGT_NAME.match(Path(name).stem):
+        return name
+    return "elevation.tif"
 
 
 def plan_model_files(path) -> tuple:
@@ -272,4 +286,4 @@ def plan_model_files(path) -> tuple:
     elevation model file ``path`` when there is one (another ground is another plan)."""
     from .planfolder import MODEL_FILES
 
-    return MODEL_FILES if path is None else (*MODEL_FILES, f"{PLAN_TERRAIN_DIR}/{Path(path).name}")
+    return MODEL_FILES if path is None else (*MODEL_FILES, f"{PLAN_TERRAIN_DIR}/{plan_copy_name(path)}")
