@@ -247,3 +247,22 @@ def test_stages_that_know_nothing_of_pieces_get_one_connected_part_at_a_time(tmp
     assert len(seen["divide"]) == 3 and set(seen["divide"]) == {"Polygon"}  # one call per piece
     assert len(seen["cover"]) >= 3 and set(seen["cover"]) == {"Polygon"}  # connected parts only
     assert plan.pieces["survey"].flown == 3
+
+
+def test_a_hostile_task_name_stays_text_in_the_dropped_pieces_warning_caption_and_manifest(tmp_path):
+    # the new outputs of zones in pieces name the task: the warning on stderr, the plan table's caption and the
+    # manifest's "dropped" record show it as given, with no markup read and no control code let through
+    name = "[red]x[/red] \u009b31m {{ 6*7 }} </script>"
+    b = _mission(Workspace(), "sliver", lambda b: b.rect(0.0, 0.0, 100.0, 60.0, 20.0), [(0.0, -20.0)])
+    next(t for t in b.mission.graph.tasks if t.name == "survey").name = name
+    _obstacle(b, "wall", -10.0, 2.9, 110.0, 8.0, 40.0)
+    path = b.save(tmp_path / "sliver.xmi")
+    r = run_cli("transform", path, "-o", tmp_path / "plan", "--no-scripts", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    shown = "[red]x[/red] \\x9b31m {{ 6*7 }} </script>"
+    warnings = [line for line in r.stderr.splitlines() if line.startswith("warning: ")]
+    assert warnings and warnings[-1].startswith(f"warning: task '{shown}': 1 piece(s)"), r.stderr
+    assert "\u009b" not in r.stdout + r.stderr
+    assert f"task {shown}: flown in 1 pieces" in " ".join(r.stdout.split()), r.stdout
+    record = json.loads((tmp_path / "plan" / "flyaq-plan.json").read_text())["dropped"]
+    assert list(record) == [name]
