@@ -153,7 +153,10 @@ def test_a_lost_drone_releases_the_drone_waiting_for_it_at_once(plan_factory):  
     res = simulate(out, speedup=40.0, scenario=sc, timeout=3000.0)
     evs = rows(out / "events.csv")
     lost = [e for e in evs if e["drone"] == "ground" and e["detail"].startswith("lost d2")]
-    assert lost and float(lost[0]["time"]) < kill_at + 2.0
+    # the ground station notices a dead script at its poll of the processes, on wall time: 2 vehicle s at 40x are
+    # 50 ms of wall time, which a loaded machine once exceeded (27.15 s); 10 s (0.25 s of wall time) is still far
+    # from the 400 s hover timeout the release below must not wait for
+    assert lost and float(lost[0]["time"]) < kill_at + 10.0
     fs = [e for e in evs if e["drone"] == "d1" and e["kind"] == "failsafe"]
     assert len(fs) == 1 and fs[0]["detail"].startswith("lost: drone d2 lost") and "done(east,d2)" in fs[0]["detail"]
     wait = [e for e in evs if e["drone"] == "d1" and e["kind"] == "state" and e["detail"].startswith("s")
