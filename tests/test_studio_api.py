@@ -189,7 +189,9 @@ def test_geojson_and_kml_areas_are_imported_with_their_names(public):
     assert r.status_code == 400 and "must be a polygon" in r.json()["error"]
     r = client.post("/api/import", json={"format": "geojson", "text": json.dumps(line), "role": "task",
                                          "taskClass": "monitoring!RoadTask"})
-    assert r.status_code == 200 and session.mission.graph.tasks[-1].zone.eClass.name == "Line"
+    assert r.status_code == 200, r.text
+    road = next(t for t in session.mission.graph.tasks if t.name == "imported 1")
+    assert road.eClass.name == "RoadTask" and road.zone.eClass.name == "Line"
 
 
 def test_saving_with_problems_asks_first(public):

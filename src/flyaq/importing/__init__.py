@@ -5,7 +5,8 @@ them into raw features, :mod:`.areas` checks each (role, name within the studio'
 positions), :mod:`.mission` makes the MML elements, into a new mission (N drones in a row from one home, or the
 drones at the homes a flyaq export holds) or an existing one. The result is validated with ``flyaq validate``'s
 rules and written atomically; any problem is one line naming the file and the feature (1-based index and name),
-and nothing is written.
+and nothing is written. The studio's import adds areas to the mission being edited through the same functions
+(:func:`read_area_data`, :func:`add_areas`), so a file imports alike in both.
 
 >>> import_areas(Workspace(), ["areas.geojson"], "mission.xmi", drones=2, home=(42.35, 13.40))  # doctest: +SKIP
 ImportResult(path=PosixPath('mission.xmi'), counts={'task': 1, 'nofly': 2, 'obstacle': 1}, skipped=0)
@@ -23,8 +24,8 @@ from .geojson import read_geojson
 from .kml import read_kml
 from .mission import ImportOptions, add_areas, homes_in_a_row, new_mission
 
-__all__ = ["ImportOptions", "ImportResult", "AreaFile", "read_areas", "import_areas", "MAX_IMPORT_BYTES",
-           "MAX_IMPORTED"]
+__all__ = ["ImportOptions", "ImportResult", "AreaFile", "READERS", "read_areas", "read_area_data", "import_areas",
+           "add_areas", "MAX_IMPORT_BYTES", "MAX_IMPORTED"]
 
 MAX_IMPORT_BYTES = MAX_MODEL_BYTES  # an area file is read whole, as a model file is
 MAX_IMPORTED = MAX_CONTEXT_ZONES  # areas in one import: no more than a mission's context may hold
@@ -51,17 +52,20 @@ class AreaFile:
     skipped: int
 
 
-def _reader(path: Path, data: bytes):
+READERS = {"geojson": read_geojson, "kml": read_kml}
+
+
+def _format(path: Path, data: bytes) -> str:
     suffix = path.suffix.lower()
     if suffix in (".geojson", ".json"):
-        return read_geojson
+        return "geojson"
     if suffix == ".kml":
-        return read_kml
+        return "kml"
     head = data.lstrip()[:1]
     if head in (b"{", b"["):
-        return read_geojson
+        return "geojson"
     if head == b"<":
-        return read_kml
+        return "kml"
     raise FlyaqError(f"{path}: neither GeoJSON nor KML (name it .geojson or .kml)")
 
 
@@ -75,18 +79,28 @@ def read_areas(path, default_role: str = "task") -> AreaFile:
     except OSError as exc:
         raise FlyaqError(f"{path}: cannot be read: {exc.strerror or exc}") from None
     try:
-        name, features = _reader(path, data)(data)
-        areas, homes, skipped = [], [], 0
-        for raw in features:
-            found = [replace(a, source=str(path)) for a in areas_of(raw, default_role)]
-            home = None if found else home_of(raw)
-            skipped += not found
-            areas.extend(found)
-            homes.extend([home] if home is not None else [])
-            if len(areas) > MAX_IMPORTED:
-                raise FlyaqError(f"more than {MAX_IMPORTED:,} areas in one import")
+        return read_area_data(data, _format(path, data), default_role, source=str(path))
     except FlyaqError as exc:
         raise FlyaqError(f"{path}: {exc}") from None
+
+
+def read_area_data(data: bytes, fmt: str, default_role: str = "task", *, source: str = "") -> AreaFile:
+    """The areas of one document already in memory (``fmt`` geojson or kml): what :func:`read_areas` reads from a
+    file and the studio from a pasted text, checked the same way; ``source`` names it in the areas' error lines."""
+    if fmt not in READERS:
+        raise FlyaqError(f"import GeoJSON or KML, not {str(fmt)[:40]!r}")
+    if len(data) > MAX_IMPORT_BYTES:
+        raise FlyaqError(f"larger than {MAX_IMPORT_BYTES // 2 ** 20} MiB")
+    name, features = READERS[fmt](data)
+    areas, homes, skipped = [], [], 0
+    for raw in features:
+        found = [replace(a, source=source) for a in areas_of(raw, default_role)]
+        home = None if found else home_of(raw)
+        skipped += not found
+        areas.extend(found)
+        homes.extend([home] if home is not None else [])
+        if len(areas) > MAX_IMPORTED:
+            raise FlyaqError(f"more than {MAX_IMPORTED:,} areas in one import")
     return AreaFile(name, areas, homes, skipped)
 
 

@@ -13,7 +13,8 @@ refused area leaves the mission as it was. Then
   else the default), a Volume when a polygon has a ``height``; its strategy is the ``strategy`` property (sweep,
   search, track) with the ``gridSize`` property or the default grid, its action the ``action`` property (an Action
   class, default TakePhoto), its drones those the ``drones`` property names if all exist, else every drone of the
-  mission (a point task: the first). New tasks run one after another after the mission's own tasks, so every
+  mission (a point task: the first; none when the mission has no drone yet, which the validator reports); the
+  task's class is BasicTask or the concrete Task class ``ImportOptions.task_class`` names. New tasks run one after another after the mission's own tasks, so every
   drone's tasks stay totally ordered.
 
 >>> [name for name, lat, lon in homes_in_a_row(3, (42.35, 13.4))]
@@ -27,6 +28,7 @@ from dataclasses import dataclass
 
 from ..ecoreutil import lineage_names
 from ..errors import FlyaqError
+from ..escaping import name_prefix
 from ..limits import MAX_MISSION_RADIUS_M, distances_from_centre
 from .areas import Area, number
 
@@ -46,6 +48,7 @@ class ImportOptions:
     grid: float = 10.0
     height: float | None = None
     action: str = "TakePhoto"
+    task_class: str = "mml!BasicTask"  # ``package!Class`` of a concrete Task: the studio's toolbar chooses it
 
 
 def homes_in_a_row(drones: int, home: tuple) -> list:
@@ -184,14 +187,22 @@ def _drones(mission, a: Area):
         by_name = {d.name: d for d in fleet}
         if all(isinstance(n, str) and n in by_name for n in named):
             fleet = [by_name[n] for n in named]
-    if not fleet:
-        raise a.error("the mission has no drone to fly this task")
-    return fleet[:1] if a.kind == "Point" else fleet
+    return fleet[:1] if a.kind == "Point" else fleet  # none in a mission without drones: the validator says so
+
+
+def _task_class(ws, class_id: str):
+    """(package, class) of ``class_id`` (``package!Class``), refused unless it names a concrete Task class."""
+    pkg, _, name = str(class_id).partition("!")
+    package = ws.models.packages.get(pkg)
+    cls = package.getEClassifier(name) if package is not None else None
+    if cls is None or not hasattr(cls, "abstract") or cls.abstract or "Task" not in lineage_names(cls):
+        raise FlyaqError(f"{name_prefix(class_id)!r} is no concrete task class (package!Class, e.g. mml!BasicTask)")
+    return pkg, name
 
 
 def _task(ws, mission, a: Area, options):
     mk = ws.models.create
-    task = mk("mml", "BasicTask", name=a.name, zone=_zone(mk, a, _altitude(a, options)),
+    task = mk(*_task_class(ws, options.task_class), name=a.name, zone=_zone(mk, a, _altitude(a, options)),
               strategy=_strategy(mk, a, options), action=_action(ws, a, options))
     task.drones.extend(_drones(mission, a))
     return task
@@ -245,6 +256,8 @@ def add_areas(ws, mission, areas, options: ImportOptions = ImportOptions()) -> d
             made["task"].append(_task(ws, mission, a, options))
     if mission.context is None:
         mission.context = mk("mml", "Context")
+    if mission.graph is None:
+        mission.graph = mk("mml", "TaskDependencyGraph")
     mission.context.noFlyZones.extend(made["nofly"])
     mission.context.obstacles.extend(made["obstacle"])
     _append_tasks(ws, mission, made["task"])

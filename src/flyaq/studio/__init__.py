@@ -8,10 +8,11 @@ follows a running ``flyaq simulate``. The browser side only draws: loading, vali
 and export are the project's own Python code.
 
 Modules: :mod:`.modeljson` (models and metamodels as JSON), :mod:`.edits` and :mod:`.graphedit` (edit steps),
-:mod:`.session` (the mission, its file, undo/redo), :mod:`.importzones` (GeoJSON/KML), :mod:`.planview` (plan and
-flight as JSON), :mod:`.live` (server-sent events of a running simulation), :mod:`.guard` (token, Host, origin,
-CSP), :mod:`.app` (the application: routes from :mod:`.assets`, :mod:`.mission_routes` and :mod:`.plan_routes`,
-failures answered by :mod:`.http`), :mod:`.cli` (the command).
+:mod:`.session` (the mission, its file, undo/redo), :mod:`.planview` (plan and flight as JSON), :mod:`.live`
+(server-sent events of a running simulation), :mod:`.guard` (token, Host, origin, CSP), :mod:`.app` (the
+application: routes from :mod:`.assets`, :mod:`.mission_routes` and :mod:`.plan_routes`, failures answered by
+:mod:`.http`), :mod:`.cli` (the command). GeoJSON and KML are imported by :mod:`flyaq.importing`, as ``flyaq
+import --into`` does.
 
 >>> # flyaq studio examples/public_event/mission.xmi --no-browser
 """

@@ -73,34 +73,25 @@ def _save(session, request):
 
 
 def _import(session, request):
-    """Areas of a GeoJSON or KML file added as no-fly zones, obstacles or tasks, in one edit (one undo step)."""
-    from .importzones import MAX_IMPORT_BYTES, areas_from_geojson, areas_from_kml, import_trees
+    """Areas of a GeoJSON or KML text added as no-fly zones, obstacles or tasks (of the toolbar's class) by
+    flyaq.importing, as ``flyaq import --into`` adds them, in one step (one undo)."""
+    from ..importing import ImportOptions, add_areas, read_area_data
 
     body = json_body(request)
     text = body.get("text")
-    if not isinstance(text, str) or len(text) > MAX_IMPORT_BYTES:
-        raise FlyaqError("no file text to import (or larger than 16 MiB)")
-    fmt = body.get("format")
-    if fmt == "geojson":
-        areas = areas_from_geojson(text)
-    elif fmt == "kml":
-        areas = areas_from_kml(text.encode("utf-8"))
-    else:
-        raise FlyaqError("import GeoJSON or KML")
+    if not isinstance(text, str):
+        raise FlyaqError("no file text to import")
+    role = body.get("role")
+    if role not in ("task", "nofly", "obstacle"):
+        raise FlyaqError(f"import as task, nofly or obstacle, not {str(role)[:40]!r}")
     height = body.get("height")
-    trees = import_trees(areas, body.get("role"), task_class=body.get("taskClass"),
-                         height=float(height) if isinstance(height, (int, float)) else None)
-    if not trees:
+    height = float(height) if isinstance(height, (int, float)) and not isinstance(height, bool) else None
+    options = ImportOptions(role=role, height=height, task_class=body.get("taskClass") or "mml!BasicTask")
+    areas = read_area_data(text.encode("utf-8"), body.get("format"), role).areas
+    if not areas:
         raise FlyaqError("the file holds no area to import")
-    parents = {"noFlyZones": "/context", "obstacles": "/context", "tasks": "/graph"}
-    with session.lock:
-        missing = [p for p in ("context", "graph") if getattr(session.mission, p) is None]
-        ops = [{"op": "create", "parent": "/", "feature": p, "element": {
-            "class": "mml!Context" if p == "context" else "mml!TaskDependencyGraph"}} for p in missing]
-        ops += [{"op": "create", "parent": parents[feat], "feature": feat, "element": tree}
-                for feat, tree in trees]
-        session.edit(ops)
-    return JSONResponse({**session.state(), "imported": len(trees)})
+    counts = session.change(lambda ws, mission: add_areas(ws, mission, areas, options))
+    return JSONResponse({**session.state(), "imported": sum(counts.values())})
 
 
 _GET = (("/api/state", _state), ("/api/classes", _classes), ("/api/files", _files))

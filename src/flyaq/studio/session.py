@@ -153,10 +153,15 @@ class Session:
     # -- edits -------------------------------------------------------------------------------------------------
     def edit(self, ops):
         """Apply one step of operations; on any error the model is left as it was and the error raised."""
+        return self.change(lambda ws, mission: apply_step(ws, mission, ops))
+
+    def change(self, step):
+        """Apply ``step(ws, mission)`` as one undoable step (an import adds its areas through flyaq.importing);
+        on any error the model is left as it was and the error raised. Returns what ``step`` returns."""
         with self.lock:
             before = self._snapshot()
             try:
-                apply_step(self.ws, self.mission, ops)
+                result = step(self.ws, self.mission)
             except Exception:
                 self._restore(before)
                 raise
@@ -164,6 +169,7 @@ class Session:
             del self.undo_stack[:-MAX_UNDO]
             self.redo_stack.clear()
             self._validate()
+            return result
 
     def undo(self):
         with self.lock:
