@@ -27,6 +27,7 @@ from ..models.elements import value_of
 from .footprint import altitude_faults, covered, task_cells
 from .flyable import flyable_part, flyable_stretches
 from .qblread import class_names as _names
+from .terrain import flown_band
 from .violations import Violation
 
 __all__ = ["check_coverage", "read_inputs", "free_area", "lane_angle", "COVER_TOL", "AREA_FRACTION"]
@@ -192,7 +193,7 @@ def check_coverage(plan):
             poly, alt, height = zone
             rs = [plan.drones[plan.drone_index(n)].r for n in drones if plan.drone_index(n) is not None]
             r = max(rs) if rs else 0.0
-            free = free_area(plan, poly, alt, alt + height, r)
+            free = free_area(plan, poly, *flown_band(plan, sel, alt, alt + height), r)
             # only what a drone can fly counts: the pieces it does not fit in are dropped (and reported)
             free, lost, lost_area = flyable_part(free, _body(plan, drones))
             if lost:
@@ -223,8 +224,9 @@ def check_coverage(plan):
             coords, altitude = zone
             xyz = plan.frame.xyz(coords)
             line = LineString(xyz[:, :2])
+            alts = xyz[:, 2] if altitude is None else [float(altitude)]
             frac, faults = _stretch_faults(plan, name, stats, line, targets, d, drones,
-                                           xyz[:, 2] if altitude is None else [float(altitude)])
+                                           flown_band(plan, sel, float(min(alts)), float(max(alts))))
             stats["tasks"][name] = frac
             for where, msg in faults:
                 lon, lat = plan.frame.lonlat(*where)

@@ -16,6 +16,7 @@ import numpy as np
 import shapely
 from shapely import STRtree
 
+from .terrain import z_shift
 from .violations import Violation
 
 __all__ = ["check_obstacles", "zone_hits", "clip_to_band", "TOL"]
@@ -67,12 +68,13 @@ def check_obstacles(plan):
     if not plan.zones:
         return out, stats
     hits, best = zone_hits(plan.zones, seg.p0, seg.p1, np.array([plan.drones[k].r for k in seg.drone]),
-                           stat_range=STAT_RANGE)
+                           stat_range=STAT_RANGE, z_shift=z_shift(plan, seg.drone))
     for i, z, dist, (px, py, pz), r in hits:
         zone = plan.zones[z]
         lon, lat = plan.frame.lonlat(px, py)
         what = "enters" if dist <= 0.0 else f"comes {dist:.2f} m from (enlarged by r = {r:g} m)"
-        band = "" if zone.kind == "no-fly" else f", z {zone.bottom:g}-{zone.top:g} m"
+        band = "" if zone.kind == "no-fly" else f", z {zone.bottom:g}-{zone.top:g} m" + (
+            "" if plan.home_ground is None else " AMSL")
         label = "no-fly zone" if zone.kind == "no-fly" else "obstacle"
         out.append(Violation(zone.kind, plan.drones[seg.drone[i]].name, seg.state[i], (lon, lat, pz),
                              f"{_describe(seg.kind[i])} {seg.state[i]}->{seg.target[i]} {what} {label} "
@@ -82,8 +84,9 @@ def check_obstacles(plan):
     return out, stats
 
 
-def zone_hits(zones, p0, p1, r_of, *, stat_range=0.0):
-    """Segments p0-p1 (local metres, (n, 3)) against zones enlarged by r_of[i] each.
+def zone_hits(zones, p0, p1, r_of, *, stat_range=0.0, z_shift=None):
+    """Segments p0-p1 (local metres, (n, 3)) against zones enlarged by r_of[i] each; ``z_shift[i]`` (None: 0)
+    turns segment i's altitudes into the zones' (m AMSL over an elevation model: :mod:`flyaq.check.terrain`).
 
     Returns ([(segment, zone index, horizontal distance, closest point (x, y, z), r)], smallest distance minus r
     among the segments within r + stat_range of a footprint inside its altitude band, or None)."""
@@ -101,7 +104,8 @@ def zone_hits(zones, p0, p1, r_of, *, stat_range=0.0):
         si = sel[qi]
         lo = np.array([zones[z].z_range(r)[0] for z in qz])
         hi = np.array([zones[z].z_range(r)[1] for z in qz])
-        ta, tb = clip_to_band(p0[si, 2], p1[si, 2], lo, hi)
+        up = 0.0 if z_shift is None else z_shift[si]
+        ta, tb = clip_to_band(p0[si, 2] + up, p1[si, 2] + up, lo, hi)
         ok = ta <= tb
         si, qz, ta, tb = si[ok], qz[ok], ta[ok], tb[ok]
         if len(si) == 0:

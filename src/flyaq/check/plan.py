@@ -128,6 +128,7 @@ class Plan:
     graphs: dict = field(default_factory=dict)  # drone name -> DbsGraph (its DBS read once, see qblread)
     cache: dict = field(default_factory=dict)  # what the rules compute once per plan (enlarged footprints, trees)
     inputs: dict = field(default_factory=dict)  # rule -> what it needs of the models, as plain data (read_inputs)
+    home_ground: object = None  # each drone's home ground (m AMSL) over an elevation model (terrain.ground_zones)
 
     def __getstate__(self):
         """Everything the rules need, without the models: a pickled plan is checked in another process (the
@@ -282,6 +283,7 @@ def build_plan(ws, mission, qbl, cover=None, folder=None) -> Plan:
     plan.inputs = {"coverage": coverage.read_inputs(plan), "messages": messages.read_inputs(plan),
                    "landing": landing.read_inputs(plan), "energy": energy.read_inputs(plan),
                    "terrain": terrain.read_inputs(plan)}
+    terrain.ground_zones(plan)  # obstacles stand on the model's ground
     return plan
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .obstacles import TOL, zone_hits
+from .terrain import z_shift
 from .violations import Violation
 
 __all__ = ["check_returns", "return_legs"]
@@ -81,7 +82,7 @@ def check_returns(plan):
                              f"the failsafe return from {state} climbs to {max(p0[k, 2], p1[k, 2]):.2f} m, above "
                              f"the mission ceiling {plan.ceiling:g} m"))
     r_of = np.array([plan.drones[leg[0]].r for leg in legs])
-    hits, _ = zone_hits(plan.zones, p0, p1, r_of)
+    hits, _ = zone_hits(plan.zones, p0, p1, r_of, z_shift=z_shift(plan, [leg[0] for leg in legs]))
     for k, z, dist, (px, py, pz), r in hits:
         zone = plan.zones[z]
         lon, lat = plan.frame.lonlat(px, py)

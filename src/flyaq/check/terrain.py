@@ -8,6 +8,14 @@ between the segment's WGS84 ends as the QBL gives them: it shares nothing with t
 (:mod:`flyaq.planning.terrain`) but the reading of the model file (:mod:`flyaq.terrain`). Take-off and landing
 segments (the vertical column at home, from and to the ground) are not judged.
 
+Obstacles stand on the ground (:func:`ground_zones`): with a model, an obstacle's band is in metres above mean sea
+level, from the lowest ground under its footprint (plus its base altitude) to the highest ground under it plus its
+height, and every rule that meets an obstacle (rule 1, the failsafe returns, the coverage's free area) compares it
+with the drone's altitude above mean sea level: its altitude above its own take-off plus its home's ground
+(:func:`z_shift`). The highest ground, because an obstacle's top is flat in the model and its stated height is
+what it rises above its ground: over a slope, that is the only top that stands the full height above every part of
+its footprint. The footprint is sampled on its own regular grid every :data:`STEP_M` metres plus its boundary.
+
 A plan whose mission names no elevation model flies over flat ground at the take-off level: nothing to check. A
 plan whose mission names one that is not there is refused in one line. The model is found beside the mission file
 read: the plan folder's own copy for ``flyaq check``, the mission's file for the self-check of ``flyaq transform``
@@ -27,7 +35,7 @@ from ..errors import FlyaqError
 from ..terrain import dem_path, load_dem, mission_folder
 from .violations import Violation
 
-__all__ = ["check_terrain", "read_inputs", "STEP_M"]
+__all__ = ["check_terrain", "read_inputs", "STEP_M", "ground_zones", "z_shift", "flown_band", "footprint_ground"]
 
 STEP_M = 2.0
 #: metres: what the sampled height above the ground may lack of the clearance (rounding of the QBL's degrees)
@@ -44,12 +52,72 @@ def read_inputs(plan):
 
 def _plan_dem(plan):
     """The plan's elevation model, or None (flat ground); one line for a named file that is not there."""
+    if "dem" in plan.cache:
+        return plan.cache["dem"]
     path = plan.inputs.get("terrain") if "terrain" in plan.inputs else read_inputs(plan)
     if path is None:
         return None
     if not Path(path).is_file():
         raise FlyaqError(f"the mission's elevation model {path} is not there")
     return load_dem(path)
+
+
+def footprint_ground(dem, frame, footprint, step=STEP_M) -> tuple:
+    """``(lowest, highest)`` ground (m AMSL) under a local footprint (shapely polygon, metres of ``frame``): on a
+    regular grid every ``step`` metres (coarser for a footprint of more than a million cells) and its boundary."""
+    import shapely
+
+    x0, y0, x1, y1 = footprint.bounds
+    step = max(step, float(np.sqrt((x1 - x0) * (y1 - y0) / 1e6)))
+    gx, gy = np.meshgrid(np.arange(x0, x1 + step, step), np.arange(y0, y1 + step, step))
+    gx, gy = gx.ravel(), gy.ravel()
+    inside = shapely.contains_xy(footprint, gx, gy)
+    edge = shapely.get_coordinates(shapely.segmentize(footprint.boundary, step))
+    xs, ys = np.concatenate([gx[inside], edge[:, 0]]), np.concatenate([gy[inside], edge[:, 1]])
+    lon, lat = frame.lonlat(xs, ys)
+    h = dem.ground(np.atleast_1d(lon), np.atleast_1d(lat))
+    return float(h.min()), float(h.max())
+
+
+def ground_zones(plan) -> None:
+    """With an elevation model: ``plan.home_ground`` (each drone's home ground, m AMSL) and every obstacle's band
+    in metres above mean sea level (see the module docstring); without one nothing changes."""
+    from dataclasses import replace
+
+    dem = _plan_dem(plan)
+    if dem is None:
+        return
+    plan.cache["dem"] = dem
+    homes = np.array([d.home[:2] for d in plan.drones], float).reshape(-1, 2)
+    plan.home_ground = dem.ground(homes[:, 0], homes[:, 1])
+    zones = []
+    for z in plan.zones:
+        if z.kind == "obstacle":
+            low, high = footprint_ground(dem, plan.frame, z.footprint)
+            z = replace(z, bottom=z.bottom + low, top=z.top + high)
+        zones.append(z)
+    plan.zones = zones
+
+
+def z_shift(plan, drone):
+    """What turns the altitudes of the drones ``drone`` (indices) into those the zones' bands are in: their home's
+    ground (m AMSL) over an elevation model, None (nothing) over flat ground."""
+    ground = getattr(plan, "home_ground", None)
+    return None if ground is None else np.asarray(ground)[np.asarray(drone, int)]
+
+
+def flown_band(plan, sel, lo, hi) -> tuple:
+    """The altitude band a task is flown in, in the zones' terms: ``(lo, hi)`` (the mission's) over flat ground;
+    over an elevation model the AMSL range of its waypoints (the GoTo segments ``sel`` end there), the band
+    shifted by the drones' home grounds when it has none."""
+    shift = z_shift(plan, plan.segments.drone[sel])
+    if shift is None:
+        return lo, hi
+    if len(shift) == 0:
+        ground = np.asarray(plan.home_ground)
+        return lo + float(ground.min()), hi + float(ground.max())
+    z = plan.segments.p1[sel, 2] + shift
+    return float(z.min()), float(z.max())
 
 
 def check_terrain(plan):

@@ -40,7 +40,7 @@ from ..geometry.pieces import zone_pieces
 from .groundwaits import plan_ground_waits
 from .pieces import PiecesPlanned, plan_pieces
 from .sorties import plan_sorties
-from .terrain import apply_terrain, task_altitude
+from .terrain import apply_terrain, obstacles_over_ground, task_altitude
 
 __all__ = ["Planner", "plan_mission"]
 
@@ -87,6 +87,9 @@ class Planner:
             side = float(d.model.maxSideLength) if d.model is not None else 0.5
             self.drones[d.name] = DronePlan(d, np.array([float(hx), float(hy), 0.0]), side + self.safety.margin,
                                             side=side)
+        if terrain is not None:  # obstacles stand on their ground, in every drone's take-off frame at once
+            self.obstacles = obstacles_over_ground(self.obstacles, terrain, self.frame,
+                                                   [dp.home for dp in self.drones.values()])
 
     # -- shared by the steps -----------------------------------------------------------------------------------
     def planner_for(self, clearance) -> ApproachPlanner:

@@ -13,6 +13,14 @@ model (:class:`flyaq.terrain.ElevationModel`) this step, run once the paths are 
 * every transit (approach, sortie return and resume, the way home) is sampled at a fraction of the model's spacing
   and lifted where it would come closer to the ground than that clearance.
 
+Obstacles stand on the ground (:func:`obstacles_over_ground`, run before any path is planned): an obstacle's band
+reaches from the lowest ground under its footprint (plus its base altitude) to the highest ground under it plus its
+height. The highest, because the model's obstacle is a prism with a flat top and its height is what it rises above
+its ground: on a slope only that top stands the full height above every part of the footprint (a mast on the uphill
+corner). The planner plans every drone in one frame, so the band is widened to hold the obstacle in the frame of
+each drone's own take-off level (top over the lowest home, bottom under the highest): the approach and cover steps
+keep their clearance rules unchanged, and no drone's frame sees the obstacle lower than it is.
+
 Without an elevation model nothing here runs: the plan is the flat-ground plan of today, byte for byte.
 Lifting transits can undo a vertical separation between drones that the deconfliction chose; the plan's own
 separation check and ``flyaq check`` (which samples the terrain on its own, :mod:`flyaq.check.terrain`) judge
@@ -26,7 +34,7 @@ import numpy as np
 from ..errors import FlyaqError
 
 __all__ = ["FOLLOW_TOLERANCE", "LIFT_SPARE", "reference_of", "apply_terrain", "follow_ground", "lift_above",
-           "task_altitude"]
+           "task_altitude", "obstacles_over_ground", "ground_range"]
 
 #: metres: how far the height above the ground of a terrain-following path may stray between its waypoints
 FOLLOW_TOLERANCE = 1.0
@@ -79,6 +87,47 @@ def _ground_local(dem, frame, xy) -> np.ndarray:
     else:
         lon, lat = frame.to_wgs84(xy[:, 0], xy[:, 1])
     return np.atleast_1d(dem.ground(np.atleast_1d(lon), np.atleast_1d(lat)))
+
+
+def ground_range(dem, frame, footprint, step) -> tuple:
+    """``(lowest, highest)`` ground (m AMSL) under a local footprint: the model's nodes inside it and its boundary
+    every ``step`` m. Bilinear heights have no extremum inside a cell (a cell's surface is a saddle or a slope),
+    so the extremes lie on those nodes or on the boundary."""
+    import shapely
+
+    ring = shapely.get_coordinates(shapely.segmentize(footprint.exterior, step))
+    lon, lat = frame.to_wgs84(ring[:, 0], ring[:, 1])
+    heights = [_ground_local(dem, frame, ring)]
+    dlon, dlat = dem.spacing_deg()
+    rows, cols = dem.heights.shape
+    c = np.arange(max(0, int(np.floor((lon.min() - dem.west) / dlon))),
+                  min(cols, int(np.ceil((lon.max() - dem.west) / dlon)) + 1))
+    r = np.arange(max(0, int(np.floor((dem.north - lat.max()) / dlat))),
+                  min(rows, int(np.ceil((dem.north - lat.min()) / dlat)) + 1))
+    if len(c) and len(r):
+        cc, rr = np.meshgrid(c, r)
+        x, y = frame.to_local(dem.west + cc.ravel() * dlon, dem.north - rr.ravel() * dlat)
+        inside = shapely.contains_xy(footprint, np.atleast_1d(x), np.atleast_1d(y))
+        heights.append(dem.heights[rr.ravel()[inside], cc.ravel()[inside]])
+    h = np.concatenate(heights)
+    return float(h.min()), float(h.max())
+
+
+def obstacles_over_ground(obstacles, dem, frame, homes):
+    """``obstacles`` (:class:`flyaq.geometry.types.Obstacle`, z above the take-off level) standing on the ground
+    of ``dem``, in the planner's frame for every drone whose home is one of ``homes`` (local points): see the
+    module docstring. No-fly zones stay unbounded."""
+    from dataclasses import replace
+
+    ground = _ground_local(dem, frame, np.asarray(homes, float)[:, :2])
+    step = _step_m(dem, frame.lat0)
+    out = []
+    for ob in obstacles:
+        if ob.kind == "obstacle":
+            low, high = ground_range(dem, frame, ob.footprint, step)
+            ob = replace(ob, bottom=ob.bottom + low - float(ground.max()), top=ob.top + high - float(ground.min()))
+        out.append(ob)
+    return out
 
 
 def _sampled(pts, step):
