@@ -69,7 +69,8 @@ def test_figure5_shape_before_minimisation(public_event, drone, task):
     assert approach and all(op(t) == "GoTo" for t in approach)
     assert all(t.fluid for t in approach[:-1]) and not approach[-1].fluid
     assert len(seq[hover_at].operation.messages) == 0
-    # one GoTo per enriched point of Cover, each followed by the photo: non-fluid, since the action is not null
+    # one GoTo per enriched point of Cover, each carrying the photo: fluid, the photos are taken in flight (the
+    # tasks' capture is inFlight by default; capture='hover' keeps the stops, tests/test_photos_inflight_plan.py)
     points = cover_points(models, drone, task)
     grid = seq[hover_at + 1: hover_at + 1 + len(points)]
     assert [op(t) for t in grid] == ["GoTo"] * len(points)
@@ -77,7 +78,7 @@ def test_figure5_shape_before_minimisation(public_event, drone, task):
         assert t.operation.position.latitude == pytest.approx(p.latitude, abs=1e-9)
         assert t.operation.position.longitude == pytest.approx(p.longitude, abs=1e-9)
         if p.pointOfInterest:
-            assert t.action.name == "TakePhoto" and not t.fluid
+            assert t.action.name == "TakePhoto" and t.fluid
             assert [c.command for c in t.action.commands] == [203, 2000]
             assert list(t.action.commands[0].params) == [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0]
         else:

@@ -20,6 +20,7 @@ that the recorded call started where the drone is (``same_coordinates``), as the
 
 from __future__ import annotations
 
+from flyaq.camera import in_flight
 from flyaq.ecoreutil import is_a
 from flyaq.engine import Transformation
 from flyaq.extensions import Search, Track
@@ -357,8 +358,11 @@ def MissionTask(ctx, drone, b, task, s_j):
 
 @mml2qbl.called_rule()
 def CoverPoints(ctx, b, task, cur, points, action, spec):
-    """The cover points of one sortie; returns the state after the last."""
+    """The cover points of one sortie; returns the state after the last. Photos taken in flight
+    (:func:`flyaq.camera.in_flight`: the task's capture, a polygon or a line, an instantaneous action) are fluid
+    GoTos carrying the photo: the drone passes them at the lane speed."""
     continuous = action is not None and _continuous(action)
+    passed = action is not None and not continuous and in_flight(task, spec.zone, action)
     interesting = [k for k, p in enumerate(points) if p[4]]
     first, last = (interesting[0], interesting[-1]) if interesting else (None, None)
     for k, point in enumerate(points):
@@ -374,7 +378,7 @@ def CoverPoints(ctx, b, task, cur, points, action, spec):
         else:
             phase = None
         nxt = b.state(task)
-        ctx.call("CoverPoint", b, cur, point, action, phase, spec, nxt)
+        ctx.call("CoverPoint", b, cur, point, action, phase, spec, nxt, passed)
         cur = nxt
     if continuous and first is not None and first == last:
         # one point of interest: the continuous action starts and stops there
@@ -460,15 +464,17 @@ def _near(p, q):
 
 
 @mml2qbl.called_rule()
-def CoverPoint(ctx, b, s, point, action, phase, spec, s_next):
-    """(s, GoTo(c), s', a, a = ⊥, ¬found(tg), ¬found(tg)) for the enriched point p = (c, α)."""
+def CoverPoint(ctx, b, s, point, action, phase, spec, s_next, passed=False):
+    """(s, GoTo(c), s', a, a = ⊥ or ``passed``, ¬found(tg), ¬found(tg)) for the enriched point p = (c, α);
+    ``passed``: a photo taken in flight, the GoTo fluid with its action."""
     if point is None:
         op = ctx.create("NoOp")
     else:
         op = b.goto(point, heading=point[3])
     qbl_action = ctx.call("Action2Action", b.dbs, action, phase) if phase is not None else None
     guard = b.not_found(_target_name(spec.strategy.target)) if isinstance(spec.strategy, Search) else None
-    b.transition(s, op, s_next, action=qbl_action, fluid=qbl_action is None, guard=guard)
+    b.transition(s, op, s_next, action=qbl_action, fluid=qbl_action is None or (passed and point is not None),
+                 guard=guard)
 
 
 def _target_name(target):

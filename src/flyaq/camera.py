@@ -12,6 +12,12 @@ derives what the planner needs:
   image's height) ``H * (tan(t + v) - tan(t - v))`` with the half vertical field of view ``v``;
 * the lane spacing ``footprint across * (1 - side)`` and the photo spacing ``footprint along * (1 - front)``.
 
+Photos in flight (a task's ``capture``, ``inFlight`` by default, or ``hover``): a task whose Cover is lanes of
+photo points over a polygon or a line, with an instantaneous action, flies its lanes through and takes each photo
+where it passes the point (:func:`in_flight`). Its lane speed is the task's speed (or the cruise speed) lowered by
+the camera's bounds, each when given (:func:`lane_speed`): the motion blur ``maxBlur * GSD / exposureTime`` and
+the camera's cycle ``photo spacing / minInterval``; a lane speed under :data:`MIN_LANE_SPEED` is refused.
+
 A camera whose image reaches the horizon (``t + v >= 90``) has no footprint, and overlaps lie in [0, 95] %; both
 are refused. Pure functions of plain numbers (:func:`derive`) plus one reading of a task element
 (:func:`survey_of`); the plan checker keeps its own reading (``flyaq.check.footprint``).
@@ -24,6 +30,10 @@ are refused. Pure functions of plain numbers (:func:`derive`) plus one reading o
 (38.3, 18.24)
 >>> round(derive(cam, altitude=72.96, front=75.0, side=65.0).gsd_cm, 3)
 2.0
+>>> lane_speed(12.0, gsd_cm=2.0, exposure=1 / 500, max_blur=1.0)   # 1 px of blur at 2 cm/px in 1/500 s
+(10.0, 'blur')
+>>> lane_speed(12.0, gsd_cm=2.0, exposure=1 / 100, max_blur=1.0, spacing=18.0, min_interval=2.0)
+(2.0, 'blur')
 """
 
 from __future__ import annotations
@@ -31,11 +41,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .ecoreutil import lineage_names
 from .errors import FlyaqError
 
-__all__ = ["Camera", "Survey", "MAX_OVERLAP", "camera_of", "derive", "footprint", "survey_of", "describe"]
+__all__ = ["Camera", "Survey", "MAX_OVERLAP", "MIN_LANE_SPEED", "camera_of", "derive", "footprint", "survey_of",
+           "describe", "in_flight", "lane_speed", "speed_bounds", "task_lane_speed"]
 
 MAX_OVERLAP = 95.0  # %: beyond it the spacing shrinks to nothing useful (and 100 % to zero)
+MIN_LANE_SPEED = 0.5  # m/s: a survey slower than this is a hover survey in disguise (and a vehicle crawling)
 # the task attributes that ask for a derived survey (any one set), and the grid attribute each photo task has
 CAMERA_FEATURES = ("gsd", "frontOverlap", "sideOverlap")
 GRID_FEATURES = ("gridSize", "photoDistance")
@@ -191,3 +204,103 @@ def describe(s: Survey, lanes: bool = True) -> str:
     lane = f"lane spacing {s.lane_spacing:.1f} m (side {s.side:g} %), " if lanes else ""
     return (f"GSD {s.gsd_cm:.2f} cm/px at {s.altitude:.1f} m, footprint {s.across:.1f} x {s.along:.1f} m, "
             f"{lane}photo spacing {s.photo_spacing:.1f} m (front {s.front:g} %)")
+
+
+def in_flight(task, zone, action) -> bool:
+    """Whether the photos of ``task`` are taken in flight: its ``capture`` is ``inFlight`` (the default), its
+    ``zone`` (the MML geometry its mapping gives) a Polygon or a Line, and its ``action`` instantaneous (a photo;
+    None: the task gives none and its mapping's default photo is meant); a volume, a point, a NullAction or a
+    continuous action keep today's rule."""
+    feature = task.eClass.findEStructuralFeature("capture")
+    if feature is None or getattr(getattr(task, "capture", None), "name", "inFlight") != "inFlight":
+        return False
+    if zone is None or not ({"Polygon", "Line"} & lineage_names(zone.eClass)):
+        return False
+    if action is None:
+        return True
+    if "NullAction" in lineage_names(action.eClass):
+        return False
+    kind = getattr(action, "kind", None)
+    return kind is None or getattr(kind, "name", str(kind)) != "continuous"
+
+
+def lane_speed(speed: float, *, gsd_cm: float | None = None, exposure: float = 0.0, max_blur: float = 1.0,
+               spacing: float | None = None, min_interval: float = 0.0) -> tuple[float, str]:
+    """``(lane speed m/s, what set it)`` for a speed in force of ``speed`` m/s: ``'speed'``, ``'blur'`` (at most
+    ``max_blur`` px of motion during an ``exposure`` s at ``gsd_cm``) or ``'interval'`` (one photo every
+    ``spacing`` m no sooner than ``min_interval`` s); a bound is applied only when given (> 0). FlyaqError (a
+    sentence without the task's name) when the result is under :data:`MIN_LANE_SPEED`."""
+    best, why = float(speed), "speed"
+    for bound, name, text in _bounds(gsd_cm, exposure, max_blur, spacing, min_interval):
+        if bound < best:
+            best, why = bound, name
+        if bound < MIN_LANE_SPEED:
+            raise FlyaqError(f"its lane speed would be {bound:.2f} m/s ({text}), under the {MIN_LANE_SPEED:g} m/s "
+                             f"a survey in flight needs; give a shorter exposure, more blur, or capture 'hover'")
+    return best, why
+
+
+def _bounds(gsd_cm, exposure, max_blur, spacing, min_interval):
+    out = []
+    if exposure and exposure > 0 and gsd_cm is not None:
+        v = max_blur * gsd_cm / 100.0 / exposure
+        out.append((v, "blur", f"{max_blur:g} px of blur at {gsd_cm:.2f} cm/px in a {exposure:g} s exposure"))
+    if min_interval and min_interval > 0 and spacing:
+        v = spacing / min_interval
+        out.append((v, "interval", f"photos {spacing:.1f} m apart at most every {min_interval:g} s"))
+    return out
+
+
+def speed_bounds(model) -> dict:
+    """A DroneModel's camera bounds (``exposure``, ``max_blur``, ``min_interval``; zeros: not given), and its
+    :class:`Camera` under ``camera`` (None without a camera)."""
+    cam = getattr(model, "camera", None) if model is not None else None
+    if cam is None:
+        return {"camera": None, "exposure": 0.0, "max_blur": 1.0, "min_interval": 0.0}
+    return {"camera": camera_of(model), "exposure": float(_default(cam, "exposureTime") or 0.0),
+            "max_blur": float(_default(cam, "maxBlur") or 0.0), "min_interval": float(_default(cam, "minInterval") or 0.0)}
+
+
+def task_lane_speed(task, speed: float, zone, action) -> tuple[float, str] | None:
+    """The lane speed of an MML ``task`` flown in flight (:func:`in_flight` of its ``zone`` and ``action``) at a
+    speed in force of ``speed`` m/s, under the bounds of its drones' cameras (the slowest); None when it is not
+    flown in flight or no camera gives a bound. The GSD is the survey's, or the one its camera gives at the task's
+    altitude; the photo spacing the survey's, or the task's grid. One-line FlyaqError naming the task for a lane
+    speed under :data:`MIN_LANE_SPEED`."""
+    if not in_flight(task, zone, action):
+        return None
+    found = [speed_bounds(d.model) for d in task.drones]
+    found = [b for b in found if b["camera"] is not None and (b["exposure"] > 0 or b["min_interval"] > 0)]
+    if not found:
+        return None
+    survey = survey_of(task)
+    spacing = survey.photo_spacing if survey is not None else _grid(task)
+    best = (float(speed), "speed")
+    for b in found:
+        gsd = survey.gsd_cm if survey is not None else _gsd_at(b["camera"], _feature(task, "altitude")
+                                                                  or _default(task, "altitude"))
+        try:
+            got = lane_speed(speed, gsd_cm=gsd, exposure=b["exposure"], max_blur=b["max_blur"], spacing=spacing,
+                             min_interval=b["min_interval"])
+        except FlyaqError as exc:
+            raise FlyaqError(f"task '{task.name}': {exc}") from None
+        best = min(best, got)
+    return best
+
+
+def _grid(task):
+    for g in GRID_FEATURES:
+        v = _default(task, g)
+        if v is not None:
+            return float(v)
+    strategy = getattr(task, "strategy", None)
+    return float(strategy.gridSize) if strategy is not None and strategy.gridSize else None
+
+
+def _gsd_at(cam, altitude):
+    if cam is None or altitude is None or not float(altitude) > 0:
+        return None
+    try:
+        return derive(cam, altitude=float(altitude), front=0.0, side=0.0).gsd_cm
+    except FlyaqError:
+        return None  # a camera with no footprint is refused where the survey is derived

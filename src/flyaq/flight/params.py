@@ -100,14 +100,31 @@ def speed_in_force(params: DroneParams, task_speed: float | None) -> float:
 
 
 def task_speeds(mission) -> dict:
-    """Task name -> its ``speed`` (m/s) for the tasks of an MML ``mission`` that set one (None: no mission)."""
+    """Task name -> its ``speed`` (m/s) for the tasks of an MML ``mission`` that set one (None: no mission), or
+    its lane speed where its photos are taken in flight and its camera's blur or interval bound is lower
+    (:func:`flyaq.camera.task_lane_speed`, from the task's speed or its drones' lowest cruise speed)."""
     out = {}
     graph = getattr(mission, "graph", None) if mission is not None else None
     for t in (graph.tasks if graph is not None else ()):
         feature = t.eClass.findEStructuralFeature("speed")
         if feature is not None and t.eIsSet(feature) and t.speed is not None:
             out[t.name] = float(t.speed)
+        lane = _lane_speed(t, out.get(t.name))
+        if lane is not None:
+            out[t.name] = lane
     return out
+
+
+def _lane_speed(task, speed):
+    """The lane speed of ``task`` when a camera bound lowers it below ``speed`` (None: the cruise speed), else
+    None."""
+    drones = list(getattr(task, "drones", None) or ())
+    if not drones or task.eClass.findEStructuralFeature("capture") is None:
+        return None
+    from ..camera import task_lane_speed  # the camera's reading of a task; flight.params stays importable alone
+    base = speed if speed is not None else min(speed_in_force(params_of(d), None) for d in drones)
+    got = task_lane_speed(task, base, getattr(task, "zone", None), getattr(task, "action", None))
+    return None if got is None or got[1] == "speed" else got[0]
 
 
 def transition_speed(params: DroneParams, task: str, phase: str, speeds: dict) -> float:

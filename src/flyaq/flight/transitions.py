@@ -12,7 +12,9 @@ What the scripts and the vehicle do, and so what is modelled:
 - GoTo: horizontal trapezoid at ``acceleration`` up to the speed in force, with the vertical leg at the climb or
   descent rate at the same time (the longer of the two). A non-fluid GoTo stops at its point. A fluid one is left
   when the drone is within :data:`PASS_RADIUS` of it: the vehicle, braking for the point, passes at
-  ``min(speed, sqrt(2 a R))`` and keeps the part of that velocity along the next leg (``v cos(turn)``).
+  ``min(speed, sqrt(2 a R))`` and keeps the part of that velocity along the next leg (``v cos(turn)``). A fluid
+  GoTo inside a straight run (:mod:`flyaq.flight.runs`: the vehicle is commanded toward the run's end) is passed
+  at full speed, exactly at its point; the run's end follows the fluid or stop rule above.
 - Land: :func:`~flyaq.flight.motion.landing_seconds` from the current altitude.
 - HeadTo: the turn from the current heading at yawRate (a GoTo faces its direction of flight unless it fixes one).
 - Hover: its given wait plus the wait for its messages (the timeline adds those); Notify and NoOp take no time.
@@ -33,6 +35,7 @@ from dataclasses import dataclass
 
 from .motion import VERTICAL_ACCEL, landing_seconds, trapezoid, yaw_seconds
 from .power import hover_energy, profile_energy
+from .runs import inside_run
 
 __all__ = ["Step", "Cost", "step_costs", "PASS_RADIUS", "TAKEOFF_FRACTION", "MOVES", "ACTION_DWELL"]
 
@@ -82,16 +85,22 @@ def _turn(a, b):
     return math.radians(abs((b - a + 180.0) % 360.0 - 180.0))
 
 
-def _goto(params, st, carry):
+def _goto(params, st, carry, through=False):
     v_max = st.speed if st.speed > 0 else params.cruiseSpeed
     a = params.acceleration
     v_in, d = 0.0, st.horizontal
     if carry["v"] > 0.0 and st.bearing is not None:
         turn = _turn(carry["bearing"], st.bearing)
         v_in = max(0.0, carry["v"] * math.cos(turn))
-        # the leg starts PASS_RADIUS before the previous point, on the previous direction
-        d = math.sqrt(max(0.0, d * d + PASS_RADIUS ** 2 + 2.0 * d * PASS_RADIUS * math.cos(turn)))
-    if st.fluid and d > PASS_RADIUS:
+        # the leg starts PASS_RADIUS before the previous point, on the previous direction (a point passed inside
+        # a straight run is passed exactly)
+        if not carry.get("exact"):
+            d = math.sqrt(max(0.0, d * d + PASS_RADIUS ** 2 + 2.0 * d * PASS_RADIUS * math.cos(turn)))
+    carry["exact"] = through
+    if through:  # inside a straight run: no braking for the point, the drone is headed for the run's end
+        prof = trapezoid(d, v_max, a, v_in, v_max)
+        v_out = prof.v_out
+    elif st.fluid and d > PASS_RADIUS:
         prof = trapezoid(d - PASS_RADIUS, v_max, a, v_in, min(v_max, math.sqrt(2.0 * a * PASS_RADIUS)))
         v_out = prof.v_out
     elif st.fluid:
@@ -121,19 +130,49 @@ def _takeoff(params, st):
     return full.seconds - v_rest / VERTICAL_ACCEL if v_rest <= full.peak else full.seconds
 
 
+def _through(steps) -> list[bool]:
+    """For every step, whether it is a GoTo inside a straight run (:func:`flyaq.flight.runs.inside_run` over each
+    row of consecutive GoTos, their points rebuilt from the steps' distances and bearings, the row's first point
+    where the drone was)."""
+    out = [False] * len(steps)
+    row = []
+    for k, st in enumerate(list(steps) + [None]):
+        if st is not None and st.op == "GoTo":
+            row.append(k)
+            continue
+        if len(row) > 1 and any(steps[j].fluid for j in row):
+            first = steps[row[0]]
+            pts, x, y = [(0.0, 0.0, first.altitude)], 0.0, 0.0
+            for j in row:
+                g = steps[j]
+                if g.bearing is not None:
+                    x += g.horizontal * math.sin(math.radians(g.bearing))
+                    y += g.horizontal * math.cos(math.radians(g.bearing))
+                pts.append((x, y, g.altitude + g.climb))
+            fluid = [False] + [steps[j].fluid for j in row]
+            speeds = [0.0] + [steps[j].speed for j in row]
+            for i, j in enumerate(row, start=1):
+                out[j] = inside_run(pts, fluid, speeds, i)
+        row = []
+    return out
+
+
 def step_costs(params, steps) -> list[Cost]:
     """The :class:`Cost` of every step of one drone, in order, under ``params``
     (:class:`~flyaq.flight.params.DroneParams`)."""
     carry = {"v": 0.0, "bearing": None, "heading": None}
     airborne = False
     out = []
-    for st in steps:
+    steps = list(steps)
+    through = _through(steps)
+    for k, st in enumerate(steps):
         op = st.op
         seconds = energy = 0.0
         if op == "GoTo":
-            seconds, energy = _goto(params, st, carry)
+            seconds, energy = _goto(params, st, carry, through[k])
         else:
             carry["v"] = 0.0
+            carry["exact"] = False
             if op == "TakeOff":
                 airborne = True
                 seconds = _takeoff(params, st)

@@ -35,6 +35,7 @@ import math
 
 import numpy as np
 
+from ..camera import in_flight
 from ..ecoreutil import is_a
 from ..errors import FlyaqError
 from ..flight import hover_energy, params_of, speed_in_force
@@ -186,9 +187,10 @@ def _ends_at_home(leg) -> bool:
 
 def _stops(planner, task):
     """Which cover points the drone stops at: those of interest, for an instantaneous action (a continuous one
-    starts and stops on the way: its cover points are passed)."""
-    action = planner.ws.task_spec(task).action
-    if is_null_action(action):
+    starts and stops on the way: its cover points are passed; so are photos taken in flight)."""
+    spec = planner.ws.task_spec(task)
+    action = spec.action
+    if is_null_action(action) or in_flight(task, spec.zone, action):
         return None
     kind = getattr(action, "kind", None)
     return "ends" if getattr(kind, "name", str(kind)) == "continuous" else "poi"

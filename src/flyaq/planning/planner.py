@@ -18,6 +18,7 @@ import shapely
 from shapely.geometry import Point
 
 from .. import safety
+from ..camera import in_flight
 from ..ecoreutil import is_a
 from ..errors import FlyaqError
 from ..geometry.appr import ApproachPlanner
@@ -223,7 +224,7 @@ class Planner:
         """Each drone's sweep rate on its planned leg (its part's work per flight-model second of its cover
         points, slowed by the sorties its share needs), its approach seconds (the Appr path, take-off included)
         and the latest estimated end of the sweep: ``(rates, approaches, end)``."""
-        stops = self._stops(spec)
+        stops = self._stops(spec, task)
         rates, approach = [], []
         for d, leg in zip(task.drones, legs):
             params = params_of(d)
@@ -240,10 +241,12 @@ class Planner:
         return rates, approach, end
 
     @staticmethod
-    def _stops(spec) -> bool:
-        # an instantaneous action stops the drone at every point (mml2qbl's CoverPoints); none or a continuous
-        # one passes them
+    def _stops(spec, task=None) -> bool:
+        # an instantaneous action stops the drone at every point (mml2qbl's CoverPoints) unless its photos are
+        # taken in flight (flyaq.camera.in_flight); none or a continuous one passes them
         action = None if is_null_action(spec.action) else spec.action
+        if action is not None and task is not None and in_flight(task, spec.zone, action):
+            return False
         return action is not None and getattr(action.kind, "name", str(action.kind)) != "continuous"
 
     def work_rates(self, task, spec, zone, starts):
@@ -253,7 +256,7 @@ class Planner:
         if len(task.drones) < 2 or isinstance(zone, Point):
             return None
         return task_rates([params_of(d) for d in task.drones], zone, spec.strategy.grid_size,
-                          self.task_speeds.get(task.name), stops=self._stops(spec), starts=starts)
+                          self.task_speeds.get(task.name), stops=self._stops(spec, task), starts=starts)
 
     def plan_leg(self, task, spec, work: DivideWork, i: int, name: str, start, lanes) -> TaskLeg:
         """Drone ``name`` (the ``i``-th of ``task``) from ``start``: Appr to its part, then Cover with the
