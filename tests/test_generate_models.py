@@ -107,8 +107,9 @@ def test_dronekit_flavor(tmp_path):
     n, out = flakes(d1)
     assert n == 0, out
     tree = ast.parse(text)
-    # the plan's 7 GoTos, plus the one the failsafe return flies its retrace with (script.py.j2)
-    assert len(calls(tree, "simple_goto")) == 7 + 1
+    # the plan's 7 GoTos, plus the one the failsafe return flies its retrace with and the guided target of a
+    # straight run flown through (send_target), both in script.py.j2
+    assert len(calls(tree, "simple_goto")) == 7 + 2
     assert len(calls(tree, "simple_takeoff")) == 1
     assert len(paths) == 4
 

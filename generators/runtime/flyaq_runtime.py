@@ -71,6 +71,11 @@ DEFAULT_TIMEOUTS = {
     "notify_timeout_s": 60.0,
     "yaw_tolerance_deg": 5.0,
     "rtl_confirm_s": 60.0,
+    # a point flown through (Mission.fly_through): passed when the drone is this close in 3D, whatever its progress
+    "pass_radius_m": 0.25,
+    # metres between two position samples while flying through: the vehicle is asked for its position this often
+    # at the speed in force, so the sample nearest a photo point is at most half of it from the point
+    "pass_sample_m": 0.6,
 }
 
 
@@ -81,6 +86,11 @@ CAMERA_COMMANDS = frozenset(CAMERA_TRIGGERS.values())
 # param 2 the percentage the pack now holds
 MAV_CMD_BATTERY_RESET = 42651
 MAV_CMD_DO_CHANGE_SPEED = 178
+MAV_CMD_CONDITION_YAW = 115
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
+MSG_GLOBAL_POSITION_INT = 33
+SAMPLE_HZ = 4.0  # the position stream everywhere else (Vehicle.request_streams)
+PHYSICS_STEP_S = 0.05  # a simulated vehicle's step (flyaq.sitl: 20 Hz): the finest position sample period
 
 # modes a vehicle's own failsafe puts it in (battery, fence, GCS loss)
 VEHICLE_FAILSAFE_MODES = ("RTL", "SMART_RTL", "LAND")
@@ -792,6 +802,23 @@ def distance_m(lat1, lon1, lat2, lon2):
     return 2 * r * math.asin(min(1.0, math.sqrt(a)))
 
 
+def local_offset(origin, point):
+    """(east, north, up) metres of ``point`` from ``origin``, both (lat, lon, alt): the flat-earth offsets a straight
+    run of a few hundred metres is measured in (equirectangular, centimetres over a kilometre)."""
+    r = 6371008.8
+    north = math.radians(point[0] - origin[0]) * r
+    east = math.radians(point[1] - origin[1]) * r * math.cos(math.radians(origin[0]))
+    return east, north, point[2] - origin[2]
+
+
+def from_offset(origin, offset):
+    """The (lat, lon, alt) ``offset`` (east, north, up) metres from ``origin``: the inverse of local_offset."""
+    r = 6371008.8
+    lat = origin[0] + math.degrees(offset[1] / r)
+    lon = origin[1] + math.degrees(offset[0] / (r * math.cos(math.radians(origin[0]))))
+    return lat, lon, origin[2] + offset[2]
+
+
 class Vehicle:
     """A MAVLink vehicle over pymavlink: a reader thread keeps the latest telemetry; commands are COMMAND_LONG."""
 
@@ -1010,6 +1037,12 @@ class Mission:
         self.task_speeds = swarm.data.get("task_speeds") or {}
         self.speed = None  # the horizontal speed last commanded with DO_CHANGE_SPEED
         self.target = None  # (lat, lon, alt) of the last go-to: where an instantaneous action is taken
+        # flying through a straight run (fly_through): the guided target in force and when it was sent, the heading
+        # asked for, the last two distinct position samples, the position rate asked for (None: the vehicle's own)
+        self._steering = None
+        self._steered_at = 0.0
+        self._pass_samples = ()
+        self._sample_hz = None
         self.clock = vehicle.clock if vehicle is not None else VehicleClock()
         # the lock step with a simulator (LockStep); a flavour with its own connection sets its own
         self.lockstep = getattr(vehicle, "lockstep", None)
@@ -1190,6 +1223,7 @@ class Mission:
             if self.now() > end:
                 raise Failsafe("vehicle", "arming refused")
         here = v.position()
+        self.stop_passing()
         v.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude)
         self.takeoff_alt = altitude
         if here is not None:
@@ -1208,6 +1242,7 @@ class Mission:
             p = v.position()
             alt = p[2] if p is not None else (self.takeoff_alt or 10.0)
         radius = self.t["acceptance_radius_m"]
+        self.stop_passing()
         self.target = (lat, lon, alt)
         v.goto_target(lat, lon, alt, self.goto_method)
         if heading is not None:
@@ -1228,6 +1263,125 @@ class Mission:
 
         self._wait(arrived, self.t["move_timeout_s"], "waypoint %.7f,%.7f" % (lat, lon))
         self.passed(lat, lon, alt)
+
+    # -- straight runs: flown through, photos taken by position -------------------------------------------
+    def fly_through(self, lat, lon, alt, start=None, toward=None, heading=None):
+        """A fluid GoTo of a straight run (flyaq.flight.runs): the vehicle is commanded toward ``toward``, the
+        run's end (this point when it ends the run), so it keeps its speed through the points inside the run; the
+        transition completes when the drone's progress along the leg from ``start`` (the previous point; None: where
+        the drone is) reaches this point, and the action that follows (a photo) is taken there, in flight.
+
+        The guided target is a point on the run's line a braking distance and more ahead of the drone (the run's
+        end once that is nearer): a target is a stop, so this one is never braked for, and steering at the line
+        instead of straight at the end takes the drone back onto it after a turn within a few metres.
+        Position-triggered: the position sample nearest the point completes it (the point is passed, or the next
+        sample would be farther past it than this one is short of it), so a photo lands within half the distance
+        flown between two samples of its point along the run; the vehicle is asked for its position every
+        ``pass_sample_m`` metres at the speed in force while it flies through."""
+        point = (lat, lon, alt)
+        end = tuple(toward) if toward is not None else point
+        here = self.flying()
+        origin = tuple(start) if start is not None else (tuple(here[0]) if here is not None else self.target or point)
+        self.target = point
+        self._pass_rate_set()
+        run = local_offset(origin, end)
+        run_len = math.sqrt(sum(x * x for x in run))
+        run_unit = tuple(x / run_len for x in run) if run_len > 1e-3 else None
+        leg = local_offset(origin, point)
+        length = math.sqrt(sum(x * x for x in leg))
+        unit = tuple(x / length for x in leg) if length > 1e-3 else run_unit
+        radius = self.t.get("pass_radius_m", 0.25)
+        ahead = self._lookahead()
+
+        def steer(p):
+            """Toward the point ``ahead`` metres past the drone's projection on the run's line, or the run's end."""
+            if run_unit is None:
+                return self.steer(end, heading)
+            along = max(0.0, sum(a * b for a, b in zip(local_offset(origin, p), run_unit))) + ahead
+            if along >= run_len:
+                return self.steer(end, heading)
+            self.steer(from_offset(origin, tuple(along * u for u in run_unit)), heading, move=1.0)
+
+        def reached():
+            here = self.flying()
+            if here is None:
+                return False
+            p = tuple(here[0])
+            steer(p)
+            off = local_offset(point, p)
+            if math.sqrt(sum(x * x for x in off)) <= radius:
+                return True
+            if unit is None:
+                return False
+            last = self._pass_samples
+            if not last or last[-1] != p:
+                self._pass_samples = (last[-1] if last else p, p)
+            before, now = self._pass_samples
+            short = -sum(a * b for a, b in zip(off, unit))  # metres still to fly along the leg
+            step = sum(a * b for a, b in zip(local_offset(before, now), unit))  # flown between the last samples
+            if short > max(step, 0.0) / 2.0:
+                return False
+            # the run's end is a stop: the drone comes onto it, so it is passed once on it, not beside it
+            return end != point or sum(x * x for x in off) - short * short <= radius * radius
+
+        if here is None:
+            self.steer(end, heading)
+        self._wait(reached, self.t["move_timeout_s"], "waypoint %.7f,%.7f" % (lat, lon))
+        self.passed(lat, lon, alt)
+
+    def steer(self, target, heading=None, move=0.0):
+        """Command the guided target ``target`` (lat, lon, alt) unless the one in force is within ``move`` metres
+        of it (re-sent every 5 s all the same: a lost packet is harmless to repeat), then the heading (a new
+        target turns the vehicle toward it); a flavour with its own connection overrides ``send_target``."""
+        old = self._steering
+        if old is not None and old == target or old is not None and move > 0 and \
+                math.sqrt(sum(x * x for x in local_offset(old, target))) < move:
+            if self.now() - self._steered_at <= 5.0:
+                return
+            target = old
+        self._steering = target
+        self._steered_at = self.now()
+        self.send_target(*target)
+        if heading is not None:
+            self.command(MAV_CMD_CONDITION_YAW, heading % 360.0, 0, 1, 0)
+
+    def send_target(self, lat, lon, alt):
+        """One guided go-to command."""
+        self.vehicle.goto_target(lat, lon, alt, self.goto_method)
+
+    def _lookahead(self):
+        """Metres ahead of the drone its guided target is kept: beyond the braking distance at the speed in force
+        (``v^2 / 2a`` with the model's WPNAV_ACCEL) and 2 m, so the vehicle does not slow for it, and at least 6 m;
+        the nearer it is, the sooner a drone off the line after a turn is back on it."""
+        speed = self.speed or float(self.vehicle_data.get("cruise_speed") or 0.0) or 5.0
+        accel = float((self.vehicle_data.get("params") or {}).get("WPNAV_ACCEL") or 250.0) / 100.0
+        return max(6.0, speed * speed / (2.0 * max(accel, 0.1)) + 2.0)
+
+    def _pass_rate_set(self):
+        self._sample_rate(self._pass_rate())
+
+    def _pass_rate(self):
+        """Position samples per second while flying through: one every ``pass_sample_m`` at the speed in force, the
+        period a whole number of 50 ms steps (a simulated vehicle's physics step: samples evenly spaced in distance,
+        so the last step flown foretells the next), at least SAMPLE_HZ."""
+        speed = self.speed or float(self.vehicle_data.get("cruise_speed") or 0.0) or 5.0
+        steps = math.floor(max(self.t.get("pass_sample_m", 0.6), 0.05) / speed / PHYSICS_STEP_S + 1e-9)
+        return max(SAMPLE_HZ, 1.0 / (PHYSICS_STEP_S * max(1, steps)))
+
+    def _sample_rate(self, hz):
+        """Ask for GLOBAL_POSITION_INT ``hz`` times a second (None: the usual SAMPLE_HZ), sent only on a change."""
+        hz = SAMPLE_HZ if hz is None else hz
+        if hz != self._sample_hz:
+            self._sample_hz = hz
+            self.command(MAV_CMD_SET_MESSAGE_INTERVAL, MSG_GLOBAL_POSITION_INT, 1e6 / hz)
+
+    def stop_passing(self):
+        """A GoTo that stops (or any movement not flown through): the next fly_through commands its target anew,
+        and the position stream goes back to SAMPLE_HZ."""
+        self._steering = None
+        self._pass_samples = ()
+        if self._sample_hz is not None:
+            self._sample_rate(None)
 
     def head_to(self, angle):
         """CONDITION_YAW to an absolute heading (degrees from North), waiting until within tolerance."""
@@ -1372,12 +1526,14 @@ class Mission:
             return None
         return {"index": self.current[0], "state": self.current[1], "task": self.current[2]}
 
-    def action(self, name, phase, commands):
+    def action(self, name, phase, commands, in_flight=False):
         """A QBL Action: ('mav', command id, params) as COMMAND_LONG, ('report', text) to the ground station.
-        An instantaneous camera action waits until the drone is settled at its point (settle) and sends the one
-        camera command of the drone model's trigger (camera_commands)."""
+        An instantaneous camera action sends the one camera command of the drone model's trigger
+        (camera_commands): ``in_flight`` (after a fly_through, which completed where the point was reached) at
+        once, else once the drone is settled at its point (settle)."""
         commands = camera_commands(commands, self.vehicle_data.get("camera_trigger"))
-        if phase == "instant" and any(c[0] == "mav" and c[1] in CAMERA_COMMANDS for c in commands):
+        if phase == "instant" and not in_flight and any(c[0] == "mav" and c[1] in CAMERA_COMMANDS
+                                                        for c in commands):
             self.settle()
         for cmd in commands:
             if cmd[0] == "mav":
@@ -1425,6 +1581,7 @@ class Mission:
 
     def land(self):
         v = self.vehicle
+        self.stop_passing()
         v.command(v.mavlink.MAV_CMD_NAV_LAND, 0, 0, 0, 0, 0, 0, 0)
         self._set_mode("LAND")
         self.wait_disarmed()

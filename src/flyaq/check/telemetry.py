@@ -8,7 +8,14 @@ altitude; kinds photo, sent, received, state, failsafe), and reports:
 * the minimum 3D distance of every pair of drones over the whole flight: both tracks are linearly interpolated on
   the union of their sample times, and in every interval the closest approach of the two linear motions is taken;
 * every penetration of a no-fly zone or of an obstacle enlarged by the body size (maxSideLength) alone;
-* every planned photo (a GoTo with an action in the QBL plan) without a photo event within ``photo_tol`` (3 m);
+* every planned photo (a GoTo with an action in the QBL plan) without a photo event within ``photo_tol`` (3 m),
+  and every photo taken more than ``photo_bound`` (1 m, in 3D) from its planned point: a photo taken in flight
+  (issue 16) lands where the drone was when the camera fired, not where the plan put it;
+* the coverage of each photo task judged on the positions where the photos were actually taken (the vehicle's
+  photo events, CAMERA_FEEDBACK on a real one) by the plan checker's own coverage rule
+  (:func:`flyaq.check.coverage.check_coverage`: the camera footprint at each photo's position, or the grid cell a
+  photo was taken in, :func:`judged_positions`); it must reach what the same rule gives the planned photo points,
+  up to the 99.5 % the plan is held to;
 * every drone that does not end landed within ``home_tol`` (3 m) of home and disarmed; every failsafe event;
 * the mission's duration.
 
@@ -24,18 +31,22 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
+import dataclasses
+
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import FlyaqError
+from .coverage import AREA_FRACTION, check_coverage
 from .obstacles import zone_hits
-from .plan import load_plan
+from .plan import Segments, load_plan
 from .violations import Violation, format_position
 
 __all__ = ["Track", "TelemetryResult", "read_telemetry", "read_events", "closest_approach", "check_telemetry",
-           "run_telemetry_check"]
+           "photo_coverage", "judged_positions", "run_telemetry_check", "PHOTO_BOUND"]
 
 PHOTO_TOL = 3.0
+PHOTO_BOUND = 1.0  # m (3D): the farthest a photo may be taken from its planned point (issue 16: in simulation)
 HOME_TOL = 3.0
 LANDED_ALT = 1.0
 TOL = 1e-6
@@ -58,6 +69,8 @@ class TelemetryResult:
     min_pair: dict = field(default_factory=dict)  # (a, b) -> (distance, time)
     photos: tuple = (0, 0)  # (taken, planned)
     required: float = 0.0  # the separation the flight is held to (the mission's minimum unless overridden)
+    photo_offsets: list = field(default_factory=list)  # m: each planned photo's distance to the photo taken for it
+    coverage: dict = field(default_factory=dict)  # photo task -> (fraction from the photos taken, from the plan)
 
 
 def _time(value, where):
@@ -154,7 +167,52 @@ def _interp(track, frame, t):
     return np.column_stack([np.interp(t, track.t, xyz[:, i]) for i in range(3)])
 
 
-def check_telemetry(ws, folder, *, photo_tol=PHOTO_TOL, home_tol=HOME_TOL, separation=None) -> TelemetryResult:
+def _photo_segments(seg, idx, xyz) -> Segments:
+    """The photo GoTos ``idx`` of ``seg`` alone, each ending at ``xyz`` (where its photo was taken): what the
+    coverage rule reads of a plan, so that it judges the photos taken instead of the waypoints planned."""
+    pick = lambda values: [values[k] for k in idx]  # noqa: E731
+    return Segments(drone=seg.drone[idx], p0=xyz, p1=xyz, g0=seg.g1[idx], g1=seg.g1[idx], kind=pick(seg.kind),
+                    state=pick(seg.state), target=pick(seg.target), src_task=pick(seg.src_task),
+                    dst_task=pick(seg.dst_task), src_phase=pick(seg.src_phase), exec_task=pick(seg.exec_task),
+                    action=pick(seg.action))
+
+
+def photo_coverage(plan, idx, taken_xyz) -> dict:
+    """task -> (covered fraction from the photos taken at ``taken_xyz``, covered fraction from the planned photo
+    points) for every task of the photo GoTos ``idx``, by the plan checker's coverage rule on those points alone."""
+    if not len(idx):
+        return {}
+    seg = plan.segments
+    inputs = dict(plan.inputs)
+    inputs["coverage"] = {"maps": None, "tasks": plan.inputs["coverage"]["tasks"]}
+    fractions = []
+    for xyz in (judged_positions(plan, idx, taken_xyz), seg.p1[idx]):
+        _, stats = check_coverage(dataclasses.replace(plan, segments=_photo_segments(seg, idx, xyz), inputs=inputs))
+        fractions.append(stats["tasks"])
+    tasks = {seg.src_task[k] for k in idx} | {seg.dst_task[k] for k in idx}
+    return {t: (fractions[0][t], fractions[1][t]) for t in sorted(tasks) if t in fractions[0] and t in fractions[1]}
+
+
+def judged_positions(plan, idx, taken_xyz) -> np.ndarray:
+    """Where each photo GoTo of ``idx`` counts as taken for the coverage: a task in a camera's terms is judged by the
+    footprint at the photo's actual position; a task given as a grid (cells of its grid size, the paper's sweep(d))
+    credits the cell of a planned point whose photo was taken inside it (within half the grid of the point), and a
+    photo taken outside its cell counts where it was taken."""
+    seg = plan.segments
+    taken = np.asarray(taken_xyz, dtype=float).reshape(-1, 3)
+    grids = {name: d for name, _, d, _, _ in plan.inputs["coverage"]["tasks"] if type(d) is float}
+    out = taken.copy()
+    for n, k in enumerate(idx):
+        d = grids.get(seg.dst_task[k], grids.get(seg.src_task[k]))
+        if d is not None and np.linalg.norm(taken[n, :2] - seg.p1[k, :2]) <= d / 2.0:
+            out[n] = seg.p1[k]
+    return out
+
+
+def check_telemetry(ws, folder, *, photo_tol=PHOTO_TOL, home_tol=HOME_TOL, separation=None,
+                    photo_bound=PHOTO_BOUND) -> TelemetryResult:
+    """What the drones flew against the plan in ``folder`` (see the module's list); ``photo_bound`` is the largest
+    distance allowed between a photo and its planned point."""
     folder = Path(folder)
     plan = load_plan(ws, folder)
     tracks = read_telemetry(folder / "telemetry.csv")
@@ -210,6 +268,7 @@ def check_telemetry(ws, folder, *, photo_tol=PHOTO_TOL, home_tol=HOME_TOL, separ
     # -- photos -------------------------------------------------------------------------------------------------
     seg = plan.segments
     taken = planned = 0
+    offsets, matched, matched_xyz = [], [], []
     for d in plan.drones:
         want = [k for k in range(len(seg)) if seg.drone[k] == plan.drone_index(d.name) and seg.kind[k] == "goto"
                 and seg.action[k]]
@@ -221,15 +280,29 @@ def check_telemetry(ws, folder, *, photo_tol=PHOTO_TOL, home_tol=HOME_TOL, separ
         planned += len(want)
         for k in want:
             if tree is not None:
-                dist, _ = tree.query(seg.p1[k], k=1)
+                dist, j = tree.query(seg.p1[k], k=1)
             else:
                 dist = math.inf
             if dist <= photo_tol:
                 taken += 1
+                offsets.append(float(dist))
+                matched.append(k)
+                matched_xyz.append(tree.data[j])
+                if dist > photo_bound:
+                    out.append(Violation("photo", d.name, seg.target[k], tuple(seg.g1[k]),
+                                         f"planned {seg.action[k]} taken {dist:.2f} m from its point (at most "
+                                         f"{photo_bound:g} m)"))
                 continue
             far = "no photo at all" if not np.isfinite(dist) else f"nearest photo {dist:.1f} m away"
             out.append(Violation("photo", d.name, seg.target[k], tuple(seg.g1[k]),
                                  f"planned {seg.action[k]} not taken within {photo_tol:g} m ({far})"))
+    # -- coverage from the photos taken --------------------------------------------------------------------------
+    coverage = photo_coverage(plan, np.asarray(matched, dtype=int), matched_xyz)
+    for task, (got, claimed) in coverage.items():
+        if got < min(claimed, AREA_FRACTION) - TOL:
+            out.append(Violation("coverage", None, None, None,
+                                 f"task {task}: the photos taken cover {100 * got:.2f} % (the planned photo points "
+                                 f"{100 * claimed:.2f} %, at least {100 * min(claimed, AREA_FRACTION):g} % needed)"))
     # -- landing, disarming, failsafes -------------------------------------------------------------------------
     for d in plan.drones:
         tr = tracks.get(d.name)
@@ -250,7 +323,7 @@ def check_telemetry(ws, folder, *, photo_tol=PHOTO_TOL, home_tol=HOME_TOL, separ
             out.append(Violation("failsafe", e["drone"], None, pos,
                                  f"failsafe at t = {e['time'] - _t0(tracks):.1f} s: {e['detail']}"))
     duration = (max(tr.t[-1] for tr in tracks.values()) - _t0(tracks)) if tracks else 0.0
-    return TelemetryResult(out, float(duration), min_pair, (taken, planned), sep)
+    return TelemetryResult(out, float(duration), min_pair, (taken, planned), sep, offsets, coverage)
 
 
 def _t0(tracks):
@@ -271,6 +344,13 @@ def run_telemetry_check(ws, folder, *, console=None, **kw) -> int:
         pairs.add_row(f"{a} - {b}", f"{dist:.2f}", f"{when:.1f}")
     if res.min_pair:
         console.print(pairs)
+    if res.coverage:
+        cov = Table(title="coverage judged on the photos taken")
+        for col in ("task", "from the photos taken (%)", "from the planned points (%)"):
+            cov.add_column(col)
+        for task, (got, claimed) in res.coverage.items():
+            cov.add_row(task, f"{100 * got:.2f}", f"{100 * claimed:.2f}")
+        console.print(cov)
     if res.violations:
         table = Table(title=f"{len(res.violations)} violation(s) in the flight")
         for col in ("kind", "drone", "state", "position", "what"):
@@ -279,9 +359,13 @@ def run_telemetry_check(ws, folder, *, console=None, **kw) -> int:
             table.add_row(v.kind, v.drone or "-", v.state or "-", format_position(v.position), v.message)
         console.print(table)
     closest = min((v[0] for v in res.min_pair.values()), default=None)
-    summary = (f"duration {res.duration:.1f} s, photos {res.photos[0]}/{res.photos[1]}, "
+    photos = f"photos {res.photos[0]}/{res.photos[1]}"
+    if res.photo_offsets:
+        photos += (f" (from their planned points: median {float(np.median(res.photo_offsets)):.2f} m, "
+                   f"max {max(res.photo_offsets):.2f} m)")
+    summary = (f"duration {res.duration:.1f} s, {photos}, "
                f"closest approach {closest:.2f} m (minimum {res.required:g} m)" if closest is not None else
-               f"duration {res.duration:.1f} s, photos {res.photos[0]}/{res.photos[1]}")
+               f"duration {res.duration:.1f} s, {photos}")
     if res.violations:
         console.print(f"flight is NOT safe: {len(res.violations)} violation(s); {summary}")
         return 1

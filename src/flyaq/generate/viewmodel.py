@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 from ..generators.runtime.flyaq_runtime import DEFAULT_TIMEOUTS as RUNTIME_TIMEOUTS
 from ..errors import FlyaqError
+from ..flight.runs import run_ends
 from ..fresh import value_of
 from ..paths import element_path
 from .naming import comment_label, safe_name
@@ -71,6 +72,10 @@ class OpView:
     take_off_at: float | None = None  # Hover: a wait on the ground's scheduled take-off time (QBL takeOffAt)
     timeout: float | None = None  # Hover: seconds it may wait in the air (QBL timeout; None: the swarm file's)
     seconds: float | None = None  # Hover: a battery swap's seconds on the ground (QBL duration)
+    # fly.j2 (a fluid GoTo of a straight run, flyaq.flight.runs): the previous point of the leg (None: where the
+    # drone is) and the run's end the vehicle is commanded toward, each (lat, lon, alt)
+    start: tuple | None = None
+    toward: tuple | None = None
 
 
 @dataclass
@@ -80,6 +85,7 @@ class ActionView:
     phase: str
     commands: list  # [('mav', id, (7 floats)) | ('report', text)]
     photo: bool
+    in_flight: bool = False  # after a GoTo flown through (fly.j2): a photo is taken at once, where the point was passed
 
 
 @dataclass
@@ -355,10 +361,13 @@ def _script(dbs, drone: DroneView, mission: str, drone_ids) -> ScriptView:
     # a behaviour keeps each action and guard formula once, referred to by many transitions: one view of each
     actions, guards = {}, {}
 
-    def action_view(a):
-        view = actions.get(id(a))
+    def action_view(a, in_flight=False):
+        view = actions.get((id(a), in_flight))
         if view is None:
-            view = actions[id(a)] = (_action(a), a)  # the element kept, so its id stays its own
+            made = _action(a)
+            if made is not None and in_flight:
+                made.in_flight = True
+            view = actions[(id(a), in_flight)] = (made, a)  # the element kept, so its id stays its own
         return view[0]
 
     def guard(f):
@@ -396,8 +405,68 @@ def _script(dbs, drone: DroneView, mission: str, drone_ids) -> ScriptView:
             index=i, func=f"state_{i}", name=_str(name), task=_str(task), phase=phase,
             label=labels[i], task_label=comment_label(task), template=template,
             transitions=tviews, alternatives=alternatives))
+    _fly_through(views, index[id(dbs.initialState)], [_state_task(s) for s in states], action_view,
+                 [[value_of(t, "action") for t, _ in outgoing[i]] for i in range(len(states))])
     return ScriptView(drone=drone, mission=mission, states=views, initial=index[id(dbs.initialState)],
                       final=index[id(dbs.finalState)], file_name=f"{drone.id}.py", counts=counts)
+
+
+def _state_task(state) -> str:
+    return _str(value_of(state, "task"))
+
+
+def _chains(views, initial):
+    """The rows of consecutive GoTo transitions in flight order: [(state index, transition view)], walked from the
+    initial state through the states of one transition (a choice's alternatives each start a row of their own)."""
+    chains, seen, todo = [], set(), [initial]
+    while todo:
+        i = todo.pop()
+        row = []
+        while i not in seen:
+            seen.add(i)
+            tvs = views[i].transitions
+            if len(tvs) != 1 or tvs[0].op.kind != "goto":
+                if row:
+                    chains.append(row)
+                row = []
+                todo.extend(tv.target for tv in tvs[1:])
+                if not tvs:
+                    break
+            else:
+                row.append((i, tvs[0]))
+            i = tvs[0].target
+        if row:
+            chains.append(row)
+    return chains
+
+
+def _fly_through(views, initial, tasks, action_view, actions):
+    """Mark the fluid GoTos the drone flies through (fly.j2): those inside a straight run or starting one
+    (flyaq.flight.runs.run_ends, the one rule the flight model reads too) and those whose photo is taken in
+    flight; each gets the previous point and the run's end, and its photo action the in-flight view. The speed of
+    a leg is its state's task (a task has one speed in force), so a run never spans two tasks."""
+    for row in _chains(views, initial):
+        ops = [tv.op for _, tv in row]
+        if any(op.altitude is None for op in ops):
+            continue
+        lat0, lon0 = ops[0].latitude, ops[0].longitude
+        k = math.cos(math.radians(lat0))
+        pts = [((op.longitude - lon0) * k * 111_320.0, (op.latitude - lat0) * 111_320.0, op.altitude) for op in ops]
+        fluid = [tv.fluid for _, tv in row]
+        ends = run_ends(pts, fluid, [tasks[i] for i, _ in row])
+        for j, (i, tv) in enumerate(row):
+            act = tv.action
+            photo = act is not None and act.photo and act.phase == "instant"
+            starts_run = j + 1 < len(row) and ends[j + 1] != j + 1
+            if not fluid[j] or not (photo or ends[j] != j or starts_run):
+                continue
+            op, end = tv.op, ops[ends[j]]
+            op.template = "fly.j2"
+            op.toward = (end.latitude, end.longitude, end.altitude)
+            if j > 0:
+                op.start = (ops[j - 1].latitude, ops[j - 1].longitude, ops[j - 1].altitude)
+            if photo:
+                tv.action = action_view(actions[i][0], True)
 
 
 def build(root, swarm: dict | None = None, *, behaviours=None) -> "ModelView":

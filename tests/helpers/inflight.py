@@ -1,0 +1,42 @@
+"""Plans whose photos are taken in flight, made from today's plans (issue 16 item 2): every GoTo that carries an
+instant photo action becomes fluid (the QBL of photos in flight: a fluid GoTo to the photo point with the photo as
+its action), the manifest is rewritten for the changed QBL and the scripts are generated from it, as
+``flyaq generate`` does. Until the planner writes such plans itself, the flying side is built and tested on these.
+
+>>> fluid_photos(plan_folder, flavor="dronekit")   # doctest: +SKIP
+12
+"""
+
+from __future__ import annotations
+
+import json
+
+__all__ = ["fluid_photos"]
+
+
+def _photo(t) -> bool:
+    a = t.action
+    if a is None or t.operation is None or t.operation.eClass.name != "GoTo":
+        return False
+    cmds = {int(c.command) for c in a.commands if c.eClass.name == "MavCommand"}
+    return bool(cmds & {203, 2000}) or (not cmds and str(a.name).strip().lower() in ("photo", "takephoto"))
+
+
+def fluid_photos(folder, *, flavor="pymavlink", ws=None) -> int:
+    """Make every photo GoTo of the plan in ``folder`` fluid, regenerate its scripts; the number changed."""
+    from flyaq import planfolder
+    from flyaq.generate import generate_dir
+    from flyaq.workspace import Workspace
+
+    ws = ws or Workspace()
+    folder, _, qbl = planfolder.load_plan_models(ws, folder)
+    changed = 0
+    for dbs in qbl.behaviours:
+        for t in dbs.transitions:
+            if _photo(t) and not t.fluid:
+                t.fluid = True
+                changed += 1
+    ws.models.save(qbl, folder / "mission.qbl.xmi")
+    (folder / planfolder.MANIFEST).write_text(json.dumps(planfolder.manifest_for(folder)), encoding="utf-8")
+    generate_dir(folder, flavor=flavor)
+    return changed
