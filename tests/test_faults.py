@@ -29,12 +29,9 @@ def first(evs, drone, pred):
 
 def test_killed_script_is_reported_and_every_drone_lands(plan_factory):  # noqa: F811
     out = plan_factory("join")
-    # a scenario's times count from the simulator's boot, and every script waits on the ground for the common
-    # mission start (flyaq.simulate.commonstart), sent once all are set up: 0.8-1 s of wall time, 19-26 vehicle s
-    # at 25x (d2 was killed on the ground at 25 s and needed no SmartRTL). At 10x the start came at 8.3 s and d2
-    # sent done(east) at 40.8 s: a kill at 28 s finds d2 in the air, before its done message, unless the start is
-    # held up by more than 2 s of wall time.
-    kill_at = 28.0
+    # a scenario's times count from the common mission start (flyaq.simulate.commonstart): 15 s after it d2 flies
+    # its task east (7-24 s after the start), before its done message, however long the scripts took to set up
+    kill_at = 15.0
     sc = parse_scenario({"faults": [{"kind": "kill", "drone": "d2", "time": kill_at}],
                          "timeouts": {"hover_timeout_s": 40}}, ["d1", "d2"])
     res = simulate(out, speedup=10.0, scenario=sc, timeout=1500.0)
@@ -44,7 +41,9 @@ def test_killed_script_is_reported_and_every_drone_lands(plan_factory):  # noqa:
     evs = events(out)
     # the ground station noticed the dead script and brought its vehicle home along the path it flew (SmartRTL)
     dead = first(evs, "d2", lambda e: e["kind"] == "failsafe" and "script died" in e["detail"])
-    assert dead is not None and float(dead["time"]) >= kill_at
+    start = first(evs, "ground", lambda e: e["detail"].startswith("mission start"))
+    # at the kill's vehicle time: the clock stood still from the kill until the ground station had reacted
+    assert dead is not None and float(dead["time"]) == pytest.approx(float(start["time"]) + kill_at, abs=0.0015)
     assert first(evs, "d2", lambda e: e["detail"].startswith("vehicle mode SMART_RTL")) is not None
     # d1 did not wait for d2's done message until its hover timeout: the ground station declared d2 lost, and d1
     # returned by its route (policy 'return'), reporting it
@@ -73,6 +72,9 @@ def test_link_drop_holds_then_returns_by_its_route(plan_factory):  # noqa: F811
     rtl = first(evs, "d1", lambda e: e["detail"].startswith(("FAILSAFE retrace home", "FAILSAFE vehicle in SMART")))
     assert down and lost and hold and rtl
     t_down, t_lost, t_rtl = float(down["time"]), float(lost["time"]), float(rtl["time"])
+    # the fault at t = 30 s fires 30 s after the common mission start, to the physics step (the clock stops there)
+    start = first(evs, "ground", lambda e: e["detail"].startswith("mission start"))
+    assert t_down == pytest.approx(float(start["time"]) + 30.0, abs=0.0015)
     # detected after heartbeat_loss_s (5 s, vehicle clock), the return after hold_before_rtl_s (3 s)
     assert 4.0 <= t_lost - t_down <= 6.5
     assert 2.8 <= t_rtl - t_lost <= 4.0

@@ -106,9 +106,9 @@ def test_a_second_run_of_a_folder_is_refused_and_events_are_in_time_order(plan_f
 
 
 def test_the_public_event_with_a_killed_script_keeps_every_return_out_of_the_zones(tmp_path):
-    """d1's script is killed at t = 150 s, when the straight line home crosses NF1: its vehicle retraces the flown
-    path (SmartRTL) around NF1 and lands at home; d2 and d3 fly on; no flight crosses a zone; the run ends when
-    the last drone lands, far before any timeout."""
+    """d1's script is killed 111 s after the mission start, when the straight line home crosses NF1: its vehicle
+    retraces the flown path (SmartRTL) around NF1 and lands at home; d2 and d3 fly on; no flight crosses a zone;
+    the run ends when the last drone lands, far before any timeout."""
     from flyaq.check.plan import load_plan
     from flyaq.transform import transform
     from flyaq.workspace import Workspace
@@ -116,20 +116,22 @@ def test_the_public_event_with_a_killed_script_keeps_every_return_out_of_the_zon
     ws = Workspace()
     out = tmp_path / "plan"
     transform(ws, EXAMPLES / "public_event" / "mission.xmi", out)
-    kill_at = 150.0
+    kill_at = 111.0  # after the common start (the scenario's times count from it)
     sc = parse_scenario({"faults": [{"kind": "kill", "drone": "d1", "time": kill_at}]}, ["d1", "d2", "d3"])
     res = simulate(out, speedup=40.0, scenario=sc, timeout=3000.0)
     codes = {d.name: d.code for d in res.drones}
     assert codes["d1"] < 0 and codes["d2"] == 0 and codes["d3"] == 0, (codes, res.problems)
     assert all(d.landed and not d.armed for d in res.drones)
     tel = rows(out / "telemetry.csv")
+    start = next(float(e["time"]) for e in rows(out / "events.csv") if e["detail"].startswith("mission start"))
+    kill_t = start + kill_at  # on the vehicle clock since boot, as the rows are
     d1 = [r for r in tel if r["drone"] == "d1"]
-    after = [r for r in d1 if float(r["time"]) > kill_at + 2.0 and r["armed"] == "1"]
+    after = [r for r in d1 if float(r["time"]) > kill_t + 2.0 and r["armed"] == "1"]
     assert after and {r["mode"] for r in after} == {"SMART_RTL"}
     # the straight line home from where the script died crosses NF1 (so RTL would have flown through it)
     plan = load_plan(ws, out)
     nf1 = next(z for z in plan.zones if z.name == "NF1")
-    at_kill = min(d1, key=lambda r: abs(float(r["time"]) - kill_at))
+    at_kill = min(d1, key=lambda r: abs(float(r["time"]) - kill_t))
     x, y = plan.frame.xy(float(at_kill["longitude"]), float(at_kill["latitude"]))
     home = plan.drones[plan.drone_index("d1")]
     assert LineString([(float(x), float(y)), home.home_xy]).distance(nf1.footprint) < home.r
@@ -147,16 +149,22 @@ def test_a_lost_drone_releases_the_drone_waiting_for_it_at_once(plan_factory):  
     declares d2 lost; d1 returns home (policy 'return', the default) the moment it reaches that wait, instead of
     hovering for its 400 s hover timeout; the run ends once both have landed."""
     out = plan_factory("join")
-    kill_at = 25.0
+    # 15 s after the common start (fault times count from it): d2 flies its task east (7-24 s after the start
+    # at 40x), before its done message; d1 is done with west at 22 s and waits for it
+    kill_at = 15.0
     sc = parse_scenario({"faults": [{"kind": "kill", "drone": "d2", "time": kill_at}],
                          "timeouts": {"hover_timeout_s": 400}}, ["d1", "d2"])
     res = simulate(out, speedup=40.0, scenario=sc, timeout=3000.0)
     evs = rows(out / "events.csv")
     lost = [e for e in evs if e["drone"] == "ground" and e["detail"].startswith("lost d2")]
-    # the ground station notices a dead script at its poll of the processes, on wall time: 2 vehicle s at 40x are
-    # 50 ms of wall time, which a loaded machine once exceeded (27.15 s); 10 s (0.25 s of wall time) is still far
-    # from the 400 s hover timeout the release below must not wait for
-    assert lost and float(lost[0]["time"]) < kill_at + 10.0
+    start = next(e for e in evs if e["drone"] == "ground" and e["detail"].startswith("mission start"))
+    kill = next(e for e in evs if e["drone"] == "d2" and e["detail"].startswith("fault: script killed"))
+    # the simulator's clock stops at the fault's time (the common start + 25 s, both on the 0.05 s physics step)
+    # and stands while the ground station kills, reaps and declares the script lost: the same vehicle time to the
+    # millisecond the rows are written in, whatever the load (it was the ground station's next wall-time poll,
+    # up to 27.15 s for a kill at 25 s from boot)
+    assert float(kill["time"]) == pytest.approx(float(start["time"]) + kill_at, abs=0.0015)
+    assert lost and lost[0]["time"] == kill["time"]
     fs = [e for e in evs if e["drone"] == "d1" and e["kind"] == "failsafe"]
     assert len(fs) == 1 and fs[0]["detail"].startswith("lost: drone d2 lost") and "done(east,d2)" in fs[0]["detail"]
     wait = [e for e in evs if e["drone"] == "d1" and e["kind"] == "state" and e["detail"].startswith("s")
@@ -181,7 +189,7 @@ def test_continue_policy_treats_the_lost_drones_messages_as_received(plan_factor
     ws.models.save(mission, src)
     out = tmp_path / "plan"
     transform(ws, src, out)
-    sc = parse_scenario({"faults": [{"kind": "kill", "drone": "d2", "time": 25}],
+    sc = parse_scenario({"faults": [{"kind": "kill", "drone": "d2", "time": 15}],  # in its task east
                          "timeouts": {"hover_timeout_s": 400}}, ["d1", "d2"])
     res = simulate(out, speedup=40.0, scenario=sc, timeout=3000.0)
     evs = rows(out / "events.csv")

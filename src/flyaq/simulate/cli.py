@@ -39,7 +39,8 @@ def _console():
 @click.option("--speedup", type=float, default=20.0, show_default=True,
               help="Vehicle clock / wall clock of the built-in simulator.")
 @click.option("--scenario", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="JSON file: ground-station track messages, targets, faults (see flyaq.simulate.scenario).")
+              help="JSON file: ground-station track messages, targets, faults, their times in vehicle "
+                   "seconds since the common mission start (see flyaq.simulate.scenario).")
 @click.option("--connect", "connect", multiple=True, metavar="ENDPOINT",
               help="Fly external vehicles instead (e.g. ArduPilot SITL tcp:127.0.0.1:5760): one per drone, in "
                    "swarm order.")

@@ -58,7 +58,7 @@ def external_start(now, start_wall, wall_now, rate):
 class CommonStart:
     """The ground station's side of the common start; a part of :class:`flyaq.simulate.run._Run` (it reads the
     drones, the ground station ``gs``, ``sim``, the script batches; ``prepare`` sets ``start_at`` and
-    ``started_ids``)."""
+    ``started_ids``, and ``mission_zero``: the start on the run's clock, from which a scenario's times count)."""
 
     def hand_out_start(self):
         """Send the start to every ready drone that has not had it, once every script is ready (see the module
@@ -90,7 +90,8 @@ class CommonStart:
         self.sim.hold_clock(True)
         try:
             if self.start_at is None:
-                self.start_at = self.sim.clock.now
+                self.start_at = self.mission_zero = self.sim.clock.now
+                self.next_breakpoint()  # the scenario's first time, set while the clock stands at the start
             late = self.gs.send("mission", drones=ids, kind=rt.START_KIND, data={"at": self.start_at},
                                 timeout=START_ACK_WALL_S)
         finally:
@@ -105,6 +106,7 @@ class CommonStart:
         wall = time.monotonic()
         if self.start_at is None:
             self.start_at = wall + START_MARGIN_WALL_S  # a wall time here: the vehicles' clocks differ
+            self.mission_zero = external_start(self.now(), self.start_at, wall, self.speedup_external)
         for d in todo:
             now = self.now(d) if d.link is not None and d.link.time_boot is not None else None
             at = external_start(now, self.start_at, wall, self.speedup_external)

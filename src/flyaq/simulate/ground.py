@@ -2,6 +2,13 @@
 the scripts' exits (a dead script's vehicle brought home by SmartRTL), the drones waiting for a lost one told so,
 and signals to the scripts.
 
+A scenario's times count from the common mission start (:mod:`.commonstart`; ``mission_zero``, the start on the
+run's clock): nothing of it happens before the start. With the built-in simulator the clock stops at the next
+scenario time (``Simulator.break_at``) until the loop has applied what falls due then: a fault or message happens
+at its vehicle time, not a loop turn (a wall-time poll, seconds of vehicle time at 40x on a loaded host) later. A
+killed script is reaped and its loss declared while the clock still stands at the kill, so the drones waiting for
+it are told at the vehicle time it died.
+
 Used as a part of :class:`flyaq.simulate.run._Run`, whose constructor and start-up set the attributes these
 methods read.
 """
@@ -9,16 +16,23 @@ methods read.
 from __future__ import annotations
 
 import signal
+import subprocess
 
-__all__ = ["GroundSide"]
+__all__ = ["GroundSide", "REAP_WALL_S"]
+
+REAP_WALL_S = 2.0  # wall seconds a SIGKILLed script is waited for (the kernel ends it in milliseconds)
 
 
 class GroundSide:
     """The run's actions on drones and scripts."""
 
     def _scenario(self, t):
-        """The scenario's messages and faults due at vehicle time ``t``, and the links due to come back up."""
-        while self.messages and self.messages[0].time <= t:
+        """The scenario's messages and faults due at vehicle time ``t`` (their times count from the common
+        start), and the links due to come back up."""
+        zero = self.mission_zero
+        if zero is None:  # the mission has not started: nothing of the scenario is due yet
+            return
+        while self.messages and zero + self.messages[0].time <= t:
             m = self.messages.pop(0)
             dests = m.drones if m.drones is not None else [d.id for d in self.drones]
             if m.kind == "found":
@@ -28,13 +42,17 @@ class GroundSide:
                 self.gs.send_track(m.name, drones=dests, timeout=0)
                 detail = f"ground {m.name} to {','.join(dests)}"
             self.event(t, "ground", "sent", detail)
-        while self.faults and self.faults[0].time <= t:
+        while self.faults and zero + self.faults[0].time <= t:
             f = self.faults.pop(0)
             d = self.by_id[f.drone]
             if f.kind == "kill":
                 if d.proc is not None and d.proc.poll() is None:
                     d.killed = True
                     d.proc.kill()
+                    try:  # reaped now, so _poll_scripts sees it dead on this turn, the clock still at t
+                        d.proc.wait(timeout=REAP_WALL_S)
+                    except subprocess.TimeoutExpired:
+                        pass
                 self.event(t, d.name, "state", "fault: script killed (SIGKILL)")
             else:
                 self._set_link_down(d, True)
@@ -46,6 +64,17 @@ class GroundSide:
                 self._set_link_down(d, False)
                 self.links_down.remove(item)
                 self.event(t, d.name, "state", "fault: link up")
+
+    def next_breakpoint(self):
+        """Stop the simulator's clock at the next scenario time (a message, a fault, a link coming back up), or
+        let it run when none is left; called once per loop turn, after everything due has been applied."""
+        if self.sim is None or self.mission_zero is None:
+            return
+        due = [self.mission_zero + q[0].time for q in (self.messages, self.faults) if q]
+        due += [until for until, _ in self.links_down]
+        at = min(due) if due else None
+        if at != self.sim.breakpoint:  # the simulator's lock only when it changes (the loop turns ~80 times a s)
+            self.sim.break_at(at)
 
     def _set_link_down(self, d, down):
         """Cut or restore ``d``'s link at its relay, and tell our simulator (if we run one): a vehicle whose link

@@ -200,6 +200,7 @@ class _Run(StartUp, CommonStart, Observer, GroundSide):
                 self._start_due_scripts()
                 self._poll_scripts(t)
                 self.hand_out_start()
+                self.next_breakpoint()  # the clock stops at the next scenario time (flyaq.simulate.ground)
                 if self.stop_requested and interrupted_at is None:
                     interrupted_at = t
                     self.problems.append(f"interrupted ({signal.Signals(self.signal).name})")
@@ -302,6 +303,8 @@ class _Run(StartUp, CommonStart, Observer, GroundSide):
     def shutdown(self):
         """End every child: SIGTERM, a grace period, SIGKILL; then the ground station, relays, simulator and
         files, each closed even when another fails."""
+        if self.sim is not None:  # no scenario time holds the clock any more: the scripts land on it
+            self.sim.break_at(None)
         # every child ends: SIGTERM, a grace period, SIGKILL
         live = [d for d in self.drones if d.proc is not None and d.proc.poll() is None]
         for d in live:

@@ -1,7 +1,13 @@
 """Scenario files of ``flyaq simulate --scenario FILE``: what the world and the ground station do during a run.
 
-A scenario is a JSON object; every key is optional and every time is in vehicle-clock seconds since the vehicles
-booted (the clock that runs ``--speedup`` times faster than the wall clock)::
+A scenario is a JSON object; every key is optional and every time is in vehicle-clock seconds (the clock that runs
+``--speedup`` times faster than the wall clock) since the common mission start (:mod:`flyaq.simulate.commonstart`),
+the moment every drone begins its mission together, as the plan's times do. The scripts' set-up before it takes
+a varying share of vehicle time (tens of seconds at 40x), so a time since the vehicles booted would find a drone
+at another point of its mission in every run; nothing of a scenario happens before the start. With the built-in
+simulator the clock stops at each scenario time until the ground station has applied it, so a fault at 30 fires
+at 30.000 s after the start (the rows of ``events.csv`` keep the vehicle clock since boot: the ``mission start``
+row says where the scenario's zero lies)::
 
     {
       "messages": [                       # the ground station's scripted messages (the track strategy's m, m')

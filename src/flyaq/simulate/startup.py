@@ -140,6 +140,7 @@ class StartUp:
         # every script waits for one mission start from the ground station (flyaq.simulate.commonstart)
         data["common_start"] = True
         self.start_at, self.started_ids = None, set()
+        self.mission_zero = None  # the common start on the run's clock (now()): a scenario's times count from it
         add_vehicle_data(data, self.dir)  # a swarm.json generated before the scripts set up their vehicles
         for d, entry in zip(self.drones, data["drones"]):
             entry["endpoint"] = f"127.0.0.1:{_free_port()}"

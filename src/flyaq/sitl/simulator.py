@@ -71,6 +71,8 @@ class Simulator:
         self.started_wall = None
         # the ground station holds the clock while it hands every script the common mission start (hold_clock)
         self.ground_hold = False
+        self.breakpoint = None  # vehicle seconds where the clock stops until moved (break_at): a scenario's time
+        self.breakpoint_ticks = None  # the same as a tick count
 
     # ------------------------------------------------------------------ public API
     @property
@@ -101,6 +103,21 @@ class Simulator:
         SYSTEM_TIME notices, as for a lock-step hold)."""
         with self.lock:
             self.ground_hold = bool(on)
+
+    def break_at(self, seconds):
+        """Stop the swarm's clock when it reaches vehicle time ``seconds`` (None: run on), until the next call:
+        ``flyaq simulate`` applies a scenario's fault or message at that very vehicle time, not at whenever its
+        loop (on wall time) next looks at the clock. A time already past holds the clock where it is."""
+        with self.lock:
+            self.breakpoint = None if seconds is None else float(seconds)
+            self.breakpoint_ticks = None if seconds is None else \
+                int(math.ceil(float(seconds) / self.clock.step - 1e-9))
+
+    def _held(self):
+        """Whether the clock must not step now: a ground hold, a breakpoint reached, or a lock-step client."""
+        bp = self.breakpoint_ticks
+        return self.ground_hold or (bp is not None and self.clock.ticks >= bp) or \
+            any(v.lockstep_holds() for v in self.vehicles)
 
     def client_ended(self, index):
         """The script of vehicle ``index`` (0-based) has ended (its process exited): the lock step no longer
@@ -207,7 +224,7 @@ class Simulator:
                 for key, _ in events:
                     key.data()
                 n = clock.steps_due(max_steps=max_steps)
-                held = self.ground_hold or any(v.lockstep_holds() for v in self.vehicles)
+                held = self._held()
                 for i in range(n):
                     if held:
                         clock.hold(n - i)  # the steps not run are not owed later (no burst)
@@ -218,7 +235,7 @@ class Simulator:
                     # telemetry on the step it falls due, so a client in lock step sees every sample's time
                     for v in self.vehicles:
                         v.telemetry()
-                    held = self.ground_hold or any(v.lockstep_holds() for v in self.vehicles)
+                    held = self._held()
                 for v in self.vehicles:
                     v.telemetry()
                     v.missions.poll()
