@@ -126,7 +126,7 @@ def transform(mission, out_dir, flavor, no_scripts, timings, force, max_waypoint
 
     Writes mission.qbl.xmi, divide.xmi, appr.xmi, cover.xmi, trace.xmi (and scripts/, swarm.json) atomically.
     """
-    from .export.stats import plan_statistics, statistics_lines
+    from .export.stats import pieces_of_plan, plan_statistics, statistics_lines
     from .models.gcpause import paused_gc
     from .planning.pieces import dropped_lines
     from .transform import transform as run_transform
@@ -138,7 +138,8 @@ def transform(mission, out_dir, flavor, no_scripts, timings, force, max_waypoint
         # computed while the QBL file is being written; printed once every file is in place
         table, rows = plan_table(result)
         # survey statistics, as a ground station shows them: area, photos, spacings, makespan
-        return table, statistics_lines(plan_statistics(ws, (result.mission, result.qbl), summaries=rows))
+        return table, statistics_lines(plan_statistics(ws, (result.mission, result.qbl), summaries=rows,
+                                                       pieces=pieces_of_plan(result.plan)))
 
     stages = {} if timings else None
     with paused_gc(keep=True), _limits(max_waypoints):

@@ -2,6 +2,12 @@
 count, the photo spacing and the lane spacing actually planned; per drone the distance, the flight time and the
 time spent waiting for messages; the mission's makespan (message waits included, :mod:`flyaq.summary`).
 
+A zone that obstacles or no-fly zones cut into pieces is not flown whole: the planner drops the pieces no drone can
+fly (:mod:`flyaq.planning.pieces`) and leaves out what lies in the zones' buffers. Its ``flyable`` size is what
+Divide handed the drones (the sum of the Divide parts, the Divide model's ``area``; a line's stretches by their
+length) and its ``dropped`` size what the plan records as dropped (the manifest's ``dropped``); both are shown
+beside the zone's whole size when they differ from it.
+
 Lanes are the runs of consecutive task movements at one heading (the enriched points of Cover, FLYAQ paper
 section 3.3); the lane spacing is the median distance between neighbouring lanes, measured across them.
 
@@ -21,9 +27,10 @@ from pyproj import Geod
 from ..escaping import terminal_text
 from .plan import load_plan_data, plan_data
 
-__all__ = ["plan_statistics", "statistics_lines"]
+__all__ = ["plan_statistics", "statistics_lines", "pieces_of_plan", "pieces_of_folder"]
 
 _GEOD = Geod(ellps="WGS84")
+_SHOWN_DIFFERENCE = 0.5  # m² (m of a line): a flyable size closer than this to the zone's is the zone's own
 
 
 def _xy(lon, lat, lon0, lat0):
@@ -75,26 +82,93 @@ def _lane_spacing(lanes):
     return st.median(gaps) if gaps else None
 
 
-def plan_statistics(ws, source, summaries=None) -> dict:
+def _flown_size(part) -> float:
+    """m² of a planner's polygon or volume part (its base), m of a line part, 0 for a point."""
+    from ..geometry.types import PolygonZone, VolumeZone
+
+    if isinstance(part, PolygonZone):
+        return float(part.area.area)
+    if isinstance(part, VolumeZone):
+        return float(part.base.area)
+    return float(getattr(part, "area", 0.0)) or float(getattr(part, "length", 0.0))
+
+
+def pieces_of_plan(plan) -> dict:
+    """Task name -> {"flyable", "dropped"} (m², m of a line) of the planner's :class:`flyaq.planning.model.Plan`:
+    the sizes of the parts Divide gave the drones, and the area the pieces no drone can fly took with them."""
+    out = {}
+    for task, _names, _starts, result in plan.divisions:
+        rec = out.setdefault(task.name, {"flyable": 0.0, "dropped": 0.0})
+        rec["flyable"] += sum(_flown_size(p) for p in result.parts)
+    for name, p in getattr(plan, "pieces", {}).items():
+        out.setdefault(name, {"flyable": 0.0, "dropped": 0.0})["dropped"] = float(p.dropped_area)
+    return out
+
+
+def pieces_of_folder(folder) -> dict:
+    """The same as :func:`pieces_of_plan`, read from a plan folder: the Divide model's part areas (a line part's
+    length from its coordinates) and the manifest's ``dropped`` record. Parsed as plain XML through the hardened
+    parser (a plan folder is untrusted input)."""
+    from lxml import etree
+
+    from ..models.xmlsafe import SAFE_PARSER
+    from ..planfolder import read_manifest
+
+    folder = Path(folder)
+    out = {}
+    root = etree.parse(str(folder / "divide.xmi"), SAFE_PARSER).getroot()
+    for mapping in root.iter("mappings"):
+        task = next((el.get("task") for el in mapping.iter("input")), None)
+        if task is None:
+            continue
+        rec = out.setdefault(task, {"flyable": 0.0, "dropped": 0.0})
+        for part in mapping.iter("parts"):
+            if part.get("kind") == "line":
+                rec["flyable"] += _length([(float(c.get("longitude")), float(c.get("latitude")))
+                                           for c in part.iter("boundary")])
+            else:
+                rec["flyable"] += float(part.get("area") or 0.0)
+    for task, rec in ((read_manifest(folder) or {}).get("dropped") or {}).items():
+        out.setdefault(task, {"flyable": 0.0, "dropped": 0.0})["dropped"] = float(rec.get("area") or 0.0)
+    return out
+
+
+def _pieces_columns(row, pieces):
+    """``flyable`` and ``dropped`` of a polygon or line task (None where the zone is flown whole)."""
+    got = pieces.get(row["task"])
+    whole = row["area"] if row["zone"] == "polygon" else row["length"] if row["zone"] == "line" else None
+    if got is None or whole is None:
+        return None, None
+    dropped = got["dropped"] if got["dropped"] > 0.0 else None
+    if dropped is None and abs(got["flyable"] - whole) < _SHOWN_DIFFERENCE:
+        return None, None
+    return got["flyable"], dropped
+
+
+def plan_statistics(ws, source, summaries=None, pieces=None) -> dict:
     """``source`` is a plan folder or a (mission, qbl) pair (``summaries``: that plan's summaries, if computed
-    already). Returns {mission, makespan, tasks: [...], drones: [...]}; distances in metres, times in seconds,
-    areas in square metres."""
+    already; ``pieces``: :func:`pieces_of_plan` of the plan, else the zones count whole, which a folder never
+    does: it is read with :func:`pieces_of_folder`). Returns {mission, makespan, tasks: [...], drones: [...]};
+    distances in metres, times in seconds, areas in square metres; a task's ``flyable`` and ``dropped`` are
+    None unless its zone was not flown whole."""
     if isinstance(source, (str, Path)):
         plan = load_plan_data(ws, source)
+        pieces = pieces_of_folder(plan.folder)
     else:
         mission, qbl = source
         plan = plan_data(ws, mission, qbl, summaries)
     tasks = []
     for z in plan.tasks:
         row = {"task": z.name, "zone": z.kind, "strategy": z.strategy, "gridSize": z.grid,
-               "drones": list(z.drones), "area": None, "length": None, "photos": 0, "photoSpacing": None,
-               "laneSpacing": None, "distance": 0.0, "time": 0.0}
+               "drones": list(z.drones), "area": None, "length": None, "flyable": None, "dropped": None,
+               "photos": 0, "photoSpacing": None, "laneSpacing": None, "distance": 0.0, "time": 0.0}
         if z.kind == "polygon":
             row["area"] = _area_perimeter(z.coords)[0]
         elif z.kind == "volume":
             row["area"] = _area_perimeter(z.coords)[1] * (z.height or 0.0)  # the facades inspected
         elif z.kind == "line":
             row["length"] = _length(z.coords)
+        row["flyable"], row["dropped"] = _pieces_columns(row, pieces or {})
         spacings, lane_gaps = [], []
         for d in plan.drones:
             segs = [s for s in d.segments if s.task == z.name]
@@ -129,7 +203,11 @@ def statistics_lines(stats) -> list[str]:
     shown = partial(terminal_text, markup=False)
     out = [f"mission {shown(stats['mission'])}: makespan {_fmt(stats['makespan'], ' s')}"]
     for t in stats["tasks"]:
-        size = (f"area {_fmt(t['area'], ' m²')}" if t["area"] is not None else f"length {_fmt(t['length'], ' m')}")
+        unit = " m²" if t["area"] is not None else " m"
+        size = (f"area {_fmt(t['area'], unit)}" if t["area"] is not None else f"length {_fmt(t['length'], unit)}")
+        if t.get("flyable") is not None:  # a zone in pieces: what the drones fly, and what no drone can
+            size += f" (flyable {_fmt(t['flyable'], unit)}"
+            size += f", dropped {_fmt(t['dropped'], unit, 1)})" if t.get("dropped") is not None else ")"
         out.append(f"task {shown(t['task'])}: {size}, {t['photos']} photos, photo spacing "
                    f"{_fmt(t['photoSpacing'], ' m', 1)}, lane spacing {_fmt(t['laneSpacing'], ' m', 1)}, "
                    f"{_fmt(t['distance'], ' m')} flown in {_fmt(t['time'], ' s')}")
