@@ -5,6 +5,8 @@ the clients (one pymavlink TCP connection per vehicle, parsing every message, an
 to 20 m, then a guided go-to 2 km away so every vehicle is in the air during the measurement) run in one child
 process, so the two CPU figures are separate. CPU is in percent of one core (2 cores = 200 %).
 
+``--terrain`` puts every vehicle over a synthetic elevation model (one ground look-up per physics step).
+
 Target: with 50 vehicles at speed-up 20 the simulator keeps the requested speed-up (real-time factor >= 19) on two
 cores while its clients run.
 """
@@ -78,9 +80,25 @@ def _client(endpoints, seconds):
         m.close()
 
 
-def run_case(n, speedup, seconds):
+def _rolling_ground():
+    """A synthetic 1 arc-second tile under the benchmark's homes (ArduPilot SITL's CMAC): 584 m with 5 m rolls
+    every ~300 m, low enough that the flights at 20 m never touch it, so every step pays the ground look-up."""
+    import numpy as np
+
+    from flyaq.terrain import ElevationModel
+
+    k = np.arange(3601) * 2.0 * np.pi / 10.0
+    heights = 584.0 + 5.0 * np.sin(k)[:, None] * np.cos(k)[None, :]
+    return ElevationModel(heights, 149.0, -36.0, 150.0, -35.0, "rolling")
+
+
+def run_case(n, speedup, seconds, terrain=False):
     from flyaq.sitl import Simulator
     sim = Simulator(n, speedup=speedup, port_base=0)
+    if terrain:  # every vehicle over an elevation model (flyaq.sitl.terrain): a ground look-up per physics step
+        ground = _rolling_ground()
+        for v in sim.vehicles:
+            v.use_terrain(ground)
     sim.start()
     proc = subprocess.Popen([sys.executable, __file__, "--client", "--seconds", str(seconds), *sim.endpoints],
                             stdout=subprocess.PIPE, text=True)
@@ -115,6 +133,7 @@ def main(argv=None):
     ap.add_argument("--seconds", type=float, default=8.0)
     ap.add_argument("--n", default="1,10,50")
     ap.add_argument("--speedup", type=float, default=20.0)
+    ap.add_argument("--terrain", action="store_true", help="vehicles over a synthetic elevation model")
     ap.add_argument("endpoints", nargs="*")
     args = ap.parse_args(argv)
     if args.client:
@@ -123,7 +142,7 @@ def main(argv=None):
     rows = []
     prev_child = 0.0
     for n in [int(x) for x in args.n.split(",")]:
-        r = run_case(n, args.speedup, args.seconds)
+        r = run_case(n, args.speedup, args.seconds, args.terrain)
         # RUSAGE_CHILDREN accumulates over the children reaped so far: take the difference per case
         total = r["client_cpu_pct_total"]
         r["client_cpu_s"] = total - prev_child

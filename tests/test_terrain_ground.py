@@ -119,3 +119,108 @@ def test_self_check_refuses_a_plan_that_takes_the_mast_as_standing_on_flat_groun
     with pytest.raises(FlyaqError, match="obstacle 'mast'"):
         transform(ws, _mast_mission(ws, tmp_path), tmp_path / "plan", scripts=False)
     assert not (tmp_path / "plan").exists()
+
+
+# -- the simulated vehicles over the model's ground ------------------------------------------------------------
+
+def _vehicle_on_the_hill_tile(events):
+    from helpers.missions import LAT0, LON0
+
+    from flyaq.sitl.clock import SimClock
+    from flyaq.sitl.vehicle import Vehicle
+    from flyaq.terrain import ElevationModel
+
+    from test_terrain import HILL, hill_heights
+
+    dem = ElevationModel(hill_heights(), 13.0, 42.0, 14.0, 43.0, "N42E013.hgt")
+    v = Vehicle(1, (LAT0, LON0, 0.0), SimClock(speedup=1.0, step=0.05), ekf_delay=0.0, emit=events.append)
+    v.use_terrain(dem)
+    north, east = (HILL[1] - LAT0) * 111194.9, (HILL[0] - LON0) * 111194.9 * np.cos(np.radians(LAT0))
+    return v, dem, (north, east)
+
+
+def _fly(v, seconds):
+    for _ in range(int(seconds / 0.05)):
+        v.step(0.05)
+
+
+def test_a_simulated_vehicle_stands_on_the_models_ground_and_lands_on_the_hill():
+    """Home on the model's ground (GLOBAL_POSITION_INT: alt AMSL, relative_alt above home); a flight over the hill's
+    top at 40 m lands on it, ~20 m above home, with its height above the ground in TERRAIN_REPORT."""
+    from helpers.missions import LAT0, LON0
+
+    from flyaq.sitl.modes import GUIDED, LAND
+
+    events = []
+    v, dem, top = _vehicle_on_the_hill_tile(events)
+    home = float(dem.ground([LON0], [LAT0])[0])
+    pos = v._msg_GLOBAL_POSITION_INT()
+    assert pos.alt == pytest.approx(home * 1000, abs=1) and pos.relative_alt == 0
+    assert v.state.alt_msl == pytest.approx(home) and v.state.home[2] == pytest.approx(home)
+    v.set_mode(GUIDED)
+    assert v.arm()[0] and v.takeoff(40.0)[0]
+    _fly(v, 25.0)
+    v.guided_goto(top[0], top[1], 40.0)
+    _fly(v, 60.0)
+    report = v._msg_TERRAIN_REPORT()
+    ground = float(dem.ground([v.true_latlon()[1]], [v.true_latlon()[0]])[0])
+    assert report.terrain_height == pytest.approx(ground, abs=0.01) and ground - home > 15.0
+    assert report.current_height == pytest.approx(home + 40.0 - ground, abs=0.1)
+    v.set_mode(LAND)
+    _fly(v, 40.0)
+    landed = [e for e in events if e["type"] == "landed"]
+    assert len(landed) == 1 and not v.armed and v.body.on_ground
+    assert landed[0]["alt"] == pytest.approx(ground - home, abs=0.05)  # on the hill, not at the home level
+    assert v._msg_GLOBAL_POSITION_INT().alt == pytest.approx(ground * 1000, abs=60)
+    assert not [e for e in events if e["type"] == "crash"]
+
+
+def test_a_simulated_vehicle_flying_into_the_hill_crashes():
+    from flyaq.sitl.modes import GUIDED
+
+    events = []
+    v, dem, top = _vehicle_on_the_hill_tile(events)
+    v.set_mode(GUIDED)
+    assert v.arm()[0] and v.takeoff(12.0)[0]
+    _fly(v, 15.0)
+    v.guided_goto(top[0], top[1], 12.0)  # the hill's top is ~20 m above home
+    _fly(v, 60.0)
+    crash = [e for e in events if e["type"] == "crash"]
+    assert len(crash) == 1 and not v.armed and v.body.on_ground
+    assert v.body.alt == pytest.approx(v.body.floor) and 11.5 < v.body.floor < 12.6  # where the slope met 12 m
+    assert crash[0]["ground"] == pytest.approx(v.origin[2] + v.body.floor, abs=0.1)
+
+
+@pytest.mark.slow
+def test_simulate_flies_a_terrain_following_plan_over_the_models_ground_and_reports_a_crash(tmp_path):
+    """flyaq simulate puts the plan's terrain/ copy under the vehicles: the survey 25 m above the hill flies and
+    lands at home (exit 0, the recorded altitudes above home rise with the hill); the same plan with one waypoint
+    lowered by hand into the hill's side crashes there, and the run says so naming the drone (exit 1)."""
+    import csv
+
+    from helpers.cli import run_cli
+
+    from flyaq.workspace import Workspace
+
+    mission = hill_mission(Workspace(), tmp_path)
+    plan = tmp_path / "plan"
+    assert run_cli("transform", mission, "-o", plan).returncode == 0
+    r = run_cli("simulate", plan, "--speedup", "80", "--quiet", timeout=240)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = [row for row in csv.DictReader(ln for ln in open(plan / "telemetry.csv") if not ln.startswith("#"))]
+    alts = [float(row["altitude"]) for row in rows]
+    assert max(alts) > 25.0 + 10.0  # 25 m above the hill's ground, which rises ~20 m above home
+    assert "crash" not in (plan / "events.csv").read_text()
+
+    qbl = plan / "mission.qbl.xmi"
+    text = qbl.read_text()
+    dem = read_hgt(tmp_path / "N42E013.hgt")
+    spots = [(m, float(dem.ground([float(m.group(1))], [float(m.group(2))])[0])) for m in re.finditer(
+        r'<position longitude="([-0-9.e]+)" latitude="([-0-9.e]+)" altitude="([-0-9.e]+)"/>', text)]
+    top, _ = max(spots, key=lambda s: s[1])  # the waypoint over the highest ground, ~20 m above home
+    qbl.write_text(text.replace(top.group(0), top.group(0).replace(f'altitude="{top.group(3)}"',
+                                                                   'altitude="3.0"'), 1))
+    assert run_cli("generate", plan).returncode == 0
+    r = run_cli("simulate", plan, "--speedup", "80", "--quiet", timeout=240)
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert re.search(r"d1: crashed into the ground \(7\d\d\.\d+ m AMSL\)", r.stdout + r.stderr), r.stdout

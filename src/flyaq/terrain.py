@@ -41,7 +41,7 @@ from .errors import FlyaqError
 __all__ = ["ElevationModel", "HGT_SIZES", "HGT_VOID", "MIN_HEIGHT", "MAX_HEIGHT", "MAX_SAMPLES", "load_dem",
            "read_hgt", "read_geotiff", "parse_hgt_name", "hgt_bytes", "dem_path", "PLAN_TERRAIN_DIR",
            "mission_terrain", "copy_into_plan", "use_dem", "mission_folder",
-           "plan_model_files", "plan_copy_name"]
+           "plan_model_files", "plan_copy_name", "plan_terrain"]
 
 #: samples per side an SRTM tile may have (3 and 1 arc-second tiles)
 HGT_SIZES = (1201, 3601)
@@ -287,3 +287,18 @@ def plan_model_files(path) -> tuple:
     from .planfolder import MODEL_FILES
 
     return MODEL_FILES if path is None else (*MODEL_FILES, f"{PLAN_TERRAIN_DIR}/{plan_copy_name(path)}")
+
+
+def plan_terrain(folder):
+    """The elevation model of the plan in ``folder`` (its ``terrain/`` copy, the one its manifest hashes into the
+    digest), or None for a plan over flat ground: what ``flyaq simulate`` puts under its simulated vehicles."""
+    from .planfolder import read_manifest
+
+    manifest = read_manifest(folder) or {}
+    names = [n for n in manifest.get("files", {}) if n.startswith(f"{PLAN_TERRAIN_DIR}/")]
+    if not names:
+        return None
+    path = Path(folder) / names[0]
+    if not path.is_file():
+        raise FlyaqError(f"{folder}: its elevation model {names[0]} is not there (run flyaq transform again)")
+    return load_dem(path)

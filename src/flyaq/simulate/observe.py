@@ -109,6 +109,10 @@ class Observer:
                 self.event(t, d.name, "state", f"camera found target {e.get('target')}", *pos)
             elif kind == "fence":
                 self.event(t, d.name, "failsafe", f"fence breach {e.get('breach')}: {e.get('action')}", *pos)
+            elif kind == "crash":
+                what = f"crashed into the ground ({e.get('ground')} m AMSL)"
+                self.event(t, d.name, "failsafe", what, *pos)
+                self.problems.append(f"{d.name}: {what} at t={t:.1f} s")
             elif kind == "battery_failsafe":
                 stage, left = e.get("stage", "low"), e.get("remaining")
                 what = f"battery failsafe ({stage}, {100 * left:.1f} % left)" if left is not None else \

@@ -92,11 +92,15 @@ class StartUp:
                 self.say("note: targets cannot be placed in external vehicles' worlds; ignored")
         else:
             from ..sitl import Simulator
+            from ..terrain import plan_terrain
 
+            ground = plan_terrain(self.dir)  # the plan's own ground under every vehicle (None: flat)
             params = [battery_params(self.models[d.name]) if d.name in self.models else None for d in self.drones]
             self.sim = Simulator([(d.home[0], d.home[1], 0.0) for d in self.drones], speedup=self.speedup,
                                  port_base=0, telemetry_cap_hz=self.telemetry_cap_hz,
                                  on_event=self.sim_events.append, params=params)
+            for v in self.sim.vehicles if ground is not None else ():
+                v.use_terrain(ground)
             for t in self.scenario.targets:
                 self.sim.add_target(t.name, t.longitude, t.latitude)
             self.sim.start()

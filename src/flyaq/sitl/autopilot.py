@@ -129,7 +129,7 @@ class Autopilot(AutoMission, Failsafes, Camera):
 
     def descent_rate(self):
         p = self.params
-        if self.body.alt > p["LAND_ALT_LOW"] / 100.0:
+        if self.body.alt - self.body.floor > p["LAND_ALT_LOW"] / 100.0:
             high = p["LAND_SPEED_HIGH"] / 100.0
             return high if high > 0 else p["WPNAV_SPEED_DN"] / 100.0
         return max(p["LAND_SPEED"] / 100.0, 0.1)
@@ -229,7 +229,7 @@ class Autopilot(AutoMission, Failsafes, Camera):
         if self.is_flying() and not force:
             return False, "Disarm: vehicle is flying"
         self.armed = False
-        self.body.on_ground = self.body.alt <= 0.05
+        self.body.on_ground = self.body.alt <= self.body.floor + 0.05
         self.capture = None
         self.takeoff_alt = None
         self.breadcrumbs = None
@@ -240,7 +240,7 @@ class Autopilot(AutoMission, Failsafes, Camera):
     def takeoff(self, alt):
         if self.mode != GUIDED or not self.armed:
             return False, "Takeoff: must be armed in GUIDED"
-        if not self.body.on_ground and self.body.alt > 1.0:
+        if not self.body.on_ground and self.body.alt - self.body.floor > 1.0:
             return False, "Takeoff: already flying"
         alt = max(float(alt), 1.0)
         self.body.on_ground = False
@@ -386,24 +386,31 @@ class Autopilot(AutoMission, Failsafes, Camera):
         if not self.armed:
             if not b.on_ground:  # disarmed in the air (forced): it falls
                 self.target, self.velocity, self.climb = None, (0.0, 0.0, -10.0), None
-                step(b, None, (0.0, 0.0, -10.0), None, self.limits(descent=10.0), (0.0, 0.0), dt)
-                if b.alt <= 0.0:
+                step(b, None, (0.0, 0.0, -10.0), None, self.limits(descent=10.0), (0.0, 0.0), dt,
+                     floor_at=self.floor_at)
+                if b.alt <= b.floor:
                     b.on_ground = True
                     b.vn = b.ve = b.cmd_vn = b.cmd_ve = 0.0
             return
         self.update_autopilot(dt)
-        if b.on_ground and self.target is not None and self.target[2] > 0.05 and self.landing is None:
+        if b.on_ground and self.target is not None and self.target[2] > b.floor + 0.05 and self.landing is None:
             b.on_ground = False
         descent = -self.climb if self.climb is not None and self.climb < 0 else None
         step(b, self.target, self.velocity, self.yaw_target, self.limits(descent), self.wind(), dt,
-             self.yaw_dir, self.climb)
-        if not b.on_ground and b.alt > 0.3:
+             self.yaw_dir, self.climb, self.floor_at)
+        if b.hit:  # flew into the ground of an elevation model (flyaq.sitl.terrain)
+            self.crash()
+            return
+        if not b.on_ground and b.alt - b.floor > 0.3:
             self.flew_since_arming = True
         if self.breadcrumbs is not None and self.mode != SMART_RTL:
             self.breadcrumbs.record(self.here(), max(self.params["SRTL_ACCURACY"], 0.5),
                                     max(int(self.params["SRTL_POINTS"]), 2))
-        if not b.on_ground and b.alt <= 0.0 and (self.landing is not None or
-                                                 (self.target is not None and self.target[2] <= 0.0)):
+        if not b.on_ground and b.alt <= b.floor and (self.landing is not None or
+                                                     (self.target is not None and self.target[2] <= b.floor)):
+            if self.landing is None and self.floor_at is not None:  # sent below a model's ground, not landing
+                self.crash()
+                return
             self.touchdown()
         # auto-disarm: on the ground with the motors spinning and nothing to do
         if b.on_ground:
@@ -418,7 +425,7 @@ class Autopilot(AutoMission, Failsafes, Camera):
     def touchdown(self):
         b = self.body
         b.on_ground = True
-        b.alt = 0.0
+        b.alt = b.floor
         b.vn = b.ve = b.vz = b.cmd_vn = b.cmd_ve = 0.0
         self.landing = None
         self.climb = None

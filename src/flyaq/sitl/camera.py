@@ -77,9 +77,10 @@ class Camera:
         self.check_targets()
 
     def footprint_radius(self):
-        if self.body.alt < 0.5:
+        height = self.body.alt - self.body.floor  # above the ground under it, where the targets lie
+        if height < 0.5:
             return 0.0
-        return self.body.alt * math.tan(math.radians(max(min(self.params["CAM1_HFOV"], 170.0), 1.0)) / 2.0)
+        return height * math.tan(math.radians(max(min(self.params["CAM1_HFOV"], 170.0), 1.0)) / 2.0)
 
     def check_targets(self):
         r = self.footprint_radius()

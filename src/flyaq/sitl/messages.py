@@ -94,6 +94,27 @@ class Messages:
             int((b.alt - self.home_ground) * 1000), int(b.vn * 100), int(b.ve * 100), int(-b.vz * 100),
             int(b.yaw * 100) % 36000)
 
+    def _msg_TERRAIN_REPORT(self, lat=None, lon=None):
+        """The ground under the vehicle (or under ``lat``, ``lon``: a TERRAIN_CHECK's point) in m AMSL, and the
+        vehicle's height above it; None (not sent) over flat ground, where the vehicle has no terrain data, as an
+        ArduPilot without TERRAIN_ENABLE."""
+        g = self.ground
+        if g is None:
+            return None
+        b = self.body
+        if lat is None:
+            lat, lon = self.reported_latlon()
+            ground = self.origin[2] + b.floor
+        else:
+            ground = g.amsl(lat, lon)
+        return self.mav.terrain_report_encode(int(lat * 1e7), int(lon * 1e7), int(min(g.spacing_m, 65535)),
+                                              ground, self.origin[2] + b.alt - ground, 0, 1)
+
+    def _on_TERRAIN_CHECK(self, peer, m):
+        msg = self._msg_TERRAIN_REPORT(m.lat * 1e-7, m.lon * 1e-7)
+        if msg is not None:
+            self.reply(peer, msg)
+
     def _msg_LOCAL_POSITION_NED(self):
         b = self.body
         return self.mav.local_position_ned_encode(self.clock.boot_ms(), b.n, b.e, -b.alt, b.vn, b.ve, -b.vz)

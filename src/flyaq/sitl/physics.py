@@ -7,7 +7,8 @@ step. Wind pushes the vehicle by the part the controller has not learnt yet (a f
 constant ``WIND_TAU``), so a gust makes it drift and then recover. Roll and pitch are derived from acceleration and
 speed (tilt into the manoeuvre, lean into the wind), limited by ``ANGLE_MAX``.
 
-Positions are north/east metres from the vehicle's home and altitude metres above home (flat ground at 0).
+Positions are north/east metres from the vehicle's home and altitude metres above home; the ground is at
+``Body.floor`` (0, flat, unless the vehicle flies over an elevation model: :mod:`flyaq.sitl.terrain`).
 
 Example::
 
@@ -21,13 +22,14 @@ Example::
 import math
 from dataclasses import dataclass
 
-__all__ = ["Body", "Limits", "step", "offset_to_latlon", "latlon_to_offset", "wrap_360", "wrap_180", "G",
+__all__ = ["Body", "Limits", "step", "HIT_SPEED", "offset_to_latlon", "latlon_to_offset", "wrap_360", "wrap_180", "G",
            "WIND_TAU"]
 
 EARTH_RADIUS = 6378137.0
 G = 9.80665
 WIND_TAU = 3.0  # s: how fast the position controller learns a steady wind
 DRAG = 0.12  # 1/s: speed-proportional lean that holds a constant cruise speed
+HIT_SPEED = 0.5  # m/s across: meeting the ground faster than this is flying into it (ArduPilot lands slower)
 
 
 def offset_to_latlon(lat0, lon0, north, east):
@@ -84,6 +86,8 @@ class Body:
     wind_est_n: float = 0.0
     wind_est_e: float = 0.0
     on_ground: bool = True
+    floor: float = 0.0  # the ground under the body, m above home (0: flat; flyaq.sitl.terrain over a model)
+    hit: bool = False  # the last step flew into the ground (see step's floor_at)
 
 
 def stop_speed(dist, accel, dt):
@@ -104,13 +108,16 @@ def _approach(current, desired, max_delta):
     return desired
 
 
-def step(body, target, velocity, yaw_target, lim, wind, dt, yaw_dir=0, climb=None):
+def step(body, target, velocity, yaw_target, lim, wind, dt, yaw_dir=0, climb=None, floor_at=None):
     """Advance ``body`` by ``dt`` seconds.
 
     ``target`` is (north, east, alt) to fly to, or None; ``velocity`` (vn, ve, vup) is used when ``target`` is None
     (None for both means hold: brake to zero velocity); ``climb`` (m/s, up positive) overrides the vertical part of
     either (used to land at a fixed descent rate). ``yaw_target`` (deg) or None; ``yaw_dir`` forces the turn
     direction (1 clockwise, -1 counter-clockwise, 0 shortest). ``wind`` is (north, east) m/s the air moves.
+    ``floor_at(north, east)`` (None: the ground stays at ``body.floor``) gives the ground under the new position;
+    a body that ends the step below it while moving faster than :data:`HIT_SPEED` across has flown into the
+    ground (``body.hit``); one that meets it more slowly (a landing, a creep up a slope) stands on it.
     """
     # --- horizontal: desired ground velocity
     if target is not None:
@@ -168,8 +175,11 @@ def step(body, target, velocity, yaw_target, lim, wind, dt, yaw_dir=0, climb=Non
     body.n += body.vn * dt
     body.e += body.ve * dt
     body.alt += body.vz * dt
-    if body.alt <= 0.0 and body.vz <= 0.0:
-        body.alt = 0.0
+    if floor_at is not None:
+        body.floor = floor_at(body.n, body.e)
+        body.hit = body.alt < body.floor - 1e-6 and math.hypot(body.vn, body.ve) > HIT_SPEED
+    if body.alt <= body.floor and (body.vz <= 0.0 or body.alt < body.floor):
+        body.alt = body.floor
         body.vz = 0.0
 
     # --- yaw, rate limited

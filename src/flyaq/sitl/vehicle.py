@@ -91,6 +91,8 @@ class Vehicle(Battery, Telemetry, Messages, Commands, ParamProtocol, MissionLink
         self.home_n = self.home_e = 0.0
         self.home_alt = alt
         self.home_ground = 0.0
+        self.ground = None  # flat ground at the origin's altitude, unless use_terrain gives a model
+        self.floor_at = None  # the physics step's ground look-up: ground.floor over a model
         self.body = Body()
         self.enc = Encoder(sysid, compid)
         self.mav = self.enc.mav
@@ -130,9 +132,38 @@ class Vehicle(Battery, Telemetry, Messages, Commands, ParamProtocol, MissionLink
     def gps_ok(self):
         return self.clock.now >= min(1.0, self.ekf_delay)
 
+    def use_terrain(self, dem):
+        """Stand on the ground of the elevation model ``dem`` (:class:`flyaq.terrain.ElevationModel`) from now on,
+        before any client connects: the EKF origin and home move to the model's ground at home (so
+        GLOBAL_POSITION_INT's ``alt`` is AMSL and ``relative_alt`` above home, as ArduPilot's), and the vehicle
+        takes off from, lands on and may crash into the ground under it."""
+        from .terrain import Ground
+
+        lat, lon = self.origin[0], self.origin[1]
+        self.ground = Ground(dem, lat, lon, 0.0)
+        alt = self.ground.amsl(lat, lon)
+        self.ground.alt0 = alt
+        self.origin = (lat, lon, alt)
+        self.home_alt = self.origin[2] + self.home_ground
+        self.floor_at = self.ground.floor
+        self.body.floor = self.ground.floor(self.body.n, self.body.e)
+        if self.body.on_ground:
+            self.body.alt = self.body.floor
+
+    def crash(self):
+        """The vehicle flew into the ground (``body.hit``, see :func:`flyaq.sitl.physics.step`): the event
+        ``crash`` where it hit, and the motors stopped there, as ArduPilot's crash check disarms."""
+        b = self.body
+        self.emit("crash", ground=round(self.origin[2] + b.floor, 2), **self.position_fields())
+        self.text(2, "Crash: flew into the ground")
+        b.alt, b.on_ground, b.hit = b.floor, True, False
+        b.vn = b.ve = b.vz = b.cmd_vn = b.cmd_ve = 0.0
+        self.target, self.velocity, self.climb, self.landing, self.rtl = None, None, None, None, None
+        self.disarm(force=True, reason="crash")
+
     def set_home_here(self):
         self.home_n, self.home_e = self.body.n, self.body.e
-        self.home_ground = self.body.alt if not self.body.on_ground else 0.0
+        self.home_ground = self.body.alt if not self.body.on_ground else self.body.floor
         self.home_alt = self.origin[2] + self.home_ground
         self.rebuild_fence()
         self.send_home()
