@@ -3,7 +3,8 @@ boundaries, with a return home, a landing, a battery swap and a take-off between
 full battery is refused with one line naming the drone, the task and the shortfall.
 
 The public event's drone model is given a short endurance: 200 s cannot fit its farthest lane (refused), 500 s
-fits in sorties (planned, checked, flown)."""
+fits in sorties (planned, checked, flown). Its photo grid is a hover survey here (capture="hover"): taken in flight,
+d1's photos fit one 500 s battery, and no endurance then cuts d1's flight while d3's farthest photo still fits."""
 
 from __future__ import annotations
 
@@ -23,6 +24,8 @@ def _public_event(repo, tmp_path, endurance):
     text = (repo / "examples" / "public_event" / "mission.xmi").read_text(encoding="utf-8")
     assert 'endurance="1500.0"' in text
     src = tmp_path / f"event{endurance:g}.xmi"
+    text = text.replace('<tasks xsi:type="monitoring:PhotoGridTask"', '<tasks xsi:type="monitoring:PhotoGridTask" '
+                        'capture="hover"')
     src.write_text(text.replace('endurance="1500.0"', f'endurance="{endurance:.1f}"'), encoding="utf-8")
     return src
 
@@ -85,8 +88,8 @@ def test_endurance_500_is_planned_in_sorties_each_checked(sortie_plan):
     cover = ws.models.load(sortie_plan / "cover.xmi")
     pieces = [m for m in cover.mappings if m.input.drone == "d1"]
     assert len(pieces) == 2 and pieces[0].output.sortieEnds and not pieces[1].output.sortieEnds
-    pts = [(p.longitude, p.latitude, p.altitude) for m in pieces for p in m.output.points]
-    assert len(pts) == len(set(pts)) == 73
+    pts = [(p.longitude, p.latitude, p.altitude) for m in pieces for p in m.output.points if p.pointOfInterest]
+    assert len(pts) == len(set(pts)) == 73  # the photos (turnarounds outside the zone are waypoints only)
     # flyaq check: every flight lands above the reserve, the zones are covered
     res = run_cli("check", sortie_plan)
     assert res.returncode == 0, res.stdout + res.stderr
@@ -149,6 +152,10 @@ def test_a_sortie_ends_between_two_tasks_and_inside_one(ws, tmp_path):
     b.seq(first, second)
     b.seq(second, end)
     b.model.endurance = 260.0
+    # photos in flight would fit the second field in one flight, or not even one 150 m lane in a 200 s battery:
+    # the three sorties this test is about are those of a hover survey
+    hover = first.eClass.findEStructuralFeature("capture").eType.getEEnumLiteral("hover")
+    first.capture = second.capture = hover
     src, out = tmp_path / "m.xmi", tmp_path / "plan"
     ws.models.save(b.mission, src)
     transform(ws, src, out)

@@ -42,6 +42,7 @@ from .groundwaits import plan_ground_waits
 from .pieces import PiecesPlanned, plan_pieces
 from .sorties import plan_sorties
 from .terrain import apply_terrain, obstacles_over_ground, task_altitude
+from .turnarounds import plan_turnarounds
 
 __all__ = ["Planner", "plan_mission"]
 
@@ -122,6 +123,7 @@ class Planner:
                 for d, leg in zip(task.drones, legs):
                     self.drones[d.name].legs.append(leg)
                     cp[d.name] = np.asarray(leg.cover[-1, :3], float)
+        plan_turnarounds(self)  # in-flight lanes turn outside their zone where that is free
         speeds = task_speeds(self.mission)
         approaches = {name: [leg.approach for leg in dp.legs] for name, dp in self.drones.items()}
         for name, dp in self.drones.items():

@@ -27,6 +27,7 @@ import math
 import numpy as np
 from shapely.geometry import LineString
 
+from ..camera import in_flight
 from ..errors import FlyaqError
 from ..flight import Step, hover_energy, params_of, speed_in_force, step_costs
 
@@ -153,6 +154,7 @@ def plan_sorties(planner, name, speeds, waits=None, approaches=None, hovers=None
             wait_at(j)
             used, pos = 0.0, home
         v = speed_in_force(params, speeds.get(leg.task.name))  # a slow task costs more per metre
+        passed = _passed(planner, leg)
         cover = leg.cover[:, :3]
         ends = lane_ends(cover, every=isinstance(leg.part, LineString))
         approach = np.asarray(leg.approach, float)
@@ -160,26 +162,26 @@ def plan_sorties(planner, name, speeds, waits=None, approaches=None, hovers=None
         first = cover[:ends[0]]
         # a wait for messages at the entry, hovering (none after a landing: the drone then waits on the ground)
         hover = 0.0 if pos is home else hover_energy(params, hovers.get(j, 0.0))
-        need = _there(params, approach, first, v) + hover + _home_energy(planner, params, name, first[-1])
+        need = _there(params, approach, first, v, passed) + hover + _home_energy(planner, params, name, first[-1])
         if used + need > budget and pos is not home:
             prev = dp.legs[j - 1]
             prev.breaks.append((len(prev.cover), planner.return_home(name, prev.cover[-1, :3]), None))
             leg.approach = approach = planner.approach_from_home(name, leg, 0)
             used, hover = 0.0, 0.0
-            need = _there(params, approach, first, v) + _home_energy(planner, params, name, first[-1])
+            need = _there(params, approach, first, v, passed) + _home_energy(planner, params, name, first[-1])
         if need > budget:
             _refuse(name, leg.task, need, budget, params)
-        used += _there(params, approach, first, v) + hover
+        used += _there(params, approach, first, v, passed) + hover
         last = ends[0]
         for end in ends[1:]:
             lane = cover[last - 1:end]
-            cost = path_energy(params, lane, speed=v)
+            cost = path_energy(params, lane, speed=v, fluid=passed)
             back = _home_energy(planner, params, name, cover[end - 1])
             if used + cost + back > budget:
                 # end the sortie after point `last`; resume at point `last` from home
                 ret = planner.return_home(name, cover[last - 1])
                 out = planner.approach_from_home(name, leg, last)
-                again = _there(params, out, cover[last:end], v) + _lift(params)
+                again = _there(params, out, cover[last:end], v, passed) + _lift(params)
                 if again + back > budget:
                     _refuse(name, leg.task, again + back, budget, params)
                 leg.breaks.append((last, ret, out))
@@ -195,16 +197,27 @@ def _whole(planner, params, name, speeds, waits) -> float:
     home and back counted in it too: more than any one of its flights uses)."""
     legs = planner.drones[name].legs
     total = sum(_there(params, np.asarray(waits[j][1] if j in waits else leg.approach, float), leg.cover[:, :3],
-                       speed_in_force(params, speeds.get(leg.task.name))) for j, leg in enumerate(legs))
+                       speed_in_force(params, speeds.get(leg.task.name)), _passed(planner, leg))
+                for j, leg in enumerate(legs))
     total += sum(path_energy(params, ret, land=True, fluid=True) for ret, _ in waits.values())
     return total + _home_energy(planner, params, name, legs[-1].cover[-1, :3])
 
 
-def _there(params, approach, points, speed) -> float:
+def _there(params, approach, points, speed, passed=False) -> float:
     """Battery used along an Appr path (fluid, at cruise speed) and then through cover ``points`` (each a stop, at
-    the task's ``speed``)."""
+    the task's ``speed``; ``passed``: photos taken in flight, the points passed but the last)."""
     return path_energy(params, approach, fluid=True) + path_energy(params, np.vstack([approach[-1:], points]),
-                                                                   speed=speed)
+                                                                   speed=speed, fluid=passed)
+
+
+def _passed(planner, leg) -> bool:
+    """The leg's cover points are passed, not stopped at: its photos are taken in flight
+    (:func:`flyaq.camera.in_flight`; a planner without a workspace, as in some tests, stops)."""
+    ws = getattr(planner, "ws", None)
+    if ws is None:
+        return False
+    spec = ws.task_spec(leg.task)
+    return spec.action is not None and in_flight(leg.task, spec.zone, spec.action)
 
 
 def _lift(params) -> float:
