@@ -125,6 +125,8 @@ def test_the_plan_is_checked_clean_over_the_hill(plan):
                    "keeps the approach's end (the lane start, not cover[0]) at the flat altitude, and "
                    "check/footprint.py altitude_faults compares altitudes above take-off with the GSD's height")
 def test_the_terrain_following_variant_flies_every_photo_at_the_gsd_height_above_the_ground(tmp_path):
+    """The survey as issue 16 asks for it (``build_mission.py --ground``): once this passes (XPASS fails the
+    suite), the example switches to it."""
     r = _script(LAQUILA / "build_mission.py", "--ground", tmp_path / "m.xmi")
     assert r.returncode == 0, r.stderr
     shutil.copyfile(LAQUILA / "dem.tif", tmp_path / "dem.tif")

@@ -3,27 +3,23 @@
 Each drone's QGroundControl ``.plan`` goes through MAVSDK's QGC importer (MissionRaw, which needs a System: the
 project's simulated ArduCopter) and is uploaded to that vehicle and downloaded back; each drone's ``QGC WPL 110``
 file, the same items for ground stations that read no ``.plan`` (MAVProxy 1.8's ``wp load`` reads only the QGC WPL
-formats), is uploaded by MAVProxy ``wp load`` and downloaded with pymavlink. Every item the clients hold is compared
+formats: ``wp load d1.plan`` prints "Unable to load d1.plan - Unsupported waypoint format '{'"), is uploaded by
+MAVProxy ``wp load`` and downloaded with pymavlink. Every item the clients hold is compared
 command by command with the ``.plan`` as the export wrote it, the camera commands (DO_DIGICAM_CONTROL 203,
 IMAGE_START_CAPTURE 2000, DO_SET_CAM_TRIGG_DIST 206) among them.
 """
 
 import json
 import math
-import os
 import shutil
-import signal
-import subprocess
-import sys
 import time
 
 import pytest
-from pymavlink import mavutil
 
 from helpers.cli import run_cli
 from helpers.laquila import laquila_plan
+from helpers.mavclients import TIMEOUT, download_mission, mavproxy_command, start_wp_load, stop_session
 
-TIMEOUT = 30.0
 CAMERA = {203, 2000, 206}  # DO_DIGICAM_CONTROL, IMAGE_START_CAPTURE, DO_SET_CAM_TRIGG_DIST
 GLOBAL_FRAMES = {0, 3, 5, 6, 10, 11}  # latitude/longitude in x/y (MAV_FRAME_GLOBAL*, *_INT)
 DRONES = ("d1", "d2", "d3")
@@ -138,70 +134,24 @@ def test_mavsdk_imports_and_uploads_every_plan_with_its_camera_items(exported):
             raw.destroy()
 
 
-def _mavproxy():
-    exe = shutil.which("mavproxy.py")
-    if exe is None:
-        pytest.skip("mavproxy.py not installed")
-    return [sys.executable, exe]
-
-
-def _download(endpoint):
-    """Every mission item of the vehicle at ``endpoint`` (seq 0, its home, included) as MISSION_ITEM_INT."""
-    m = mavutil.mavlink_connection(endpoint, source_system=254)
-    try:
-        assert m.wait_heartbeat(timeout=TIMEOUT) is not None
-        m.mav.mission_request_list_send(1, 1, 0)
-        count = m.recv_match(type="MISSION_COUNT", blocking=True, timeout=TIMEOUT).count
-        got = []
-        for seq in range(count):
-            m.mav.mission_request_int_send(1, 1, seq, 0)
-            w = m.recv_match(type="MISSION_ITEM_INT", blocking=True, timeout=TIMEOUT,
-                             condition=f"MISSION_ITEM_INT.seq=={seq}")
-            assert w is not None, f"item {seq} not downloaded"
-            got.append(w)
-        return got
-    finally:
-        m.close()
-
-
-def _wp_load(cmd, endpoint, wpl, cwd):
-    """MAVProxy headless, started: ``wp load WPL`` once the link is up (stop it with :func:`_stop`)."""
-    env = dict(os.environ, HOME=str(cwd))  # no ~/.mavinit.scr of the developer
-    return subprocess.Popen(
-        cmd + [f"--master={endpoint}", "--daemon", "--non-interactive", "--no-state",
-               "--load-module=flyaq.sitl.mavproxy_afterlink", f"--cmd=afterlink wp load {wpl}"],
-        cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-        start_new_session=True)
-
-
-def _stop(proc):
-    """Stop MAVProxy (its whole session); what it printed."""
-    os.killpg(proc.pid, signal.SIGTERM)
-    try:
-        return proc.communicate(timeout=10)[0].decode(errors="replace")
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        return proc.communicate()[0].decode(errors="replace")
-
-
 @pytest.mark.slow
 def test_mavproxy_wp_load_uploads_every_drones_mission_with_its_camera_items(exported, tmp_path):
-    cmd = _mavproxy()
+    cmd = mavproxy_command()
     from flyaq.sitl import Simulator
 
     for drone in DRONES:
         doc, items = _plan_items(exported, drone)
         lat, lon, _ = doc["mission"]["plannedHomePosition"]
         with Simulator([(lat, lon, 0.0)], speedup=1.0, port_base=0) as sim:
-            proc = _wp_load(cmd, sim.endpoints[0], exported / f"{drone}.waypoints", tmp_path)
+            proc = start_wp_load(cmd, sim.endpoints[0], exported / f"{drone}.waypoints", tmp_path)
             try:
                 end = time.monotonic() + TIMEOUT
                 while len(sim.vehicles[0].store.items[0]) != len(items) + 1 and time.monotonic() < end:
                     time.sleep(0.05)
                 assert len(sim.vehicles[0].store.items[0]) == len(items) + 1, f"{drone}: wp load uploaded nothing"
-                got = _download(sim.endpoints[0])
+                got = download_mission(sim.endpoints[0])
             finally:
-                out = _stop(proc)
+                out = stop_session(proc)
         assert f"Loaded {len(items) + 1} waypoints" in out, out[-2000:]
         assert len(got) == len(items) + 1
         for k, (w, want) in enumerate(zip(got[1:], items), start=1):
