@@ -2,7 +2,10 @@
 message waits included), and with ``--telemetry`` the flown times beside them.
 
 Each QBL segment is put in a category: take-off, approach (entering a task), the task itself, waiting for
-messages (a Hover on done messages, FLYAQ paper Definition 6), return (leaving) and landing. Flown bars come from
+messages (a Hover on done messages, FLYAQ paper Definition 6), return (leaving), landing, and ground: the time a
+drone spends landed in the middle of its mission, between a landing and the next take-off (a sortie's battery
+swap, a wait on the ground for a message before a later task, the wait of a take-off for its swap), which is
+neither task time nor a wait in the air (it costs no battery). Flown bars come from
 ``events.csv`` ``state`` events (the runtime logs "STATE (task T)" on entering each state; the state's outgoing
 segment gives the category), or, without events, from the armed span of ``telemetry.csv``. Flown times start at
 the first flown state of any drone (or the first armed sample), so drones keep their relative offsets.
@@ -24,7 +27,8 @@ from . import png_metadata
 __all__ = ["Bar", "planned_bars", "flown_bars", "write_timeline", "CATEGORY_COLOURS"]
 
 CATEGORY_COLOURS = {"take-off": "#4d4d4d", "approach": "#9ecae1", "task": "#3182bd", "waiting": "#fdae6b",
-                    "return": "#c7e9c0", "landing": "#31a354"}
+                    "return": "#c7e9c0", "landing": "#31a354", "ground": "#a6761d"}
+_LABELLED = {"task": "white", "waiting": "black", "ground": "white"}  # categories whose bars carry their label
 
 
 @dataclass
@@ -36,7 +40,13 @@ class Bar:
     end: float
 
 
-def _category(seg):
+def _category(seg, landed=False):
+    """(category, label) of one segment; ``landed``: the drone is on the ground (after a landing, before the next
+    take-off)."""
+    if landed:
+        if seg.messages:
+            return "ground", "landed: wait " + ", ".join(seg.messages)
+        return "ground", "battery swap" if seg.op == "Hover" else "landed"
     if seg.op == "TakeOff":
         return "take-off", "take-off"
     if seg.op == "Land":
@@ -60,14 +70,34 @@ def _merge(bars):
     return out
 
 
+def _pieces(segments):
+    """(segment, [(category, label, start offset, end offset or None)]) for each segment in flight order: a
+    segment between a Land and the next TakeOff (or before the first) is ground time; a TakeOff's wait (for its
+    battery swap, for its scheduled take-off) is ground time before its climb (offsets from the segment's start;
+    None: its end)."""
+    landed = True  # a drone starts on the ground: what it does before its first take-off is ground time too
+    for seg in segments:
+        if seg.op == "TakeOff":
+            climb = _category(seg)
+            if seg.wait > 0.0:
+                yield seg, [("ground", "battery swap", 0.0, seg.wait), (*climb, seg.wait, None)]
+            else:
+                yield seg, [(*climb, 0.0, None)]
+            landed = False
+            continue
+        yield seg, [(*_category(seg, landed), 0.0, None)]
+        landed = landed or seg.op == "Land"
+
+
 def planned_bars(plan) -> list[Bar]:
+    """The bars of every drone's estimated timeline, in flight order, equal neighbours merged."""
     bars = []
     for d in plan.drones:
-        for seg in d.segments:
-            cat, label = _category(seg)
-            if seg.end <= seg.start:
-                continue
-            bars.append(Bar(d.name, cat, label, seg.start, seg.end))
+        for seg, parts in _pieces(d.segments):
+            for cat, label, a, b in parts:
+                start, end = seg.start + a, seg.end if b is None else seg.start + b
+                if end > start:
+                    bars.append(Bar(d.name, cat, label, start, end))
     return _merge(bars)
 
 
@@ -81,7 +111,7 @@ def flown_bars(plan, folder) -> list[Bar]:
     events = read_events(folder / "events.csv") if (folder / "events.csv").is_file() else []
     tracks = read_telemetry(folder / "telemetry.csv") if (folder / "telemetry.csv").is_file() else {}
     states = [e for e in events if e["kind"] == "state" and e["time"] is not None]
-    by_state = {d.name: {s.state: s for s in d.segments} for d in plan.drones}
+    by_state = {d.name: {s.state: (s, parts) for s, parts in _pieces(d.segments)} for d in plan.drones}
     if states:
         t0 = min(e["time"] for e in states)
     else:
@@ -97,12 +127,14 @@ def flown_bars(plan, folder) -> list[Bar]:
             end_t = float(tracks[d.name].t[-1]) if d.name in tracks and len(tracks[d.name].t) else mine[-1]["time"]
             for e, nxt in zip(mine, [*mine[1:], None]):
                 state = str(e["detail"]).split(" (", 1)[0].strip()
-                seg = by_state[d.name].get(state)
+                seg, parts = by_state[d.name].get(state, (None, ()))
                 stop = nxt["time"] if nxt is not None else end_t
                 if seg is None or stop <= e["time"]:
                     continue
-                cat, label = _category(seg)
-                bars.append(Bar(d.name, cat, label, e["time"] - t0, stop - t0))
+                for cat, label, a, b in parts:  # a take-off's planned swap wait, capped to the state's flown span
+                    lo, hi = e["time"] + a, stop if b is None else min(stop, e["time"] + b)
+                    if hi > lo:
+                        bars.append(Bar(d.name, cat, label, lo - t0, hi - t0))
         elif d.name in tracks:
             tr = tracks[d.name]
             armed = [float(tr.t[i]) for i in range(len(tr.t)) if tr.armed[i]]
@@ -126,7 +158,7 @@ def write_timeline(plan, path, *, folder=None, telemetry: bool = False, dpi: int
         rows.append((name, "planned"))
         if telemetry:
             rows.append((name, "flown"))
-    fig = Figure(figsize=(10, 1.2 + 0.55 * len(rows)))
+    fig = Figure(figsize=(10, 1.5 + 0.55 * len(rows)))
     ax = fig.add_subplot(1, 1, 1)
     y_of = {r: len(rows) - 1 - k for k, r in enumerate(rows)}
     horizon = max([b.end for b in planned + flown] + [1.0])
@@ -136,9 +168,10 @@ def write_timeline(plan, path, *, folder=None, telemetry: bool = False, dpi: int
             ax.barh(y, b.end - b.start, left=b.start, height=0.7 if kind == "planned" else 0.45,
                     color=CATEGORY_COLOURS[b.category], edgecolor="white", lw=0.5,
                     hatch="//" if kind == "flown" else None)
-            if b.category in ("task", "waiting") and (b.end - b.start) > horizon * 0.06:
-                ax.text((b.start + b.end) / 2, y, plot_text(b.label) if b.category == "task" else "wait",
-                        ha="center", va="center", fontsize=7, color="white" if b.category == "task" else "black", clip_on=True)
+            if b.category in _LABELLED and (b.end - b.start) > horizon * 0.06:
+                text = {"task": plot_text(b.label), "waiting": "wait", "ground": "ground"}[b.category]
+                ax.text((b.start + b.end) / 2, y, text, ha="center", va="center", fontsize=7,
+                        color=_LABELLED[b.category], clip_on=True)
     ms = plan.makespan
     ax.axvline(ms, color="#d62728", lw=1, ls="--")
     ax.text(ms, len(rows) - 0.4, f" makespan {ms:.0f} s", color="#d62728", fontsize=7, va="bottom")
@@ -154,9 +187,9 @@ def write_timeline(plan, path, *, folder=None, telemetry: bool = False, dpi: int
     handles = [Patch(color=c, label=k) for k, c in CATEGORY_COLOURS.items()]
     if telemetry:
         handles.append(Patch(facecolor="white", edgecolor="#333", hatch="//", label="flown"))
-    ax.legend(handles=handles, fontsize=7, ncol=len(handles), loc="upper center", bbox_to_anchor=(0.5, -0.28 if len(rows) < 5 else -0.15),
-              frameon=False)
-    fig.tight_layout()
+    # the legend in a strip of its own below the axes (a fixed 0.3 inch), so it never covers the axis label
+    fig.legend(handles=handles, fontsize=7, ncol=len(handles), loc="lower center", frameon=False)
+    fig.tight_layout(rect=(0.0, 0.3 / fig.get_figheight(), 1.0, 1.0))
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata=png_metadata(plan))
     path = Path(path)
