@@ -61,21 +61,37 @@ def _photos_planned(folder, drone):
         c.eClass.name == "MavCommand" and c.command in (203, 2000) for c in t.action.commands))
 
 
+def _photos_in_file(items):
+    """The photos a drone's mission items take: one per shutter command (203/2000), and on each lane flown with a
+    trigger distance (DO_SET_CAM_TRIGG_DIST d > 0 after its first waypoint, 0 after its last) one at its start
+    plus one every d metres to its end."""
+    count, here, start, every = 0, None, None, None
+    for it in items:
+        p = it["params"]
+        if it["command"] == 16:
+            here = (p[4], p[5])
+        elif it["command"] in (203, 2000):
+            count += 1
+        elif it["command"] == 206 and p[0] > 0.0:
+            assert every is None and here is not None, "a trigger distance set twice, or before any waypoint"
+            start, every = here, p[0]
+        elif it["command"] == 206:
+            assert every is not None, "a trigger distance stopped that was not started"
+            dy = (here[0] - start[0]) * 111_320.0
+            dx = (here[1] - start[1]) * 111_320.0 * math.cos(math.radians(start[0]))
+            count += round(math.hypot(dx, dy) / every) + 1
+            every = None
+    assert every is None, "a trigger distance left on"
+    return count
+
+
 def test_every_plan_file_takes_the_drones_photos_with_camera_items(exported):
-    """What the clients must keep: the camera items the export writes for each drone's photos."""
+    """What the clients must keep: the camera items the export writes, which take the drone's planned photos."""
     for drone in DRONES:
         _, items = _plan_items(exported, drone)
-        cams = [it for it in items if it["command"] in CAMERA]
-        assert cams, f"{drone}: no camera item"
-        photos = _photos_planned(exported, drone)
-        shots = [it for it in cams if it["command"] in (203, 2000)]
-        triggers = [it for it in cams if it["command"] == 206]
-        if triggers:  # photos in flight: the trigger distance set at each lane's start, 0 (off) at its end
-            assert triggers[0]["params"][0] > 0.0 and triggers[-1]["params"][0] == 0.0
-            on = [t["params"][0] for t in triggers]
-            assert all((a > 0.0) != (b > 0.0) for a, b in zip(on, on[1:])), on
-        else:  # a photo at each planned point: one shutter command each (param5 = 1: shoot)
-            assert len(shots) == photos and all(it["params"][4] == 1.0 for it in shots if it["command"] == 203)
+        assert any(it["command"] in CAMERA for it in items), f"{drone}: no camera item"
+        assert all(it["params"][4] == 1.0 for it in items if it["command"] == 203)  # param5 = 1: shoot
+        assert _photos_in_file(items) == _photos_planned(exported, drone), drone
 
 
 def _compare(got, want, where):
