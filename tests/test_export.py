@@ -17,6 +17,7 @@ from pymavlink import mavutil, mavwp
 
 from flyaq.errors import FlyaqError
 from flyaq.export import export_plan, load_plan_data, mission_items, plan_statistics
+from flyaq.export.items import photo_lanes
 from flyaq.export.cli import register
 from flyaq.summary import release_times, summarize_qbl
 from flyaq.transform import transform
@@ -68,12 +69,18 @@ def test_plan_files_are_qgc_plans_of_the_drone(plans, name):
         cmds = [it["command"] for it in m["items"]]
         assert cmds[0] == 22 and cmds[-1] == 21
         assert all(it["type"] == "SimpleItem" and len(it["params"]) == 7 for it in m["items"])
-        gotos = [s for s in d.segments if s.op == "GoTo"]
+        # a lane of photos taken in flight is its first and last waypoint, the photos triggered by distance
+        # between them (tests/test_export_camera_triggers.py): the points inside it have no item
+        lanes = photo_lanes(d.segments)
+        inner = {k for a, (b, _) in lanes.items() for k in range(a + 1, b)}
+        in_lanes = {k for a, (b, _) in lanes.items() for k in range(a, b + 1)}
+        gotos = [s for k, s in enumerate(d.segments) if s.op == "GoTo" and k not in inner]
         assert cmds.count(16) == len(gotos)
+        assert cmds.count(206) == 2 * len(lanes)
         wps = [it for it in m["items"] if it["command"] == 16]
         got = [x for w in wps for x in w["params"][4:7]]
         assert got == pytest.approx([x for s in gotos for x in (s.to[1], s.to[0], s.to[2])], abs=1e-8)
-        shots = [s for s in d.segments if s.action is not None]
+        shots = [s for k, s in enumerate(d.segments) if s.action is not None and k not in in_lanes]
         mav = sum(1 for s in shots for c in s.commands if c[0] != "report")
         # an action carrying both ways of taking a photo exports the one of the drone model's cameraTrigger
         both = sum(1 for s in shots if {c[0] for c in s.commands} >= {203, 2000})
@@ -94,7 +101,11 @@ def test_action_parameters_come_from_the_extension(plans):
     assert shots and all(it["params"] == [101, 0, 1, 0, 0, 0, 0] for it in shots)
     ws, folder = plans["public_event"]
     doc = json.loads((folder / "d1.plan").read_text())
-    assert {tuple(it["params"]) for it in doc["mission"]["items"] if it["command"] == 203} == {(0, 0, 0, 0, 1, 0, 0)}
+    # the public event's photos are taken in flight: its lanes trigger the camera by distance, any photo left a
+    # command of its own has the camera's parameters
+    assert {tuple(it["params"]) for it in doc["mission"]["items"] if it["command"] == 203} <= {(0, 0, 0, 0, 1, 0, 0)}
+    lanes = photo_lanes(load_plan_data(ws, folder).drone("d1").segments)
+    assert sum(1 for it in doc["mission"]["items"] if it["command"] == 206) == 2 * len(lanes)
 
 
 def test_message_waits_become_loiters_with_a_warning(plans):

@@ -22,8 +22,9 @@ def _photo(t) -> bool:
     return bool(cmds & {203, 2000}) or (not cmds and str(a.name).strip().lower() in ("photo", "takephoto"))
 
 
-def fluid_photos(folder, *, flavor="pymavlink", ws=None) -> int:
-    """Make every photo GoTo of the plan in ``folder`` fluid, regenerate its scripts; the number changed."""
+def fluid_photos(folder, *, flavor="pymavlink", ws=None, fluid=True) -> int:
+    """Make every photo GoTo of the plan in ``folder`` fluid (``fluid=False``: stopping, photos taken hovering),
+    regenerate its scripts; the number changed."""
     from flyaq import planfolder
     from flyaq.generate import generate_dir
     from flyaq.workspace import Workspace
@@ -33,8 +34,8 @@ def fluid_photos(folder, *, flavor="pymavlink", ws=None) -> int:
     changed = 0
     for dbs in qbl.behaviours:
         for t in dbs.transitions:
-            if _photo(t) and not t.fluid:
-                t.fluid = True
+            if _photo(t) and bool(t.fluid) != fluid:
+                t.fluid = fluid
                 changed += 1
     ws.models.save(qbl, folder / "mission.qbl.xmi")
     (folder / planfolder.MANIFEST).write_text(json.dumps(planfolder.manifest_for(folder)), encoding="utf-8")

@@ -11,6 +11,14 @@ whose leg is flown at another speed, so the vehicle flies the legs at the speeds
 messages becomes NAV_LOITER_TIME (19) for the estimated wait, with a warning: a plain ground station cannot
 synchronise drones. Notify, NoOp and empty Hovers have no mission item.
 
+Photos in flight (issue 16): a lane of photos taken in flight (consecutive fluid GoTos with an instant camera action
+on one straight line, :mod:`flyaq.flight.runs`' rule, at least two of them, each a plain photo: the camera
+command's own defaults, no report) is written as QGroundControl's survey
+writes a transect: its first and last points as pass-through waypoints, DO_SET_CAM_TRIGG_DIST (206: param1 the
+photo spacing, param3 = 1 a photo at once) after the first and DO_SET_CAM_TRIGG_DIST with param1 = 0 after the
+last, so the autopilot takes the photos by distance; the points in between have no item. A photo taken hovering
+keeps its waypoint and camera command.
+
 >>> items, warnings = mission_items(plan, plan.drones[0])    # doctest: +SKIP
 """
 
@@ -22,7 +30,8 @@ from dataclasses import dataclass
 from ..errors import FlyaqError
 from ..escaping import name_prefix, terminal_text
 
-__all__ = ["Item", "mission_items", "camera_trigger", "CAMERA_TRIGGERS", "FRAME_GLOBAL_RELATIVE_ALT", "FRAME_MISSION", "NAN", "MAV_CMD_DO_CHANGE_SPEED"]
+__all__ = ["Item", "mission_items", "camera_trigger", "CAMERA_TRIGGERS", "FRAME_GLOBAL_RELATIVE_ALT", "FRAME_MISSION", "NAN", "MAV_CMD_DO_CHANGE_SPEED",
+           "MAV_CMD_DO_SET_CAM_TRIGG_DIST", "photo_lanes"]
 
 FRAME_MISSION = 2
 FRAME_GLOBAL_RELATIVE_ALT = 3
@@ -35,6 +44,8 @@ MAV_CMD_NAV_LAND = 21
 MAV_CMD_NAV_TAKEOFF = 22
 MAV_CMD_CONDITION_YAW = 115
 MAV_CMD_DO_CHANGE_SPEED = 178
+MAV_CMD_DO_SET_CAM_TRIGG_DIST = 206
+_CAMERA = (203, 2000)  # DO_DIGICAM_CONTROL, IMAGE_START_CAPTURE: the commands that take a photo
 SPEED_TYPE_GROUND = 1.0  # DO_CHANGE_SPEED param1: ground speed
 _POSITIONAL = {MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LOITER_TIME, MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_CMD_NAV_LAND,
                MAV_CMD_NAV_TAKEOFF}
@@ -125,6 +136,66 @@ def _action_items(plan, seg, where, trigger="autopilot"):
     return out
 
 
+def _trigger_distance(spacing, **kw):
+    # param1 the distance between photos (0: stop), param2 the shutter time (unchanged), param3 = 1: one photo now
+    return Item(MAV_CMD_DO_SET_CAM_TRIGG_DIST, FRAME_MISSION,
+                (float(spacing), 0.0, 1.0 if spacing > 0 else 0.0, 0.0, 0.0, 0.0, 0.0),
+                f"camera trigger every {spacing:g} m" if spacing > 0 else "camera trigger off", **kw)
+
+
+# a plain photo (the camera's own defaults): what a distance trigger takes; an action with other parameters (an
+# extension's camera id) or a report keeps its commands at its waypoint
+_PLAIN_PHOTO = {203: (0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0), 2000: (0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)}
+
+
+def _in_flight_photo(seg) -> bool:
+    if seg.op != "GoTo" or not seg.fluid or seg.action is None or (seg.action_phase or "instant") != "instant":
+        return False
+    cmds = [(c, tuple(float(x) for x in p)) for c, p, _ in seg.commands]
+    return bool(cmds) and all(c != "report" and _PLAIN_PHOTO.get(int(c)) == p for c, p in cmds)
+
+
+def photo_lanes(segments) -> dict:
+    """{index of a lane's first segment: (index of its last, photo spacing in m)} for the lanes of photos taken in
+    flight among ``segments`` (a drone's :class:`flyaq.summary.Segment` list): consecutive photo GoTos flown
+    through (fluid) whose legs lie on one straight run (flyaq.flight.runs: bearing within STRAIGHT_TURN_DEG, one
+    altitude, one speed), two photos or more."""
+    lat0 = next((s.to[1] for s in segments if s.op == "GoTo"), 0.0)
+    k = math.cos(math.radians(lat0)) * 111_320.0
+
+    def xyz(p):
+        return (p[0] * k, p[1] * 111_320.0, p[2] or 0.0)
+
+    lanes, i, n = {}, 0, len(segments)
+    while i < n:
+        if not _in_flight_photo(segments[i]):
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and _in_flight_photo(segments[j + 1]) and \
+                _straight(xyz(segments[i].to), xyz(segments[i + 1].to), xyz(segments[j + 1].to),
+                          segments[i + 1].speed, segments[j + 1].speed):
+            j += 1
+        if j > i:
+            a, b = xyz(segments[i].to), xyz(segments[j].to)
+            lanes[i] = (j, math.dist(a[:2], b[:2]) / (j - i))
+        i = j + 1
+    return lanes
+
+
+def _straight(first, second, point, speed0, speed1) -> bool:
+    """Whether ``point`` lies on the lane from ``first`` through ``second`` (local metres), level, at one speed."""
+    from ..flight.runs import LEVEL_TOLERANCE, STRAIGHT_TURN_DEG
+
+    if abs(point[2] - first[2]) > LEVEL_TOLERANCE or abs(speed0 - speed1) > 1e-9:
+        return False
+    if math.dist(first[:2], second[:2]) < 0.05 or math.dist(first[:2], point[:2]) < 0.05:
+        return False
+    b1 = math.atan2(second[0] - first[0], second[1] - first[1])
+    b2 = math.atan2(point[0] - first[0], point[1] - first[1])
+    return abs(math.degrees((b2 - b1 + math.pi) % (2 * math.pi) - math.pi)) <= STRAIGHT_TURN_DEG
+
+
 def mission_items(plan, drone, *, end: str = "land") -> tuple[list, list]:
     """(items, warnings) for ``drone`` (a :class:`flyaq.export.plan.DroneData`); ``end`` is 'land' or 'rtl'."""
     if end not in ("land", "rtl"):
@@ -133,9 +204,29 @@ def mission_items(plan, drone, *, end: str = "land") -> tuple[list, list]:
     yaw = speed = None
     trigger = camera_trigger(plan, drone)
     home = drone.home
-    for seg in drone.segments:
+    lanes = photo_lanes(drone.segments)
+    lane_end, spacing = None, 0.0  # inside a lane flown in flight: its last segment; its photo spacing
+    for k, seg in enumerate(drone.segments):
         where = {"state": seg.state, "task": seg.task, "phase": seg.phase}
         lon, lat, alt = seg.to
+        if k in lanes:
+            lane_end, spacing = lanes[k]
+        if lane_end is not None and seg.op == "GoTo":
+            # the lane's start and end as pass-through waypoints, the camera triggered by distance between them
+            if k == lane_end or k in lanes:
+                if seg.speed > 0 and (speed is None or abs(seg.speed - speed) > 1e-9):
+                    items.append(_speed(seg.speed, **where))
+                    speed = seg.speed
+                items.append(_nav(MAV_CMD_NAV_WAYPOINT, lat, lon, alt, label="lane end" if k == lane_end else
+                                  "lane start", **where))
+                if seg.heading is not None and k in lanes and \
+                        (yaw is None or abs(((seg.heading - yaw + 180.0) % 360.0) - 180.0) > 0.5):
+                    items.append(_yaw(seg.heading, label="heading", **where))
+                    yaw = seg.heading
+                items.append(_trigger_distance(0.0 if k == lane_end else round(spacing, 3), **where))
+            if k == lane_end:
+                lane_end = None
+            continue
         if seg.op == "TakeOff":
             items.append(_nav(MAV_CMD_NAV_TAKEOFF, home[1], home[0], alt, label="take-off", **where))
         elif seg.op == "GoTo":
