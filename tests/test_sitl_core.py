@@ -142,9 +142,10 @@ def test_cli_runs_until_sigterm():
         assert hb is not None and hb.get_srcSystem() == 2
         m.close()
         proc.send_signal(signal.SIGTERM)
-        # the simulator's own stop is bounded (its thread joined within 5 s); the rest is the process's exit, which
-        # a loaded CI runner (3 xdist workers on 2 cores) once stretched past 10 s of wall time
-        assert proc.wait(timeout=30) == 0
+        # the simulator's own stop is bounded (its thread joined within 5 s). It once took past 10 s in a loaded
+        # full run: the SIGTERM handler deadlocked on the lock of the Event the main thread waited on (it never
+        # exits then); the signal is now taken by sigwait, with no handler (tests/test_sitl_signals.py)
+        assert proc.wait(timeout=10) == 0
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)

@@ -1,5 +1,11 @@
 """``python -m flyaq.sitl``: run simulated ArduCopters until SIGINT or SIGTERM.
 
+The stop signals are blocked in every thread from before the simulator starts and taken by the main thread with
+``sigwait``: no Python signal handler runs, so none can interrupt the main thread while it holds a lock the
+handler needs. (A handler that set a ``threading.Event`` the main thread was waiting on deadlocked when the signal
+came while ``Event.wait`` held the event's own lock: ``flyaq sitl`` then never exited after SIGTERM, seen once in
+a loaded full test run.) Where ``sigwait`` does not exist the handler only sets a flag.
+
 Example::
 
     python -m flyaq.sitl --drones 2 --home -35.3632,149.1652,584 --home -35.3633,149.1660 --speedup 5
@@ -8,12 +14,38 @@ Example::
 import argparse
 import signal
 import sys
-import threading
+import time
 from pathlib import Path
 
 from ..errors import FlyaqError
 
-__all__ = ["main", "parse_home"]
+__all__ = ["main", "parse_home", "STOP_SIGNALS"]
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _block_stop_signals():
+    """Block the stop signals in this thread and every thread it starts from now on; returns the mask to restore
+    (None where the platform has no ``pthread_sigmask``)."""
+    if not hasattr(signal, "pthread_sigmask") or not hasattr(signal, "sigwait"):
+        return None
+    return signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+
+
+def _wait_for_stop(blocked):
+    """Return once SIGINT or SIGTERM came: taken by ``sigwait`` when blocked, else by a handler that sets a flag
+    (no lock taken in it)."""
+    if blocked is not None:
+        signal.sigwait(STOP_SIGNALS)
+        return
+    got = []
+    old = {s: signal.signal(s, lambda signum, frame: got.append(signum)) for s in STOP_SIGNALS}
+    try:
+        while not got:
+            time.sleep(0.2)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 def parse_home(text):
@@ -71,31 +103,31 @@ def main(argv=None, prog="python -m flyaq.sitl"):
             raise FlyaqError(f"--port-base {args.port_base}: ports must fit below 65536")
         sim = Simulator(homes, speedup=args.speedup, port_base=args.port_base, gcs=args.gcs, host=args.host,
                         physics_hz=args.physics_hz)
-        sim.start()
-    except FlyaqError as e:
+    except (FlyaqError, OSError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    except (OSError, ValueError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    done = threading.Event()
-
-    def _quit(signum, frame):
-        done.set()
-
-    old = {s: signal.signal(s, _quit) for s in (signal.SIGINT, signal.SIGTERM)}
+    blocked = _block_stop_signals()  # before the simulator's thread starts: it inherits the mask
     try:
-        for v, ep in zip(sim.vehicles, sim.endpoints):
-            print(f"vehicle {v.sysid}: {ep} home {v.origin[0]:.7f},{v.origin[1]:.7f},{v.origin[2]:.1f}", flush=True)
-        if args.gcs:
-            print(f"ground station: {args.gcs}", flush=True)
-        print(f"speedup {args.speedup:g}; Ctrl-C to stop", flush=True)
-        while not done.wait(0.5):
-            pass
+        try:
+            sim.start()
+        except (OSError, ValueError) as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        try:
+            for v, ep in zip(sim.vehicles, sim.endpoints):
+                print(f"vehicle {v.sysid}: {ep} home {v.origin[0]:.7f},{v.origin[1]:.7f},{v.origin[2]:.1f}",
+                      flush=True)
+            if args.gcs:
+                print(f"ground station: {args.gcs}", flush=True)
+            print(f"speedup {args.speedup:g}; Ctrl-C to stop", flush=True)
+            _wait_for_stop(blocked)
+        finally:
+            sim.stop()
     finally:
-        sim.stop()
-        for s, h in old.items():
-            signal.signal(s, h)
+        if blocked is not None:
+            while set(signal.sigpending()) & set(STOP_SIGNALS):  # a second Ctrl-C while stopping: taken, not
+                signal.sigwait(STOP_SIGNALS)                      # raised once the mask is restored
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
     return 0
 
 
