@@ -21,6 +21,11 @@ those dropped, with their area: the plan table counts only what can be flown.
 
 A task given in a camera's terms (:mod:`flyaq.camera`) adds a caption line with what flyaq derived for it: the
 GSD and its altitude, the image footprint, the lane spacing (side overlap) and the photo spacing (front overlap).
+
+Photos: the column **lane (m/s)** gives the speed at which each drone passes its photo points in flight (the lane
+speed of :func:`flyaq.camera.lane_speed`), or ``hover`` where it stops for each photo (a task's ``capture="hover"``,
+a volume); a caption line per photo task says how its photos are taken and, in flight, what set the lane speed
+(the task's speed, the cruise speed, the camera's motion-blur or photo-interval bound).
 """
 
 from __future__ import annotations
@@ -97,6 +102,45 @@ def _surveys(mission, shown) -> str | None:
     return "\n".join(lines) or None
 
 
+def _lane(row) -> str:
+    """How drone ``row`` takes its photos: the lane speeds it passes them at (m/s), ``hover`` where it stops."""
+    seen = []
+    for s in row.segments:
+        if s.op == "GoTo" and s.phase == "task" and s.action is not None and s.action_phase == "instant":
+            text = f"{s.speed:.1f}" if s.fluid else "hover"
+            if text not in seen:
+                seen.append(text)
+    return ", ".join(seen) or "-"
+
+
+_WHY = {"speed": "its speed", "blur": "the camera's motion-blur bound", "interval": "the camera's photo interval"}
+
+
+def _captures(mission, rows, shown) -> str | None:
+    # how every photo task takes its photos, and in flight what set its lane speed
+    from .camera import task_lane_speed
+    from .flight import params_of, speed_in_force
+
+    lines = []
+    for task in (getattr(mission, "graph", None).tasks if getattr(mission, "graph", None) is not None else []):
+        segs = [s for r in rows for s in r.segments if s.task == task.name and s.phase == "task" and s.op == "GoTo"
+                and s.action is not None and s.action_phase == "instant"]
+        if not segs:
+            continue
+        flying = [s for s in segs if s.fluid]
+        if not flying:
+            lines.append(f"task {shown(task.name)}: photos taken hovering at each point")
+            continue
+        speed = min(s.speed for s in flying)
+        own = task.eIsSet("speed")
+        base = float(task.speed) if own else min(speed_in_force(params_of(d), None) for d in task.drones)
+        got = task_lane_speed(task, base, task.zone, task.action)
+        why = _WHY[got[1]] if got is not None and got[1] != "speed" else (
+            "its speed" if own else "the cruise speed")
+        lines.append(f"task {shown(task.name)}: photos in flight, lane speed {speed:.1f} m/s ({why})")
+    return "\n".join(lines) or None
+
+
 def _is_area(task) -> bool:
     zone = getattr(task, "zone", None)
     return zone is not None and zone.eClass.name in ("Polygon", "Volume")
@@ -127,12 +171,13 @@ def plan_table(result):
     caption = "\n".join(filter(None, [_caption(makespans, shown), _surveys(result.mission, shown)])) or None
     table = Table(title=f"Plan of mission '{shown(result.mission.name)}'", caption=caption)
     for col in ("drone", "states", "transitions", "movements", "actions", "distance (m)", "est. time (s)",
-                "busy (s)", "tasks"):
+                "lane (m/s)", "busy (s)", "tasks"):
         table.add_column(col, justify="right" if col not in ("drone", "tasks") else "left")
-    table.caption = "\n".join(filter(None, [table.caption, _pieces(plan, shown)])) or None
+    table.caption = "\n".join(filter(None, [table.caption, _captures(result.mission, rows, shown),
+                                             _pieces(plan, shown)])) or None
     for r in rows:
         table.add_row(shown(r.drone), str(r.states), str(r.transitions), str(r.movements), str(r.actions),
-                      f"{r.distance:,.0f}", f"{r.time:,.0f}", f"{r.busy:,.0f}", shown(", ".join(r.tasks)))
+                      f"{r.distance:,.0f}", f"{r.time:,.0f}", _lane(r), f"{r.busy:,.0f}", shown(", ".join(r.tasks)))
     return table, rows
 
 

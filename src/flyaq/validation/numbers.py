@@ -50,6 +50,13 @@ def _check_camera(v, camera):
         value = finite(getattr(camera, key))
         if value is not None and value <= 0:
             v.report(camera, f"'{key}' must be positive, is {fmt(value)}")
+    for key in ("exposureTime", "minInterval"):  # 0: not given
+        value = finite(getattr(camera, key, None))
+        if value is not None and value < 0:
+            v.report(camera, f"'{key}' must be 0 (not given) or a positive number of seconds, is {fmt(value)}")
+    blur = finite(getattr(camera, "maxBlur", None))
+    if blur is not None and blur <= 0:
+        v.report(camera, f"'maxBlur' must be a positive number of pixels, is {fmt(blur)}")
     pitch = finite(camera.gimbalPitch)
     if getattr(camera.mounting, "name", None) == "gimbal" and pitch is not None and not -90.0 <= pitch <= 0.0:
         v.report(camera, f"'gimbalPitch' must lie in [-90, 0] degrees (-90: straight down), is {fmt(pitch)}")

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 from shapely.ops import unary_union
 
-from ..camera import survey_of
+from ..camera import survey_of, task_lane_speed
 from ..ecoreutil import is_a
 from ..errors import FlyaqError
+from ..flight import params_of, speed_in_force
 from ..geometry.pieces import zone_pieces
 from ..geometry.types import Obstacle, PolygonZone, VolumeZone
 from ..workspace import is_null_action, lineage_names
@@ -79,6 +80,23 @@ def _survey_fits(v, task, survey, drones) -> bool:
     return True
 
 
+def _lane_speed_fits(v, task, spec, drones):
+    """The lane speed of a task whose photos are taken in flight, under its cameras' blur and interval bounds
+    (:func:`flyaq.camera.task_lane_speed`), at least MIN_LANE_SPEED; one line with the numbers otherwise."""
+    try:
+        speeds = [speed_in_force(params_of(d), None) for d in drones]
+    except FlyaqError:
+        return  # a drone model's bad number has its own line
+    own = finite(task.speed) if task.eIsSet("speed") else None
+    base = own if own is not None else min(speeds, default=None)
+    if base is None or base <= 0:
+        return
+    try:
+        task_lane_speed(task, base, spec.zone, spec.action)
+    except FlyaqError as exc:
+        v.report(task, str(exc).removeprefix(f"task '{task.name}': "))
+
+
 def _check_spec(v, task, spec, drones):
     """The mapped zone, strategy and action of ``task``: kinds that fit, a positive grid, capable drones,
     altitudes between take-off level and ceiling, no blocker covering or cutting the zone."""
@@ -115,6 +133,7 @@ def _check_spec(v, task, spec, drones):
     survey = getattr(spec, "survey", None)
     if survey is not None and not _survey_fits(v, task, survey, drones):
         return
+    _lane_speed_fits(v, task, spec, drones)
     low, high = relative_altitudes(v, task, *_altitudes(v, zone, zone_kind, spec.altitude))  # amsl: above take-off
     if low is None:
         return
