@@ -30,9 +30,10 @@ from dataclasses import dataclass
 from ..errors import FlyaqError
 from ..escaping import name_prefix, terminal_text
 
-__all__ = ["Item", "mission_items", "camera_trigger", "CAMERA_TRIGGERS", "FRAME_GLOBAL_RELATIVE_ALT", "FRAME_MISSION", "NAN", "MAV_CMD_DO_CHANGE_SPEED",
+__all__ = ["Item", "mission_items", "camera_trigger", "CAMERA_TRIGGERS", "FRAME_GLOBAL", "FRAME_GLOBAL_RELATIVE_ALT", "FRAME_MISSION", "NAN", "MAV_CMD_DO_CHANGE_SPEED",
            "MAV_CMD_DO_SET_CAM_TRIGG_DIST", "photo_lanes"]
 
+FRAME_GLOBAL = 0  # AMSL: the exports' frame for ground and amsl tasks over an elevation model (export.altitudes)
 FRAME_MISSION = 2
 FRAME_GLOBAL_RELATIVE_ALT = 3
 NAN = float("nan")
@@ -66,7 +67,7 @@ class Item:
 
     @property
     def positional(self) -> bool:
-        return self.frame == FRAME_GLOBAL_RELATIVE_ALT
+        return self.frame in (FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT)
 
 
 def _nav(command, lat, lon, alt, p1=0.0, p4=NAN, **kw):

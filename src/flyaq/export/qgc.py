@@ -5,6 +5,12 @@ speed from its drone model, one SimpleItem per :func:`flyaq.export.items.mission
 no-fly zone and obstacle footprint (FLYAQ paper, Definition 1) as an exclusion polygon. rallyPoints: the drone's
 home. NaN parameters are written as ``null`` as QGC does.
 
+Altitude frames (:mod:`flyaq.export.altitudes`): items in MAV_FRAME_GLOBAL_RELATIVE_ALT (3, above the home) for
+take-off-relative tasks and transits; over an elevation model, the waypoints of ``ground`` and ``amsl`` tasks in
+MAV_FRAME_GLOBAL (0) at their altitude above mean sea level (the plan densified them over the ground already, so
+the autopilot needs no terrain data), ``globalPlanAltitudeMode`` then 0 (mixed), and plannedHomePosition at the
+home's ground above mean sea level (0 over flat ground, which the plan does not place above the sea).
+
 >>> doc, warnings = plan_document(plan, plan.drones[0])     # doctest: +SKIP
 >>> write_plans(plan, "out/")                                # doctest: +SKIP
 """
@@ -17,6 +23,7 @@ import math
 from ..escaping import terminal_text
 from ..resources import atomic_write_text
 from . import drone_paths, plan_stamp, register_format
+from .altitudes import FRAME_GLOBAL, framed_items, home_amsl
 from .items import mission_items
 
 __all__ = ["plan_document", "write_plans", "FIRMWARE_ARDUPILOT", "VEHICLE_QUADROTOR"]
@@ -52,6 +59,7 @@ def _fence_crossings(plan, drone, items):
 
 def plan_document(plan, drone, *, end: str = "land") -> tuple[dict, list]:
     items, warnings = mission_items(plan, drone, end=end)
+    items = framed_items(plan, drone, items)
     over = _fence_crossings(plan, drone, items)
     if over:
         warnings.append(f"{terminal_text(drone.name, markup=False)}: the path passes over obstacle(s) "
@@ -70,10 +78,11 @@ def plan_document(plan, drone, *, end: str = "land") -> tuple[dict, list]:
             "version": 2,
             "firmwareType": FIRMWARE_ARDUPILOT,
             "vehicleType": VEHICLE_QUADROTOR,
-            "globalPlanAltitudeMode": 1,  # relative to home
+            # QGC's altitude modes: 1 relative to home, 0 mixed (each item's own frame)
+            "globalPlanAltitudeMode": 0 if any(it.frame == FRAME_GLOBAL for it in items) else 1,
             "cruiseSpeed": drone.cruise,
             "hoverSpeed": drone.cruise,
-            "plannedHomePosition": [round(home[1], 9), round(home[0], 9), 0.0],
+            "plannedHomePosition": [round(home[1], 9), round(home[0], 9), round(home_amsl(plan, drone) or 0.0, 3)],
             "items": simple,
         },
         "geoFence": _fence(plan),

@@ -3,6 +3,9 @@
 Line 0 is the home (ArduPilot convention: item 0 of a mission is the home position); every other line is one
 :func:`flyaq.export.items.mission_items` item: INDEX, CURRENT, FRAME, COMMAND, P1-P4, LATITUDE, LONGITUDE,
 ALTITUDE, AUTOCONTINUE, tab-separated. An unset parameter (NaN) is written as 0, as Mission Planner does.
+FRAME is the item's own (:mod:`flyaq.export.altitudes`): 3 (above the home) for take-off-relative tasks and
+transits, 0 (AMSL) for ``ground`` and ``amsl`` tasks over an elevation model; the home line is frame 0 at the
+home's ground above mean sea level (0 over flat ground).
 
 >>> text, warnings = waypoints_text(plan, plan.drones[0])    # doctest: +SKIP
 """
@@ -16,6 +19,7 @@ from pathlib import Path
 from ..planfolder import file_sha256
 from ..resources import atomic_write_text
 from . import drone_paths, plan_stamp, register_format
+from .altitudes import framed_items, home_amsl
 from .items import mission_items
 
 __all__ = ["waypoints_text", "write_waypoints", "record_exports", "HEADER", "EXPORTS", "EXPORTS_FORMAT"]
@@ -32,9 +36,10 @@ def _num(x, digits):
 
 def waypoints_text(plan, drone, *, end: str = "land") -> tuple[str, list]:
     items, warnings = mission_items(plan, drone, end=end)
+    items = framed_items(plan, drone, items)
     home = drone.home
     lines = [HEADER, "\t".join(["0", "1", "0", "16", "0", "0", "0", "0", f"{home[1]:.8f}", f"{home[0]:.8f}",
-                                "0.000000", "1"])]
+                                f"{home_amsl(plan, drone) or 0.0:.6f}", "1"])]
     for k, it in enumerate(items, start=1):
         p = it.params
         lines.append("\t".join([str(k), "0", str(it.frame), str(it.command),
