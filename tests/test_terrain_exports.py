@@ -145,3 +145,30 @@ def test_geojson_states_each_altitude_reference(plans, tmp_path):
     assert refs == {"takeoff"}
     home = next(f for f in flat["features"] if f["properties"]["layer"] == "home")
     assert home["geometry"]["coordinates"][2] == 0.0
+
+
+def test_the_maps_say_flat_ground_without_a_model_and_name_the_model_otherwise(plans):
+    """The HTML map's legend and the static map's caption: altitudes over flat ground are not heights above real
+    ground, and a reader is told which."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from flyaq.export.mapview import map_data, map_html
+    from flyaq.export.plan import load_plan_data
+    from flyaq.export.staticmap import draw_map
+    from flyaq.workspace import Workspace
+
+    notes = {}
+    for ref in ("flat", "ground"):
+        plan = load_plan_data(Workspace(), plans[ref][0])
+        notes[ref] = map_data(plan)["legend"]["ground"]
+        assert json.dumps(notes[ref])[1:-1] in map_html(plan)
+        fig = plt.figure()
+        ax = fig.add_subplot(1, 1, 1)
+        draw_map(plan, ax)
+        assert notes[ref] in ax.get_title()
+        plt.close(fig)
+    assert notes["flat"] == "flat ground at the take-off level (no elevation model)"
+    assert notes["ground"] == "ground from the elevation model N42E013.hgt"

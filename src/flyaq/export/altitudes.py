@@ -34,7 +34,7 @@ import numpy as np
 
 from .items import FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT
 
-__all__ = ["plan_ground", "home_amsl", "task_reference", "framed_items", "mode_of", "path_offset",
+__all__ = ["plan_ground", "home_amsl", "task_reference", "framed_items", "mode_of", "path_offset", "ground_note",
            "FRAME_GLOBAL", "REFERENCES"]
 
 #: the meanings of an altitude the exports state (GeoJSON's altitudeReference)
@@ -105,3 +105,15 @@ def path_offset(plan, drone) -> tuple:
     ground ``(0, 'relativeToGround', 'takeoff')``, over a model ``(home ground, 'absolute', 'amsl')``."""
     ground = home_amsl(plan, drone)
     return (0.0, "relativeToGround", "takeoff") if ground is None else (ground, "absolute", "amsl")
+
+
+def ground_note(plan) -> str:
+    """What the maps say of the ground the plan flies over: flat at the take-off level without an elevation model
+    (so a reader does not take the altitudes for heights above real ground), else the model's file (the plan
+    folder's copy: an SRTM tile keeps its name, a GeoTIFF is elevation.tif, never a name from the mission)."""
+    name = getattr(plan.mission, "elevationModel", None) if plan.mission is not None else None
+    if name is None or str(name).strip() == "":
+        return "flat ground at the take-off level (no elevation model)"
+    from pathlib import PurePath
+
+    return f"ground from the elevation model {PurePath(str(name)).name}"

@@ -50,7 +50,7 @@ _PAGE_CSS = (
     "#flyaq-legend{position:fixed;bottom:56px;left:10px;z-index:1000;background:#fff;padding:6px 9px;"
     "border:1px solid #999;border-radius:4px;font:12px sans-serif;line-height:17px;max-width:40%;"
     "overflow-wrap:anywhere}"
-    "#flyaq-legend .flyaq-legend-title{display:block}"
+    "#flyaq-legend .flyaq-legend-title,#flyaq-legend .flyaq-legend-ground{display:block}"
     ".flyaq-mark{display:inline-block;vertical-align:middle;margin:0 6px 3px 0}"
     ".flyaq-mark-box{width:14px;height:10px}"
     ".flyaq-mark-dashed,.flyaq-mark-solid,.flyaq-mark-dotted{width:20px;height:0;border-top:3px solid #333}"
@@ -230,7 +230,9 @@ def _legend(plan, flown):
              {"mark": "dot", "text": "photo point"}]
     if flown:
         rows.append({"mark": "dotted", "text": "flown (telemetry)"})
-    return {"title": plan.mission_name, "rows": rows}
+    from .altitudes import ground_note
+
+    return {"title": plan.mission_name, "ground": ground_note(plan), "rows": rows}
 
 
 def map_data(plan, *, tiles: str = "none", tracks=None) -> dict:

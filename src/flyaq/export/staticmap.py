@@ -84,7 +84,9 @@ def draw_map(plan, ax, tracks=None):
     ax.set_ylabel("latitude (°)")
     ax.ticklabel_format(useOffset=False)
     ax.tick_params(labelsize=7)
-    ax.set_title(f"{plot_text(plan.mission_name)}: planned paths", fontsize=10)
+    from .altitudes import ground_note
+
+    ax.set_title(f"{plot_text(plan.mission_name)}: planned paths\n{plot_text(ground_note(plan))}", fontsize=10)
     ax.grid(alpha=0.2)
 
 
