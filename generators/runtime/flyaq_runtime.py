@@ -76,6 +76,8 @@ DEFAULT_TIMEOUTS = {
     # metres between two position samples while flying through: the vehicle is asked for its position this often
     # at the speed in force, so the sample nearest a photo point is at most half of it from the point
     "pass_sample_m": 0.6,
+    # a corner onto a straight run (fly_through's turn) is left below this speed
+    "pass_turn_speed_mps": 0.5,
 }
 
 
@@ -1265,7 +1267,7 @@ class Mission:
         self.passed(lat, lon, alt)
 
     # -- straight runs: flown through, photos taken by position -------------------------------------------
-    def fly_through(self, lat, lon, alt, start=None, toward=None, heading=None):
+    def fly_through(self, lat, lon, alt, start=None, toward=None, heading=None, turn=False):
         """A fluid GoTo of a straight run (flyaq.flight.runs): the vehicle is commanded toward ``toward``, the
         run's end (this point when it ends the run), so it keeps its speed through the points inside the run; the
         transition completes when the drone's progress along the leg from ``start`` (the previous point; None: where
@@ -1277,7 +1279,9 @@ class Mission:
         Position-triggered: the position sample nearest the point completes it (the point is passed, or the next
         sample would be farther past it than this one is short of it), so a photo lands within half the distance
         flown between two samples of its point along the run; the vehicle is asked for its position every
-        ``pass_sample_m`` metres at the speed in force while it flies through."""
+        ``pass_sample_m`` metres at the speed in force while it flies through. ``turn``: a corner where the drone
+        turns onto a straight run; it is reached within ``pass_radius_m`` and below ``pass_turn_speed_mps``, so the
+        drone does not swing past the run's line on the way out (what it would carry into the run's first photos)."""
         point = (lat, lon, alt)
         end = tuple(toward) if toward is not None else point
         here = self.flying()
@@ -1291,6 +1295,7 @@ class Mission:
         length = math.sqrt(sum(x * x for x in leg))
         unit = tuple(x / length for x in leg) if length > 1e-3 else run_unit
         radius = self.t.get("pass_radius_m", 0.25)
+        slow = self.t.get("pass_turn_speed_mps", 0.5)
         ahead = self._lookahead()
 
         def steer(p):
@@ -1309,6 +1314,8 @@ class Mission:
             p = tuple(here[0])
             steer(p)
             off = local_offset(point, p)
+            if turn:
+                return math.sqrt(sum(x * x for x in off)) <= radius and here[1] <= slow
             if math.sqrt(sum(x * x for x in off)) <= radius:
                 return True
             if unit is None:

@@ -76,6 +76,7 @@ class OpView:
     # drone is) and the run's end the vehicle is commanded toward, each (lat, lon, alt)
     start: tuple | None = None
     toward: tuple | None = None
+    turn: bool = False  # fly.j2: a corner where the drone turns onto a straight run (it comes onto it slowly)
 
 
 @dataclass
@@ -463,6 +464,7 @@ def _fly_through(views, initial, tasks, action_view, actions):
             op, end = tv.op, ops[ends[j]]
             op.template = "fly.j2"
             op.toward = (end.latitude, end.longitude, end.altitude)
+            op.turn = starts_run and ends[j] == j
             if j > 0:
                 op.start = (ops[j - 1].latitude, ops[j - 1].longitude, ops[j - 1].altitude)
             if photo:
