@@ -20,7 +20,7 @@ from flyaq.camera import MIN_LANE_SPEED, lane_speed
 from flyaq.cli import main as cli_main
 from flyaq.flight import PASS_RADIUS, params_of, task_speeds
 from flyaq.flight.runs import inside_run
-from flyaq.geometry.cover import turnarounds
+from flyaq.geometry.turnarounds import turnarounds
 from flyaq.planfolder import load_plan_models
 from flyaq.planning import plan_mission
 from flyaq.summary import plan_times

@@ -6,7 +6,7 @@ and accelerate out of it over the outer photos. So, once every drone's cover pat
 each boustrophedon turn of a polygon task whose photos are taken in flight (:func:`flyaq.camera.in_flight`) gets
 two waypoints outside the zone, the run-up ``v^2 / 2a`` plus :data:`~flyaq.flight.PASS_RADIUS` (the distance at
 which the scripts pass a fluid waypoint) beyond the lane's end and before the next lane's start
-(:func:`flyaq.geometry.cover.turnarounds`), where that is free:
+(:func:`flyaq.geometry.turnarounds.turnarounds`), where that is free:
 
 - outside every obstacle and no-fly zone enlarged by the drone's clearance (its side plus the safety margin, what
   ``flyaq check`` enlarges them by) at the lanes' altitude, and outside the zone's holes;
@@ -27,7 +27,8 @@ from shapely.geometry import Polygon
 
 from ..camera import in_flight
 from ..flight import PASS_RADIUS, params_of, speed_in_force
-from ..geometry.cover import turnarounds
+from ..geometry.stages import DEFAULT_POST
+from ..geometry.turnarounds import turnarounds
 from ..geometry.types import PolygonZone, footprint
 from .graph import precedes
 
@@ -50,7 +51,10 @@ def run_up(params, speed: float) -> float:
 
 def plan_turnarounds(planner) -> int:
     """Add the turnarounds to every in-flight polygon leg of ``planner``'s drones (in place); returns how many
-    turns were moved outside their zone."""
+    turns were moved outside their zone. They extend the lanes of the default Cover fix-ups: a Cover registered
+    with post steps of its own keeps its rows as its steps leave them (none added)."""
+    if tuple(planner.cover.post) != tuple(DEFAULT_POST["cover"]):
+        return 0
     after = precedes(planner.graph)
     legs = [(name, leg) for name, dp in planner.drones.items() for leg in dp.legs]
     areas = {}
