@@ -21,6 +21,9 @@ import subprocess
 __all__ = ["GroundSide", "REAP_WALL_S"]
 
 REAP_WALL_S = 2.0  # wall seconds a SIGKILLed script is waited for (the kernel ends it in milliseconds)
+# vehicle seconds: a scenario time is due at the clock's tick for it, though tick x step may fall a rounding
+# error short of it (else the clock, stopped at that tick, would wait for it for ever)
+DUE_SLACK_S = 1e-6
 
 
 class GroundSide:
@@ -32,7 +35,8 @@ class GroundSide:
         zero = self.mission_zero
         if zero is None:  # the mission has not started: nothing of the scenario is due yet
             return
-        while self.messages and zero + self.messages[0].time <= t:
+        t_due = t + DUE_SLACK_S
+        while self.messages and zero + self.messages[0].time <= t_due:
             m = self.messages.pop(0)
             dests = m.drones if m.drones is not None else [d.id for d in self.drones]
             if m.kind == "found":
@@ -42,7 +46,7 @@ class GroundSide:
                 self.gs.send_track(m.name, drones=dests, timeout=0)
                 detail = f"ground {m.name} to {','.join(dests)}"
             self.event(t, "ground", "sent", detail)
-        while self.faults and zero + self.faults[0].time <= t:
+        while self.faults and zero + self.faults[0].time <= t_due:
             f = self.faults.pop(0)
             d = self.by_id[f.drone]
             if f.kind == "kill":
@@ -60,7 +64,7 @@ class GroundSide:
                 self.event(t, d.name, "state", f"fault: link down for {f.duration:g} s")
         for item in list(self.links_down):
             until, d = item
-            if t >= until:
+            if t_due >= until:
                 self._set_link_down(d, False)
                 self.links_down.remove(item)
                 self.event(t, d.name, "state", "fault: link up")
