@@ -27,6 +27,15 @@ def _makespan(events) -> float:
     return max(landed) - min(starts) if starts and landed else float("nan")
 
 
+def _per_drone(events) -> str:
+    """Each drone's flown time, first operation to landed: which drone sets the makespan."""
+    out = []
+    for d in sorted({e["drone"] for e in events}):
+        mine = [e for e in events if e["drone"] == d]
+        out.append(f"{d} {_makespan(mine):.0f}")
+    return ", ".join(out)
+
+
 def run_one(template, root, speedup, in_flight):
     import shutil
 
@@ -49,7 +58,8 @@ def run_one(template, root, speedup, in_flight):
     cov = [c[0] for c in got.coverage.values()]
     offsets = got.photo_offsets
     return {"mode": "in flight" if in_flight else "hover", "speedup": speedup,
-            "makespan": _makespan(read_events(out / "events.csv")), "coverage": min(cov) if cov else float("nan"),
+            "makespan": _makespan(read_events(out / "events.csv")),
+            "drones": _per_drone(read_events(out / "events.csv")), "coverage": min(cov) if cov else float("nan"),
             "photos": got.photos, "median": float(np.median(offsets)) if offsets else float("nan"),
             "max": max(offsets) if offsets else float("nan"), "wall": wall,
             "ok": res.code == 0 and not got.violations,
@@ -72,11 +82,12 @@ def main(argv=None):
     tab = Table(title=f"public event, photos in flight: makespan flown vs {REFERENCE_S:g} s (target <= "
                       f"{100 * TARGET:g} %), coverage from the photos taken (target 100 %), photo to plan (target "
                       f"<= 1 m)")
-    for col in ("photos", "speed-up", "makespan s", "% of 416 s", "coverage %", "photos taken", "median m",
-                "max m", "wall s", "flight check"):
+    for col in ("photos", "speed-up", "makespan s", "% of 416 s", "per drone s", "coverage %", "photos taken",
+                "median m", "max m", "wall s", "flight check"):
         tab.add_column(col, justify="right")
     for r in rows:
-        tab.add_row(r["mode"], f"{r['speedup']:g}x", f"{r['makespan']:.1f}", f"{100 * r['makespan'] / REFERENCE_S:.1f}",
+        tab.add_row(r["mode"], f"{r['speedup']:g}x", f"{r['makespan']:.1f}",
+                    f"{100 * r['makespan'] / REFERENCE_S:.1f}", r["drones"],
                     f"{100 * r['coverage']:.2f}", f"{r['photos'][0]}/{r['photos'][1]}", f"{r['median']:.2f}",
                     f"{r['max']:.2f}", f"{r['wall']:.0f}", "safe" if r["ok"] else "NOT: " + "; ".join(r["problems"]))
     Console(width=200).print(tab)

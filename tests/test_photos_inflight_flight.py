@@ -109,6 +109,20 @@ def test_photos_in_flight_within_a_metre_of_their_points(tmp_path, grid_template
 
 
 @pytest.mark.slow
+def test_photos_taken_hovering_keep_today_s_rule(tmp_path, grid_template):
+    """The same grid with its photo GoTos stopping (a hover task): every photo within 0.5 m, the drone stopped."""
+    out = tmp_path / "plan"
+    import shutil
+
+    shutil.copytree(grid_template, out, symlinks=True)
+    fluid_photos(out, fluid=False)
+    code, text, got = _fly_and_check(out, 40.0)
+    assert code == 0, text
+    assert got.photos == (12, 12) and max(got.photo_offsets) <= 0.5, got.photo_offsets
+    assert "fly_through" not in (out / "scripts" / "d1.py").read_text()
+
+
+@pytest.mark.slow
 def test_a_photo_moved_three_metres_fails_the_flight_check(tmp_path, grid_template):
     out = _plan(tmp_path, grid_template, "pymavlink")
     code, text, _ = _fly_and_check(out, 40.0)
