@@ -224,3 +224,54 @@ def test_simulate_flies_a_terrain_following_plan_over_the_models_ground_and_repo
     r = run_cli("simulate", plan, "--speedup", "80", "--quiet", timeout=240)
     assert r.returncode == 1, r.stdout + r.stderr
     assert re.search(r"d1: crashed into the ground \(7\d\d\.\d+ m AMSL\)", r.stdout + r.stderr), r.stdout
+
+
+# -- the mission's elevationModel: a file beside the mission only ------------------------------------------------
+
+@pytest.mark.parametrize("name", ["{abs}", "../N42E013.hgt", "dems/../../outside/N42E013.hgt", "link/N42E013.hgt",
+                                  "C:\\\\dems\\\\N42E013.hgt"])
+def test_a_missions_elevation_model_outside_its_folder_is_refused_pointing_at_dem(tmp_path, name):
+    """The mission is untrusted: it may not make flyaq read (and copy into the plan) a file elsewhere on the
+    machine, by an absolute path, '..' or a link out of its folder; the operator's --dem may name any file."""
+    import os
+
+    from flyaq.transform import transform
+    from flyaq.validate import validate_mission
+    from flyaq.workspace import Workspace
+
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    write_hill(outside)
+    folder = tmp_path / "mission"
+    folder.mkdir()
+    os.symlink(outside, folder / "link")
+    ws = Workspace()
+    mission = hill_mission(ws, folder, dem=name.replace("{abs}", str(outside / "N42E013.hgt")))
+    problems = validate_mission(ws, ws.load_mission(mission))
+    assert len(problems) == 1 and "elevationModel" in problems[0] and "--dem" in problems[0], problems
+    assert "mission's folder" in problems[0] and "\n" not in problems[0]
+    with pytest.raises(FlyaqError):
+        transform(ws, mission, folder / "plan", scripts=False)
+    assert not (folder / "plan").exists()
+    if name != "{abs}":
+        return
+    from helpers.cli import run_cli
+
+    r = run_cli("transform", mission, "-o", folder / "plan", "--no-scripts")
+    assert r.returncode == 2 and r.stderr.startswith("error:") and "Traceback" not in r.stderr, r.stderr
+    assert "elevationModel" in r.stderr and "--dem" in r.stderr and not (folder / "plan").exists()
+    # the operator's --dem may name that very file
+    r = run_cli("transform", mission, "-o", folder / "plan", "--no-scripts", "--dem", outside / "N42E013.hgt")
+    assert r.returncode == 0, r.stderr
+
+
+def test_a_model_in_a_folder_below_the_mission_is_read(tmp_path):
+    from flyaq.transform import transform
+    from flyaq.workspace import Workspace
+
+    ws = Workspace()
+    mission = hill_mission(ws, tmp_path, dem="dems/N42E013.hgt")
+    (tmp_path / "dems").mkdir()
+    (tmp_path / "N42E013.hgt").rename(tmp_path / "dems" / "N42E013.hgt")
+    transform(ws, mission, tmp_path / "plan", scripts=False)
+    assert (tmp_path / "plan" / "terrain" / "N42E013.hgt").is_file()

@@ -31,6 +31,7 @@ flyaq.errors.FlyaqError: elevation model 'memory': the point (lon 13.002000, lat
 from __future__ import annotations
 
 import re
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -228,23 +229,69 @@ def mission_folder(mission) -> Path:
 
 def dem_path(mission, base_dir):
     """The file of the mission's elevation model (``Mission.elevationModel``, relative to ``base_dir``, the mission
-    file's folder), or None when the mission names none: the ground is flat.
+    file's folder), or None when the mission names none: the ground is flat. The operator's ``--dem`` file
+    (:func:`use_dem`) comes first.
+
+    A mission arrives by mail: its own elevationModel may only name a file beside it, in its folder or below (no
+    absolute path, no ``..``, no symbolic link leading out of the folder), so that a mission cannot make flyaq read
+    (and copy into the plan folder) any file of the machine; FlyaqError in one line otherwise, pointing at
+    ``--dem`` for a model kept elsewhere.
 
     >>> class M: elevationModel = "dem/N42E013.hgt"
     >>> dem_path(M(), "/missions").as_posix()
     '/missions/dem/N42E013.hgt'
+    >>> M.elevationModel = "../N42E013.hgt"
+    >>> dem_path(M(), "/missions")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    flyaq.errors.FlyaqError: the mission's elevationModel '../N42E013.hgt' must name a file in the mission's folder...
     """
+    try:
+        chosen = _OVERRIDES.get(mission)
+    except TypeError:  # a stand-in that cannot be weakly referenced: never given --dem
+        chosen = None
+    if chosen is not None:
+        return chosen
     name = getattr(mission, "elevationModel", None)
     if name is None or str(name).strip() == "":
         return None
-    return Path(base_dir) / str(name)
+    return _beside(str(name), Path(base_dir))
+
+
+def _beside(name, base) -> Path:
+    """``base``/``name`` when it stays inside ``base`` (see :func:`dem_path`)."""
+    from pathlib import PurePosixPath, PureWindowsPath
+
+    from .escaping import name_prefix
+
+    posix, windows = PurePosixPath(name), PureWindowsPath(name)
+    path = base / name
+    outside = posix.is_absolute() or windows.is_absolute() or bool(windows.drive) or ".." in posix.parts \
+        or ".." in windows.parts
+    if not outside:
+        try:
+            path.resolve().relative_to(base.resolve())
+        except (ValueError, OSError, RuntimeError):  # a link out of the folder, or a loop of links
+            outside = True
+    if outside:
+        raise FlyaqError(f"the mission's elevationModel '{name_prefix(name)}' must name a file in the mission's "
+                         f"folder or below it (no absolute path, no '..', no link out of it); give a model kept "
+                         f"elsewhere with flyaq transform --dem FILE")
+    return path
+
+
+#: the operator's --dem file of a mission being transformed: mission -> absolute path (gone with the mission)
+_OVERRIDES = weakref.WeakKeyDictionary()
 
 
 def use_dem(mission, override):
-    """The mission, naming the model file ``override`` (``flyaq transform --dem``, made absolute) in place of its
-    own when given: validation and planning then see one model."""
+    """The mission, its elevation model taken from the file ``override`` (``flyaq transform --dem``: the operator's
+    choice, anywhere) in place of its own when given: validation, planning and the self-check then see one model.
+    The mission's own elevationModel names that file too (its value is replaced when the plan's copy is made)."""
     if override is not None:
-        mission.elevationModel = str(Path(override).resolve())
+        path = Path(override).resolve()
+        _OVERRIDES[mission] = path
+        mission.elevationModel = str(path)
     return mission
 
 

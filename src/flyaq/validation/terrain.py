@@ -19,7 +19,11 @@ def mission_dem(v):
     """``(path, ElevationModel or FlyaqError)`` of the mission's model, read once per validation; None when the
     mission names none."""
     if not hasattr(v, "_terrain"):
-        path = dem_path(v.mission, mission_folder(v.mission))
+        try:
+            path = dem_path(v.mission, mission_folder(v.mission))
+        except FlyaqError as exc:  # a file the mission may not name (outside its folder)
+            v._terrain = (None, exc)
+            return v._terrain
         got = None
         if path is not None:
             try:
