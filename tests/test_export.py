@@ -73,7 +73,7 @@ def test_plan_files_are_qgc_plans_of_the_drone(plans, name):
         # between them (tests/test_export_camera_triggers.py): the points inside it have no item
         lanes = photo_lanes(d.segments)
         inner = {k for a, (b, _) in lanes.items() for k in range(a + 1, b)}
-        in_lanes = {k for a, (b, _) in lanes.items() for k in range(a, b + 1)}
+        in_lanes = {k for a, (b, _) in lanes.items() for k in range(a, b)}  # a lane's last photo: a command
         gotos = [s for k, s in enumerate(d.segments) if s.op == "GoTo" and k not in inner]
         assert cmds.count(16) == len(gotos)
         assert cmds.count(206) == 2 * len(lanes)

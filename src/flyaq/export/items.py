@@ -15,8 +15,9 @@ Photos in flight (issue 16): a lane of photos taken in flight (consecutive fluid
 on one straight line, :mod:`flyaq.flight.runs`' rule, at least two of them, each a plain photo: the camera
 command's own defaults, no report) is written as QGroundControl's survey
 writes a transect: its first and last points as pass-through waypoints, DO_SET_CAM_TRIGG_DIST (206: param1 the
-photo spacing, param3 = 1 a photo at once) after the first and DO_SET_CAM_TRIGG_DIST with param1 = 0 after the
-last, so the autopilot takes the photos by distance; the points in between have no item. A photo taken hovering
+photo spacing, param3 = 1 a photo at once) after the first and DO_SET_CAM_TRIGG_DIST with param1 = 0 then the
+last photo's camera command after the last (a distance trigger would reach that photo only past the point), so the
+autopilot takes the photos in between by distance; those points have no item. A photo taken hovering
 keeps its waypoint and camera command.
 
 >>> items, warnings = mission_items(plan, plan.drones[0])    # doctest: +SKIP
@@ -226,6 +227,9 @@ def mission_items(plan, drone, *, end: str = "land") -> tuple[list, list]:
                     yaw = seg.heading
                 items.append(_trigger_distance(0.0 if k == lane_end else round(spacing, 3), **where))
             if k == lane_end:
+                # the lane's last photo is its own command: a distance trigger reaches it only when the vehicle
+                # passes the point, and the vehicle takes the lane's end as reached within WPNAV_RADIUS before it
+                items.extend(_action_items(plan, seg, where, trigger))
                 lane_end = None
             continue
         if seg.op == "TakeOff":
