@@ -275,3 +275,49 @@ def test_a_model_in_a_folder_below_the_mission_is_read(tmp_path):
     (tmp_path / "N42E013.hgt").rename(tmp_path / "dems" / "N42E013.hgt")
     transform(ws, mission, tmp_path / "plan", scripts=False)
     assert (tmp_path / "plan" / "terrain" / "N42E013.hgt").is_file()
+
+
+# -- several drones, homes on different ground ---------------------------------------------------------------------
+
+def test_an_amsl_task_shared_by_drones_whose_homes_differ_by_20_m_of_ground(tmp_path):
+    """d1's home on the plain (700 m), d2's on the hill's side (720 m): both survey at 760 m AMSL, so d1 flies 60 m
+    and d2 40 m above its own take-off; flyaq check and the exported .plan agree."""
+    from helpers.missions import Builder
+
+    from flyaq.check.checker import analyse
+    from flyaq.transform import transform
+    from flyaq.workspace import Workspace
+
+    from test_terrain import SIGMA_M, _reference
+
+    ws = Workspace()
+    b = Builder(ws, "two")
+    side = 150.0 - SIGMA_M * np.sqrt(2.0 * np.log(RELIEF / 20.0))  # x where the hill stands 20 m above the plain
+    d1, d2 = b.drone("d1", -450.0, 100.0), b.drone("d2", side, 100.0)
+    start, end = b.mk("mml", "InitialTask", name="start"), b.mk("mml", "FinalTask", name="end")
+    task = b.task("east", b.rect(600.0, 40.0, 760.0, 160.0, alt=760.0), b.sweep(40.0), [d1, d2], b.photo())
+    task.altitudeReference = _reference(ws, "amsl")
+    b.mission.graph.tasks.insert(0, start)
+    b.mission.graph.tasks.append(end)
+    b.seq(start, task)
+    b.seq(task, end)
+    b.mission.elevationModel = "N42E013.hgt"
+    write_hill(tmp_path)
+    result = transform(ws, b.save(tmp_path / "two.xmi"), tmp_path / "plan", scripts=False)
+    dem, frame = read_hgt(tmp_path / "N42E013.hgt"), result.plan.frame
+    grounds = {}
+    for name, dp in result.plan.drones.items():
+        grounds[name] = float(dem.ground(*frame.to_wgs84(*dp.home[:2])))
+        np.testing.assert_allclose(dp.legs[0].cover[:, 2], 760.0 - grounds[name], atol=1e-6)
+    assert grounds["d2"] - grounds["d1"] == pytest.approx(20.0, abs=0.6)
+    res = analyse(Workspace(), tmp_path / "plan")
+    assert res.violations == [], [v.message for v in res.violations]
+    # the .plan of each drone: the survey at 760 m AMSL, whatever its home
+    from flyaq.export import export_plan
+
+    paths, _ = export_plan(Workspace(), tmp_path / "plan", "plan", tmp_path / "out")
+    import json
+
+    for path in paths:
+        items = json.loads(path.read_text())["mission"]["items"]
+        assert {round(it["params"][6], 3) for it in items if it["frame"] == 0 and it["command"] == 16} == {760.0}

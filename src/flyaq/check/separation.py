@@ -19,6 +19,7 @@ import numpy as np
 import shapely
 from shapely import STRtree
 
+from .terrain import z_shift
 from .violations import Violation
 
 __all__ = ["check_separation", "segment_distance", "point_segment_distance"]
@@ -74,8 +75,14 @@ def check_separation(plan):
     stats = {"min_separation": None, "pairs": 0, "required": sep}
     if n == 0 or len(plan.drones) < 2:
         return [], stats
-    lo = np.minimum(seg.p0, seg.p1)
-    hi = np.maximum(seg.p0, seg.p1)
+    p0, p1 = seg.p0, seg.p1
+    up = z_shift(plan, seg.drone)
+    if up is not None:  # over an elevation model each drone's altitudes are above its own home: compare AMSL
+        p0, p1 = p0.copy(), p1.copy()
+        p0[:, 2] += up
+        p1[:, 2] += up
+    lo = np.minimum(p0, p1)
+    hi = np.maximum(p0, p1)
     h = sep / 2.0 + 1e-3
     boxes = shapely.box(lo[:, 0] - h, lo[:, 1] - h, hi[:, 0] + h, hi[:, 1] + h)
     tree = STRtree(boxes)
@@ -102,7 +109,7 @@ def check_separation(plan):
     stats["pairs"] = int(len(qi))
     if len(qi) == 0:
         return [], stats
-    dist = segment_distance(seg.p0[qi], seg.p1[qi], seg.p0[qj], seg.p1[qj])
+    dist = segment_distance(p0[qi], p1[qi], p0[qj], p1[qj])
     stats["min_separation"] = float(dist.min())
     bad = np.nonzero(dist < sep - TOL)[0]
     out = []
