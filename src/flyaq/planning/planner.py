@@ -210,8 +210,15 @@ class Planner:
         work_total = sum(zone_work(part, grid) or 0.0 for part in planned[0].result.parts)  # the free area's
         measured, approach, best_end = self.sweep_rates(task, spec, *planned)
         best, rates = planned, measured
+        last = None
         for _ in range(BALANCE_ROUNDS if weigh else 0):
-            weighted = {**options, "weights": balanced_weights(measured, approach, work_total)}
+            shares = balanced_weights(measured, approach, work_total)
+            if last is not None:
+                # halfway from the last round's shares: a part's rate depends on its shape (a sweep flown in flight
+                # pays for its turns), which new shares change; the full step oscillated (mixed fleet: 17 % apart)
+                shares = [(a + b) / 2.0 for a, b in zip(shares, last)]
+            last = shares
+            weighted = {**options, "weights": shares}
             try:
                 planned = self.divide_and_cover(task, spec, zone, starts, clearance, weighted)
             except FlyaqError:
