@@ -67,6 +67,9 @@ def with_bends(points, line):
     """
     pts = np.asarray(points, float).reshape(len(points), -1)
     along = shapely.line_locate_point(line, shapely.points(pts[:, 0], pts[:, 1])) if len(pts) else np.zeros(0)
+    if len(pts) > 1 and along[-1] < along[0]:  # flown from the line's last end: its bends in the other order
+        line = LineString(np.asarray(line.coords, float)[::-1])
+        along = shapely.line_locate_point(line, shapely.points(pts[:, 0], pts[:, 1]))
     coords = np.asarray(line.coords, float)
     inner = coords[1:-1]
     bends = list(zip(shapely.line_locate_point(line, shapely.points(inner[:, 0], inner[:, 1])).tolist()

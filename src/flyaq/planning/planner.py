@@ -35,6 +35,7 @@ from .graph import mission_graph
 from .local import cover_estimate, in_wgs84, local_obstacles, local_zone, lonlat_all, zone_altitude
 from ..workspace import is_null_action
 from .model import DronePlan, Plan, TaskLeg
+from .orient import oriented
 from .rates import balanced_weights, sortie_factor, sweep_seconds, task_rates, zone_work
 from .separation import check_cover_separation
 from ..geometry.pieces import zone_pieces
@@ -309,7 +310,11 @@ class Planner:
         except Exception as exc:
             raise FlyaqError(f"drone '{name}', task '{task.name}': Cover failed: {in_wgs84(self.frame, exc)}") \
                 from None
-        cw = self.cover.run(self.cover.post, dataclasses.replace(cw, points=np.asarray(points, float)))
+        # the entry vertex, first lane and sweep direction chosen with the way in and out (planning.orient)
+        path, points = oriented(self, name, task, start, part, edges, path, points,
+                                lambda at: self.cover.fn(at, cw.flown, grid, heading=spec.heading, **extra))
+        cw = self.cover.run(self.cover.post, dataclasses.replace(cw, start=path[-1],
+                                                                 points=np.asarray(points, float)))
         poi = cw.poi if cw.poi is not None else np.ones(len(cw.points), dtype=bool)
         return path, cw.points, poi
 
