@@ -63,8 +63,9 @@ def _photos_planned(folder, drone):
 
 def _photos_in_file(items):
     """The photos a drone's mission items take: one per shutter command (203/2000), and on each lane flown with a
-    trigger distance (DO_SET_CAM_TRIGG_DIST d > 0 after its first waypoint, 0 after its last) one at its start
-    plus one every d metres to its end."""
+    trigger distance (DO_SET_CAM_TRIGG_DIST d > 0 after its first waypoint, 0 on reaching its last) one at its
+    start and one every d metres short of its end (the trigger is off when the vehicle reaches the end: the lane's
+    last photo is a shutter command of its own)."""
     count, here, start, every = 0, None, None, None
     for it in items:
         p = it["params"]
@@ -79,7 +80,7 @@ def _photos_in_file(items):
             assert every is not None, "a trigger distance stopped that was not started"
             dy = (here[0] - start[0]) * 111_320.0
             dx = (here[1] - start[1]) * 111_320.0 * math.cos(math.radians(start[0]))
-            count += round(math.hypot(dx, dy) / every) + 1
+            count += round(math.hypot(dx, dy) / every)
             every = None
     assert every is None, "a trigger distance left on"
     return count
