@@ -24,6 +24,7 @@ from flyaq.geometry.turnarounds import turnarounds
 from flyaq.planfolder import load_plan_models
 from flyaq.planning import plan_mission
 from flyaq.summary import plan_times
+from flyaq.vehicledata import task_speeds as vehicle_task_speeds
 
 CAM = dict(sensorWidth=13.2, sensorHeight=8.8, focalLength=8.8, imageWidth=5472, imageHeight=3648)
 ZONE = (0.0, -40.0, 120.0, 40.0)  # local metres: lanes run east-west along the long side, turns at x=0 and x=120
@@ -205,6 +206,8 @@ def test_a_blur_bound_lowers_the_lane_speed_the_plan_flies_and_prints(ws, tmp_pa
     photos, _ = _photo_steps(ws, out)
     assert photos and all(st.speed == pytest.approx(2.0) and t.fluid for t, st, *_ in photos)
     assert main(["check", str(out)]) == 0
+    # what swarm.json tells the scripts to command in the task (DO_CHANGE_SPEED): the same lane speed
+    assert vehicle_task_speeds(out) == {"survey": pytest.approx(2.0)}
     # hovering, the same camera does not bound the speed between the photos: the cruise speed
     path, mission = _mission(ws, tmp_path / "h", camera={**CAM, "exposureTime": 0.01}, gsd=2.0, capture="hover")
     assert task_speeds(mission) == {}

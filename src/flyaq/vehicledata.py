@@ -96,7 +96,9 @@ def drone_models(plan_dir) -> dict:
 
 
 def task_speeds(plan_dir) -> dict:
-    """Task name -> its ``speed`` (m/s) for the tasks that set one."""
+    """Task name -> its ``speed`` (m/s) for the tasks that set one; where a camera bounds the speed of photos
+    taken in flight (its ``exposureTime`` or ``minInterval`` given), the lane speed the plan's estimates fly
+    (:func:`flyaq.flight.task_speeds` of the mission, loaded with the installed extensions)."""
     root = _parse(plan_dir)
     if root is None:
         return {}
@@ -105,7 +107,21 @@ def task_speeds(plan_dir) -> dict:
         s = _number(t.get("speed"), None)
         if s is not None and s > 0 and t.get("name") is not None:
             out[t.get("name")] = s
+    if any(_number(c.get(k), 0.0) > 0 for c in root.iter("camera") for k in ("exposureTime", "minInterval")):
+        out.update(_lane_speeds(plan_dir))
     return out
+
+
+def _lane_speeds(plan_dir) -> dict:
+    # the camera's bounds need the mission's model (GSD, photo spacing, capture mode): read once, only then
+    from .errors import FlyaqError
+    from .flight import task_speeds as flown
+    from .workspace import Workspace
+
+    try:
+        return flown(Workspace().load_mission(Path(plan_dir) / "mission.xmi"))
+    except (FlyaqError, OSError, ValueError, KeyError):
+        return {}  # a mission of an extension not installed: the speeds it states
 
 
 def ardupilot_params(model) -> dict:
