@@ -36,13 +36,14 @@ def _plan(tmp_path, endurance=1500.0, trigger="autopilot"):
 
 
 def _points(out):
-    """The planned photo points (lat, lon, alt): the go-to before each camera action in the script."""
+    """The planned photo points ((lat, lon, alt), taken in flight): the go-to before each camera action in the
+    script, a GoTo flown through (fly_through) when the photo is taken in flight (issue 16)."""
     text = (out / "scripts" / "d1.py").read_text()
     points, last = [], None
     for line in text.splitlines():
-        g = re.search(r"m\.goto\(([-\d.e]+), ([-\d.e]+), ([-\d.e]+)", line)
+        g = re.search(r"m\.(goto|fly_through)\(([-\d.e]+), ([-\d.e]+), ([-\d.e]+)", line)
         if g:
-            last = tuple(float(x) for x in g.groups())
+            last = (tuple(float(x) for x in g.groups()[1:]), g.group(1) == "fly_through")
         elif "m.action('TakePhoto'" in line:
             points.append(last)
     return points
@@ -77,11 +78,12 @@ def test_speed_photos_and_speedup_independence(tmp_path):
         speeds = [float(r["groundspeed"]) for r in read_csv(out / "telemetry.csv")]
         assert CRUISE * 0.9 <= max(speeds) <= CRUISE * 1.02, max(speeds)
         # one photo per planned point (one camera command: the simulator shoots on either), each within 0.5 m in 3D
+        # when taken hovering, 1.0 m when taken in flight (issue 16)
         photos = [(float(r["latitude"]), float(r["longitude"]), float(r["altitude"])) for r in rows
                   if r["kind"] == "photo"]
         assert len(photos) == len(points)
-        for shot, planned in zip(photos, points):
-            assert _metres(shot, planned) <= 0.5, (shot, planned)
+        for shot, (planned, in_flight) in zip(photos, points):
+            assert _metres(shot, planned) <= (1.0 if in_flight else 0.5), (shot, planned)
     (seq4, d4), (seq40, d40) = flights[4.0], flights[40.0]
     assert seq4 == seq40 and len(seq4) > 5
     assert abs(d40 - d4) <= 0.07 * d4, (d4, d40)
@@ -92,10 +94,11 @@ def test_speed_photos_and_speedup_independence(tmp_path):
 def test_battery_failsafe_abandons_the_mission_and_returns_by_smartrtl(tmp_path):
     # a drone model whose endurance cannot carry the flight: the low stage fires at the 20 % reserve
     out = _plan(tmp_path)
-    # planned with a sound battery; the vehicle then flies with one that lasts 60 s (the checker refuses to plan
+    # planned with a sound battery; the vehicle then flies with one that lasts 40 s (the checker refuses to plan
     # that flight: only the vehicle's own failsafe can catch a battery that is worse than its model)
     xmi = out / "mission.xmi"
-    xmi.write_text(xmi.read_text().replace('endurance="1500.0"', 'endurance="60.0"'))
+    # (40 s: the line's photos taken in flight, the whole flight lasts about 70 s, the low stage comes at 32 s)
+    xmi.write_text(xmi.read_text().replace('endurance="1500.0"', 'endurance="40.0"'))
     res = simulate(out, speedup=40.0, timeout=900.0)
     assert res.code == 1
     assert any(p.startswith("d1: battery failsafe (low") for p in res.problems), res.problems

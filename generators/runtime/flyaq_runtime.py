@@ -51,6 +51,8 @@ __all__ = [
     "Vehicle",
     "Mission",
     "start_time",
+    "local_offset",
+    "from_offset",
     "READY_KIND",
     "START_KIND",
     "parse_args",
