@@ -2,7 +2,7 @@
 (GSD, front and side overlap) over its own small elevation model, transformed, checked clean (the clearance above
 the hill included), flown in simulation with every photo taken at its point, and mapped; the files the example
 ships are the ones its scripts write, and the README's figures come from its figure script. Its terrain-following
-variant is not planned yet (a strict xfail below names why: it fails once it works)."""
+variant (``build_mission.py --ground``) is planned and checked too."""
 
 import json
 import runpy
@@ -121,12 +121,9 @@ def test_the_plan_is_checked_clean_over_the_hill(plan):
         assert 76.0 < above_ground.min() and above_ground.max() < 102.0 and np.ptp(above_ground) > 10.0, drone
 
 
-@pytest.mark.xfail(strict=True, reason="terrain-following camera survey refused: planning/terrain.py apply_terrain "
-                   "keeps the approach's end (the lane start, not cover[0]) at the flat altitude, and "
-                   "check/footprint.py altitude_faults compares altitudes above take-off with the GSD's height")
 def test_the_terrain_following_variant_flies_every_photo_at_the_gsd_height_above_the_ground(tmp_path):
-    """The survey as issue 16 asks for it (``build_mission.py --ground``): once this passes (XPASS fails the
-    suite), the example switches to it."""
+    """The survey as issue 16 asks for it (``build_mission.py --ground``): planned, checked clean, every photo at
+    the GSD's height above the ground (the example itself still flies above take-off)."""
     r = _script(LAQUILA / "build_mission.py", "--ground", tmp_path / "m.xmi")
     assert r.returncode == 0, r.stderr
     shutil.copyfile(LAQUILA / "dem.tif", tmp_path / "dem.tif")

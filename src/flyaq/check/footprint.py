@@ -138,13 +138,16 @@ def altitude_faults(plan, name, drones, cells: Cells, zone_poly) -> list:
     targets = np.vstack([seg.p0[work], seg.p1[work]])
     if len(targets) == 0:
         return []
+    from .terrain import survey_heights  # a ground-following survey: its height above the ground, not take-off
+
+    heights = survey_heights(plan, name, targets, np.concatenate([seg.drone[work], seg.drone[work]]))
     over = shapely.contains_xy(zone_poly.buffer(ALTITUDE_TOL), targets[:, 0], targets[:, 1])
-    off = over & (np.abs(targets[:, 2] - cells.altitude) > ALTITUDE_TOL)
+    off = over & (np.abs(heights - cells.altitude) > ALTITUDE_TOL)
     if not np.any(off):
         return []
-    k = int(np.flatnonzero(off)[np.argmax(np.abs(targets[off, 2] - cells.altitude))])
+    k = int(np.flatnonzero(off)[np.argmax(np.abs(heights[off] - cells.altitude))])
     lon, lat = plan.frame.lonlat(targets[k, 0], targets[k, 1])
     why = f"its GSD of {cells.gsd_cm:g} cm/px" if cells.gsd_cm is not None else "its survey"
     return [Violation("coverage", ",".join(drones), None, (lon, lat, float(targets[k, 2])),
                       f"task {name}: {int(off.sum())} waypoint(s) over its zone fly off the {cells.altitude:.1f} m "
-                      f"{why} needs (e.g. {targets[k, 2]:.1f} m): its photos' footprint is not the one planned")]
+                      f"{why} needs (e.g. {heights[k]:.1f} m): its photos' footprint is not the one planned")]

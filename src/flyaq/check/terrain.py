@@ -36,7 +36,8 @@ from ..errors import FlyaqError
 from ..terrain import dem_path, load_dem, mission_folder
 from .violations import Violation
 
-__all__ = ["check_terrain", "read_inputs", "STEP_M", "ground_zones", "z_shift", "flown_band", "footprint_ground"]
+__all__ = ["check_terrain", "read_inputs", "STEP_M", "ground_zones", "z_shift", "flown_band", "footprint_ground",
+           "survey_heights"]
 
 STEP_M = 2.0
 #: metres: what the sampled height above the ground may lack of the clearance (rounding of the QBL's degrees)
@@ -89,6 +90,7 @@ def ground_zones(plan) -> None:
     if dem is None:
         return
     plan.cache["dem"] = dem
+    plan.inputs["references"] = {t.name: _reference(t.task) for t in plan.tasks.values() if t.task is not None}
     homes = np.array([d.home[:2] for d in plan.drones], float).reshape(-1, 2)
     plan.home_ground = dem.ground(homes[:, 0], homes[:, 1])
     zones = []
@@ -98,6 +100,23 @@ def ground_zones(plan) -> None:
             z = replace(z, bottom=z.bottom + low, top=z.top + high)
         zones.append(z)
     plan.zones = zones
+
+
+def _reference(task) -> str:
+    ref = getattr(task, "altitudeReference", None)
+    return "takeoff" if ref is None else getattr(ref, "name", str(ref))
+
+
+def survey_heights(plan, task, xyz, drone):
+    """The heights a survey's camera sees the ground from at the local points ``xyz`` flown by the drones
+    ``drone`` (indices): the altitudes above take-off as given, but for a task that follows the ground over an
+    elevation model, the heights above the ground under each point (what its GSD is measured from)."""
+    z = np.asarray(xyz, float)[:, 2]
+    if getattr(plan, "home_ground", None) is None or plan.inputs.get("references", {}).get(task) != "ground":
+        return z
+    lon, lat = plan.frame.lonlat(np.asarray(xyz, float)[:, 0], np.asarray(xyz, float)[:, 1])
+    ground = _plan_dem(plan).ground(np.atleast_1d(lon), np.atleast_1d(lat))
+    return z - (ground - np.asarray(plan.home_ground)[np.asarray(drone, int)])
 
 
 def z_shift(plan, drone):

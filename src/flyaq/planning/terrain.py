@@ -225,8 +225,9 @@ def apply_terrain(planner, dem) -> None:
         lift = lambda xy, f=floor: f(xy) + LIFT_SPARE  # noqa: E731
         before = None  # the cover point the drone left its last task from (None: at home)
         for leg in dp.legs:
-            _task_over_ground(leg, dem, frame, home, floor, step, dp.clearance)
-            leg.approach = lift_above(_ends(leg.approach, before, leg.cover[0]), lift, step)
+            entry = _task_over_ground(leg, dem, frame, home, floor, step, dp.clearance)
+            leg.approach = lift_above(_entered(_ends(leg.approach, before, leg.cover[0]), leg.cover[0], entry),
+                                      lift, step)
             # a break after the first k cover points: its way home leaves cover[k - 1], its way back reaches cover[k]
             leg.breaks = [(k, lift_above(_ends(ret, leg.cover[k - 1], None), lift, step),
                            None if out is None else lift_above(_ends(out, None, leg.cover[k]), lift, step))
@@ -234,6 +235,17 @@ def apply_terrain(planner, dem) -> None:
             before = leg.cover[-1]
         if dp.leave is not None:
             dp.leave = lift_above(_ends(dp.leave, before, None), lift, step)
+
+
+def _entered(path, first, entry):
+    """``path`` whose last point (where the drone enters its task: the first lane's start, which may lie before
+    the cover's first point when photos are taken in flight) is put at the task's reference by ``entry`` (a
+    function of local points; None: it stays) when it is not the cover's first point itself."""
+    if entry is None or len(path) == 0 or np.allclose(path[-1, :2], first[:2], atol=1e-6):
+        return path
+    path = np.array(path, float)
+    path[-1, 2] = float(entry(path[-1:, :2])[0])
+    return path
 
 
 def _ends(path, first, last):
@@ -248,7 +260,9 @@ def _ends(path, first, last):
 
 def _task_over_ground(leg, dem, frame, home, floor, step, clearance):
     """The leg's cover points at the task's reference (densified for ``ground``), its breaks' indices following;
-    a takeoff or amsl waypoint below the floor is an error."""
+    a takeoff or amsl waypoint below the floor is an error. Returns the altitude of a local point at the task's
+    reference (what the way into the task ends at) for a ground task, None otherwise (the way into a takeoff or
+    amsl task keeps the altitude it was deconflicted at)."""
     ref = reference_of(leg.task)
     cover = leg.cover
     if ref == "ground":
@@ -271,7 +285,8 @@ def _task_over_ground(leg, dem, frame, home, floor, step, clearance):
         # point k are flown once the drone is back)
         leg.breaks = [(len(new) if k >= len(cover) else int(where[k - 1]) + 1 if k > 0 else 0, ret, out)
                       for k, ret, out in leg.breaks]
-        return
+        return target
+    entry = None
     if ref == "amsl":  # planned above its first drone's take-off level: now above this drone's
         leg.cover = cover.copy()
         leg.cover[:, 2] = cover[:, 2] + _home_ground(dem, leg.task.drones[0]) - home
@@ -283,3 +298,4 @@ def _task_over_ground(leg, dem, frame, home, floor, step, clearance):
         raise FlyaqError(f"task '{leg.task.name}': the waypoint at (lon {lon:.6f}, lat {lat:.6f}) is {above:.1f} m "
                          f"above the ground, less than the drone's clearance {clearance:.1f} m; raise the task or "
                          f"make it follow the ground (altitudeReference ground)")
+    return entry
