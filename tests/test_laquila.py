@@ -1,8 +1,8 @@
 """Issue 16's camera example (examples/laquila/): a survey over real L'Aquila coordinates in the camera's terms
-(GSD, front and side overlap) over its own small elevation model, transformed, checked clean (the clearance above
-the hill included), flown in simulation with every photo taken at its point, and mapped; the files the example
-ships are the ones its scripts write, and the README's figures come from its figure script. Its terrain-following
-variant (``build_mission.py --ground``) is planned and checked too."""
+(GSD, front and side overlap) following the terrain of its own small elevation model, transformed, checked clean
+(the clearance above the hill included), flown in simulation with every photo taken at its point and at the GSD's
+height above the ground, and mapped; the files the example ships are the ones its scripts write, and the README's
+figures come from its figure script."""
 
 import json
 import runpy
@@ -19,7 +19,7 @@ from helpers.cli import run_cli
 from helpers.flights import read_csv
 from helpers.laquila import LAQUILA, laquila_plan
 
-HEIGHT = 75.0  # m: 2 cm/px with the M3E camera (0.02 m x 12.29 mm x 5280 px / 17.3 mm)
+HEIGHT = 75.0  # m above the ground: 2 cm/px with the M3E camera (0.02 m x 12.29 mm x 5280 px / 17.3 mm)
 
 
 @pytest.fixture(scope="module")
@@ -87,51 +87,38 @@ def test_the_mission_is_a_camera_survey_over_laquila_with_its_elevation_model():
         (17.3, 13.0, 12.29, 5280, 3956)
     (survey,) = [t for t in mission.graph.tasks if t.name == "survey"]
     assert (survey.gsd, survey.frontOverlap, survey.sideOverlap) == (2.0, 75.0, 65.0)
-    assert survey.altitudeReference.name == "takeoff" and len(survey.drones) == 3
+    assert survey.altitudeReference.name == "ground" and len(survey.drones) == 3
     lon = [v.longitude for v in survey.zone.vertices]
     lat = [v.latitude for v in survey.zone.vertices]
     assert 13.398 < min(lon) < max(lon) < 13.401 and 42.349 < min(lat) < max(lat) < 42.351  # Piazza del Duomo
 
 
 def _heights_above_ground(folder):
-    """Every photo's height above the example's ground (m), from the plan's QBL and mission copy."""
-    from flyaq.workspace import Workspace
-
+    """drone -> (above take-off, above the ground) of every photo (m), from the plan's QBL and mission copy."""
     points = _photo_points(folder)
     assert sorted(points) == ["d1", "d2", "d3"] and all(points.values())
+    return {drone: _above_ground(folder, drone, np.array(p)) for drone, p in points.items()}
+
+
+def _above_ground(folder, drone, p):
+    """``(p[:, 2], height above the example's ground)`` of the (lon, lat, alt above take-off) rows ``p`` of
+    ``drone`` (its home's ground is its take-off level)."""
+    from flyaq.workspace import Workspace
+
     mission = Workspace().load_mission(folder / "mission.xmi")
+    (home,) = [d.home for d in mission.swarm.drones if d.name == drone]
     dem = _dem()
-    out = {}
-    for drone in mission.swarm.drones:
-        p = np.array(points[drone.name])
-        home = dem.ground([drone.home.longitude], [drone.home.latitude])[0]
-        out[drone.name] = (p[:, 2], p[:, 2] + home - dem.ground(p[:, 0], p[:, 1]))
-    return out
+    return p[:, 2], p[:, 2] + dem.ground([home.longitude], [home.latitude])[0] - dem.ground(p[:, 0], p[:, 1])
 
 
-def test_the_plan_is_checked_clean_over_the_hill(plan):
+def test_the_plan_is_checked_clean_and_follows_the_hill(plan):
     r = run_cli("check", plan)
     assert r.returncode == 0 and "plan is safe" in r.stdout, r.stdout + r.stderr
     out = " ".join(r.stdout.split())
     assert "coverage survey 100.0 %" in out and "min height above the terrain" in out
     assert (plan / "terrain" / "elevation.tif").read_bytes() == (LAQUILA / "dem.tif").read_bytes()
     for drone, (above_takeoff, above_ground) in _heights_above_ground(plan).items():
-        # the GSD's altitude above the take-off level; over the hillside 77-101 m above the ground
-        np.testing.assert_allclose(above_takeoff, HEIGHT, atol=0.5)
-        assert 76.0 < above_ground.min() and above_ground.max() < 102.0 and np.ptp(above_ground) > 10.0, drone
-
-
-def test_the_terrain_following_variant_flies_every_photo_at_the_gsd_height_above_the_ground(tmp_path):
-    """The survey as issue 16 asks for it (``build_mission.py --ground``): planned, checked clean, every photo at
-    the GSD's height above the ground (the example itself still flies above take-off)."""
-    r = _script(LAQUILA / "build_mission.py", "--ground", tmp_path / "m.xmi")
-    assert r.returncode == 0, r.stderr
-    shutil.copyfile(LAQUILA / "dem.tif", tmp_path / "dem.tif")
-    r = run_cli("transform", tmp_path / "m.xmi", "-o", tmp_path / "plan", "--no-scripts")
-    assert r.returncode == 0, r.stderr
-    r = run_cli("check", tmp_path / "plan")
-    assert r.returncode == 0 and "coverage survey 100.0 %" in r.stdout, r.stdout
-    for drone, (above_takeoff, above_ground) in _heights_above_ground(tmp_path / "plan").items():
+        # terrain following: the GSD's height above the ground under every photo, not above the take-off level
         np.testing.assert_allclose(above_ground, HEIGHT, atol=1.0)
         assert np.ptp(above_takeoff) > 10.0, drone
 
@@ -178,6 +165,10 @@ def test_the_example_flies_every_photo_at_its_point_and_is_mapped(plan, tmp_path
         d = np.hypot((p[:, 0] - lon) * 82_300.0, (p[:, 1] - lat) * 111_050.0)  # m per degree at 42.35 N
         k = int(np.argmin(d))
         assert d[k] < 1.0 and abs(p[k, 2] - alt) < 1.0, (e, p[k])
+    for drone in points:  # the flown photos' height above the ground (the events' altitude is above take-off)
+        flown = np.array([[float(e[c]) for c in ("longitude", "latitude", "altitude")] for e in photos
+                          if e["drone"] == drone])
+        np.testing.assert_allclose(_above_ground(out, drone, flown)[1], HEIGHT, atol=1.0)
     r = run_cli("map", out, "--png", out / "map.png")
     assert r.returncode == 0, r.stderr
     digest = json.loads((out / "flyaq-plan.json").read_text())["digest"]

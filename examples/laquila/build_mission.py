@@ -1,15 +1,11 @@
 """Rebuild mission.xmi: a camera survey of the area around Piazza del Duomo in L'Aquila (Italy), over its hill.
 
 Three drones photograph about 3.8 ha around the square (240 x 160 m centred on 42.3498 N, 13.3995 E) at a ground
-sample distance of 2 cm/px with 75 % front and 65 % side overlap; flyaq derives the altitude (75 m), the lane
-spacing and the photo spacing from the camera. The mission names its elevation model, ``dem.tif`` (the synthetic
-relief ``make_dem.py`` writes; not measured data): the plan keeps every transit its clearance above that ground and
-``flyaq check`` verifies it. The survey is flown at 75 m above the take-off level
-(``altitudeReference="takeoff"``), that is 77-101 m above the hillside under the zone (the homes stand at 727 m,
-the zone's ground is 701-725 m), so the photos' GSD is 2.05 cm/px at the zone's highest corner and 2.7 cm/px at
-its lowest. ``--ground`` writes the terrain-following variant (``altitudeReference="ground"``: 75 m above the
-ground under every photo), which today's planner and checker do not yet plan: a camera survey's entry point keeps
-the flat altitude (see tests/test_laquila.py).
+sample distance of 2 cm/px with 75 % front and 65 % side overlap, the photos taken in flight; flyaq derives the
+height (75 m), the lane spacing and the photo spacing from the camera. The survey follows the terrain
+(``altitudeReference="ground"``): 75 m above the ground under every photo, over ``dem.tif``, the synthetic relief
+``make_dem.py`` writes (not measured data; the zone's ground is 701-725 m, the homes stand at 727 m); the plan
+keeps every transit its clearance above that ground and ``flyaq check`` verifies both.
 A no-fly zone over the cathedral of San Massimo on the square's south side cuts a notch out of the survey zone.
 The drones take off from open ground up the hill, about 40 m north-east of the zone's corner, 10 m apart.
 
@@ -19,8 +15,7 @@ The camera is the wide camera of the DJI Mavic 3 Enterprise (M3E) as DJI publish
 for a drone of that class, not the maker's.
 
 Geometry is laid out in metres (exact distances) and converted to WGS84 with pyproj. Run:
-``python examples/laquila/build_mission.py [--ground] [OUT]`` (writes OUT, by default mission.xmi beside this
-file).
+``python examples/laquila/build_mission.py [OUT]`` (writes OUT, by default mission.xmi beside this file).
 """
 
 import sys
@@ -30,9 +25,6 @@ from flyaq.examples.metric import MetricLayout
 from flyaq.workspace import Workspace
 
 LON0, LAT0 = 13.3995, 42.3498  # Piazza del Duomo, L'Aquila
-args = sys.argv[1:]
-GROUND = "--ground" in args
-args = [a for a in args if a != "--ground"]
 
 ws = Workspace()
 mk = ws.models.create
@@ -58,7 +50,7 @@ mission.context = ctx
 
 monitoring = ws.models.package("monitoring")
 survey = monitoring.getEClassifier("PhotoGridTask")(name="survey", gsd=2.0, frontOverlap=75.0, sideOverlap=65.0,
-                                                    altitudeReference="ground" if GROUND else "takeoff")
+                                                    altitudeReference="ground")
 survey.zone = rect(-120.0, -80.0, 120.0, 80.0)
 survey.drones.extend(drones)
 
@@ -69,6 +61,6 @@ graph.dependencies.append(mk("mml", "Sequencing", source=start, target=survey))
 graph.dependencies.append(mk("mml", "Sequencing", source=survey, target=end))
 mission.graph = graph
 
-out = Path(args[0]) if args else Path(__file__).with_name("mission.xmi")
+out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).with_name("mission.xmi")
 ws.models.save(mission, out)
 print(f"wrote {out}")
