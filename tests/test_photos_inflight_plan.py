@@ -243,3 +243,31 @@ def test_hostile_task_names_stay_data_in_the_new_messages(ws, tmp_path, capsys):
     out = " ".join(capsys.readouterr().out.split())
     assert "task [red]x[/red] {{ 6*7 }} \\x9b31m it's: photos in flight, lane speed 2.0 m/s" in out
     assert "\u009b" not in out
+
+
+def test_only_instant_photos_over_a_polygon_or_a_line_are_taken_in_flight(ws):
+    from helpers import EXAMPLES
+
+    from flyaq.camera import in_flight
+
+    def modes(path):
+        mission = ws.load_mission(path)
+        out = {}
+        for t in mission.graph.tasks:
+            if t.eClass.findEStructuralFeature("capture") is not None:
+                spec = ws.task_spec(t)
+                out[t.name] = in_flight(t, spec.zone, spec.action)
+        return mission, out
+
+    _, got = modes(EXAMPLES / "public_event" / "mission.xmi")
+    assert got == {"PGT": True, "RT": True}  # a polygon and a road, TakePhoto: in flight by default
+    _, got = modes(EXAMPLES / "volume_inspection" / "mission.xmi")
+    assert got and not any(got.values())  # a volume keeps a stop at every photo
+    mission, got = modes(EXAMPLES / "search_then_sweep" / "mission.xmi")
+    video = [t.name for t in mission.graph.tasks if t.name in got and ws.task_spec(t).action is not None
+             and getattr(ws.task_spec(t).action.kind, "name", "") == "continuous"]
+    assert video and not any(got[n] for n in video)  # a continuous action (video) is not a photo
+    pgt = next(t for t in ws.load_mission(EXAMPLES / "public_event" / "mission.xmi").graph.tasks if t.name == "PGT")
+    pgt.capture = pgt.eClass.findEStructuralFeature("capture").eType.getEEnumLiteral("hover")
+    spec = ws.task_spec(pgt)
+    assert not in_flight(pgt, spec.zone, spec.action)

@@ -121,7 +121,10 @@ def _lane_speed(task, speed):
     drones = list(getattr(task, "drones", None) or ())
     if not drones or task.eClass.findEStructuralFeature("capture") is None:
         return None
-    from ..camera import task_lane_speed  # the camera's reading of a task; flight.params stays importable alone
+    from ..camera import speed_bounds, task_lane_speed  # the camera's reading; flight.params stays importable alone
+    bounds = [speed_bounds(d.model) for d in drones]
+    if not any(b["exposure"] > 0 or b["min_interval"] > 0 for b in bounds):
+        return None  # no camera bounds this task's speed (the common case: nothing more is read)
     base = speed if speed is not None else min(speed_in_force(params_of(d), None) for d in drones)
     got = task_lane_speed(task, base, getattr(task, "zone", None), getattr(task, "action", None))
     return None if got is None or got[1] == "speed" else got[0]
