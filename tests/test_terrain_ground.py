@@ -191,13 +191,7 @@ def test_a_simulated_vehicle_flying_into_the_hill_crashes():
     assert crash[0]["ground"] == pytest.approx(v.origin[2] + v.body.floor, abs=0.1)
 
 
-@pytest.mark.slow
-def test_simulate_flies_a_terrain_following_plan_over_the_models_ground_and_reports_a_crash(tmp_path):
-    """flyaq simulate puts the plan's terrain/ copy under the vehicles: the survey 25 m above the hill flies and
-    lands at home (exit 0, the recorded altitudes above home rise with the hill); the same plan with one waypoint
-    lowered by hand into the hill's side crashes there, and the run says so naming the drone (exit 1)."""
-    import csv
-
+def _flown_hill_plan(tmp_path):
     from helpers.cli import run_cli
 
     from flyaq.workspace import Workspace
@@ -205,13 +199,35 @@ def test_simulate_flies_a_terrain_following_plan_over_the_models_ground_and_repo
     mission = hill_mission(Workspace(), tmp_path)
     plan = tmp_path / "plan"
     assert run_cli("transform", mission, "-o", plan).returncode == 0
+    return plan
+
+
+@pytest.mark.slow
+def test_simulate_flies_a_terrain_following_plan_over_the_models_ground(tmp_path):
+    """flyaq simulate puts the plan's terrain/ copy under the vehicles: the survey 25 m above the hill flies and
+    lands at home (exit 0, the recorded altitudes above home rise with the hill), and the flight checks clean."""
+    import csv
+
+    from helpers.cli import run_cli
+
+    plan = _flown_hill_plan(tmp_path)
     r = run_cli("simulate", plan, "--speedup", "80", "--quiet", timeout=240)
     assert r.returncode == 0, r.stdout + r.stderr
     rows = [row for row in csv.DictReader(ln for ln in open(plan / "telemetry.csv") if not ln.startswith("#"))]
     alts = [float(row["altitude"]) for row in rows]
     assert max(alts) > 25.0 + 10.0  # 25 m above the hill's ground, which rises ~20 m above home
     assert "crash" not in (plan / "events.csv").read_text()
+    r = run_cli("check", plan, "--telemetry")  # the flight judged against the plan over the same ground
+    assert r.returncode == 0, r.stdout + r.stderr
 
+
+@pytest.mark.slow
+def test_simulate_reports_a_vehicle_sent_into_the_hill_as_a_crash_naming_the_drone(tmp_path):
+    """The plan with one waypoint lowered by hand into the hill's side (scripts generated again): the vehicle
+    crashes there, and the run says so naming the drone (exit 1)."""
+    from helpers.cli import run_cli
+
+    plan = _flown_hill_plan(tmp_path)
     qbl = plan / "mission.qbl.xmi"
     text = qbl.read_text()
     dem = read_hgt(tmp_path / "N42E013.hgt")
@@ -221,7 +237,8 @@ def test_simulate_flies_a_terrain_following_plan_over_the_models_ground_and_repo
     qbl.write_text(text.replace(top.group(0), top.group(0).replace(f'altitude="{top.group(3)}"',
                                                                    'altitude="3.0"'), 1))
     assert run_cli("generate", plan).returncode == 0
-    r = run_cli("simulate", plan, "--speedup", "80", "--quiet", timeout=240)
+    # after the crash the script waits out its 600 s waypoint timeout: fly it faster
+    r = run_cli("simulate", plan, "--speedup", "200", "--quiet", timeout=240)
     assert r.returncode == 1, r.stdout + r.stderr
     assert re.search(r"d1: crashed into the ground \(7\d\d\.\d+ m AMSL\)", r.stdout + r.stderr), r.stdout
 
@@ -321,3 +338,17 @@ def test_an_amsl_task_shared_by_drones_whose_homes_differ_by_20_m_of_ground(tmp_
     for path in paths:
         items = json.loads(path.read_text())["mission"]["items"]
         assert {round(it["params"][6], 3) for it in items if it["frame"] == 0 and it["command"] == 16} == {760.0}
+    # a flight recorded with both drones at one point, d1 60 m and d2 40 m above their homes: one altitude above
+    # the sea, so check --telemetry finds them together (their altitudes above take-off differ by 20 m)
+    from flyaq.check.telemetry import check_telemetry
+    from flyaq.planfolder import csv_stamp, plan_digest
+
+    stamp = csv_stamp(plan_digest(tmp_path / "plan"))
+    lon, lat = frame.to_wgs84(*result.plan.drones["d1"].legs[0].cover[0, :2])
+    rows = [f"{t:.1f},{d},{lat:.8f},{lon:.8f},{alt:.2f},0,0,GUIDED,1,90"
+            for t in range(0, 10) for d, alt in (("d1", 60.0), ("d2", 40.0))]
+    (tmp_path / "plan" / "telemetry.csv").write_text(
+        stamp + "time,drone,latitude,longitude,altitude,heading,groundspeed,mode,armed,battery\n" + "\n".join(rows) + "\n")
+    (tmp_path / "plan" / "events.csv").write_text(stamp + "time,drone,kind,detail,latitude,longitude,altitude\n")
+    found = [v for v in check_telemetry(Workspace(), tmp_path / "plan").violations if v.kind == "separation"]
+    assert found and re.match(r"came 0\.\d\d m from d2", found[0].message), found  # the homes: 19.8 m apart

@@ -162,6 +162,14 @@ def closest_approach(t, pa, pb):
     return float(dist[k]), float(t[k] + s[k] * (t[k + 1] - t[k]))
 
 
+def _home_ground(plan, name) -> float:
+    """The ground at drone ``name``'s home (m AMSL) over an elevation model, 0 over flat ground: what turns its
+    recorded altitudes (above its home) into those of the zones' bands (:func:`flyaq.check.terrain.z_shift`)."""
+    ground = getattr(plan, "home_ground", None)
+    index = plan.drone_index(name)
+    return 0.0 if ground is None or index is None else float(ground[index])
+
+
 def _interp(track, frame, t):
     xyz = frame.xyz(track.lonlatalt)
     return np.column_stack([np.interp(t, track.t, xyz[:, i]) for i in range(3)])
@@ -177,20 +185,24 @@ def _photo_segments(seg, idx, xyz) -> Segments:
                     action=pick(seg.action))
 
 
-def photo_coverage(plan, idx, taken_xyz) -> dict:
-    """task -> (covered fraction from the photos taken at ``taken_xyz``, covered fraction from the planned photo
-    points) for every task of the photo GoTos ``idx``, by the plan checker's coverage rule on those points alone."""
-    if not len(idx):
+def photo_coverage(plan, planned, idx, taken_xyz) -> dict:
+    """task -> (covered fraction from the photos taken at ``taken_xyz`` for the photo GoTos ``idx``, covered
+    fraction from the points of every planned photo GoTo ``planned``) for every task of those GoTos, by the plan
+    checker's coverage rule on those points alone."""
+    planned = np.asarray(planned, dtype=int)
+    idx = np.asarray(idx, dtype=int)
+    if not len(planned):
         return {}
     seg = plan.segments
     inputs = dict(plan.inputs)
     inputs["coverage"] = {"maps": None, "tasks": plan.inputs["coverage"]["tasks"]}
     fractions = []
-    for xyz in (judged_positions(plan, idx, taken_xyz), seg.p1[idx]):
-        _, stats = check_coverage(dataclasses.replace(plan, segments=_photo_segments(seg, idx, xyz), inputs=inputs))
+    for which, xyz in ((idx, judged_positions(plan, idx, taken_xyz)), (planned, seg.p1[planned])):
+        _, stats = check_coverage(dataclasses.replace(plan, segments=_photo_segments(seg, which, xyz),
+                                                      inputs=inputs))
         fractions.append(stats["tasks"])
-    tasks = {seg.src_task[k] for k in idx} | {seg.dst_task[k] for k in idx}
-    return {t: (fractions[0][t], fractions[1][t]) for t in sorted(tasks) if t in fractions[0] and t in fractions[1]}
+    tasks = {seg.src_task[k] for k in planned} | {seg.dst_task[k] for k in planned}
+    return {t: (fractions[0].get(t, 0.0), fractions[1][t]) for t in sorted(tasks) if t in fractions[1]}
 
 
 def judged_positions(plan, idx, taken_xyz) -> np.ndarray:
@@ -237,7 +249,9 @@ def check_telemetry(ws, folder, *, photo_tol=PHOTO_TOL, home_tol=HOME_TOL, separ
                 continue
             t = np.union1d(ta[(ta >= lo) & (ta <= hi)], tb[(tb >= lo) & (tb <= hi)])
             t = np.union1d(t, [lo, hi])
-            dist, when = closest_approach(t, _interp(tracks[a], frame, t), _interp(tracks[b], frame, t))
+            # over an elevation model each track's altitudes are above its own home: compared above sea level
+            up_a, up_b = (np.array([0.0, 0.0, _home_ground(plan, n)]) for n in (a, b))
+            dist, when = closest_approach(t, _interp(tracks[a], frame, t) + up_a, _interp(tracks[b], frame, t) + up_b)
             min_pair[(a, b)] = (dist, when)
             if dist < sep - TOL:
                 pa = _interp(tracks[a], frame, np.array([when]))[0]
@@ -252,7 +266,8 @@ def check_telemetry(ws, folder, *, photo_tol=PHOTO_TOL, home_tol=HOME_TOL, separ
         if len(tr.t) < 2:
             continue
         xyz = frame.xyz(tr.lonlatalt)
-        hits, _ = zone_hits(plan.zones, xyz[:-1], xyz[1:], np.full(len(xyz) - 1, body[name]))
+        hits, _ = zone_hits(plan.zones, xyz[:-1], xyz[1:], np.full(len(xyz) - 1, body[name]),
+                            z_shift=np.full(len(xyz) - 1, _home_ground(plan, name)))
         seen = set()
         for k, z, dist, (px, py, pz), r in hits:
             if z in seen:  # one line per zone and drone: the first entry
@@ -268,12 +283,13 @@ def check_telemetry(ws, folder, *, photo_tol=PHOTO_TOL, home_tol=HOME_TOL, separ
     # -- photos -------------------------------------------------------------------------------------------------
     seg = plan.segments
     taken = planned = 0
-    offsets, matched, matched_xyz = [], [], []
+    offsets, matched, matched_xyz, wanted = [], [], [], []
     for d in plan.drones:
         want = [k for k in range(len(seg)) if seg.drone[k] == plan.drone_index(d.name) and seg.kind[k] == "goto"
                 and seg.action[k]]
         if not want:
             continue
+        wanted.extend(want)
         shots = [(e["longitude"], e["latitude"], e["altitude"]) for e in events
                  if e["drone"] == d.name and e["kind"] == "photo" and e["longitude"] is not None]
         tree = cKDTree(frame.xyz(shots)) if shots else None
@@ -297,11 +313,11 @@ def check_telemetry(ws, folder, *, photo_tol=PHOTO_TOL, home_tol=HOME_TOL, separ
             out.append(Violation("photo", d.name, seg.target[k], tuple(seg.g1[k]),
                                  f"planned {seg.action[k]} not taken within {photo_tol:g} m ({far})"))
     # -- coverage from the photos taken --------------------------------------------------------------------------
-    coverage = photo_coverage(plan, np.asarray(matched, dtype=int), matched_xyz)
+    coverage = photo_coverage(plan, wanted, matched, matched_xyz)
     for task, (got, claimed) in coverage.items():
         if got < min(claimed, AREA_FRACTION) - TOL:
             out.append(Violation("coverage", None, None, None,
-                                 f"task {task}: the photos taken cover {100 * got:.2f} % (the planned photo points "
+                                 f"task {task}: the photo positions cover {100 * got:.2f} % (the planned photo points "
                                  f"{100 * claimed:.2f} %, at least {100 * min(claimed, AREA_FRACTION):g} % needed)"))
     # -- landing, disarming, failsafes -------------------------------------------------------------------------
     for d in plan.drones:
@@ -345,8 +361,9 @@ def run_telemetry_check(ws, folder, *, console=None, **kw) -> int:
     if res.min_pair:
         console.print(pairs)
     if res.coverage:
-        cov = Table(title="coverage judged on the photos taken")
-        for col in ("task", "from the photos taken (%)", "from the planned points (%)"):
+        # (no "photos " in these words: the summary line's "photos N/M" is what readers look for)
+        cov = Table(title="coverage judged on the photo positions")
+        for col in ("task", "from the photo positions (%)", "from the planned points (%)"):
             cov.add_column(col)
         for task, (got, claimed) in res.coverage.items():
             cov.add_row(task, f"{100 * got:.2f}", f"{100 * claimed:.2f}")
