@@ -141,3 +141,12 @@ def test_a_photo_moved_three_metres_fails_the_flight_check(tmp_path, grid_templa
     assert code == 1
     far = [float(x) for x in re.findall(r"taken (\d+\.\d+) m from its point \(at most 1 m\)", text)]
     assert len(far) == 1 and 2.0 < far[0] < 4.0, text
+    # a photo that was never taken leaves its cell uncovered: the coverage judged on the photos falls below the plan's
+    gone = next(i for i, r in enumerate(rows) if r[cols.index("kind")] == "photo" and i != k)
+    with open(out / "events.csv", "w", encoding="utf-8", newline="") as fh:
+        fh.writelines(lines[:header])
+        csv.writer(fh, lineterminator="\n").writerows(rows[:gone] + rows[gone + 1:])
+    code, text = check_flight(out)
+    assert code == 1
+    got = re.findall(r"task grid: the photo positions cover (\d+\.\d+) % \(the planned photo points 100\.00 %", text)
+    assert len(got) == 1 and float(got[0]) < 99.5, text
