@@ -1,20 +1,21 @@
 """Entry point, first lane and sweep direction of a part, chosen with the way in and the way out (issue 16 item 6).
 
-Appr reaches the target vertex nearest to the drone and Cover then sweeps from the lane end nearest to that vertex:
-each choice is the cheapest on its own, but not together. A drone whose home lies beside the far end of the first
-lane flew that whole lane without photos to reach the vertex by its start, and photographed it coming back; and a
-sweep that ends on the far side of the part from where the drone goes next pays for it on the way out. A
-boustrophedon sweep can start at either end of its first lane or of its last one (its four variants: the entry
-corner and the sweep direction), and the cheapest variant depends on both the way in and the way out.
+Appr reaches the target vertex nearest to the drone, and Cover then picks the corner its sweep starts at on its
+own, from that vertex: each choice is the cheapest on its own, but not together. A drone parked north of an
+L-shaped zone flew 40.8 m along the first lane without photos (Appr's nearest corner was at one end of it, the
+sweep Cover preferred started at the other) and photographed the lane coming back; and a sweep that ends on the
+far side of the part from where the drone goes next pays for it on the way out. A boustrophedon sweep can start at
+either end of its first lane or of its last one (its four variants: the entry corner and the sweep direction), and
+the cheapest variant, and the vertex to approach it by, depend on both the way in and the way out.
 
-:func:`choose` weighs each candidate cover path (:func:`variants` of Cover's path, or Cover's own answers)
-by the time to fly it as a whole: the approach to a target vertex (its Appr length) plus the straight step from that
+:func:`costs` weighs each candidate cover path (:func:`variants` of Cover's path, or Cover's own answers) by the
+time to fly it as a whole: the approach to a target vertex (its Appr length) plus the straight step from that
 vertex to the candidate's first waypoint, at the transit speed; the cover path itself at the task's speed; and the
-straight way from its last waypoint to where the drone goes next, at the transit speed. The straight steps are lower
-bounds of what is flown (the way in is routed inside the part, the way out round the obstacles), cheap enough to
-weigh every pair of candidate and target vertex. Ties go to the lowest candidate index, then the lowest target index
-(costs compared to the microsecond), so the same mission always gives the same plan, and a candidate listed first
-(Cover's own choice) is kept unless another is truly shorter.
+way from its last waypoint to where the drone goes next (an Appr length, or the straight distance), at the transit
+speed. The straight steps are lower bounds of what is flown (the way in is routed inside the part), cheap enough to
+weigh every pair of candidate and target vertex. :func:`choose` takes the cheapest; ties (costs compared to the
+microsecond) go to the pair planned already when it is among the best, else to the lowest candidate index, then
+the lowest target index, so the same mission always gives the same plan.
 
 Example (a 95 m part of two lanes; the drone comes from beside the far end of the first lane and goes back there)::
 

@@ -1,15 +1,18 @@
 """A part's cover path flown from its best entry (issue 16 item 6): the planner's side of
 :mod:`flyaq.geometry.orientation`.
 
-Cover gave a path from the target vertex Appr reached. :func:`oriented` asks the same Cover stage (whatever is
-registered: only its protocol is used) again from the other ends of that path's first and last lanes
-(:func:`~flyaq.geometry.orientation.probe_starts`), which gives the sweep's other variants, weighs each with the Appr
-lengths to every target vertex (the mission's shared approach planner, one query) and the way to where the drone
-goes next (:func:`next_stop`), and, when another variant or vertex wins, plans the approach to that vertex with the
-Appr stage (its entry edges narrowed to the one vertex, so it stays one Divide allowed; a line's end as a point).
-Cover's first path stays the plan whenever nothing is shorter, or whenever a probe or the new approach fails: the
-choice only shortens a plan that was already valid, and every candidate is a path Cover made for the part itself,
-so the coverage (the points and their count) is the same.
+Cover gave a path from the target vertex Appr reached. :func:`oriented` weighs its variants
+(:func:`~flyaq.geometry.orientation.variants`: the ends of its first and last lanes as entries) with every target
+vertex and the way to where the drone goes next (:func:`next_stop`), in three steps that stop as soon as nothing
+can save :data:`MIN_SAVING`: straight lines (lower bounds of the ways in) with no query; then the Appr lengths to
+every target vertex and back above home (the mission's shared approach planner, one query each); then Cover's real
+answer for the best variant (the same Cover stage, whatever is registered: only its protocol is used, asked from
+that variant's entry). When another vertex wins, the approach to it is planned by the Appr stage (its entry edges
+narrowed to that vertex, so it stays on Divide's entry edges; a line's end as a point). Cover's first path stays
+the plan whenever nothing saves enough, or a variant or the new approach fails: the choice only shortens a plan
+that was already valid, and every candidate is a path Cover made for the part itself: the same lanes and photo
+points (the default Cover's cells and lanes do not depend on its start; only the transit corners it routes between
+cells round a hole may differ, when its tour changes).
 
 Example (what the planner does for each part; ``sweep(start)`` calls the Cover stage)::
 
@@ -123,8 +126,11 @@ def oriented(planner, name, task, start, part, edges, path, points, sweep):
             if not area:
                 reach = [f[0] for f in approach.paths(origin, firsts)]
             lasts = np.array([c[-1, :3] for c in pair])
-            pick = choose(firsts, lasts, [path_length(c) for c in pair], reach, targets, keep=keep,
-                          leave=_ways_out(planner, name, task, lasts, True), **speeds)
+            # the ways out measured already: the first path's, and the variant's where Cover left where expected
+            out = [leave[0], leave[pick.index] if np.linalg.norm(lasts[1] - exits[pick.index]) <= 1e-9
+                   else float(_ways_out(planner, name, task, lasts[1:], True)[0])]
+            pick = choose(firsts, lasts, [path_length(c) for c in pair], reach, targets, keep=keep, leave=out,
+                          **speeds)
             if keep is not None and pick.cost >= exact[keep] - MIN_SAVING:
                 return path, points  # Cover's real answer does not keep the promise
             chosen = pair[pick.index]
