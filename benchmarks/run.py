@@ -1,4 +1,4 @@
-"""Run the benchmarks and print their tables: ``python benchmarks/run.py [geometry] [transform] [generate] [sitl] [simulate] [properties] [studio] [flight] [makespan] [pieces] [terrain]``
+"""Run the benchmarks and print their tables: ``python benchmarks/run.py [geometry] [transform] [generate] [sitl] [simulate] [properties] [studio] [flight] [makespan] [pieces] [terrain] [inflight]``
 (all of them when none is named). Each benchmark also runs on its own: ``python benchmarks/<name>.py``."""
 
 import importlib
@@ -11,7 +11,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 ALL = ["geometry", "transform", "generate", "sitl", "simulate", "properties", "studio", "flight", "makespan", "pieces",
-       "terrain"]
+       "terrain", "inflight"]
 
 
 def main(argv):
