@@ -29,15 +29,18 @@ def lane_turns(points, poi) -> list[int]:
     directions are opposite (a boustrophedon turn; a row between cells, a transit or a layer change is not)."""
     pts = np.asarray(points, float)
     flags = np.asarray(poi, bool)
-    out = []
-    for i in range(1, len(pts) - 2):
-        if not flags[i - 1:i + 3].all() or np.ptp(pts[i - 1:i + 3, 2]) > 1e-6:
-            continue
-        u, w = pts[i, :2] - pts[i - 1, :2], pts[i + 2, :2] - pts[i + 1, :2]
-        nu, nw = math.hypot(*u), math.hypot(*w)
-        if nu > 1e-6 and nw > 1e-6 and float(u @ w) / (nu * nw) < _OPPOSITE:
-            out.append(i)
-    return out
+    if len(pts) < 4:
+        return []
+    i = np.arange(1, len(pts) - 2)
+    rows = [i - 1, i, i + 1, i + 2]
+    ok = np.logical_and.reduce([flags[r] for r in rows])
+    z = np.stack([pts[r, 2] for r in rows])
+    ok &= z.max(axis=0) - z.min(axis=0) <= 1e-6
+    u, w = pts[i, :2] - pts[i - 1, :2], pts[i + 2, :2] - pts[i + 1, :2]
+    nu, nw = np.hypot(u[:, 0], u[:, 1]), np.hypot(w[:, 0], w[:, 1])
+    ok &= (nu > 1e-6) & (nw > 1e-6)
+    cos = np.einsum("ij,ij->i", u, w) / np.where(ok, nu * nw, 1.0)
+    return i[ok & (cos < _OPPOSITE)].tolist()
 
 
 def turnarounds(points, poi, zone, blocked, run_up: float):
@@ -46,10 +49,12 @@ def turnarounds(points, poi, zone, blocked, run_up: float):
     lane's start along its own, so the drone turns there and passes every photo point at the lane's speed.
 
     A turn keeps its waypoints only where they fit: both lie outside ``zone`` (the task's area; the caller
-    fills its holes, which the drone does not cross), the legs lane end -> first -> second -> next lane start do not meet ``blocked`` (what the drone must
-    keep out of: enlarged obstacles and no-fly zones at the lanes' altitude, other drones' paths with their
-    separation), and the leg between the two does not cross the zone; elsewhere the turn stays as it was (the drone
-    slows inside the zone). Returns ``(points (m', 4), poi (m',), turns kept)``.
+    fills its holes, which the drone does not cross), the leg between the two does not cross the zone, and the
+    three legs lane end -> first -> second -> next lane start are not ``blocked`` (what the drone must keep out
+    of: enlarged obstacles and no-fly zones at the lanes' altitude, other drones' paths with their separation): a
+    shapely geometry they may not meet, or a callable given the three legs (LineStrings) that says whether they are
+    blocked. Elsewhere the turn stays as it was (the drone slows inside the zone). Returns ``(points (m', 4), poi
+    (m',), turns kept)``.
 
     >>> from shapely import box
     >>> from shapely.geometry import Polygon
@@ -66,8 +71,10 @@ def turnarounds(points, poi, zone, blocked, run_up: float):
     if not turns or not run_up > 0:
         return pts, flags, 0
     shapely.prepare(zone)
-    if not blocked.is_empty:
+    if not callable(blocked):
         shapely.prepare(blocked)
+        wall = blocked
+        blocked = (lambda legs: False) if wall.is_empty else (lambda legs: bool(shapely.intersects(wall, legs).any()))
     rows, marks, last, kept = [], [], 0, 0
     for i in turns:
         a, b = pts[i], pts[i + 1]
@@ -75,8 +82,7 @@ def turnarounds(points, poi, zone, blocked, run_up: float):
         w = (pts[i + 2, :2] - b[:2]) / math.hypot(*(pts[i + 2, :2] - b[:2]))
         t1, t2 = a[:2] + run_up * u, b[:2] - run_up * w
         legs = shapely.linestrings([[a[:2], t1], [t1, t2], [t2, b[:2]]])
-        if (zone.intersects(Point(t1)) or zone.intersects(Point(t2)) or zone.intersects(legs[1])
-                or (not blocked.is_empty and shapely.intersects(blocked, legs).any())):
+        if zone.intersects(Point(t1)) or zone.intersects(Point(t2)) or zone.intersects(legs[1]) or blocked(legs):
             continue
         rows.append(pts[last:i + 1]), marks.append(flags[last:i + 1])
         rows.append(np.array([[t1[0], t1[1], a[2], a[3]], [t2[0], t2[1], b[2], b[3]]]))

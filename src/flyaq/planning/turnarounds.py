@@ -52,53 +52,108 @@ def run_up(params, speed: float) -> float:
 def plan_turnarounds(planner) -> int:
     """Add the turnarounds to every in-flight polygon leg of ``planner``'s drones (in place); returns how many
     turns were moved outside their zone. They extend the lanes of the default Cover fix-ups: a Cover registered
-    with post steps of its own keeps its rows as its steps leave them (none added)."""
+    with post steps of its own keeps its rows as its last step leaves them (none added)."""
     if tuple(planner.cover.post) != tuple(DEFAULT_POST["cover"]):
         return 0
-    after = precedes(planner.graph)
     legs = [(name, leg) for name, dp in planner.drones.items() for leg in dp.legs]
+    todo = [k for k, (_, leg) in enumerate(legs) if isinstance(leg.part, PolygonZone) and len(leg.cover) >= 4
+            and _in_flight(planner, leg.task)]
+    if not todo:
+        return 0
     areas = {}
     for _, leg in legs:
         if isinstance(leg.part, PolygonZone):
             areas.setdefault(id(leg.task), []).append(Polygon(footprint(leg.part).exterior))
+    zones = {key: shapely.union_all(parts) for key, parts in areas.items()}
+    near = _Neighbours(planner, legs)
     kept = 0
-    for name, leg in legs:
-        task = leg.task
-        if not isinstance(leg.part, PolygonZone) or len(leg.cover) < 4:
-            continue
-        spec = planner.ws.task_spec(task)
-        if not in_flight(task, spec.zone, spec.action):
-            continue
-        dp = planner.drones[name]
-        params = params_of(dp.drone)
-        speed = speed_in_force(params, planner.task_speeds.get(task.name))
-        zone = shapely.union_all(areas[id(task)])
-        blocked = _blocked(planner, name, leg, legs, after)
+    for k in todo:
+        name, leg = legs[k]
+        params = params_of(planner.drones[name].drone)
+        speed = speed_in_force(params, planner.task_speeds.get(leg.task.name))
         poi = np.ones(len(leg.cover), bool) if leg.poi is None else leg.poi
-        leg.cover, leg.poi, n = turnarounds(leg.cover, poi, zone, blocked, run_up(params, speed))
+        holes = [Polygon(ring) for ring in footprint(leg.part).interiors]
+        cover, flags, n = turnarounds(leg.cover, poi, zones[id(leg.task)], near.blocker(k, holes),
+                                      run_up(params, speed))
+        if n:
+            near.added(k, cover, flags)
+        leg.cover, leg.poi = cover, flags
         kept += n
     return kept
 
 
-def _blocked(planner, name, leg, legs, after):
-    """Where ``name``'s turnarounds on ``leg`` may not go: the enlarged obstacles at its altitude, the holes of its
-    part, and the separation around the cover paths of the other drones flown at the same time."""
-    z = float(leg.part.altitude)
-    r = planner.drones[name].clearance + SLACK
-    shapes = []
-    for o in planner.obstacles:
-        # with terrain the lanes' altitudes move over the ground later: every obstacle's column blocks
-        if planner.terrain is not None or o.bottom - r <= z <= o.top + r:
-            shapes.append(o.footprint.buffer(r))
-    shapes.extend(Polygon(ring) for ring in footprint(leg.part).interiors)
-    sep = planner.separation + SLACK
-    for other, theirs in legs:
-        if other == name or (theirs.task is not leg.task and (id(theirs.task) in after[id(leg.task)]
-                                                              or id(leg.task) in after[id(theirs.task)])):
-            continue
-        path = np.asarray(theirs.cover, float)
-        if np.min(np.abs(path[:, 2] - z)) >= sep:
-            continue
-        line = shapely.linestrings(path[:, :2]) if len(path) > 1 else shapely.points(path[0, :2])
-        shapes.append(line.buffer(sep))
-    return shapely.union_all(shapes) if shapes else Polygon()
+def _in_flight(planner, task) -> bool:
+    spec = planner.ws.task_spec(task)
+    return in_flight(task, spec.zone, spec.action)
+
+
+class _Neighbours:
+    """What a turnaround must keep clear of, indexed once per mission: the obstacles and no-fly zones (STRtree of
+    their footprints) and the segments of every drone's cover path (STRtree, with their leg), plus the
+    turnarounds added so far, so that a candidate is tested against the few geometries near it."""
+
+    def __init__(self, planner, legs):
+        self.planner, self.legs = planner, legs
+        self.after = precedes(planner.graph)
+        obs = planner.obstacles
+        self.obstacles = obs
+        self.obstacle_tree = shapely.STRtree([o.footprint for o in obs]) if obs else None
+        segs, owner, zs = [], [], []
+        for k, (_, leg) in enumerate(legs):
+            path = np.asarray(leg.cover, float)[:, :3]
+            if len(path) == 1:
+                path = np.vstack([path, path])
+            segs.append(shapely.linestrings(np.stack([path[:-1, :2], path[1:, :2]], axis=1)))
+            owner.append(np.full(len(path) - 1, k))
+            zs.append(np.minimum(path[:-1, 2], path[1:, 2]))
+        self.segments = np.concatenate(segs)
+        self.owner = np.concatenate(owner)
+        self.low = np.concatenate(zs)
+        self.tree = shapely.STRtree(self.segments)
+        self.extra, self.extra_owner = [], []  # the turnarounds' legs added so far
+
+    def concurrent(self, k) -> np.ndarray:
+        """Which legs may fly at the same time as leg ``k`` by another drone."""
+        name, leg = self.legs[k]
+        return np.array([other != name and (theirs.task is leg.task or not (
+            id(theirs.task) in self.after[id(leg.task)] or id(leg.task) in self.after[id(theirs.task)]))
+            for other, theirs in self.legs])
+
+    def blocker(self, k, holes):
+        """The callable :func:`flyaq.geometry.turnarounds.turnarounds` asks about leg ``k``'s candidates."""
+        planner = self.planner
+        name, leg = self.legs[k]
+        z = float(leg.part.altitude)
+        r = planner.drones[name].clearance + SLACK
+        sep = planner.separation + SLACK
+        others = self.concurrent(k)
+        extra = shapely.STRtree(self.extra) if self.extra else None
+        extra_owner = np.array(self.extra_owner)
+
+        def blocked(candidate) -> bool:
+            if holes and shapely.intersects(shapely.union_all(holes), candidate).any():
+                return True
+            if self.obstacle_tree is not None:
+                for j in np.unique(self.obstacle_tree.query(candidate, predicate="dwithin", distance=r)[1]):
+                    o = self.obstacles[j]
+                    # with terrain the lanes' altitudes move over the ground later: every obstacle's column blocks
+                    if planner.terrain is not None or o.bottom - r <= z <= o.top + r:
+                        return True
+            hits = np.unique(self.tree.query(candidate, predicate="dwithin", distance=sep)[1])
+            if len(hits) and np.any(others[self.owner[hits]] & (np.abs(self.low[hits] - z) < sep)):
+                return True
+            if extra is not None:
+                near = np.unique(extra.query(candidate, predicate="dwithin", distance=sep)[1])
+                if len(near) and np.any(others[extra_owner[near]]):
+                    return True
+            return False
+
+        return blocked
+
+    def added(self, k, cover, flags):
+        """Leg ``k``'s new turnaround rows: the legs through them join what the next legs keep clear of."""
+        pts = np.asarray(cover, float)[:, :2]
+        for i in np.flatnonzero(~flags):
+            if 0 < i < len(pts) - 1:
+                self.extra.append(shapely.linestrings([pts[i - 1], pts[i], pts[i + 1]]))
+                self.extra_owner.append(k)
