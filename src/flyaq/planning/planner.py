@@ -42,7 +42,7 @@ from ..geometry.pieces import zone_pieces
 from .groundwaits import plan_ground_waits
 from .pieces import PiecesPlanned, plan_pieces
 from .sorties import plan_sorties
-from .terrain import apply_terrain, obstacles_over_ground, task_altitude
+from .terrain import apply_terrain, covers_over_ground, obstacles_over_ground, task_altitude
 from .turnarounds import plan_turnarounds
 
 __all__ = ["Planner", "plan_mission"]
@@ -127,6 +127,8 @@ class Planner:
         plan_turnarounds(self)  # in-flight lanes turn outside their zone where that is free
         speeds = task_speeds(self.mission)
         approaches = {name: [leg.approach for leg in dp.legs] for name, dp in self.drones.items()}
+        # the covers over the ground first: the sorties are sized on the paths flown (terrain following climbs)
+        entries = covers_over_ground(self, self.terrain) if self.terrain is not None else None
         for name, dp in self.drones.items():
             plan_sorties(self, name, speeds)
             dp.leave = self.return_home(name, cp[name])
@@ -134,7 +136,7 @@ class Planner:
         # landed at home instead (its sorties planned again, the transits separated again where that changed)
         plan_ground_waits(self, speeds, approaches)
         if self.terrain is not None:
-            apply_terrain(self, self.terrain)  # terrain following, transits above the ground
+            apply_terrain(self, self.terrain, entries)  # the transits above the ground
         check_cover_separation(self.drones, self.graph, self.separation)
         s = self.safety
         cdigest = digest(sorted((o.name, o.footprint.wkt, o.bottom, o.top) for o in self.obstacles), s.margin,

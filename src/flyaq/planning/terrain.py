@@ -34,7 +34,7 @@ import numpy as np
 from ..errors import FlyaqError
 
 __all__ = ["FOLLOW_TOLERANCE", "LIFT_SPARE", "reference_of", "apply_terrain", "follow_ground", "lift_above",
-           "task_altitude", "obstacles_over_ground", "ground_range"]
+           "task_altitude", "obstacles_over_ground", "ground_range", "covers_over_ground"]
 
 #: metres: how far the height above the ground of a terrain-following path may stray between its waypoints
 FOLLOW_TOLERANCE = 1.0
@@ -212,20 +212,43 @@ def lift_above(path, floor_of, step):
     return np.array(out)
 
 
-def apply_terrain(planner, dem) -> None:
-    """Put every drone's planned paths of ``planner`` over the ground of ``dem`` (see the module docstring);
+def _floor(dem, frame, dp):
+    """``(home ground, floor)``: the ground at ``dp``'s home (m AMSL) and the lowest altitude (above its take-off)
+    it may fly at over local points: the ground plus its clearance."""
+    home = float(_ground_local(dem, frame, dp.home[None, :2])[0])
+    return home, lambda xy, c=dp.clearance, h=home: _ground_local(dem, frame, xy) - h + c
+
+
+def covers_over_ground(planner, dem) -> dict:
+    """Every leg's cover points at its task's altitude reference over ``dem`` (densified for a ground task), run
+    before the sorties are planned, so that the battery splits are sized on the paths flown (a terrain-following
+    lane climbs and descends); ``{id(leg): the altitude its way in ends at, or None}`` for :func:`apply_terrain`.
     FlyaqError naming the task and the point for a takeoff task that flies too close to the ground."""
     frame = planner.frame
     step = _step_m(dem, frame.lat0)
+    entries = {}
+    for dp in planner.drones.values():
+        home, floor = _floor(dem, frame, dp)
+        for leg in dp.legs:
+            entries[id(leg)] = _task_over_ground(leg, dem, frame, home, floor, step, dp.clearance)
+    return entries
+
+
+def apply_terrain(planner, dem, entries=None) -> None:
+    """Put every drone's planned paths of ``planner`` over the ground of ``dem`` (see the module docstring): the
+    covers (unless :func:`covers_over_ground` did, giving ``entries``) and every transit."""
+    frame = planner.frame
+    step = _step_m(dem, frame.lat0)
+    if entries is None:
+        entries = covers_over_ground(planner, dem)
     for name, dp in planner.drones.items():
-        home = float(_ground_local(dem, frame, dp.home[None, :2])[0])
-        floor = lambda xy, c=dp.clearance, h=home: _ground_local(dem, frame, xy) - h + c  # noqa: E731
+        home, floor = _floor(dem, frame, dp)
         # a lifted transit is straight between samples a few metres apart while the ground's bilinear cells bend
         # under it: a spare above the clearance keeps the chords clear too
         lift = lambda xy, f=floor: f(xy) + LIFT_SPARE  # noqa: E731
         before = None  # the cover point the drone left its last task from (None: at home)
         for leg in dp.legs:
-            entry = _task_over_ground(leg, dem, frame, home, floor, step, dp.clearance)
+            entry = entries.get(id(leg))
             leg.approach = lift_above(_entered(_ends(leg.approach, before, leg.cover[0]), leg.cover[0], entry),
                                       lift, step)
             # a break after the first k cover points: its way home leaves cover[k - 1], its way back reaches cover[k]
