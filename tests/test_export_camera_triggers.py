@@ -15,33 +15,16 @@ import pytest
 from pymavlink import mavwp
 
 from flyaq.export import export_plan, load_plan_data
-from flyaq.transform import transform
 from flyaq.workspace import Workspace
-from helpers.inflight import fluid_photos
-from helpers.missions import Builder
+from helpers.inflight import fluid_photos, grid_plan
 from helpers.shared import made_once, shared_root
 
 WAYPOINT, CHANGE_SPEED, TRIGG_DIST, DIGICAM = 16, 178, 206, 203
 
 
-def _grid_plan(folder):
-    ws = Workspace()
-    b = Builder(ws, "lanes")
-    d1 = b.drone("d1", -15.0, -15.0)
-    grid = ws.models.package("monitoring").getEClassifier("PhotoGridTask")(name="grid", gridSize=10.0, altitude=12.0)
-    grid.zone = b.rect(0.0, 0.0, 40.0, 30.0, 12.0)
-    grid.drones.append(d1)
-    start, end = b.mk("mml", "InitialTask", name="start"), b.mk("mml", "FinalTask", name="end")
-    b.mission.graph.tasks.extend([start, grid, end])
-    b.seq(start, grid)
-    b.seq(grid, end)
-    transform(ws, b.save(folder / "lanes.xmi"), folder / "plan", scripts=False)
-    return folder / "plan"
-
-
 @pytest.fixture(scope="module")
 def template(tmp_path_factory):
-    return made_once(shared_root(tmp_path_factory, "camera-trigger-plans"), "grid", _grid_plan)
+    return made_once(shared_root(tmp_path_factory, "camera-trigger-plans"), "grid", grid_plan)
 
 
 def _exported(tmp_path, template, fluid, fmt="plan"):

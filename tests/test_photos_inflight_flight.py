@@ -16,37 +16,17 @@ import re
 import pytest
 
 from flyaq.simulate import simulate
-from flyaq.transform import transform
 from flyaq.workspace import Workspace
 from helpers.flights import check_flight
-from helpers.inflight import fluid_photos
-from helpers.missions import Builder
+from helpers.inflight import fluid_photos, grid_plan
 from helpers.shared import made_once, shared_root
 
 BOUND = 1.0  # m, 3D: the contract's bound for a photo taken in flight
 
 
-def _grid_plan(folder):
-    ws = Workspace()
-    b = Builder(ws, "inflight")
-    d1 = b.drone("d1", -15.0, -15.0)
-    grid = ws.models.package("monitoring").getEClassifier("PhotoGridTask")(name="grid", gridSize=10.0, altitude=12.0)
-    grid.zone = b.rect(0.0, 0.0, 40.0, 30.0, 12.0)
-    grid.drones.append(d1)
-    b.mission.graph.tasks.append(grid)
-    start, end = b.mk("mml", "InitialTask", name="start"), b.mk("mml", "FinalTask", name="end")
-    b.mission.graph.tasks.insert(0, start)
-    b.mission.graph.tasks.append(end)
-    b.seq(start, grid)
-    b.seq(grid, end)
-    src = b.save(folder / "inflight.xmi")
-    transform(ws, src, folder / "plan", scripts=False)
-    return folder / "plan"
-
-
 @pytest.fixture(scope="module")
 def grid_template(tmp_path_factory):
-    return made_once(shared_root(tmp_path_factory, "inflight-plans"), "grid", _grid_plan)
+    return made_once(shared_root(tmp_path_factory, "inflight-plans"), "grid", grid_plan)
 
 
 def _plan(tmp_path, template, flavor):

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 
-__all__ = ["fluid_photos"]
+__all__ = ["fluid_photos", "grid_plan"]
 
 
 def _photo(t) -> bool:
@@ -41,3 +41,25 @@ def fluid_photos(folder, *, flavor="pymavlink", ws=None, fluid=True) -> int:
     (folder / planfolder.MANIFEST).write_text(json.dumps(planfolder.manifest_for(folder)), encoding="utf-8")
     generate_dir(folder, flavor=flavor)
     return changed
+
+
+def grid_plan(folder):
+    """A transformed plan (``folder/plan``, no scripts) of one drone over a 40 x 30 m PhotoGridTask on a 10 m grid
+    at 12 m: three lanes of four photos, two turns, at the model's 5 m/s (helpers.missions.Builder)."""
+    from flyaq.transform import transform
+    from flyaq.workspace import Workspace
+
+    from .missions import Builder
+
+    ws = Workspace()
+    b = Builder(ws, "grid")
+    d1 = b.drone("d1", -15.0, -15.0)
+    grid = ws.models.package("monitoring").getEClassifier("PhotoGridTask")(name="grid", gridSize=10.0, altitude=12.0)
+    grid.zone = b.rect(0.0, 0.0, 40.0, 30.0, 12.0)
+    grid.drones.append(d1)
+    start, end = b.mk("mml", "InitialTask", name="start"), b.mk("mml", "FinalTask", name="end")
+    b.mission.graph.tasks.extend([start, grid, end])
+    b.seq(start, grid)
+    b.seq(grid, end)
+    transform(ws, b.save(folder / "grid.xmi"), folder / "plan", scripts=False)
+    return folder / "plan"

@@ -280,7 +280,36 @@ def check_telemetry(ws, folder, *, photo_tol=PHOTO_TOL, home_tol=HOME_TOL, separ
                                  f"flew into {'no-fly zone' if zone.kind == 'no-fly' else 'obstacle'} "
                                  f"'{zone.name}' (enlarged by {r:g} m) at t = {tr.t[k] - _t0(tracks):.1f} s, "
                                  f"{n} sample interval(s)"))
-    # -- photos -------------------------------------------------------------------------------------------------
+    # -- photos, and the coverage they give ----------------------------------------------------------------------
+    found, taken, planned, offsets, coverage = _photos(plan, events, photo_tol, photo_bound)
+    out.extend(found)
+    # -- landing, disarming, failsafes -------------------------------------------------------------------------
+    for d in plan.drones:
+        tr = tracks.get(d.name)
+        if tr is None:
+            continue
+        last = tr.lonlatalt[-1]
+        x, y = frame.xy(last[0], last[1])
+        off = math.hypot(x - d.home_xy[0], y - d.home_xy[1])
+        if off > home_tol or last[2] > LANDED_ALT:
+            out.append(Violation("landing", d.name, None, tuple(last),
+                                 f"ends {off:.1f} m from home at {last[2]:.1f} m altitude (landed within "
+                                 f"{home_tol:g} m expected)"))
+        if tr.armed[-1]:
+            out.append(Violation("landing", d.name, None, tuple(last), "still armed at the end of the telemetry"))
+    for e in events:
+        if e["kind"] == "failsafe":
+            pos = (e["longitude"], e["latitude"], e["altitude"]) if e["longitude"] is not None else None
+            out.append(Violation("failsafe", e["drone"], None, pos,
+                                 f"failsafe at t = {e['time'] - _t0(tracks):.1f} s: {e['detail']}"))
+    duration = (max(tr.t[-1] for tr in tracks.values()) - _t0(tracks)) if tracks else 0.0
+    return TelemetryResult(out, float(duration), min_pair, (taken, planned), sep, offsets, coverage)
+
+
+def _photos(plan, events, photo_tol, photo_bound):
+    """(violations, photos taken, photos planned, each planned photo's distance to its photo, coverage by task):
+    every planned photo (a GoTo with an action) matched with the nearest photo event of its drone in 3D."""
+    frame, out = plan.frame, []
     seg = plan.segments
     taken = planned = 0
     offsets, matched, matched_xyz, wanted = [], [], [], []
@@ -312,34 +341,14 @@ def check_telemetry(ws, folder, *, photo_tol=PHOTO_TOL, home_tol=HOME_TOL, separ
             far = "no photo at all" if not np.isfinite(dist) else f"nearest photo {dist:.1f} m away"
             out.append(Violation("photo", d.name, seg.target[k], tuple(seg.g1[k]),
                                  f"planned {seg.action[k]} not taken within {photo_tol:g} m ({far})"))
-    # -- coverage from the photos taken --------------------------------------------------------------------------
+    # the coverage from the photos taken
     coverage = photo_coverage(plan, wanted, matched, matched_xyz)
     for task, (got, claimed) in coverage.items():
         if got < min(claimed, AREA_FRACTION) - TOL:
             out.append(Violation("coverage", None, None, None,
                                  f"task {task}: the photo positions cover {100 * got:.2f} % (the planned photo points "
                                  f"{100 * claimed:.2f} %, at least {100 * min(claimed, AREA_FRACTION):g} % needed)"))
-    # -- landing, disarming, failsafes -------------------------------------------------------------------------
-    for d in plan.drones:
-        tr = tracks.get(d.name)
-        if tr is None:
-            continue
-        last = tr.lonlatalt[-1]
-        x, y = frame.xy(last[0], last[1])
-        off = math.hypot(x - d.home_xy[0], y - d.home_xy[1])
-        if off > home_tol or last[2] > LANDED_ALT:
-            out.append(Violation("landing", d.name, None, tuple(last),
-                                 f"ends {off:.1f} m from home at {last[2]:.1f} m altitude (landed within "
-                                 f"{home_tol:g} m expected)"))
-        if tr.armed[-1]:
-            out.append(Violation("landing", d.name, None, tuple(last), "still armed at the end of the telemetry"))
-    for e in events:
-        if e["kind"] == "failsafe":
-            pos = (e["longitude"], e["latitude"], e["altitude"]) if e["longitude"] is not None else None
-            out.append(Violation("failsafe", e["drone"], None, pos,
-                                 f"failsafe at t = {e['time'] - _t0(tracks):.1f} s: {e['detail']}"))
-    duration = (max(tr.t[-1] for tr in tracks.values()) - _t0(tracks)) if tracks else 0.0
-    return TelemetryResult(out, float(duration), min_pair, (taken, planned), sep, offsets, coverage)
+    return out, taken, planned, offsets, coverage
 
 
 def _t0(tracks):
