@@ -347,8 +347,8 @@ def test_an_amsl_task_shared_by_drones_whose_homes_differ_by_20_m_of_ground(tmp_
     lon, lat = frame.to_wgs84(*result.plan.drones["d1"].legs[0].cover[0, :2])
     rows = [f"{t:.1f},{d},{lat:.8f},{lon:.8f},{alt:.2f},0,0,GUIDED,1,90"
             for t in range(0, 10) for d, alt in (("d1", 60.0), ("d2", 40.0))]
-    (tmp_path / "plan" / "telemetry.csv").write_text(
-        stamp + "time,drone,latitude,longitude,altitude,heading,groundspeed,mode,armed,battery\n" + "\n".join(rows) + "\n")
+    header = "time,drone,latitude,longitude,altitude,heading,groundspeed,mode,armed,battery\n"
+    (tmp_path / "plan" / "telemetry.csv").write_text(stamp + header + "\n".join(rows) + "\n")
     (tmp_path / "plan" / "events.csv").write_text(stamp + "time,drone,kind,detail,latitude,longitude,altitude\n")
     found = [v for v in check_telemetry(Workspace(), tmp_path / "plan").violations if v.kind == "separation"]
     assert found and re.match(r"came 0\.\d\d m from d2", found[0].message), found  # the homes: 19.8 m apart

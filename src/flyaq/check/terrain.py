@@ -13,9 +13,9 @@ level, from the lowest ground under its footprint (plus its base altitude) to th
 height, and every rule that meets an obstacle (rule 1, the failsafe returns, the coverage's free area) compares it
 with the drone's altitude above mean sea level: its altitude above its own take-off plus its home's ground
 (:func:`z_shift`); the separation between drones is measured in those altitudes too, since two drones' altitudes
-above their own homes are not comparable when the homes stand on different ground. The highest ground, because an obstacle's top is flat in the model and its stated height is
-what it rises above its ground: over a slope, that is the only top that stands the full height above every part of
-its footprint. The footprint is sampled on its own regular grid every :data:`STEP_M` metres plus its boundary.
+above their own homes are not comparable when the homes stand on different ground. The highest ground, because
+an obstacle's top is flat in the model and its stated height is what it rises above its ground: over a slope, that
+is the only top that stands the full height above every part of its footprint. The footprint is sampled on its own regular grid every :data:`STEP_M` metres plus its boundary.
 
 A plan whose mission names no elevation model flies over flat ground at the take-off level: nothing to check. A
 plan whose mission names one that is not there is refused in one line. The model is found beside the mission file
