@@ -352,3 +352,41 @@ def test_an_amsl_task_shared_by_drones_whose_homes_differ_by_20_m_of_ground(tmp_
     (tmp_path / "plan" / "events.csv").write_text(stamp + "time,drone,kind,detail,latitude,longitude,altitude\n")
     found = [v for v in check_telemetry(Workspace(), tmp_path / "plan").violations if v.kind == "separation"]
     assert found and re.match(r"came 0\.\d\d m from d2", found[0].message), found  # the homes: 19.8 m apart
+
+
+def test_a_ground_task_over_an_obstacle_below_the_home_keeps_out_of_it(tmp_path):
+    """Home on the hill's top (730 m), a 15 m obstacle on the plain (700 m), a survey 10 m above the ground over it:
+    in the take-off frame the obstacle's top is 15 m below the home, but 10 m above the plain is below that top.
+    The survey keeps out of it and flyaq check agrees."""
+    from helpers.missions import Builder
+
+    from flyaq.check.checker import analyse
+    from flyaq.transform import transform
+    from flyaq.workspace import Workspace
+
+    from test_terrain import _reference
+
+    ws = Workspace()
+    b = Builder(ws, "valley")
+    d1 = b.drone("d1", 150.0, 100.0)  # the hill's top
+    start, end = b.mk("mml", "InitialTask", name="start"), b.mk("mml", "FinalTask", name="end")
+    task = b.task("plain", b.rect(650.0, 40.0, 810.0, 160.0, alt=10.0), b.sweep(20.0), [d1], b.photo())
+    task.altitudeReference = _reference(ws, "ground")
+    b.mission.context.obstacles.append(b.mk("mml", "Obstacle", name="shed", volume=b.mk(
+        "mml", "Volume", base=b.rect(720.0, 90.0, 740.0, 110.0), height=15.0)))
+    b.mission.graph.tasks.insert(0, start)
+    b.mission.graph.tasks.append(end)
+    b.seq(start, task)
+    b.seq(task, end)
+    b.mission.elevationModel = "N42E013.hgt"
+    write_hill(tmp_path)
+    result = transform(ws, b.save(tmp_path / "valley.xmi"), tmp_path / "plan", scripts=False)
+    frame = result.plan.frame
+    shed = [b.coord(720.0, 90.0), b.coord(740.0, 110.0)]
+    (x0, x1), (y0, y1) = frame.to_local([c.longitude for c in shed], [c.latitude for c in shed])
+    cover = result.plan.drones["d1"].legs[0].cover
+    dx = np.maximum(0.0, np.maximum(x0 - cover[:, 0], cover[:, 0] - x1))
+    dy = np.maximum(0.0, np.maximum(y0 - cover[:, 1], cover[:, 1] - y1))
+    assert (np.hypot(dx, dy) >= 2.5 - 1e-6).all()  # out of the shed enlarged by the clearance
+    res = analyse(Workspace(), tmp_path / "plan")
+    assert res.violations == [], [v.message for v in res.violations]

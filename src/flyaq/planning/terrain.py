@@ -18,8 +18,9 @@ reaches from the lowest ground under its footprint (plus its base altitude) to t
 height. The highest, because the model's obstacle is a prism with a flat top and its height is what it rises above
 its ground: on a slope only that top stands the full height above every part of the footprint (a mast on the uphill
 corner). The planner plans every drone in one frame, so the band is widened to hold the obstacle in the frame of
-each drone's own take-off level (top over the lowest home, bottom under the highest): the approach and cover steps
-keep their clearance rules unchanged, and no drone's frame sees the obstacle lower than it is.
+each drone's own take-off level (top over the lowest home, bottom under the highest) and in the heights above the
+ground a ``ground`` task is planned in (its height plus the fall of the ground under it): the approach and cover
+steps keep their clearance rules unchanged, and no frame sees the obstacle lower than it is.
 
 Without an elevation model nothing here runs: the plan is the flat-ground plan of today, byte for byte.
 Lifting transits can undo a vertical separation between drones that the deconfliction chose; the plan's own
@@ -125,7 +126,10 @@ def obstacles_over_ground(obstacles, dem, frame, homes):
     for ob in obstacles:
         if ob.kind == "obstacle":
             low, high = ground_range(dem, frame, ob.footprint, step)
-            ob = replace(ob, bottom=ob.bottom + low - float(ground.max()), top=ob.top + high - float(ground.min()))
+            # a ground task's zone altitude is a height above the ground: there the obstacle reaches its height
+            # plus the fall of the ground under it above the ground it stands on, whatever the homes
+            ob = replace(ob, bottom=min(ob.bottom + low - float(ground.max()), ob.bottom),
+                         top=max(ob.top + high - float(ground.min()), ob.top + high - low))
         out.append(ob)
     return out
 
