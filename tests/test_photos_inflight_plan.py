@@ -271,3 +271,24 @@ def test_only_instant_photos_over_a_polygon_or_a_line_are_taken_in_flight(ws):
     pgt.capture = pgt.eClass.findEStructuralFeature("capture").eType.getEEnumLiteral("hover")
     spec = ws.task_spec(pgt)
     assert not in_flight(pgt, spec.zone, spec.action)
+
+
+def test_the_flight_model_brakes_only_where_a_straight_run_ends():
+    from flyaq.flight import DroneParams, Step, step_costs
+
+    p = DroneParams(cruiseSpeed=5.0, acceleration=2.5)
+
+    def lane(bearings, fluid=True):
+        return [Step("GoTo", horizontal=10.0, bearing=b, altitude=20.0, speed=5.0, fluid=fluid) for b in bearings]
+
+    straight = [c.seconds for c in step_costs(p, lane([90.0] * 8))]
+    # 5 m/s reached 5 m into the first leg (v^2 / 2a, in 2 s; 1 s for the other 5 m), then every point passed at
+    # 5 m/s: 2 s a leg; the last point ends the run and is passed at the fluid rule's sqrt(2 a R) = 3.16 m/s
+    assert straight[0] == pytest.approx(2.0 + 1.0, abs=1e-9)
+    assert straight[1:-1] == [pytest.approx(2.0, abs=1e-9)] * 6
+    assert straight[-1] > (10.0 - PASS_RADIUS) / 5.0  # left PASS_RADIUS before the point, after braking
+    # a 3 degree bend at every point (more than flight.runs' 2 degrees): no run, each point passed at the
+    # fluid rule's slow-down; stops cost more still
+    bent = sum(c.seconds for c in step_costs(p, lane([90.0 + 3.0 * k for k in range(8)])))
+    stops = sum(c.seconds for c in step_costs(p, lane([90.0] * 8, fluid=False)))
+    assert sum(straight) < bent < stops
