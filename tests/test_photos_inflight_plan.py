@@ -292,3 +292,17 @@ def test_the_flight_model_brakes_only_where_a_straight_run_ends():
     bent = sum(c.seconds for c in step_costs(p, lane([90.0 + 3.0 * k for k in range(8)])))
     stops = sum(c.seconds for c in step_costs(p, lane([90.0] * 8, fluid=False)))
     assert sum(straight) < bent < stops
+
+
+def test_a_grid_task_takes_its_gsd_from_its_altitude_for_the_blur_bound(ws):
+    # a BasicTask photographing at 36.48 m with the camera above: 1 cm/px; 1 px in 1/200 s: 2 m/s
+    b = Builder(ws)
+    b.model.camera = b.mk("mml", "Camera", **CAM, exposureTime=0.005)
+    d1 = b.drone("d1", -60.0, 0.0)
+    b.task("field", b.rect(*ZONE, alt=36.48), b.sweep(10.0), [d1], b.photo())
+    assert task_speeds(b.mission) == {"field": pytest.approx(2.0)}
+    # one photo every 10 m and a camera that needs 4 s between two: 2.5 m/s, the blur bound still lower
+    b.model.camera.minInterval = 4.0
+    assert task_speeds(b.mission) == {"field": pytest.approx(2.0)}
+    b.model.camera.exposureTime = 0.0
+    assert task_speeds(b.mission) == {"field": pytest.approx(2.5)}

@@ -277,8 +277,7 @@ def task_lane_speed(task, speed: float, zone, action) -> tuple[float, str] | Non
     spacing = survey.photo_spacing if survey is not None else _grid(task)
     best = (float(speed), "speed")
     for b in found:
-        gsd = survey.gsd_cm if survey is not None else _gsd_at(b["camera"], _feature(task, "altitude")
-                                                                  or _default(task, "altitude"))
+        gsd = survey.gsd_cm if survey is not None else _gsd_at(b["camera"], _altitude(task))
         try:
             got = lane_speed(speed, gsd_cm=gsd, exposure=b["exposure"], max_blur=b["max_blur"], spacing=spacing,
                              min_interval=b["min_interval"])
@@ -295,6 +294,17 @@ def _grid(task):
             return float(v)
     strategy = getattr(task, "strategy", None)
     return float(strategy.gridSize) if strategy is not None and strategy.gridSize else None
+
+
+def _altitude(task):
+    """The altitude a task's photos are taken from: its own ``altitude``, else its zone's (the mean of its
+    coordinates' altitudes, as a BasicTask gives it)."""
+    own = _default(task, "altitude")
+    if own is not None:
+        return own
+    zone = getattr(task, "zone", None)
+    coords = [c for c in (zone.eAllContents() if zone is not None else ()) if c.eClass.name == "Coordinate"]
+    return sum(float(c.altitude or 0.0) for c in coords) / len(coords) if coords else None
 
 
 def _gsd_at(cam, altitude):
