@@ -27,7 +27,7 @@ from shapely.geometry.base import BaseGeometry
 
 from ..ecoreutil import is_a
 from ..flight import params_of, speed_in_force
-from ..geometry.appr import target_points
+from ..geometry.appr import Unreachable, target_points
 from ..geometry.orientation import choose, costs, path_length, variants, way_out
 from ..geometry.types import PolygonZone, VolumeZone, footprint
 from .local import local_zone
@@ -93,7 +93,10 @@ def oriented(planner, name, task, start, part, edges, path, points, sweep):
     area = isinstance(part, (PolygonZone, VolumeZone))
     entries, exits = np.array([v.entry for v in found]), np.array([v.exit for v in found])
     lengths = np.full(len(found), path_length(points))
-    targets = target_points(part, edges) if area else None
+    try:
+        targets = target_points(part, edges) if area else None
+    except Unreachable:  # no entry edge left (a registered Appr may enter otherwise): its own way in stands
+        return path, points
     goals = targets if area else entries
     vt, vc = _speeds(planner, name, task)
     speeds = {"transit_speed": vt, "cover_speed": vc}
@@ -109,8 +112,8 @@ def oriented(planner, name, task, start, part, edges, path, points, sweep):
         if cheap.min() >= cheap[keep] - MIN_SAVING:
             return path, points
     approach = planner.planner_for(clearance)
-    reach = [f[0] for f in approach.paths(origin, goals)]
     try:
+        reach = [f[0] for f in approach.paths(origin, goals)]
         # then with the Appr lengths in and out, on the variants' expected entries and exits (no Cover call) ...
         leave = _ways_out(planner, name, task, exits, True)
         exact = costs(entries, exits, lengths, reach, targets, leave=leave, **speeds)
