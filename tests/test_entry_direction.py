@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 from shapely import box
-from shapely.geometry import LineString
+from shapely.geometry import LineString, Point
 
 from helpers.cli import run_cli
 from helpers.missions import Builder
@@ -134,6 +134,52 @@ def test_cover_is_not_asked_again_where_nothing_can_be_saved(ws):
     calls.clear()
     plan_mission(ws, _mission(ws).mission, algorithms={"cover": "test-counted"})
     assert len(calls) == 1  # the issue's case: the same sweep wins, entered from the other corner of the arm
+
+
+WIDE_ARM = [(0, 0), (95, 0), (95, 20), (60, 20), (60, 50), (0, 50)]  # home west of the upper arm: another sweep wins
+
+
+def _counted(calls, fail_after=None):
+    default = registry.get("cover")
+    name = f"test-counted-{fail_after}"
+
+    @registry.register("cover", name, accepts={"lane_angle", "photo_spacing"})
+    def counted(start, zone, d, **kw):
+        calls.append(start)
+        if fail_after is not None and len(calls) > fail_after:
+            raise RuntimeError("no such sweep")
+        return default(start, zone, d, **kw)
+    return name
+
+
+def test_a_sweep_cover_is_asked_for_again_wins_with_the_same_photos(ws, monkeypatch):
+    calls = []
+    mission = _mission(ws, outline=WIDE_ARM, home=(-10.0, 45.0)).mission
+    after, leg = _flown(plan_mission(ws, mission, algorithms={"cover": _counted(calls)}))
+    assert len(calls) == 2  # Cover's first answer, then the variant expected to be shorter
+    with monkeypatch.context() as m:
+        _without_orientation(m)
+        before, old = _flown(plan_mission(ws, _mission(ws, outline=WIDE_ARM, home=(-10.0, 45.0)).mission))
+    assert path_length(after) < path_length(before) - 25.0, (path_length(after), path_length(before))
+    assert path_length(after) == pytest.approx(_best_variant(ws, _mission(ws, outline=WIDE_ARM,
+                                                                          home=(-10.0, 45.0)).mission), abs=1e-6)
+    assert not np.array_equal(leg.cover[:, :3], old.cover[:, :3])  # another sweep, the same lanes' points
+    photos, was = (set(map(tuple, np.round(c.cover[c.poi, :3], 6).tolist())) for c in (leg, old))
+    assert photos <= was and len(photos) == 38
+    # what only the first sweep had: the corner of the zone its transit between the arms was routed round (Cover
+    # marks no row as a transit, so it was photographed too)
+    corner = [(p, Point(p[:2]).distance(leg.part.area.boundary)) for p in was - photos]
+    assert len(corner) == 1 and corner[0][1] < 1e-3, corner  # (routed a hair inside it)
+
+
+def test_a_variant_cover_cannot_make_leaves_the_first_plan(ws, monkeypatch):
+    calls = []
+    failing = plan_mission(ws, _mission(ws, outline=WIDE_ARM, home=(-10.0, 45.0)).mission,
+                           algorithms={"cover": _counted(calls, fail_after=1)})
+    with monkeypatch.context() as m:
+        _without_orientation(m)
+        first = plan_mission(ws, _mission(ws, outline=WIDE_ARM, home=(-10.0, 45.0)).mission)
+    assert len(calls) == 2 and np.array_equal(_flown(failing)[0], _flown(first)[0])
 
 
 def test_transform_self_check_and_flyaq_check_accept_the_plan(ws, tmp_path):
