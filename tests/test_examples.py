@@ -86,8 +86,9 @@ def test_pymavlink_scripts_compile_pass_pyflakes_and_mirror_the_qbl(plan):
         assert n == 0, text
         tree = ast.parse(src)
         c = counts[d["name"]]
-        # one goto call per QBL GoTo, one photo per instantaneous photo action, the waits and the notifies
-        assert len(_calls(tree, "goto")) == c["goto"], d["name"]
+        # one goto (or, a fluid GoTo of a straight run, fly_through) call per QBL GoTo, one photo per instantaneous
+        # photo action, the waits and the notifies
+        assert len(_calls(tree, "goto")) + len(_calls(tree, "fly_through")) == c["goto"], d["name"]
         assert len(_calls(tree, "takeoff")) == c["takeoff"] == 1
         assert len(_calls(tree, "land")) == c["land"] == 1
         assert len(_calls(tree, "notify")) == c["notify"] >= 1
