@@ -22,11 +22,13 @@ def test_unknown_name_lists_known():
 
 def test_extension_swaps_algorithm():
     old = registry.get("cover", "default")
+    reg = registry.registration("cover", "default")
     try:
         @registry.register("cover", "default")
         def mine(start, zone, d, *, heading=None):
             return "mine"
         assert registry.get("cover")(None, None, 1.0) == "mine"
-    finally:
-        registry.register("cover", "default")(old)
+    finally:  # put the default back whole (its options and fix-ups), or later tests in this worker lose them
+        registry.register("cover", "default", accepts=reg.accepts, pre=reg.pre, post=reg.post)(old)
     assert registry.get("cover") is old
+    assert registry.registration("cover", "default") == reg

@@ -112,7 +112,7 @@ def test_every_example_transforms_to_the_same_bytes_with_and_without_the_fast_pa
     """What CI runs both ways: every file of every bundled example's plan, and the checker's report of one."""
     fast = _transform_digests(tmp_path, "fast", {})
     plain = _transform_digests(tmp_path, "plain", {"FLYAQ_FAST": "0"})
-    assert {name for name, _ in fast} == {"public_event", "search_then_sweep", "volume_inspection", "solar"}
+    assert {name for name, _ in fast} == {"public_event", "search_then_sweep", "volume_inspection", "laquila", "solar"}
     assert any(path.startswith("scripts/") for _, path in fast)  # the scripts are compared too
     assert plain == fast
     # and a plan read back (flyaq check loads every model: the fast reader, or pyecore's) gets the same verdict

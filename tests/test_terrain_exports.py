@@ -11,7 +11,7 @@ from lxml import etree
 
 from flyaq.terrain import read_hgt
 
-from test_terrain import hill_mission
+from helpers.terrain import hill_mission
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,7 @@ import pytest
 from flyaq.errors import FlyaqError
 from flyaq.terrain import read_hgt
 
-from test_terrain import BASE, RELIEF, hill_mission, write_hill
+from helpers.terrain import BASE, RELIEF, hill_mission, write_hill
 
 #: the obstacle on the hill's top (local metres, the hill is centred at x 150, y 100), and its height
 MAST = (140.0, 90.0, 160.0, 110.0)
@@ -130,7 +130,7 @@ def _vehicle_on_the_hill_tile(events):
     from flyaq.sitl.vehicle import Vehicle
     from flyaq.terrain import ElevationModel
 
-    from test_terrain import HILL, hill_heights
+    from helpers.terrain import HILL, hill_heights
 
     dem = ElevationModel(hill_heights(), 13.0, 42.0, 14.0, 43.0, "N42E013.hgt")
     v = Vehicle(1, (LAT0, LON0, 0.0), SimClock(speedup=1.0, step=0.05), ekf_delay=0.0, emit=events.append)
@@ -305,7 +305,7 @@ def test_an_amsl_task_shared_by_drones_whose_homes_differ_by_20_m_of_ground(tmp_
     from flyaq.transform import transform
     from flyaq.workspace import Workspace
 
-    from test_terrain import SIGMA_M, _reference
+    from helpers.terrain import SIGMA_M, _reference
 
     ws = Workspace()
     b = Builder(ws, "two")
@@ -364,7 +364,7 @@ def test_a_ground_task_over_an_obstacle_below_the_home_keeps_out_of_it(tmp_path)
     from flyaq.transform import transform
     from flyaq.workspace import Workspace
 
-    from test_terrain import _reference
+    from helpers.terrain import _reference
 
     ws = Workspace()
     b = Builder(ws, "valley")

@@ -146,102 +146,130 @@ def check_coverage(plan):
     stats = {"tasks": {}, "cover_points": 0, "dropped": {}}
     seg = plan.segments
     goto = np.array([k == "goto" for k in seg.kind], dtype=bool)
+    if plan.inputs["coverage"]["maps"] is not None:
+        out.extend(_recorded_points(plan, stats, goto))
     src_task = np.array(seg.src_task, dtype=object)
     dst_task = np.array(seg.dst_task, dtype=object)
-    # -- (a) recorded cover points --------------------------------------------------------------------------
-    maps_read = plan.inputs["coverage"]["maps"]
-    if maps_read is not None:
-        groups = {}
-        for drone, task, pts in maps_read:
-            groups.setdefault((drone, task), []).append(pts)
-        targets = {}
-        for (drone, task), maps in groups.items():
-            di = plan.drone_index(drone)
-            if di is None:
-                out.append(Violation("cover-point", drone, None, None,
-                                     f"cover.xmi records points for drone {drone}, which the mission does not have"))
-                continue
-            if di not in targets:
-                targets[di] = _Targets(seg.p1[goto & (seg.drone == di)])
-            flown = targets[di]
-            best = None
-            for pts in maps:
-                if not pts:
-                    missing = []
-                else:
-                    xyz = plan.frame.xyz(pts)
-                    missing = [(pts[k], xyz[k]) for k in np.nonzero(~flown.within(xyz, COVER_TOL))[0]]
-                stats["cover_points"] += len(pts)
-                if best is None or len(missing) < len(best):
-                    best = missing
-                if not missing:
-                    break
-            best = [(p, flown.nearest(q)) for p, q in best[:20]] + best[20:]
-            for p, dist in best[:20]:
-                far = "no GoTo at all" if not np.isfinite(dist) else f"nearest GoTo {dist:.2f} m away"
-                out.append(Violation("cover-point", drone, None, tuple(p),
-                                     f"cover point of task {task} is never flown to ({far})"))
-            if len(best) > 20:
-                out.append(Violation("cover-point", drone, None, None,
-                                     f"... and {len(best) - 20} more cover points of task {task} never flown to"))
-    # -- (b) the task zones at their grid size ----------------------------------------------------------------
     for name, drones, d, kind, zone in plan.inputs["coverage"]["tasks"]:
         # the task's waypoints: GoTos from or to one of its states (the last approach GoTo reaches the first point)
-        sel = goto & ((src_task == name) | (dst_task == name))
-        targets = seg.p1[sel]
-        if kind == "area":
-            poly, alt, height = zone
-            rs = [plan.drones[plan.drone_index(n)].r for n in drones if plan.drone_index(n) is not None]
-            r = max(rs) if rs else 0.0
-            free = free_area(plan, poly, *flown_band(plan, sel, alt, alt + height), r)
-            # only what a drone can fly counts: the pieces it does not fit in are dropped (and reported)
-            free, lost, lost_area = flyable_part(free, _body(plan, drones))
-            if lost:
-                stats["dropped"][name] = (lost, lost_area, "m2")
-            need = free.area
-            if need <= 1e-9:
-                stats["tasks"][name] = 1.0
-                continue
-            if len(targets) == 0:
-                frac = 0.0
-            elif not isinstance(d, float):  # a camera survey's cells (flyaq.check.footprint), at their altitude
-                cells, frac = covered(targets[:, :2], _order_by_drone(seg, sel), d, free, lane_angle)
-                out.extend(altitude_faults(plan, name, drones, d, poly) if height == 0.0 else [])
-            else:
-                ang = lane_angle(_order_by_drone(seg, sel), d)
-                cells = _cells(targets[:, :2], d, ang)
-                frac = shapely.intersection(cells, free).area / need
-            stats["tasks"][name] = frac
-            if frac < AREA_FRACTION:
-                holes = free.difference(cells) if len(targets) else free
-                c = holes.representative_point() if not holes.is_empty else free.representative_point()
-                lon, lat = plan.frame.lonlat(c.x, c.y)
-                out.append(Violation("coverage", ",".join(drones), None, (lon, lat, alt),
-                                     f"task {name}: the {d:g} m cells of its waypoints cover {100 * frac:.2f} % "
-                                     f"of the {need:.0f} m2 free area (need {100 * AREA_FRACTION:g} %); "
-                                     f"{(1 - frac) * need:.0f} m2 uncovered, e.g. here"))
-        elif kind == "line":
-            coords, altitude = zone
-            xyz = plan.frame.xyz(coords)
-            line = LineString(xyz[:, :2])
-            alts = xyz[:, 2] if altitude is None else [float(altitude)]
-            frac, faults = _stretch_faults(plan, name, stats, line, targets, d, drones,
-                                           flown_band(plan, sel, float(min(alts)), float(max(alts))))
-            stats["tasks"][name] = frac
-            for where, msg in faults:
-                lon, lat = plan.frame.lonlat(*where)
-                alt = altitude if altitude is not None else xyz[0, 2]
-                out.append(Violation("coverage", ",".join(drones), None, (lon, lat, float(alt)),
-                                     f"task {name}: {msg}"))
-        elif kind == "point":
-            c = zone
-            p = plan.frame.xyz([c])[0]
-            ok = len(targets) and np.min(np.linalg.norm(targets[:, :2] - p[:2], axis=1)) <= COVER_TOL
-            stats["tasks"][name] = 1.0 if ok else 0.0
-            if not ok:
-                out.append(Violation("coverage", ",".join(drones), None, (c[0], c[1], float(c[2])),
-                                     f"task {name}: its point is never flown to"))
+        rule = _TASK_RULES.get(kind)  # a zone of no known kind has no coverage rule (as before the split)
+        if rule is not None:
+            sel = goto & ((src_task == name) | (dst_task == name))
+            out.extend(rule(plan, stats, name, drones, d, zone, sel))
     return out, stats
+
+
+def _recorded_points(plan, stats, goto):
+    """(a) Every cover point cover.xmi records is flown to by its drone (within COVER_TOL)."""
+    out = []
+    seg = plan.segments
+    groups = {}
+    for drone, task, pts in plan.inputs["coverage"]["maps"]:
+        groups.setdefault((drone, task), []).append(pts)
+    targets = {}
+    for (drone, task), maps in groups.items():
+        di = plan.drone_index(drone)
+        if di is None:
+            out.append(Violation("cover-point", drone, None, None,
+                                 f"cover.xmi records points for drone {drone}, which the mission does not have"))
+            continue
+        if di not in targets:
+            targets[di] = _Targets(seg.p1[goto & (seg.drone == di)])
+        flown = targets[di]
+        best = None
+        for pts in maps:
+            if not pts:
+                missing = []
+            else:
+                xyz = plan.frame.xyz(pts)
+                missing = [(pts[k], xyz[k]) for k in np.nonzero(~flown.within(xyz, COVER_TOL))[0]]
+            stats["cover_points"] += len(pts)
+            if best is None or len(missing) < len(best):
+                best = missing
+            if not missing:
+                break
+        best = [(p, flown.nearest(q)) for p, q in best[:20]] + best[20:]
+        for p, dist in best[:20]:
+            far = "no GoTo at all" if not np.isfinite(dist) else f"nearest GoTo {dist:.2f} m away"
+            out.append(Violation("cover-point", drone, None, tuple(p),
+                                 f"cover point of task {task} is never flown to ({far})"))
+        if len(best) > 20:
+            out.append(Violation("cover-point", drone, None, None,
+                                 f"... and {len(best) - 20} more cover points of task {task} never flown to"))
+    return out
+
+
+def _area_task(plan, stats, name, drones, d, zone, sel):
+    """(b) An area task: its waypoints' cells (or camera footprints) cover the flyable part of its free area."""
+    out = []
+    seg = plan.segments
+    targets = seg.p1[sel]
+    poly, alt, height = zone
+    rs = [plan.drones[plan.drone_index(n)].r for n in drones if plan.drone_index(n) is not None]
+    r = max(rs) if rs else 0.0
+    free = free_area(plan, poly, *flown_band(plan, sel, alt, alt + height), r)
+    # only what a drone can fly counts: the pieces it does not fit in are dropped (and reported)
+    free, lost, lost_area = flyable_part(free, _body(plan, drones))
+    if lost:
+        stats["dropped"][name] = (lost, lost_area, "m2")
+    need = free.area
+    if need <= 1e-9:
+        stats["tasks"][name] = 1.0
+        return out
+    if len(targets) == 0:
+        frac = 0.0
+    elif not isinstance(d, float):  # a camera survey's cells (flyaq.check.footprint), at their altitude
+        cells, frac = covered(targets[:, :2], _order_by_drone(seg, sel), d, free, lane_angle)
+        out.extend(altitude_faults(plan, name, drones, d, poly) if height == 0.0 else [])
+    else:
+        ang = lane_angle(_order_by_drone(seg, sel), d)
+        cells = _cells(targets[:, :2], d, ang)
+        frac = shapely.intersection(cells, free).area / need
+    stats["tasks"][name] = frac
+    if frac < AREA_FRACTION:
+        holes = free.difference(cells) if len(targets) else free
+        c = holes.representative_point() if not holes.is_empty else free.representative_point()
+        lon, lat = plan.frame.lonlat(c.x, c.y)
+        out.append(Violation("coverage", ",".join(drones), None, (lon, lat, alt),
+                             f"task {name}: the {d:g} m cells of its waypoints cover {100 * frac:.2f} % "
+                             f"of the {need:.0f} m2 free area (need {100 * AREA_FRACTION:g} %); "
+                             f"{(1 - frac) * need:.0f} m2 uncovered, e.g. here"))
+    return out
+
+
+def _line_task(plan, stats, name, drones, d, zone, sel):
+    """(b) A line task: its waypoints cover every flyable stretch of the line."""
+    out = []
+    targets = plan.segments.p1[sel]
+    coords, altitude = zone
+    xyz = plan.frame.xyz(coords)
+    line = LineString(xyz[:, :2])
+    alts = xyz[:, 2] if altitude is None else [float(altitude)]
+    frac, faults = _stretch_faults(plan, name, stats, line, targets, d, drones,
+                                   flown_band(plan, sel, float(min(alts)), float(max(alts))))
+    stats["tasks"][name] = frac
+    for where, msg in faults:
+        lon, lat = plan.frame.lonlat(*where)
+        alt = altitude if altitude is not None else xyz[0, 2]
+        out.append(Violation("coverage", ",".join(drones), None, (lon, lat, float(alt)), f"task {name}: {msg}"))
+    return out
+
+
+def _point_task(plan, stats, name, drones, d, zone, sel):
+    """(b) A point task: some waypoint of the task reaches its point (within COVER_TOL)."""
+    targets = plan.segments.p1[sel]
+    c = zone
+    p = plan.frame.xyz([c])[0]
+    ok = len(targets) and np.min(np.linalg.norm(targets[:, :2] - p[:2], axis=1)) <= COVER_TOL
+    stats["tasks"][name] = 1.0 if ok else 0.0
+    if ok:
+        return []
+    return [Violation("coverage", ",".join(drones), None, (c[0], c[1], float(c[2])),
+                      f"task {name}: its point is never flown to")]
+
+
+#: the coverage rule of each kind of task zone
+_TASK_RULES = {"area": _area_task, "line": _line_task, "point": _point_task}
 
 
 def _order_by_drone(seg, sel):
