@@ -121,10 +121,15 @@ def _captures(mission, rows, shown) -> str | None:
     from .camera import task_lane_speed
     from .flight import params_of, speed_in_force
 
+    # the photo steps grouped by task in one pass over the rows (a pass per task cost 2 s on 100 drones, 22 tasks)
+    photos = {}
+    for r in rows:
+        for s in r.segments:
+            if s.phase == "task" and s.op == "GoTo" and s.action is not None and s.action_phase == "instant":
+                photos.setdefault(s.task, []).append(s)
     lines = []
     for task in (getattr(mission, "graph", None).tasks if getattr(mission, "graph", None) is not None else []):
-        segs = [s for r in rows for s in r.segments if s.task == task.name and s.phase == "task" and s.op == "GoTo"
-                and s.action is not None and s.action_phase == "instant"]
+        segs = photos.get(task.name, [])
         if not segs:
             continue
         flying = [s for s in segs if s.fluid]
