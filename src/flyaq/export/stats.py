@@ -157,6 +157,14 @@ def plan_statistics(ws, source, summaries=None, pieces=None) -> dict:
     else:
         mission, qbl = source
         plan = plan_data(ws, mission, qbl, summaries)
+    # each drone's segments grouped by task once, in flight order (a pass per task and drone cost 0.35 s on 100
+    # drones and 20 tasks)
+    by_task = []
+    for d in plan.drones:
+        groups = {}
+        for s in d.segments:
+            groups.setdefault(s.task, []).append(s)
+        by_task.append(groups)
     tasks = []
     for z in plan.tasks:
         row = {"task": z.name, "zone": z.kind, "strategy": z.strategy, "gridSize": z.grid,
@@ -170,8 +178,8 @@ def plan_statistics(ws, source, summaries=None, pieces=None) -> dict:
             row["length"] = _length(z.coords)
         row["flyable"], row["dropped"] = _pieces_columns(row, pieces or {})
         spacings, lane_gaps = [], []
-        for d in plan.drones:
-            segs = [s for s in d.segments if s.task == z.name]
+        for groups in by_task:
+            segs = groups.get(z.name, [])
             if not segs:
                 continue
             row["distance"] += sum(s.distance for s in segs)
