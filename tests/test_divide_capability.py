@@ -98,17 +98,28 @@ def _record_calls(name, accepts, calls):
     return recording
 
 
-@pytest.fixture(scope="module")
-def mixed(tmp_path_factory):
-    """The mixed fleet (cruise 5, 5, 10, 10 m/s) planned with capability division and with equal areas."""
+def _mixed(tmp_path_factory, capture):
     ws = Workspace()
     root = tmp_path_factory.mktemp("mixed")
     src = root / "mission.xmi"
-    ws.models.save(mixed_fleet_mission(ws), src)
+    ws.models.save(mixed_fleet_mission(ws, capture=capture), src)
     calls = []
     _record_calls("test-equal-only", {"min_gap"}, calls)
     plain = transform(ws, src, root / "equal", algorithms={"divide": "test-equal-only"})
     return transform(ws, src, root / "capability"), plain, calls
+
+
+@pytest.fixture(scope="module")
+def mixed(tmp_path_factory):
+    """The mixed fleet (cruise 5, 5, 10, 10 m/s) planned with capability division and with equal areas, each
+    photo taken hovering: issue 15's case, where a part's work is its points (its shape barely matters)."""
+    return _mixed(tmp_path_factory, "hover")
+
+
+@pytest.fixture(scope="module")
+def mixed_in_flight(tmp_path_factory):
+    """The same fleet taking its photos in flight (the default)."""
+    return _mixed(tmp_path_factory, None)
 
 
 def _sweep_ends(result):
@@ -124,6 +135,18 @@ def test_a_mixed_fleet_finishes_its_shared_task_together(mixed):
     assert min(parts["d3"], parts["d4"]) > max(parts["d1"], parts["d2"])  # the fast drones sweep more
     # the equal division leaves the fast drones idle while the slow ones finish
     assert max(_sweep_ends(plain).values()) > 1.10 * max(ends.values())
+
+
+def test_a_mixed_fleet_taking_photos_in_flight_is_balanced_better_than_equal_areas(mixed_in_flight):
+    # In flight a part's time depends on its shape: the scripts stop at every lane's end inside the zone and turn
+    # outside it where the turnarounds fit, which are planned after Divide; the rates are measured before them, so
+    # the balance is looser than hovering (measured: sweeps end 144.7-167.1 s, makespan +10.3 % over the bound).
+    capability, plain, _ = mixed_in_flight
+    ends = _sweep_ends(capability)
+    assert max(ends.values()) <= 1.20 * min(ends.values()), ends
+    assert max(_sweep_ends(plain).values()) > 1.10 * max(ends.values())
+    (m,) = task_makespans(capability.plan, plan_table(capability)[1])
+    assert m.bound <= m.makespan <= 1.15 * m.bound
 
 
 def test_a_stage_without_weights_gets_todays_call(mixed):

@@ -246,7 +246,7 @@ def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
         flight.append(Step(st[1], horizontal=h, bearing=b % 360.0 if h > 1e-3 else None,
                            climb=(to[2] or 0.0) - (frm[2] or 0.0), altitude=frm[2] or 0.0, fluid=st[12],
                            speed=st[13], heading=st[8], dwell=ACTION_DWELL if st[9] is not None else 0.0,
-                           hold=hold))
+                           action=st[9] is not None, hold=hold))
     lengths = [math.hypot(h, fs.climb) for h, fs in zip(horiz, flight)]
     return _Route(steps, Route(params, flight, waits, sends, until), lengths, tasks, photos, movements, actions_n)
 

@@ -93,7 +93,8 @@ def _walk(plan, name, g, params, speeds, feats):
                           bearing=math.degrees(math.atan2(dx, dy)) % 360.0 if horizontal > 1e-3 else None,
                           climb=new[2] - pos[2], altitude=pos[2], fluid=fluid,
                           speed=transition_speed(params, g.tasks[s], g.phases[s], speeds), heading=heading,
-                          dwell=ACTION_DWELL if g.action[tr] is not None else 0.0))
+                          dwell=ACTION_DWELL if g.action[tr] is not None else 0.0,
+                          action=g.action[tr] is not None))
         states.append(g.names[s])
         pos = new
     return Route(params, steps, waits, sends, until), states

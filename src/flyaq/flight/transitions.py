@@ -14,7 +14,11 @@ What the scripts and the vehicle do, and so what is modelled:
   when the drone is within :data:`PASS_RADIUS` of it: the vehicle, braking for the point, passes at
   ``min(speed, sqrt(2 a R))`` and keeps the part of that velocity along the next leg (``v cos(turn)``). A fluid
   GoTo inside a straight run (:mod:`flyaq.flight.runs`: the vehicle is commanded toward the run's end) is passed
-  at full speed, exactly at its point; the run's end follows the fluid or stop rule above.
+  at full speed, exactly at its point; the run's end follows the fluid or stop rule above. Two fluid GoTos
+  outside a run are stops, because the scripts fly them so (``fly_through`` in the generated runtime): a corner
+  onto a straight run (the next GoTo is inside one: the drone comes onto the run's line slowly, within 0.25 m and
+  below 0.5 m/s) and a fluid GoTo carrying an action (a photo in flight at a run's end or alone: the vehicle is
+  commanded to the point itself, so it brakes for it).
 - Land: :func:`~flyaq.flight.motion.landing_seconds` from the current altitude.
 - HeadTo: the turn from the current heading at yawRate (a GoTo faces its direction of flight unless it fixes one).
 - Hover: its given wait plus the wait for its messages (the timeline adds those); Notify and NoOp take no time.
@@ -67,6 +71,7 @@ class Step:
     heading: float | None = None
     dwell: float = 0.0
     hold: float = 0.0
+    action: bool = False  # the transition carries an action (a fluid one outside a straight run is a stop)
 
 
 @dataclass(frozen=True)
@@ -157,6 +162,11 @@ def _through(steps) -> list[bool]:
     return out
 
 
+def _as_stop(st):
+    from dataclasses import replace
+    return replace(st, fluid=False)
+
+
 def step_costs(params, steps) -> list[Cost]:
     """The :class:`Cost` of every step of one drone, in order, under ``params``
     (:class:`~flyaq.flight.params.DroneParams`)."""
@@ -169,6 +179,8 @@ def step_costs(params, steps) -> list[Cost]:
         op = st.op
         seconds = energy = 0.0
         if op == "GoTo":
+            if st.fluid and not through[k] and (st.action or (k + 1 < len(steps) and through[k + 1])):
+                st = st._replace(fluid=False) if hasattr(st, "_replace") else _as_stop(st)
             seconds, energy = _goto(params, st, carry, through[k])
         else:
             carry["v"] = 0.0

@@ -242,7 +242,7 @@ class Planner:
             params = params_of(d)
             there, _ = sweep_seconds(params, leg.approach, params.cruiseSpeed, stops=False)
             seconds, energy = sweep_seconds(params, leg.cover, speed_in_force(params, self.task_speeds.get(task.name)),
-                                            stops=stops)
+                                            stops=stops, photos=self._photos_in_flight(spec, task))
             part_work = zone_work(leg.part, spec.strategy.grid_size) or 0.0
             factor = sortie_factor(params, seconds, energy, float(leg.cover[0, 2]),
                                    float(np.linalg.norm(leg.cover[0, :2] - self.drones[d.name].home[:2])))
@@ -261,6 +261,11 @@ class Planner:
             return False
         return action is not None and getattr(action.kind, "name", str(action.kind)) != "continuous"
 
+    @staticmethod
+    def _photos_in_flight(spec, task) -> bool:
+        action = None if is_null_action(spec.action) else spec.action
+        return action is not None and in_flight(task, spec.zone, action)
+
     def work_rates(self, task, spec, zone, starts):
         """Each drone's model work rate on a task shared by several (:func:`flyaq.planning.rates.task_rates`:
         its speed in force, a stop at every point when the action is instantaneous), None for a task of one
@@ -268,7 +273,8 @@ class Planner:
         if len(task.drones) < 2 or isinstance(zone, Point):
             return None
         return task_rates([params_of(d) for d in task.drones], zone, spec.strategy.grid_size,
-                          self.task_speeds.get(task.name), stops=self._stops(spec, task), starts=starts)
+                          self.task_speeds.get(task.name), stops=self._stops(spec, task), starts=starts,
+                          photos=self._photos_in_flight(spec, task))
 
     def plan_leg(self, task, spec, work: DivideWork, i: int, name: str, start, lanes) -> TaskLeg:
         """Drone ``name`` (the ``i``-th of ``task``) from ``start``: Appr to its part, then Cover with the

@@ -54,31 +54,34 @@ MAX_LANES = 20
 _MARGIN = 0.02
 
 
-def sweep_steps(grid: float, speed: float, *, stops: bool, lanes: int, points: int, altitude: float) -> list:
+def sweep_steps(grid: float, speed: float, *, stops: bool, lanes: int, points: int, altitude: float,
+                photos: bool = False) -> list:
     """The flight model's steps of a boustrophedon of ``lanes`` lanes of ``points`` points, ``grid`` apart both
-    ways, at ``altitude``, each point a stop when ``stops``; the drone starts at rest on the first point."""
+    ways, at ``altitude``, each point a stop when ``stops``; ``photos``: each point carries a photo taken in flight
+    (the flight model then stops at each lane's ends, where the scripts brake for a photo and come onto the next
+    lane slowly); the drone starts at rest on the first point."""
     steps = []
     for lane in range(lanes):
         bearing = 90.0 if lane % 2 == 0 else 270.0
         for k in range(points - 1):
             steps.append(Step("GoTo", horizontal=grid, bearing=bearing, altitude=altitude, speed=speed,
-                              fluid=not stops))
+                              fluid=not stops, action=photos))
         if lane < lanes - 1:  # over to the next lane, turning twice
             steps.append(Step("GoTo", horizontal=grid, bearing=0.0, altitude=altitude, speed=speed,
-                              fluid=not stops))
+                              fluid=not stops, action=photos))
     return steps
 
 
 @lru_cache(maxsize=512)
-def _sweep(params, grid, speed, stops, lanes, points, altitude):
+def _sweep(params, grid, speed, stops, lanes, points, altitude, photos=False):
     costs = step_costs(params, sweep_steps(grid, speed, stops=stops, lanes=lanes, points=points,
-                                           altitude=altitude))
+                                           altitude=altitude, photos=photos))
     seconds = sum(c.seconds for c in costs)
     return seconds, sum(c.energy for c in costs)
 
 
 def work_rate(params, grid: float, speed: float, *, stops: bool, share: float, altitude: float,
-              commute: float = 0.0, line: bool = False) -> float:
+              commute: float = 0.0, line: bool = False, photos: bool = False) -> float:
     """Area per second (m²/s; metres per second on a ``line``) that a drone of ``params``
     (:class:`flyaq.flight.DroneParams`) covers on a task of ``grid`` metres flown at ``speed`` m/s, each point a stop
     when ``stops``; ``share`` is the expected size of its part (m², or m of a line), ``altitude`` the task's,
@@ -93,7 +96,7 @@ def work_rate(params, grid: float, speed: float, *, stops: bool, share: float, a
         side = max(2, min(MAX_LANES, round(math.sqrt(max(share, 0.0)) / grid)))
         lanes = points = side
         size = lanes * points * grid * grid
-    seconds, energy = _sweep(params, grid, speed, bool(stops), lanes, points, float(altitude))
+    seconds, energy = _sweep(params, grid, speed, bool(stops), lanes, points, float(altitude), bool(photos))
     rate = size / seconds
     work_seconds = share / rate  # the whole share at this rate, and its energy
     return rate * sortie_factor(params, work_seconds, energy / seconds * work_seconds, float(altitude),
@@ -128,7 +131,8 @@ def zone_work(zone, grid: float) -> float | None:
     return None
 
 
-def task_rates(params, zone, grid: float, task_speed: float | None, *, stops: bool, starts) -> list | None:
+def task_rates(params, zone, grid: float, task_speed: float | None, *, stops: bool, starts,
+               photos: bool = False) -> list | None:
     """The work rate of each drone of a task (``params``: their :class:`flyaq.flight.DroneParams`, in the task's
     drone order) on ``zone``: each flies at its own speed in force (``task_speed`` when the task sets one); the
     share is the zone's work split evenly and the commute the drones' mean distance from ``starts`` to the zone,
@@ -142,7 +146,7 @@ def task_rates(params, zone, grid: float, task_speed: float | None, *, stops: bo
     altitude = _altitude(zone)
     share = work / len(params)
     return [work_rate(p, grid, speed_in_force(p, task_speed), stops=stops, share=share, altitude=altitude,
-                      commute=commute, line=line) for p in params]
+                      commute=commute, line=line, photos=photos) for p in params]
 
 
 def _altitude(zone) -> float:
@@ -154,9 +158,10 @@ def _altitude(zone) -> float:
     return float(sum(zs) / len(zs))
 
 
-def sweep_seconds(params, points, speed: float, *, stops: bool) -> tuple[float, float]:
+def sweep_seconds(params, points, speed: float, *, stops: bool, photos: bool = False) -> tuple[float, float]:
     """Flight-model ``(seconds, energy)`` through ``points`` ((m, >=3) local metres, from the first) at
-    ``speed``, each a stop when ``stops`` (passed fluidly otherwise, the last one a stop)."""
+    ``speed``, each a stop when ``stops`` (passed fluidly otherwise, the last one a stop; ``photos``: each carries
+    a photo taken in flight)."""
     pts = np.asarray(points, dtype=float)[:, :3].tolist()  # plain floats: the same values, no numpy scalars
     steps = []
     for k, (a, b) in enumerate(zip(pts[:-1], pts[1:])):
@@ -164,7 +169,7 @@ def sweep_seconds(params, points, speed: float, *, stops: bool) -> tuple[float, 
         h = math.hypot(dx, dy)
         bearing = math.degrees(math.atan2(dx, dy)) % 360.0 if h > 1e-3 else None
         steps.append(Step("GoTo", horizontal=h, bearing=bearing, climb=float(b[2] - a[2]), altitude=float(a[2]),
-                          speed=float(speed), fluid=not stops and k < len(pts) - 2))
+                          speed=float(speed), fluid=not stops and k < len(pts) - 2, action=photos))
     costs = stop_costs(params, steps) if stops else step_costs(params, steps)  # the same floats, sooner
     return float(sum(c.seconds for c in costs)), float(sum(c.energy for c in costs))
 

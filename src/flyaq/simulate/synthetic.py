@@ -94,9 +94,10 @@ def join_mission(ws, *, name="join"):
 
 
 def mixed_fleet_mission(ws, speeds=(5.0, 5.0, 10.0, 10.0), *, width=360.0, depth=240.0, grid=30.0, alt=20.0,
-                        acceleration=5.0, name="mixed_fleet"):
+                        acceleration=5.0, name="mixed_fleet", capture=None):
     """One drone per entry of ``speeds`` (its model's cruise speed, m/s; one drone model per speed), homes 10 m
-    apart in a row 30 m south of a ``width`` x ``depth`` m field that they all photograph every ``grid`` m."""
+    apart in a row 30 m south of a ``width`` x ``depth`` m field that they all photograph every ``grid`` m
+    (``capture``: the task's CaptureMode literal name, ``inFlight`` or ``hover``; None: the default)."""
     mk = ws.models.create
     mission = mk("mml", "Mission", name=name)
     mission.safety = mk("mml", "SafetyParameters", safetyMargin=2.0, minSeparation=5.0, ceiling=120.0)
@@ -113,6 +114,8 @@ def mixed_fleet_mission(ws, speeds=(5.0, 5.0, 10.0, 10.0), *, width=360.0, depth
                                            [(0.0, 0.0), (width, 0.0), (width, depth), (0.0, depth)]])
     task = mk("mml", "BasicTask", name="field", zone=field, strategy=mk("mml", "Sweep", gridSize=grid),
               action=_photo(ws), drones=drones)
+    if capture is not None:
+        task.capture = task.eClass.findEStructuralFeature("capture").eType.getEEnumLiteral(capture)
     start, end = mk("mml", "InitialTask", name="start"), mk("mml", "FinalTask", name="end")
     mission.graph = mk("mml", "TaskDependencyGraph", tasks=[start, task, end], dependencies=[
         mk("mml", "Sequencing", source=start, target=task), mk("mml", "Sequencing", source=task, target=end)])
