@@ -151,25 +151,47 @@ def _hold(oper, memo):
     return max(0.0, float(oper.eGet(feature) or 0.0))
 
 
+def _phase_name(phase, memo):
+    # a state's phase is one of a few enum literals: its name read once (pyecore's descriptor costs a call each)
+    name = memo.get(id(phase))
+    if name is None:
+        name = memo[id(phase)] = getattr(phase, "name", str(phase))
+    return name
+
+
 def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
-    # the walk reads a few features of every transition of a DBS of thousands: value_of reads them directly
+    # the walk reads a few features of every transition and state of a DBS of thousands: value_of reads them
+    # directly, each once (the transitions' in one pass, which also finds each state's outgoing ones)
     outgoing = {}
     movements = actions_n = 0
+    kinds = {}  # operation class -> its name (pyecore's eClass.name is a descriptor call per read)
     for t in dbs.transitions:
-        outgoing.setdefault(id(value_of(t, "source")), []).append(t)
-        if value_of(t, "operation").eClass.name in _MOVES:
+        oper, action = value_of(t, "operation"), value_of(t, "action")
+        op = kinds.get(oper.__class__)
+        if op is None:
+            op = kinds[oper.__class__] = oper.eClass.name
+        if op in _MOVES:
             movements += 1
-        if value_of(t, "action") is not None:
+        if action is not None:
             actions_n += 1
+        outgoing.setdefault(id(value_of(t, "source")), []).append((t, value_of(t, "target"), oper, op, action))
     home = dbs.drone.home
     pos = (home.longitude, home.latitude, 0.0)
     s, seen = dbs.initialState, set()
     final = dbs.finalState
-    actions, states, holds = {}, {}, {}
+    actions, states, holds, phases = {}, {}, {}, {}
     goto_heading = None  # the GoTo class's heading feature (looked up once: eIsSet by name searches the class)
-    kinds, task_speed = {}, {}  # operation class -> its name; (task, phase) -> the speed in force
+    task_speed = {}  # (task, phase) -> the speed in force
     steps, waits, sends, tasks, photos, extra = [], {}, {}, [], [], []
     until = {}
+
+    def state_info(state):
+        info = states.get(id(state))
+        if info is None:
+            info = states[id(state)] = (value_of(state, "name"), value_of(state, "task") or "",
+                                        _phase_name(value_of(state, "phase"), phases))
+        return info
+
     while s is not None and id(s) not in seen and s is not final:
         seen.add(id(s))
         outs = outgoing.get(id(s))
@@ -177,13 +199,9 @@ def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
             break
         # prefer the transition that leaves the loop (NotifyTrack's m' branch) when the first one loops back
         if len(outs) == 1:
-            t = outs[0]
+            t, target, oper, op, action = outs[0]
         else:
-            t = next((o for o in outs if id(value_of(o, "target")) not in seen), outs[0])
-        oper = value_of(t, "operation")
-        op = kinds.get(oper.__class__)
-        if op is None:
-            op = kinds[oper.__class__] = oper.eClass.name
+            t, target, oper, op, action = next((o for o in outs if id(o[1]) not in seen), outs[0])
         new, heading, hold = pos, None, 0.0
         if op == "GoTo":
             p = value_of(oper, "position")
@@ -210,7 +228,6 @@ def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
             sends[len(steps)] = oper.message.name
         fluid = bool(value_of(t, "fluid"))
         act, act_phase, cmds = None, None, ()
-        action = value_of(t, "action")
         if action is not None:
             # a DBS holds each action once and many transitions share it
             known = actions.get(id(action))
@@ -219,14 +236,13 @@ def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
                                                _commands(action))
             act, act_phase, cmds = known
             photos.append(new)
-        name, task, phase = _state_info(s, states)
+        name, task, phase = state_info(s)
         if task and task not in tasks:
             tasks.append(task)
-        target = value_of(t, "target")
         speed = task_speed.get((task, phase))
         if speed is None:  # the speed in force, a function of the state's task and phase for one drone
             speed = task_speed[(task, phase)] = transition_speed(params, task, phase, speeds)
-        steps.append((t, op, name, _state_info(target, states)[0], task, phase, pos, new, heading, act, act_phase,
+        steps.append((t, op, name, state_info(target)[0], task, phase, pos, new, heading, act, act_phase,
                       cmds, fluid, speed))
         extra.append(hold)
         pos = new

@@ -18,7 +18,7 @@ vertical axis does the same at the climb or descent rate with ArduCopter's verti
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 __all__ = ["Profile", "trapezoid", "landing_seconds", "yaw_seconds", "VERTICAL_ACCEL", "LAND_ALT_LOW",
            "YAW_TOLERANCE"]
@@ -31,10 +31,10 @@ LAND_ALT_LOW = 10.0
 YAW_TOLERANCE = 5.0
 
 
-@dataclass(frozen=True)
-class Profile:
+class Profile(NamedTuple):
     """A speed profile in three phases: from ``v_in`` to ``peak`` in ``t_up``, ``peak`` for ``t_flat``, then to
-    ``v_out`` in ``t_down``; ``seconds`` the whole."""
+    ``v_out`` in ``t_down``; ``seconds`` the whole. A named tuple: one is made per leg the flight model costs
+    (see :class:`flyaq.flight.transitions.Step`)."""
 
     v_in: float
     peak: float

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from .power import hover_energy
 from .transitions import step_costs
@@ -47,8 +48,7 @@ class Route:
     until: dict = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class Span:
+class Span(NamedTuple):
     """A step on the clock (seconds from the drone's first step): ``wait`` for messages or a battery swap,
     ``blocked`` a Hover on a message nobody sends, the battery fraction left before and after."""
 

@@ -29,7 +29,7 @@ What the scripts and the vehicle do, and so what is modelled:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from .motion import VERTICAL_ACCEL, landing_seconds, trapezoid, yaw_seconds
 from .power import hover_energy, profile_energy
@@ -47,12 +47,15 @@ ACTION_DWELL = 0.0
 MOVES = frozenset(("TakeOff", "Land", "GoTo", "HeadTo"))
 
 
-@dataclass(frozen=True)
-class Step:
+class Step(NamedTuple):
     """One transition as the flight model sees it. ``horizontal`` metres at ``bearing`` (degrees from North; None
     when it does not move horizontally), ``climb`` metres up (negative: down) from ``altitude``; ``speed`` the
     horizontal speed in force (m/s; 0 for the drone model's cruise speed); ``heading`` a HeadTo's angle or a
-    GoTo's fixed heading; ``dwell`` the action's seconds; ``hold`` a Hover's given wait (s)."""
+    GoTo's fixed heading; ``dwell`` the action's seconds; ``hold`` a Hover's given wait (s).
+
+    A named tuple, as :class:`Cost`: a plan of 100 drones makes a few hundred thousand of these, and a tuple is
+    built (and hashed, as :func:`flyaq.planning.sorties.stop_costs` does) in a third of the time of a frozen
+    dataclass, which sets each field through ``object.__setattr__``."""
 
     op: str
     horizontal: float = 0.0
@@ -66,8 +69,7 @@ class Step:
     hold: float = 0.0
 
 
-@dataclass(frozen=True)
-class Cost:
+class Cost(NamedTuple):
     """A step's ``seconds`` and ``energy`` (battery fraction), without any wait for messages; ``airborne``: the
     drone is in the air during it (waits then cost energy)."""
 
