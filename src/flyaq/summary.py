@@ -131,15 +131,6 @@ class _Route:
     actions: int = 0
 
 
-def _state_info(state, memo):
-    info = memo.get(id(state))
-    if info is None:
-        phase = value_of(state, "phase")
-        info = memo[id(state)] = (value_of(state, "name"), value_of(state, "task") or "",
-                                  getattr(phase, "name", str(phase)))
-    return info
-
-
 def _hold(oper, memo):
     # a Hover's given duration, where the metamodel has one (None: it waits for its messages only)
     cls = oper.eClass
@@ -208,7 +199,7 @@ def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
             new = (value_of(p, "longitude"), value_of(p, "latitude"), value_of(p, "altitude") or 0.0)
             if goto_heading is None:
                 goto_heading = oper.eClass.findEStructuralFeature("heading")
-            if oper.eIsSet(goto_heading):
+            if goto_heading in oper._isset:  # eIsSet(feature), without a method call per GoTo
                 h = value_of(oper, "heading")
                 if h is not None:
                     heading = float(h)
@@ -236,7 +227,7 @@ def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
                                                _commands(action))
             act, act_phase, cmds = known
             photos.append(new)
-        name, task, phase = state_info(s)
+        name, task, phase = states.get(id(s)) or state_info(s)  # known as the target of the step before
         if task and task not in tasks:
             tasks.append(task)
         speed = task_speed.get((task, phase))

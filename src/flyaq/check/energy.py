@@ -69,6 +69,7 @@ def _walk(plan, name, g, params, speeds, feats):
     at = dict(zip(gotos, (tuple(p) for p in local[1:])))
     pos = tuple(local[0])
     steps, states, waits, sends, until = [], [], {}, {}, {}
+    in_force = {}  # (task, phase) -> the speed in force: one value per task and phase of the drone
     for tr in path:
         s, op, arg = g.src[tr], g.op[tr], g.arg[tr]
         fluid, heading = feats[tr]
@@ -89,10 +90,13 @@ def _walk(plan, name, g, params, speeds, feats):
             sends[len(steps)] = arg[0]
         dx, dy = new[0] - pos[0], new[1] - pos[1]
         horizontal = math.hypot(dx, dy)
+        speed = in_force.get((g.tasks[s], g.phases[s]))
+        if speed is None:
+            speed = in_force[(g.tasks[s], g.phases[s])] = transition_speed(params, g.tasks[s], g.phases[s], speeds)
         steps.append(Step(op, horizontal=horizontal,
                           bearing=math.degrees(math.atan2(dx, dy)) % 360.0 if horizontal > 1e-3 else None,
                           climb=new[2] - pos[2], altitude=pos[2], fluid=fluid,
-                          speed=transition_speed(params, g.tasks[s], g.phases[s], speeds), heading=heading,
+                          speed=speed, heading=heading,
                           dwell=ACTION_DWELL if g.action[tr] is not None else 0.0))
         states.append(g.names[s])
         pos = new

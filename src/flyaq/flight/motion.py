@@ -51,9 +51,14 @@ class Profile(NamedTuple):
 def trapezoid(distance: float, v_max: float, accel: float, v_in: float = 0.0, v_out: float = 0.0) -> Profile:
     """The fastest profile over ``distance`` metres from speed ``v_in`` to ``v_out`` under ``v_max`` and
     ``accel``. An entry above ``v_max`` brakes first; an exit the distance cannot reach is the speed reached."""
-    d = max(0.0, float(distance))
-    v_in = min(max(0.0, v_in), v_max)  # the controller caps the speed at once
-    v_out = min(max(0.0, v_out), v_max)
+    # max(0.0, x) and min(x, v_max) written out (the same comparisons as the builtins, so the same values, NaN
+    # and -0.0 included): the flight model calls this for every leg of every drone, the builtins' calls cost a third
+    d = float(distance)
+    d = d if d > 0.0 else 0.0
+    v_in = v_in if v_in > 0.0 else 0.0
+    v_in = v_max if v_max < v_in else v_in  # the controller caps the speed at once
+    v_out = v_out if v_out > 0.0 else 0.0
+    v_out = v_max if v_max < v_out else v_out
     if d <= 0.0:
         return Profile(v_in, v_in, v_in, 0.0, 0.0, 0.0)
     # can the exit speed be reached at all? (accelerating, or braking, all the way)

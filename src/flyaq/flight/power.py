@@ -22,7 +22,9 @@ __all__ = ["power", "profile_energy", "hover_energy"]
 
 def power(params, v: float) -> float:
     """Power relative to hover at horizontal speed ``v`` m/s (1.0 at rest)."""
-    return 1.0 + (params.cruisePowerFactor - 1.0) * min(1.0, max(0.0, v) / params.cruiseSpeed)
+    # min(1.0, max(0.0, v) / c) written out, the builtins' comparisons (as in flyaq.flight.motion.trapezoid)
+    r = (v if v > 0.0 else 0.0) / params.cruiseSpeed
+    return 1.0 + (params.cruisePowerFactor - 1.0) * (r if r < 1.0 else 1.0)
 
 
 def _ramp(params, v0, v1, t):
@@ -30,7 +32,8 @@ def _ramp(params, v0, v1, t):
     if t <= 0.0:
         return 0.0
     c, k = params.cruiseSpeed, params.cruisePowerFactor - 1.0
-    lo, hi = min(v0, v1), max(v0, v1)
+    lo = v1 if v1 < v0 else v0  # min(v0, v1) and max(v0, v1), the builtins' comparisons
+    hi = v1 if v1 > v0 else v0
     if hi <= c:
         return t * (1.0 + k * (lo + hi) / (2.0 * c))
     if lo >= c:
@@ -48,4 +51,4 @@ def profile_energy(params, profile) -> float:
 
 def hover_energy(params, seconds: float) -> float:
     """Battery fraction used in ``seconds`` at hover power (hovering, climbing, descending, armed on the ground)."""
-    return max(0.0, seconds) / params.endurance
+    return (seconds if seconds > 0.0 else 0.0) / params.endurance
