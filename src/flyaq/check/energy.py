@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 
 from ..flight import ACTION_DWELL, Route, Step, params_of, schedule, task_speeds, transition_speed
+from ..models.elements import value_of
 from .violations import Violation
 
 __all__ = ["check_energy", "check_deadline", "read_inputs", "timeline_lines"]
@@ -25,17 +26,22 @@ def _transition_features(dbs):
     """(fluid, fixed heading or None) of every transition of ``dbs``, in its order (the graph's numbering)."""
     out = []
     heading = None
+    kinds = {}  # operation class -> its name (pyecore's eClass.name is a descriptor call per read)
     for t in dbs.transitions:
-        op = t.operation
+        op = value_of(t, "operation")  # as qblread reads the transitions: the holder's value, directly
+        kind = kinds.get(op.__class__)
+        if kind is None:
+            kind = kinds[op.__class__] = op.eClass.name
         h = None
-        if op.eClass.name == "GoTo":
+        if kind == "GoTo":
             if heading is None:
                 heading = op.eClass.findEStructuralFeature("heading")
-            if op.eIsSet(heading) and op.heading is not None:
-                h = float(op.heading)
-        elif op.eClass.name == "HeadTo":
+            if heading in op._isset:  # eIsSet(heading), without a method call per GoTo
+                h = value_of(op, "heading")
+                h = float(h) if h is not None else None
+        elif kind == "HeadTo":
             h = float(op.angle)
-        out.append((bool(t.fluid), h))
+        out.append((bool(value_of(t, "fluid")), h))
     return out
 
 

@@ -26,8 +26,11 @@ __all__ = ["plan_statistics", "statistics_lines"]
 _GEOD = Geod(ellps="WGS84")
 
 
-def _xy(lon, lat, lon0, lat0):
-    return ((lon - lon0) * 111319.49 * math.cos(math.radians(lat0)), (lat - lat0) * 111319.49)
+def _xy(lon, lat, lon0, lat0, c0=None):
+    """Local metres of (lon, lat) from (lon0, lat0); ``c0``: ``cos(radians(lat0))`` when the caller has it (one
+    lane's points share it: the same value, computed once)."""
+    c0 = math.cos(math.radians(lat0)) if c0 is None else c0
+    return ((lon - lon0) * 111319.49 * c0, (lat - lat0) * 111319.49)
 
 
 def _area_perimeter(coords):
@@ -66,8 +69,9 @@ def _lane_spacing(lanes):
         lon0, lat0 = a[0][0], a[0][1]
         th = math.radians(h1)
         nx, ny = math.cos(th), -math.sin(th)  # normal to a lane heading h (x east, y north)
-        pa = [_xy(p[0], p[1], lon0, lat0) for p in a]
-        pb = [_xy(p[0], p[1], lon0, lat0) for p in b]
+        c0 = math.cos(math.radians(lat0))
+        pa = [_xy(p[0], p[1], lon0, lat0, c0) for p in a]
+        pb = [_xy(p[0], p[1], lon0, lat0, c0) for p in b]
         ca = st.fmean(x * nx + y * ny for x, y in pa)
         cb = st.fmean(x * nx + y * ny for x, y in pb)
         if abs(cb - ca) > 0.05:
@@ -85,6 +89,14 @@ def plan_statistics(ws, source, summaries=None) -> dict:
         mission, qbl = source
         plan = plan_data(ws, mission, qbl, summaries)
     tasks = []
+    # each drone's segments by task, in flight order: one pass over them (not one per task: 20 tasks x 100 drones
+    # x 530 segments on the 100-drone benchmark)
+    by_task = []
+    for d in plan.drones:
+        groups = {}
+        for s in d.segments:
+            groups.setdefault(s.task, []).append(s)
+        by_task.append(groups)
     for z in plan.tasks:
         row = {"task": z.name, "zone": z.kind, "strategy": z.strategy, "gridSize": z.grid,
                "drones": list(z.drones), "area": None, "length": None, "photos": 0, "photoSpacing": None,
@@ -96,8 +108,8 @@ def plan_statistics(ws, source, summaries=None) -> dict:
         elif z.kind == "line":
             row["length"] = _length(z.coords)
         spacings, lane_gaps = [], []
-        for d in plan.drones:
-            segs = [s for s in d.segments if s.task == z.name]
+        for groups in by_task:
+            segs = groups.get(z.name)
             if not segs:
                 continue
             row["distance"] += sum(s.distance for s in segs)
