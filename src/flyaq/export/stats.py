@@ -33,8 +33,11 @@ _GEOD = Geod(ellps="WGS84")
 _SHOWN_DIFFERENCE = 0.5  # m² (m of a line): a flyable size closer than this to the zone's is the zone's own
 
 
-def _xy(lon, lat, lon0, lat0):
-    return ((lon - lon0) * 111319.49 * math.cos(math.radians(lat0)), (lat - lat0) * 111319.49)
+def _xy(lon, lat, lon0, lat0, c0=None):
+    """Local metres of (lon, lat) from (lon0, lat0); ``c0``: ``cos(radians(lat0))`` when the caller has it (one
+    lane's points share it: the same value, computed once)."""
+    c0 = math.cos(math.radians(lat0)) if c0 is None else c0
+    return ((lon - lon0) * 111319.49 * c0, (lat - lat0) * 111319.49)
 
 
 def _area_perimeter(coords):
@@ -73,8 +76,9 @@ def _lane_spacing(lanes):
         lon0, lat0 = a[0][0], a[0][1]
         th = math.radians(h1)
         nx, ny = math.cos(th), -math.sin(th)  # normal to a lane heading h (x east, y north)
-        pa = [_xy(p[0], p[1], lon0, lat0) for p in a]
-        pb = [_xy(p[0], p[1], lon0, lat0) for p in b]
+        c0 = math.cos(math.radians(lat0))
+        pa = [_xy(p[0], p[1], lon0, lat0, c0) for p in a]
+        pb = [_xy(p[0], p[1], lon0, lat0, c0) for p in b]
         ca = st.fmean(x * nx + y * ny for x, y in pa)
         cb = st.fmean(x * nx + y * ny for x, y in pb)
         if abs(cb - ca) > 0.05:

@@ -18,7 +18,7 @@ vertical axis does the same at the climb or descent rate with ArduCopter's verti
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 __all__ = ["Profile", "trapezoid", "landing_seconds", "yaw_seconds", "VERTICAL_ACCEL", "LAND_ALT_LOW",
            "YAW_TOLERANCE"]
@@ -31,10 +31,10 @@ LAND_ALT_LOW = 10.0
 YAW_TOLERANCE = 5.0
 
 
-@dataclass(frozen=True)
-class Profile:
+class Profile(NamedTuple):
     """A speed profile in three phases: from ``v_in`` to ``peak`` in ``t_up``, ``peak`` for ``t_flat``, then to
-    ``v_out`` in ``t_down``; ``seconds`` the whole."""
+    ``v_out`` in ``t_down``; ``seconds`` the whole. A named tuple: one is made per leg the flight model costs
+    (see :class:`flyaq.flight.transitions.Step`)."""
 
     v_in: float
     peak: float
@@ -51,9 +51,14 @@ class Profile:
 def trapezoid(distance: float, v_max: float, accel: float, v_in: float = 0.0, v_out: float = 0.0) -> Profile:
     """The fastest profile over ``distance`` metres from speed ``v_in`` to ``v_out`` under ``v_max`` and
     ``accel``. An entry above ``v_max`` brakes first; an exit the distance cannot reach is the speed reached."""
-    d = max(0.0, float(distance))
-    v_in = min(max(0.0, v_in), v_max)  # the controller caps the speed at once
-    v_out = min(max(0.0, v_out), v_max)
+    # max(0.0, x) and min(x, v_max) written out (the same comparisons as the builtins, so the same values, NaN
+    # and -0.0 included): the flight model calls this for every leg of every drone, the builtins' calls cost a third
+    d = float(distance)
+    d = d if d > 0.0 else 0.0
+    v_in = v_in if v_in > 0.0 else 0.0
+    v_in = v_max if v_max < v_in else v_in  # the controller caps the speed at once
+    v_out = v_out if v_out > 0.0 else 0.0
+    v_out = v_max if v_max < v_out else v_out
     if d <= 0.0:
         return Profile(v_in, v_in, v_in, 0.0, 0.0, 0.0)
     # can the exit speed be reached at all? (accelerating, or braking, all the way)

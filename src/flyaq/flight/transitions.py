@@ -35,7 +35,7 @@ What the scripts and the vehicle do, and so what is modelled:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from .motion import VERTICAL_ACCEL, landing_seconds, trapezoid, yaw_seconds
 from .power import hover_energy, profile_energy
@@ -54,12 +54,15 @@ ACTION_DWELL = 0.0
 MOVES = frozenset(("TakeOff", "Land", "GoTo", "HeadTo"))
 
 
-@dataclass(frozen=True)
-class Step:
+class Step(NamedTuple):
     """One transition as the flight model sees it. ``horizontal`` metres at ``bearing`` (degrees from North; None
     when it does not move horizontally), ``climb`` metres up (negative: down) from ``altitude``; ``speed`` the
     horizontal speed in force (m/s; 0 for the drone model's cruise speed); ``heading`` a HeadTo's angle or a
-    GoTo's fixed heading; ``dwell`` the action's seconds; ``hold`` a Hover's given wait (s)."""
+    GoTo's fixed heading; ``dwell`` the action's seconds; ``hold`` a Hover's given wait (s).
+
+    A named tuple, as :class:`Cost`: a plan of 100 drones makes a few hundred thousand of these, and a tuple is
+    built (and hashed, as :func:`flyaq.planning.sorties.stop_costs` does) in a third of the time of a frozen
+    dataclass, which sets each field through ``object.__setattr__``."""
 
     op: str
     horizontal: float = 0.0
@@ -74,8 +77,7 @@ class Step:
     action: bool = False  # the transition carries an action (a fluid one outside a straight run is a stop)
 
 
-@dataclass(frozen=True)
-class Cost:
+class Cost(NamedTuple):
     """A step's ``seconds`` and ``energy`` (battery fraction), without any wait for messages; ``airborne``: the
     drone is in the air during it (waits then cost energy)."""
 
@@ -162,11 +164,6 @@ def _through(steps) -> list[bool]:
     return out
 
 
-def _as_stop(st):
-    from dataclasses import replace
-    return replace(st, fluid=False)
-
-
 def step_costs(params, steps) -> list[Cost]:
     """The :class:`Cost` of every step of one drone, in order, under ``params``
     (:class:`~flyaq.flight.params.DroneParams`)."""
@@ -180,7 +177,7 @@ def step_costs(params, steps) -> list[Cost]:
         seconds = energy = 0.0
         if op == "GoTo":
             if st.fluid and not through[k] and (st.action or (k + 1 < len(steps) and through[k + 1])):
-                st = st._replace(fluid=False) if hasattr(st, "_replace") else _as_stop(st)
+                st = st._replace(fluid=False)
             seconds, energy = _goto(params, st, carry, through[k])
         else:
             carry["v"] = 0.0
