@@ -95,6 +95,9 @@ class _Ground(CommonStart):
     def now(self, drone=None):
         return 500.0
 
+    def next_breakpoint(self):  # the scenario's clock stops (flyaq.simulate.ground): none in these runs
+        self.breakpoints = getattr(self, "breakpoints", 0) + 1
+
 
 class _Sim:
     def __init__(self):

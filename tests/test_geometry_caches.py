@@ -64,9 +64,13 @@ def test_free_area_cached_union_matches_a_fresh_one():
 
 
 def _walk(points, line):
-    """Reference: the point-by-point walk _with_bends replaced."""
+    """Reference: the point-by-point walk _with_bends replaced (a line flown from its last end is walked from
+    that end, so its bends come in the order flown)."""
     pts = np.asarray(points, float).reshape(len(points), -1)
     along = shapely.line_locate_point(line, shapely.points(pts[:, 0], pts[:, 1]))
+    if len(pts) > 1 and along[-1] < along[0]:
+        line = LineString(np.asarray(line.coords, float)[::-1])
+        along = shapely.line_locate_point(line, shapely.points(pts[:, 0], pts[:, 1]))
     inner = np.asarray(line.coords, float)[1:-1]
     bends = list(zip(shapely.line_locate_point(line, shapely.points(inner[:, 0], inner[:, 1])).tolist()
                      if len(inner) else [], inner))

@@ -150,9 +150,10 @@ def _phase_name(phase, memo):
     return name
 
 
-def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
-    # the walk reads a few features of every transition and state of a DBS of thousands: value_of reads them
-    # directly, each once (the transitions' in one pass, which also finds each state's outgoing ones)
+def _outgoing(dbs):
+    """Each state's outgoing transitions as ``(t, target, operation, its class name, action)``, and the counts of
+    movements and actions. The walk reads a few features of every transition and state of a DBS of thousands:
+    value_of reads them directly, each once, the transitions' in this one pass."""
     outgoing = {}
     movements = actions_n = 0
     kinds = {}  # operation class -> its name (pyecore's eClass.name is a descriptor call per read)
@@ -166,6 +167,32 @@ def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
         if action is not None:
             actions_n += 1
         outgoing.setdefault(id(value_of(t, "source")), []).append((t, value_of(t, "target"), oper, op, action))
+    return outgoing, movements, actions_n
+
+
+def _flight_steps(steps, extra):
+    """The flight model's :class:`Step` of every walked step, and each step's length (m, 3D)."""
+    # every step's geodesic distance and direction in one call (one call per step would cost 10x more)
+    if steps:
+        frm = np.array([st[6] for st in steps], float)
+        to = np.array([st[7] for st in steps], float)
+        az, _, horiz = _GEOD.inv(frm[:, 0], frm[:, 1], to[:, 0], to[:, 1])
+        horiz = np.asarray(horiz, float).tolist()
+        az = np.atleast_1d(np.asarray(az, float)).tolist()
+    else:
+        horiz = az = []
+    flight = []
+    for st, h, b, hold in zip(steps, horiz, az, extra):
+        frm, to = st[6], st[7]
+        flight.append(Step(st[1], horizontal=h, bearing=b % 360.0 if h > 1e-3 else None,
+                           climb=(to[2] or 0.0) - (frm[2] or 0.0), altitude=frm[2] or 0.0, fluid=st[12],
+                           speed=st[13], heading=st[8], dwell=ACTION_DWELL if st[9] is not None else 0.0,
+                           action=st[9] is not None, hold=hold))
+    return flight, [math.hypot(h, fs.climb) for h, fs in zip(horiz, flight)]
+
+
+def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
+    outgoing, movements, actions_n = _outgoing(dbs)
     home = dbs.drone.home
     pos = (home.longitude, home.latitude, 0.0)
     s, seen = dbs.initialState, set()
@@ -238,23 +265,7 @@ def _route(dbs, params: DroneParams, speeds: dict) -> _Route:
         extra.append(hold)
         pos = new
         s = target
-    # every step's geodesic distance and direction in one call (one call per step would cost 10x more)
-    if steps:
-        frm = np.array([st[6] for st in steps], float)
-        to = np.array([st[7] for st in steps], float)
-        az, _, horiz = _GEOD.inv(frm[:, 0], frm[:, 1], to[:, 0], to[:, 1])
-        horiz = np.asarray(horiz, float).tolist()
-        az = np.atleast_1d(np.asarray(az, float)).tolist()
-    else:
-        horiz = az = []
-    flight = []
-    for st, h, b, hold in zip(steps, horiz, az, extra):
-        frm, to = st[6], st[7]
-        flight.append(Step(st[1], horizontal=h, bearing=b % 360.0 if h > 1e-3 else None,
-                           climb=(to[2] or 0.0) - (frm[2] or 0.0), altitude=frm[2] or 0.0, fluid=st[12],
-                           speed=st[13], heading=st[8], dwell=ACTION_DWELL if st[9] is not None else 0.0,
-                           action=st[9] is not None, hold=hold))
-    lengths = [math.hypot(h, fs.climb) for h, fs in zip(horiz, flight)]
+    flight, lengths = _flight_steps(steps, extra)
     return _Route(steps, Route(params, flight, waits, sends, until), lengths, tasks, photos, movements, actions_n)
 
 

@@ -8,6 +8,7 @@ Used as a part of :class:`flyaq.simulate.run._Run`, whose constructor sets the a
 from __future__ import annotations
 
 import json
+import random
 import shutil
 import socket
 from pathlib import Path
@@ -25,8 +26,33 @@ MIN_WALL_SILENCE_S = 0.5  # the shortest wall-clock silence of a simulated vehic
 MIN_WALL_SILENCE_BY_FLAVOR = {"dronekit": 1.5}
 
 
+def _ephemeral_range():
+    """The kernel's range of ports for outgoing connections (Linux; a common default elsewhere)."""
+    try:
+        lo, hi = (int(v) for v in open("/proc/sys/net/ipv4/ip_local_port_range").read().split())
+        return lo, hi
+    except (OSError, ValueError):
+        return 32768, 60999
+
+
 def _free_port():
-    """A loopback TCP port free now (for the run's ground station and the scripts' endpoints)."""
+    """A loopback TCP port free now (for the run's ground station and the scripts' endpoints), chosen at random
+    below the kernel's ephemeral range: the listener binds it later (in another process), and a port the kernel
+    gave out with bind(0) can in the meantime become the local port of some outgoing connection (a script's link
+    to its vehicle, another run's), which made a script die with 'Address already in use' in parallel test runs."""
+    lo, _ = _ephemeral_range()
+    first = max(1024, lo - 12000)
+    rng = random.SystemRandom()
+    for _ in range(64):
+        port = rng.randrange(first, lo)
+        s = socket.socket()
+        try:
+            s.bind(("127.0.0.1", port))
+            return port
+        except OSError:
+            continue
+        finally:
+            s.close()
     s = socket.socket()
     s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
