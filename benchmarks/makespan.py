@@ -9,8 +9,8 @@ bound (the plan table's, :mod:`flyaq.plantable`: ``T`` with ``sum_i r_i * max(0,
 makespan: from the first ``vehicle armed`` to the task's last photo in events.csv (vehicle time), as the estimate
 runs from the first take-off to the end of the last sweep. Target: flown makespan within 10 % of the lower bound.
 
-Run: ``python benchmarks/makespan.py [--speedups 40] [--speeds 5,5,10,10] [--grid 30]`` (prints the table;
-``main()`` returns the rows).
+Run: ``python benchmarks/makespan.py [--speedups 40] [--speeds 5,5,10,10] [--grid 30] [--capture hover]``
+(prints the table; ``main()`` returns the rows).
 """
 
 from __future__ import annotations
@@ -76,6 +76,8 @@ def main(argv=None):
     ap.add_argument("--speedups", default="40")
     ap.add_argument("--speeds", default="5,5,10,10")
     ap.add_argument("--grid", type=float, default=30.0)
+    ap.add_argument("--capture", choices=("inFlight", "hover"), default="inFlight",
+                    help="how the field's photos are taken (issue 15 measured hovering; the default is in flight)")
     args = ap.parse_args(argv or [])
     speedups = [float(x) for x in args.speedups.split(",")]
     speeds = [float(x) for x in args.speeds.split(",")]
@@ -83,11 +85,11 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as root:
         ws = Workspace()
         src = Path(root) / "mission.xmi"
-        ws.models.save(mixed_fleet_mission(ws, speeds, grid=args.grid), src)
+        ws.models.save(mixed_fleet_mission(ws, speeds, grid=args.grid, capture=args.capture), src)
         for label, algorithm in PLANS.items():
             rows.extend(run_plan(ws, label, algorithm, src, root, speedups))
-    table = Table(title=f"Makespan of one shared field, fleet at {args.speeds} m/s, {args.grid:g} m photo grid "
-                        f"(vehicle time)")
+    table = Table(title=f"Makespan of one shared field, fleet at {args.speeds} m/s, {args.grid:g} m photo grid, "
+                        f"photos {'in flight' if args.capture == 'inFlight' else 'hovering'} (vehicle time)")
     for col in ("division", "speed-up", "lower bound (s)", "estimated (s)", "est. / bound", "flown (s)",
                 "flown / bound", "sweep ends spread", "photos", "clean"):
         table.add_column(col, justify="left" if col == "division" else "right")
