@@ -1,5 +1,6 @@
-"""Run the benchmarks and print their tables: ``python benchmarks/run.py [geometry] [transform] [generate] [sitl] [simulate] [properties] [studio] [flight] [makespan] [pieces] [terrain] [inflight]``
-(all of them when none is named). Each benchmark also runs on its own: ``python benchmarks/<name>.py``."""
+"""Run the benchmarks and print their tables: ``python benchmarks/run.py [geometry] [transform] [generate] [sitl]
+[simulate] [properties] [studio] [flight] [makespan] [pieces] [terrain] [inflight] [entry]`` (all of them when none
+is named). Each benchmark also runs on its own: ``python benchmarks/<name>.py``."""
 
 import importlib
 import inspect
@@ -11,7 +12,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 ALL = ["geometry", "transform", "generate", "sitl", "simulate", "properties", "studio", "flight", "makespan", "pieces",
-       "terrain", "inflight"]
+       "terrain", "inflight", "entry"]
 
 
 def main(argv):
