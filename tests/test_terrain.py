@@ -14,7 +14,8 @@ import pytest
 from flyaq.errors import FlyaqError
 from flyaq.terrain import HGT_VOID, ElevationModel, load_dem, read_hgt
 
-from helpers.terrain import HILL, RELIEF, hill_heights, hill_mission, write_hill
+from helpers.terrain import (HILL, RELIEF, alone_over_the_hill, checked_qbl_text, hill_heights, hill_mission,
+                             planned_over_the_hill, write_hill)
 
 def test_hgt_tile_gives_its_samples_and_bilinear_heights_between(tmp_path):
     heights = np.round(hill_heights())
@@ -117,14 +118,10 @@ def _height_above_ground(dem, frame, home, points):
 
 def test_ground_task_follows_the_terrain_within_the_tolerance(tmp_path):
     from flyaq.planning.terrain import FOLLOW_TOLERANCE
-    from flyaq.transform import transform
     from flyaq.workspace import Workspace
 
     ws = Workspace()
-    result = transform(ws, hill_mission(ws, tmp_path), tmp_path / "plan", scripts=False)
-    dem, frame = read_hgt(tmp_path / "N42E013.hgt"), result.plan.frame
-    dp = result.plan.drones["d1"]
-    home = float(dem.ground(*frame.to_wgs84(dp.home[0], dp.home[1])))
+    result, dem, frame, dp, home = planned_over_the_hill(ws, hill_mission(ws, tmp_path), tmp_path)
     cover = dp.legs[0].cover
     # every waypoint 25 m above its ground, which rises and falls under the survey
     np.testing.assert_allclose(_height_above_ground(dem, frame, home, cover), 25.0, atol=1e-6)
@@ -206,11 +203,8 @@ def test_hand_lowered_waypoint_over_the_hill_is_refused_by_check(tmp_path):
     from flyaq.workspace import Workspace
 
     mission = hill_mission(Workspace(), tmp_path)
-    r = run_cli("transform", mission, "-o", tmp_path / "plan", "--no-scripts")
-    assert r.returncode == 0, r.stderr
-    assert run_cli("check", tmp_path / "plan").returncode == 0
+    text = checked_qbl_text(mission, tmp_path)
     qbl = tmp_path / "plan" / "mission.qbl.xmi"
-    text = qbl.read_text()
     dem = read_hgt(tmp_path / "N42E013.hgt")
     spots = [(m, float(dem.ground([float(m.group(1))], [float(m.group(2))])[0])) for m in re.finditer(
         r'<position longitude="([-0-9.e]+)" latitude="([-0-9.e]+)" altitude="([-0-9.e]+)"/>', text)]
@@ -282,28 +276,17 @@ def over_the_hill(ws, folder):
 
     b = Builder(ws, "over")
     d1 = b.drone("d1", -450.0, 100.0)
-    start, end = b.mk("mml", "InitialTask", name="start"), b.mk("mml", "FinalTask", name="end")
     task = b.task("east", b.rect(600.0, 60.0, 700.0, 140.0, alt=25.0), b.sweep(40.0), [d1], b.photo())
-    b.mission.graph.tasks.insert(0, start)
-    b.mission.graph.tasks.append(end)
-    b.seq(start, task)
-    b.seq(task, end)
-    b.mission.elevationModel = "N42E013.hgt"
-    write_hill(folder)
-    return b.save(folder / "over.xmi")
+    return alone_over_the_hill(b, task, folder, "over.xmi")
 
 
 def test_transit_over_the_hill_is_lifted_to_keep_the_clearance(tmp_path):
     """A 25 m transit would hit the hill; it climbs over it instead."""
     from flyaq.check.checker import analyse
-    from flyaq.transform import transform
     from flyaq.workspace import Workspace
 
     ws = Workspace()
-    result = transform(ws, over_the_hill(ws, tmp_path), tmp_path / "plan", scripts=False)
-    dem, frame = read_hgt(tmp_path / "N42E013.hgt"), result.plan.frame
-    dp = result.plan.drones["d1"]
-    home = float(dem.ground(*frame.to_wgs84(dp.home[0], dp.home[1])))
+    result, dem, frame, dp, home = planned_over_the_hill(ws, over_the_hill(ws, tmp_path), tmp_path)
     for path in (dp.legs[0].approach, dp.leave):
         inner = path[1:-1]  # the ends are on the ground at home or at a waypoint
         assert (_height_above_ground(dem, frame, home, inner) >= dp.clearance - 1e-6).all()

@@ -12,7 +12,8 @@ import pytest
 from flyaq.errors import FlyaqError
 from flyaq.terrain import read_hgt
 
-from helpers.terrain import BASE, RELIEF, hill_mission, write_hill
+from helpers.terrain import (BASE, RELIEF, alone_over_the_hill, altitude_reference, checked_qbl_text, hill_mission,
+                             write_hill)
 
 #: the obstacle on the hill's top (local metres, the hill is centred at x 150, y 100), and its height
 MAST = (140.0, 90.0, 160.0, 110.0)
@@ -87,11 +88,8 @@ def test_check_refuses_a_waypoint_moved_onto_the_mast_below_its_top_on_the_hill(
     from flyaq.workspace import Workspace
 
     mission = _mast_mission(Workspace(), tmp_path)
-    r = run_cli("transform", mission, "-o", tmp_path / "plan", "--no-scripts")
-    assert r.returncode == 0, r.stderr
-    assert run_cli("check", tmp_path / "plan").returncode == 0
+    text = checked_qbl_text(mission, tmp_path)
     qbl = tmp_path / "plan" / "mission.qbl.xmi"
-    text = qbl.read_text()
     pos = re.compile(r'<position longitude="([-0-9.e]+)" latitude="([-0-9.e]+)" altitude="([-0-9.e]+)"/>')
     from helpers.missions import Builder
 
@@ -305,22 +303,15 @@ def test_an_amsl_task_shared_by_drones_whose_homes_differ_by_20_m_of_ground(tmp_
     from flyaq.transform import transform
     from flyaq.workspace import Workspace
 
-    from helpers.terrain import SIGMA_M, _reference
+    from helpers.terrain import SIGMA_M
 
     ws = Workspace()
     b = Builder(ws, "two")
     side = 150.0 - SIGMA_M * np.sqrt(2.0 * np.log(RELIEF / 20.0))  # x where the hill stands 20 m above the plain
     d1, d2 = b.drone("d1", -450.0, 100.0), b.drone("d2", side, 100.0)
-    start, end = b.mk("mml", "InitialTask", name="start"), b.mk("mml", "FinalTask", name="end")
     task = b.task("east", b.rect(600.0, 40.0, 760.0, 160.0, alt=760.0), b.sweep(40.0), [d1, d2], b.photo())
-    task.altitudeReference = _reference(ws, "amsl")
-    b.mission.graph.tasks.insert(0, start)
-    b.mission.graph.tasks.append(end)
-    b.seq(start, task)
-    b.seq(task, end)
-    b.mission.elevationModel = "N42E013.hgt"
-    write_hill(tmp_path)
-    result = transform(ws, b.save(tmp_path / "two.xmi"), tmp_path / "plan", scripts=False)
+    task.altitudeReference = altitude_reference(ws, "amsl")
+    result = transform(ws, alone_over_the_hill(b, task, tmp_path, "two.xmi"), tmp_path / "plan", scripts=False)
     dem, frame = read_hgt(tmp_path / "N42E013.hgt"), result.plan.frame
     grounds = {}
     for name, dp in result.plan.drones.items():
@@ -364,23 +355,14 @@ def test_a_ground_task_over_an_obstacle_below_the_home_keeps_out_of_it(tmp_path)
     from flyaq.transform import transform
     from flyaq.workspace import Workspace
 
-    from helpers.terrain import _reference
-
     ws = Workspace()
     b = Builder(ws, "valley")
     d1 = b.drone("d1", 150.0, 100.0)  # the hill's top
-    start, end = b.mk("mml", "InitialTask", name="start"), b.mk("mml", "FinalTask", name="end")
     task = b.task("plain", b.rect(650.0, 40.0, 810.0, 160.0, alt=10.0), b.sweep(20.0), [d1], b.photo())
-    task.altitudeReference = _reference(ws, "ground")
+    task.altitudeReference = altitude_reference(ws, "ground")
     b.mission.context.obstacles.append(b.mk("mml", "Obstacle", name="shed", volume=b.mk(
         "mml", "Volume", base=b.rect(720.0, 90.0, 740.0, 110.0), height=15.0)))
-    b.mission.graph.tasks.insert(0, start)
-    b.mission.graph.tasks.append(end)
-    b.seq(start, task)
-    b.seq(task, end)
-    b.mission.elevationModel = "N42E013.hgt"
-    write_hill(tmp_path)
-    result = transform(ws, b.save(tmp_path / "valley.xmi"), tmp_path / "plan", scripts=False)
+    result = transform(ws, alone_over_the_hill(b, task, tmp_path, "valley.xmi"), tmp_path / "plan", scripts=False)
     frame = result.plan.frame
     shed = [b.coord(720.0, 90.0), b.coord(740.0, 110.0)]
     (x0, x1), (y0, y1) = frame.to_local([c.longitude for c in shed], [c.latitude for c in shed])
