@@ -205,14 +205,16 @@ def test_a_held_swarm_tells_every_script_its_time_after_a_notice_period(monkeypa
     assert sim._hold_notices(False, at) is None  # the hold is over
 
 
-def test_a_script_that_owes_its_acknowledgement_keeps_its_clock_at_the_sample(monkeypatch):
-    """While a script has not acknowledged its latest sample the vehicle waits for it: however long the script
-    was descheduled, its clock stays at that sample (+ LOCKSTEP_AHEAD_S), not extrapolated past a held vehicle."""
+def _script_in_lock_step_at_10x(monkeypatch, quiet_checked=False):
+    """A script's vehicle clock sampled at 1 s and, one wall second later, 11 s (10x), its lock step having
+    acknowledged the 11 s sample: (runtime module, the wall clock [s], clock, lock step, acknowledgements sent)."""
     from flyaq.generators.runtime import flyaq_runtime as rt
 
     wall = [50.0]
     monkeypatch.setattr(rt.time, "monotonic", lambda: wall[0])
     clock = rt.VehicleClock()
+    if quiet_checked:  # the pymavlink reader has found the link empty once (silence may now be a cut link)
+        clock.quiet_checked = True
     clock.sample(1000)
     wall[0] += 1.0
     clock.sample(11000)  # 10x
@@ -220,7 +222,14 @@ def test_a_script_that_owes_its_acknowledgement_keeps_its_clock_at_the_sample(mo
     ls = rt.LockStep(clock, sent.append)
     ls.sample(11000)
     ls.tick(timeout=0.0)
-    ls.tick(timeout=0.0)  # acknowledged 11000: in lock step
+    ls.tick(timeout=0.0)  # acknowledged 11000: in lock step, nothing owed
+    return rt, wall, clock, ls, sent
+
+
+def test_a_script_that_owes_its_acknowledgement_keeps_its_clock_at_the_sample(monkeypatch):
+    """While a script has not acknowledged its latest sample the vehicle waits for it: however long the script
+    was descheduled, its clock stays at that sample (+ LOCKSTEP_AHEAD_S), not extrapolated past a held vehicle."""
+    rt, wall, clock, ls, sent = _script_in_lock_step_at_10x(monkeypatch)
     clock.sample(11250)
     ls.sample(11250)  # a new sample, not yet acted on
     wall[0] += 5 * rt.LOCKSTEP_HOLD_WALL_S  # the script was not scheduled for 1.5 wall s
@@ -259,20 +268,7 @@ def test_a_script_clock_takes_silence_for_a_cut_link_only_once_its_reader_found_
     """A whole script paused on a loaded host wakes with the held swarm's SYSTEM_TIME notices still unread: the wall
     gap alone would look like a cut link and run its clock ahead of a vehicle that stood still (a ground wait then
     ended early). The pymavlink reader reports its empty polls; only after one is the silence a cut link."""
-    from flyaq.generators.runtime import flyaq_runtime as rt
-
-    wall = [50.0]
-    monkeypatch.setattr(rt.time, "monotonic", lambda: wall[0])
-    clock = rt.VehicleClock()
-    clock.quiet_checked = True
-    clock.sample(1000)
-    wall[0] += 1.0
-    clock.sample(11000)  # 10x
-    sent = []
-    ls = rt.LockStep(clock, sent.append)
-    ls.sample(11000)
-    ls.tick(timeout=0.0)
-    ls.tick(timeout=0.0)  # acknowledged: nothing owed
+    rt, wall, clock, ls, sent = _script_in_lock_step_at_10x(monkeypatch, quiet_checked=True)
     wall[0] += 3 * rt.LOCKSTEP_HOLD_WALL_S
     assert clock.now() == 11.0 + rt.LOCKSTEP_AHEAD_S  # nothing read since: maybe held, maybe we were not running
     clock.mark_quiet()  # the reader polled and nothing came: a vehicle running on unheard
