@@ -255,16 +255,15 @@ class Planner:
     @staticmethod
     def _stops(spec, task=None) -> bool:
         # an instantaneous action stops the drone at every point (mml2qbl's CoverPoints) unless its photos are
-        # taken in flight (flyaq.camera.in_flight); none or a continuous one passes them
-        action = None if is_null_action(spec.action) else spec.action
-        if action is not None and task is not None and in_flight(task, spec.zone, action):
+        # taken in flight; none or a continuous one passes them
+        if is_null_action(spec.action) or (task is not None and Planner._photos_in_flight(spec, task)):
             return False
-        return action is not None and getattr(action.kind, "name", str(action.kind)) != "continuous"
+        return getattr(spec.action.kind, "name", str(spec.action.kind)) != "continuous"
 
     @staticmethod
     def _photos_in_flight(spec, task) -> bool:
-        action = None if is_null_action(spec.action) else spec.action
-        return action is not None and in_flight(task, spec.zone, action)
+        """Whether the task's photos are taken in flight (:func:`flyaq.camera.in_flight`)."""
+        return not is_null_action(spec.action) and in_flight(task, spec.zone, spec.action)
 
     def work_rates(self, task, spec, zone, starts):
         """Each drone's model work rate on a task shared by several (:func:`flyaq.planning.rates.task_rates`:
