@@ -171,3 +171,12 @@ def test_the_maps_say_flat_ground_without_a_model_and_name_the_model_otherwise(p
         plt.close(fig)
     assert notes["flat"] == "flat ground at the take-off level (no elevation model)"
     assert notes["ground"] == "ground from the elevation model N42E013.hgt"
+
+
+def test_the_maps_name_the_plans_copy_of_a_geotiff_never_the_missions_file_name():
+    from types import SimpleNamespace
+
+    from flyaq.export.altitudes import ground_note
+
+    plan = SimpleNamespace(mission=SimpleNamespace(elevationModel="<img src=x onerror=alert(1)>.tif"))
+    assert ground_note(plan) == "ground from the elevation model elevation.tif"

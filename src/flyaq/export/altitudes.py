@@ -114,6 +114,6 @@ def ground_note(plan) -> str:
     name = getattr(plan.mission, "elevationModel", None) if plan.mission is not None else None
     if name is None or str(name).strip() == "":
         return "flat ground at the take-off level (no elevation model)"
-    from pathlib import PurePath
+    from ..terrain import plan_copy_name
 
-    return f"ground from the elevation model {PurePath(str(name)).name}"
+    return f"ground from the elevation model {plan_copy_name(str(name))}"
